@@ -1,0 +1,53 @@
+//! The desired Hamiltonian `H_d` (the seed's Lyapunov function) and the bound on how much
+//! the zero-order hold may let it grow in one control period.
+//!
+//! # `H_d`
+//! `H_d = 1/2 sum_i e_i' Kp e_i + 1/2 sum_(i,j) in E a_ij (e_i - e_j)' Kc (e_i - e_j) + 1/2 sum_i |edot_i|²`.
+//! Each drone contributes `1/2 e'Kp e + 1/4 sum_(j in N_i) a_ij (e_i-e_j)'Kc(e_i-e_j) + 1/2|edot|²`
+//! (an undirected edge is seen from both ends), so the sum over drones is `H_d`.
+//!
+//! # Why `H_d` may grow a little, and by how much (the `dh_bound`)
+//! With the law evaluated continuously, `dH_d/dt = -sum_i edot_i' R_i edot_i <= 0`. The
+//! controller runs at `f_c` with a zero-order hold: over `[t_k, t_k + dt]` the commands are
+//! held, so the control point accelerates at `a_i(t)` instead of the law's `u_i*(t)`.
+//! Writing `delta_i(t) = a_i(t) - u_i*(t)`:
+//!
+//! `H(t_k+dt) - H(t_k) = int [ -edot' R edot + sum_i edot_i · delta_i ] dt <= int sum_i |edot_i| |delta_i| dt`.
+//!
+//! The input map is an exact inversion, so `delta_i(t_k) = 0` on an unsaturated step, and
+//! `delta_i` grows smoothly: `delta_i(t_k + s) = s · d_i + O(s²)`. Hence
+//! `int_0^dt |edot_i||delta_i| ds = dt/2 · |edot_i| |delta_i(t_k+dt)| + O(dt³)`: the growth is
+//! O(dt²) per step (O(dt) over a fixed time), and it vanishes with the errors. We evaluate
+//! `delta_i(t_{k+1})` exactly at the next control instant (the held commands' acceleration
+//! minus the new law) and allow twice the trapezoid value, which covers the O(dt³) remainder
+//! and the variation of `|edot|` inside the period:
+//!
+//! `dh_bound_k = dt · sum_i |edot_i(t_{k+1})| |delta_i(t_{k+1})| + 1e-12 · H(t_k)`,
+//!
+//! the last term being floating-point rounding of the sum itself. `hamiltonian_monotone`
+//! means: on every period whose commands did not saturate, `H(t_{k+1}) - H(t_k) <= dh_bound_k`.
+//! A saturated period breaks the matching (the hold is no longer an exact inversion), so
+//! those periods are counted separately (`hamiltonian_saturated_steps`), not judged.
+
+use super::{DroneError, Gains};
+use glam::DVec3;
+
+/// Relative floating-point allowance on `H_d` per step (sums of N terms in f64).
+pub const ROUNDING_REL: f64 = 1e-12;
+
+/// Drone `i`'s own part of `H_d`: `1/2 e'Kp e + 1/2 |edot|²`.
+#[inline(always)]
+pub fn own(g: &Gains, err: &DroneError) -> f64 {
+    0.5 * err.e.dot(g.kp * err.e) + 0.5 * err.edot.length_squared()
+}
+
+/// Drone `i`'s share of one edge's energy: `1/4 a_ij (e_i - e_j)' Kc (e_i - e_j)`.
+#[inline(always)]
+pub fn edge(g: &Gains, a_ij: f64, de: DVec3) -> f64 {
+    0.25 * a_ij * de.dot(g.kc * de)
+}
+
+/// Allowed growth of `H_d` over the period that ended now, from `sum_i |edot_i||delta_i|`.
+pub fn dh_bound(dt: f64, edot_delta_sum: f64, h_prev: f64) -> f64 {
+    dt * edot_delta_sum + ROUNDING_REL * h_prev.abs()
+}

@@ -1,0 +1,19 @@
+//! swarmlight: a headless simulator of formation drone light shows under a port-Hamiltonian
+//! (IDA-PBC) formation controller, with a CPU reference backend, metrics and telemetry.
+//!
+//! Data flows one way: scenario file → [`sim::Scenario`] → a [`sim::Backend`] → step records
+//! → [`sim::Metrics`] and telemetry.
+
+pub mod bench;
+pub mod control;
+pub mod error;
+pub mod graph;
+pub mod io;
+pub mod model;
+pub mod reference;
+pub mod report;
+pub mod rng;
+pub mod sim;
+pub mod spatial;
+
+pub use error::{Error, Result};

@@ -1,0 +1,85 @@
+//! Vehicle models. Each exposes a *control point* that the formation law treats as a double
+//! integrator, and an *input map* that turns a desired control-point acceleration `u` into
+//! the vehicle's own commands (DESIGN §1).
+
+pub mod fixed_wing;
+pub mod multirotor;
+
+pub use fixed_wing::{FixedWing, FixedWingState};
+pub use multirotor::{Multirotor, MultirotorState};
+
+use crate::reference::RefState;
+use glam::DVec3;
+
+/// A control-point reference: position, velocity and acceleration of the point the
+/// controller steers (the hand point for fixed-wings, the body for multirotors).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlRef {
+    /// Desired control-point position, m.
+    pub h: DVec3,
+    /// Its velocity, m/s.
+    pub hdot: DVec3,
+    /// Its acceleration, m/s² (the law's feed-forward).
+    pub hddot: DVec3,
+}
+
+/// Random initial deviation of a drone from its reference.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InitialDeviation {
+    /// Position offset, m.
+    pub position: DVec3,
+    /// Heading offset (fixed-wing), rad.
+    pub heading: f64,
+    /// Speed offset (fixed-wing), m/s.
+    pub speed: f64,
+}
+
+/// What one input map did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Command {
+    /// A limit clipped the command: the closed loop is not the designed one this period.
+    pub saturated: bool,
+    /// Change of the smoothness command since the last period (fixed-wing: `Vc[k] - Vc[k-1]`,
+    /// m/s; multirotor: `|vc[k] - vc[k-1]|`, m/s). Divided by the period it is "Vc-dot".
+    pub change: f64,
+}
+
+/// A vehicle model: dynamics, control point and input map.
+pub trait Vehicle: Send + Sync {
+    /// Per-drone state, including the held commands of the zero-order hold.
+    type State: Copy + Send + Sync + std::fmt::Debug;
+    /// Short name used in outputs (`fixed_wing`, `multirotor`).
+    const NAME: &'static str;
+
+    /// Initial state: the reference plus a deviation, commands equal to the state.
+    fn initial(&self, r: &RefState, dev: &InitialDeviation) -> Self::State;
+    /// Body position, m (what metrics and the renderer see).
+    fn body(&self, s: &Self::State) -> DVec3;
+    /// Control point and its velocity.
+    fn control_point(&self, s: &Self::State) -> (DVec3, DVec3);
+    /// Unit horizontal direction of travel `e1` (along-track damping axis).
+    fn along(&self, s: &Self::State) -> (f64, f64);
+    /// Reference of the control point from the body reference.
+    fn control_reference(&self, r: &RefState) -> ControlRef;
+    /// Control-point acceleration the held commands produce in the current state.
+    fn held_accel(&self, s: &Self::State) -> DVec3;
+    /// Sets the held commands so the control point accelerates at `u` now (saturated where
+    /// a limit forbids it).
+    fn input_map(&self, s: &mut Self::State, u: DVec3) -> Command;
+    /// Integrates one period `dt` (s) with RK4 under the held commands, then applies the
+    /// state clamps; returns whether a clamp was active.
+    fn integrate(&self, s: &mut Self::State, dt: f64) -> bool;
+    /// Whether every state component is finite.
+    fn is_finite(&self, s: &Self::State) -> bool;
+}
+
+/// Classic RK4 step of `y' = f(y)` over `dt`.
+#[inline(always)]
+pub fn rk4<const N: usize>(y: &[f64; N], dt: f64, f: impl Fn(&[f64; N]) -> [f64; N]) -> [f64; N] {
+    let axpy = |a: &[f64; N], k: &[f64; N], h: f64| std::array::from_fn(|i| a[i] + h * k[i]);
+    let k1 = f(y);
+    let k2 = f(&axpy(y, &k1, 0.5 * dt));
+    let k3 = f(&axpy(y, &k2, 0.5 * dt));
+    let k4 = f(&axpy(y, &k3, dt));
+    std::array::from_fn(|i| y[i] + dt / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]))
+}

@@ -1,0 +1,161 @@
+//! Multirotor show drone: holonomic 3D point mass with a first-order velocity autopilot and
+//! the show industry's speed and acceleration limits (DESIGN §1.2).
+
+use super::{rk4, Command, ControlRef, InitialDeviation, Vehicle};
+use crate::reference::RefState;
+use glam::DVec3;
+
+/// Multirotor parameters. Limits default to Skybrush's show defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Multirotor {
+    /// Velocity autopilot gain `kv`, 1/s (default 2.0).
+    pub k_v: f64,
+    /// Maximum horizontal speed, m/s (default 8).
+    pub v_max_h: f64,
+    /// Maximum climb speed, m/s (default 3).
+    pub v_up: f64,
+    /// Maximum descent speed, m/s (default 2).
+    pub v_down: f64,
+    /// Maximum commanded acceleration `|u|`, m/s² (default 4).
+    pub a_max: f64,
+}
+
+impl Default for Multirotor {
+    fn default() -> Self {
+        Self {
+            k_v: 2.0,
+            v_max_h: 8.0,
+            v_up: 3.0,
+            v_down: 2.0,
+            a_max: 4.0,
+        }
+    }
+}
+
+/// Position and velocity, and the held velocity command.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MultirotorState {
+    /// Position, m.
+    pub p: DVec3,
+    /// Velocity, m/s.
+    pub v: DVec3,
+    /// Commanded velocity, m/s.
+    pub v_c: DVec3,
+}
+
+impl Vehicle for Multirotor {
+    type State = MultirotorState;
+    const NAME: &'static str = "multirotor";
+
+    fn initial(&self, r: &RefState, dev: &InitialDeviation) -> MultirotorState {
+        MultirotorState {
+            p: r.p + dev.position,
+            v: r.v,
+            v_c: r.v,
+        }
+    }
+
+    #[inline(always)]
+    fn body(&self, s: &MultirotorState) -> DVec3 {
+        s.p
+    }
+
+    #[inline(always)]
+    fn control_point(&self, s: &MultirotorState) -> (DVec3, DVec3) {
+        (s.p, s.v)
+    }
+
+    #[inline(always)]
+    fn along(&self, _s: &MultirotorState) -> (f64, f64) {
+        (1.0, 0.0)
+    }
+
+    #[inline(always)]
+    fn control_reference(&self, r: &RefState) -> ControlRef {
+        ControlRef {
+            h: r.p,
+            hdot: r.v,
+            hddot: r.a,
+        }
+    }
+
+    #[inline(always)]
+    fn held_accel(&self, s: &MultirotorState) -> DVec3 {
+        self.k_v * (s.v_c - s.v)
+    }
+
+    /// `vc = v + u / kv`, with `|u| <= a_max`, `|vc_xy| <= v_max_h`, `-v_down <= vc_z <= v_up`.
+    #[inline(always)]
+    fn input_map(&self, s: &mut MultirotorState, u: DVec3) -> Command {
+        let mut saturated = false;
+        let mut u = u;
+        let un = u.length();
+        if un > self.a_max {
+            u *= self.a_max / un;
+            saturated = true;
+        }
+        let mut v_c = s.v + u / self.k_v;
+        let h = (v_c.x * v_c.x + v_c.y * v_c.y).sqrt();
+        if h > self.v_max_h {
+            v_c.x *= self.v_max_h / h;
+            v_c.y *= self.v_max_h / h;
+            saturated = true;
+        }
+        if v_c.z > self.v_up || v_c.z < -self.v_down {
+            v_c.z = v_c.z.clamp(-self.v_down, self.v_up);
+            saturated = true;
+        }
+        let change = (v_c - s.v_c).length();
+        s.v_c = v_c;
+        Command { saturated, change }
+    }
+
+    #[inline(always)]
+    fn integrate(&self, s: &mut MultirotorState, dt: f64) -> bool {
+        let (vc, k) = (s.v_c, self.k_v);
+        let y = [s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z];
+        let y = rk4(&y, dt, |y| {
+            [
+                y[3],
+                y[4],
+                y[5],
+                k * (vc.x - y[3]),
+                k * (vc.y - y[4]),
+                k * (vc.z - y[5]),
+            ]
+        });
+        s.p = DVec3::new(y[0], y[1], y[2]);
+        s.v = DVec3::new(y[3], y[4], y[5]);
+        false
+    }
+
+    fn is_finite(&self, s: &MultirotorState) -> bool {
+        s.p.is_finite() && s.v.is_finite() && s.v_c.is_finite()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn input_map_is_exact_and_limits_hold() {
+        let m = Multirotor::default();
+        let mut s = MultirotorState {
+            v: DVec3::new(1.0, 2.0, 0.0),
+            ..Default::default()
+        };
+        let u = DVec3::new(0.5, -0.2, 0.1);
+        assert!(!m.input_map(&mut s, u).saturated);
+        assert!((m.held_accel(&s) - u).length() < 1e-12);
+        let c = m.input_map(&mut s, DVec3::new(100.0, 0.0, -100.0));
+        assert!(c.saturated);
+        assert!(m.held_accel(&s).length() <= m.a_max + 1e-12);
+        let mut fast = MultirotorState {
+            v: DVec3::new(7.9, 0.0, 0.0),
+            ..Default::default()
+        };
+        m.input_map(&mut fast, DVec3::new(4.0, 0.0, -4.0));
+        assert!(fast.v_c.x <= m.v_max_h + 1e-12 && fast.v_c.z >= -m.v_down - 1e-12);
+    }
+}

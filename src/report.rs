@@ -1,0 +1,65 @@
+//! Run outputs: `metrics.json`, `telemetry.csv` (both written atomically) and the short
+//! human summary printed at the end of a run.
+
+use crate::error::Result;
+use crate::io::write_atomic;
+use crate::sim::{telemetry, Metrics, RunOutput};
+use std::path::Path;
+
+/// Writes `DIR/metrics.json` and `DIR/telemetry.csv`.
+pub fn write_outputs(dir: &Path, out: &RunOutput) -> Result<()> {
+    let json = serde_json::to_string_pretty(&out.metrics)?;
+    write_atomic(&dir.join("metrics.json"), format!("{json}\n").as_bytes())?;
+    write_atomic(
+        &dir.join("telemetry.csv"),
+        telemetry::to_csv(&out.telemetry).as_bytes(),
+    )?;
+    Ok(())
+}
+
+/// A few lines a person reads after a run.
+pub fn summary(m: &Metrics) -> String {
+    let t5 = m
+        .t5_s
+        .map_or("not reached (E ends above 5 % of E(0))".to_string(), |t| {
+            format!("{t:.2} s")
+        });
+    let drop = if m.hamiltonian_initial > 0.0 {
+        100.0 * (1.0 - m.hamiltonian_final / m.hamiltonian_initial)
+    } else {
+        0.0
+    };
+    let sep = m
+        .min_separation_m
+        .map_or("n/a".into(), |d| format!("{d:.3} m"));
+    let l2 = m
+        .lambda2
+        .map_or("not computed".into(), |l| format!("{l:.4e}"));
+    format!(
+        "{name}: {n} {veh} drones, {ctl} on {backend}, {sim:.1} s simulated in {wall:.2} s ({rate:.3e} drone-steps/s)\n\
+         formation error: {e0:.3} m -> {ef:.4} m; t5 = {t5}; steady state {ss:.4} m (last {win:.0} s)\n\
+         H_d: {h0:.4e} -> {hf:.4e} ({drop:.3} % drop), monotone within the ZOH bound: {mono} ({viol} violations, {sat} saturated periods)\n\
+         cohesion max {coh:.3} m, min separation {sep}, var(Vc-dot) {var:.4e}; graph: {edges} edges, {comp} component(s), lambda2 {l2}",
+        name = m.scenario,
+        n = m.drones,
+        veh = m.vehicle,
+        ctl = m.controller,
+        backend = m.backend,
+        sim = m.sim_time_s,
+        wall = m.wall_s,
+        rate = m.drone_steps_per_s,
+        e0 = m.initial_max_error_m,
+        ef = m.final_max_error_m,
+        ss = m.steady_state_error_m,
+        win = m.steady_state_window_s,
+        h0 = m.hamiltonian_initial,
+        hf = m.hamiltonian_final,
+        mono = if m.hamiltonian_monotone { "yes" } else { "NO" },
+        viol = m.hamiltonian_violations,
+        sat = m.hamiltonian_saturated_steps,
+        coh = m.cohesion_max_m,
+        var = m.var_vc_dot,
+        edges = m.graph_edges,
+        comp = m.graph_components,
+    )
+}

@@ -1,0 +1,29 @@
+//! The `errors` pass: every drone's reference and tracking errors at one control instant.
+//! Mirrors `shaders/errors.wgsl` (same names, same order).
+
+use crate::control::DroneError;
+use crate::model::Vehicle;
+use crate::reference::{reference, Frame};
+use glam::DVec3;
+
+/// Fills `errs[k]` for the drones `states[k]` whose formation offsets are `offsets[k]`.
+#[inline(always)]
+pub fn errors<V: Vehicle>(
+    vehicle: &V,
+    frame: &Frame,
+    offsets: &[DVec3],
+    states: &[V::State],
+    errs: &mut [DroneError],
+) {
+    for ((err, s), o) in errs.iter_mut().zip(states).zip(offsets) {
+        let r = reference(frame, *o);
+        let cr = vehicle.control_reference(&r);
+        let (h, hdot) = vehicle.control_point(s);
+        *err = DroneError {
+            e: h - cr.h,
+            edot: hdot - cr.hdot,
+            eb: vehicle.body(s) - r.p,
+            hddot_d: cr.hddot,
+        };
+    }
+}

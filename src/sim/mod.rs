@@ -1,0 +1,159 @@
+//! The simulator: a scenario flown by a backend, step records reduced into metrics and
+//! telemetry. Backends (CPU now, GPU next) only step and reduce; everything else is here.
+
+pub mod cpu;
+pub mod metrics;
+pub mod run;
+pub mod scenario;
+pub mod telemetry;
+
+pub use metrics::Metrics;
+pub use run::{run, RunOptions, RunOutput};
+pub use scenario::{Scenario, VehicleSpec};
+
+use crate::control::{hamiltonian, Gains, Law};
+use crate::error::Result;
+use crate::graph::Csr;
+use crate::model::{InitialDeviation, Vehicle};
+use crate::reference::Reference;
+use glam::DVec3;
+
+/// What a backend flies: the vehicle, the law, the graph and the references.
+#[derive(Clone, Debug)]
+pub struct Swarm<V: Vehicle> {
+    /// Vehicle model (shared by every drone).
+    pub vehicle: V,
+    /// Formation law.
+    pub law: Law,
+    /// Its gains.
+    pub gains: Gains,
+    /// Communication graph.
+    pub graph: Csr,
+    /// Leader and offsets.
+    pub reference: Reference,
+    /// Initial deviation of each drone from its reference.
+    pub initial: Vec<InitialDeviation>,
+    /// Control period `1/f_c`, s.
+    pub dt: f64,
+}
+
+impl<V: Vehicle> Swarm<V> {
+    /// Number of drones.
+    pub fn len(&self) -> usize {
+        self.reference.offsets.len()
+    }
+
+    /// Whether the swarm is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// States at t = 0: references plus the scenario's deviations.
+    pub fn initial_states(&self) -> Vec<V::State> {
+        let f = self.reference.frame(0.0);
+        (0..self.len())
+            .map(|i| {
+                self.vehicle
+                    .initial(&self.reference.eval(&f, i), &self.initial[i])
+            })
+            .collect()
+    }
+}
+
+/// One chunk's share of a step's reductions (combined in chunk order).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepPartial {
+    /// Sum of the drones' `H_d` shares.
+    pub h_d: f64,
+    /// `sum_i |edot_i| |delta_i|` (zero-order-hold mismatch, see [`hamiltonian`]).
+    pub edot_delta: f64,
+    /// Largest squared body error, m².
+    pub e_max_sq: f64,
+    /// Sum of squared body errors, m².
+    pub e_sq_sum: f64,
+    /// Largest squared relative body error over the edges, m².
+    pub cohesion_sq: f64,
+    /// Sum of the command rates ("Vc-dot").
+    pub cmd_rate_sum: f64,
+    /// Sum of their squares.
+    pub cmd_rate_sq_sum: f64,
+    /// Drones whose command or state was clipped by a limit.
+    pub saturated: u32,
+    /// First drone whose new state is not finite.
+    pub nonfinite: Option<usize>,
+}
+
+impl StepPartial {
+    /// Combines two partials (the left one covers the lower drone indices).
+    pub fn combine(&self, o: &StepPartial) -> StepPartial {
+        StepPartial {
+            h_d: self.h_d + o.h_d,
+            edot_delta: self.edot_delta + o.edot_delta,
+            e_max_sq: self.e_max_sq.max(o.e_max_sq),
+            e_sq_sum: self.e_sq_sum + o.e_sq_sum,
+            cohesion_sq: self.cohesion_sq.max(o.cohesion_sq),
+            cmd_rate_sum: self.cmd_rate_sum + o.cmd_rate_sum,
+            cmd_rate_sq_sum: self.cmd_rate_sq_sum + o.cmd_rate_sq_sum,
+            saturated: self.saturated + o.saturated,
+            nonfinite: self.nonfinite.or(o.nonfinite),
+        }
+    }
+
+    /// The step record at time `t` of an `n`-drone swarm; `judged` when the previous
+    /// period's commands came from the law (every step but the first).
+    pub fn record(&self, t: f64, dt: f64, n: usize, h_prev: f64, judged: bool) -> StepRecord {
+        StepRecord {
+            t,
+            h_d: self.h_d,
+            dh_bound: if judged {
+                hamiltonian::dh_bound(dt, self.edot_delta, h_prev)
+            } else {
+                f64::NAN
+            },
+            e_max: self.e_max_sq.sqrt(),
+            e_rms: (self.e_sq_sum / n.max(1) as f64).sqrt(),
+            cohesion: self.cohesion_sq.sqrt(),
+            cmd_rate_sum: if judged { self.cmd_rate_sum } else { 0.0 },
+            cmd_rate_sq_sum: if judged { self.cmd_rate_sq_sum } else { 0.0 },
+            cmd_rate_count: if judged { n as u64 } else { 0 },
+            saturated: self.saturated,
+        }
+    }
+}
+
+/// What one control step reports, at the instant `t` before the step's integration.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepRecord {
+    /// Time of the control instant, s.
+    pub t: f64,
+    /// Desired Hamiltonian `H_d(t)`.
+    pub h_d: f64,
+    /// Allowed growth `H_d(t) - H_d(t - dt)` from the zero-order hold (NaN on the first step).
+    pub dh_bound: f64,
+    /// Formation error `E = max_i |p_i - r_i|`, m.
+    pub e_max: f64,
+    /// RMS body error, m.
+    pub e_rms: f64,
+    /// Cohesion `max_(i,j) in E |(p_i - p_j) - (r_i - r_j)|`, m.
+    pub cohesion: f64,
+    /// Sum over drones of the command rate `(Vc[k] - Vc[k-1])/dt`.
+    pub cmd_rate_sum: f64,
+    /// Sum of its squares.
+    pub cmd_rate_sq_sum: f64,
+    /// How many rates the sums hold (0 on the first step: no previous command).
+    pub cmd_rate_count: u64,
+    /// Drones clipped by a limit during this step's period.
+    pub saturated: u32,
+}
+
+/// A simulation backend: owns the swarm's state and advances it.
+pub trait Backend {
+    /// Name written to metrics (`cpu`, `cpu-serial`, `gpu`).
+    fn name(&self) -> String;
+    /// Advances `steps` control steps, appending one record per step.
+    fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()>;
+    /// Body positions of every drone now, m.
+    fn positions(&mut self) -> Result<Vec<DVec3>>;
+    /// Simulation time now, s.
+    fn time(&self) -> f64;
+}

@@ -1,0 +1,114 @@
+//! Flies a scenario on a backend: steps in batches, samples telemetry and separation,
+//! reduces the metrics, shows a progress bar on long runs.
+
+use super::metrics::{reduce, Metrics};
+use super::telemetry::Row;
+use super::{Backend, Scenario, StepRecord};
+use crate::error::Result;
+use crate::spatial::min_separation;
+use std::time::{Duration, Instant};
+
+/// How to fly a scenario.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Overrides the scenario's duration, s.
+    pub duration: Option<f64>,
+    /// Show a progress bar when the run is expected to take more than about two seconds.
+    pub progress: bool,
+}
+
+/// Results of one run.
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    /// The metrics.
+    pub metrics: Metrics,
+    /// Telemetry rows.
+    pub telemetry: Vec<Row>,
+    /// Every step's record.
+    pub records: Vec<StepRecord>,
+}
+
+/// Flies `sc` on `backend` from its current state (t = 0).
+pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
+    let duration = opts.duration.unwrap_or(sc.duration);
+    let dt = 1.0 / sc.control_rate;
+    let steps = (duration / dt).round() as usize;
+    let every = sc.telemetry_every.max(1);
+    let mut records = Vec::with_capacity(steps);
+    let mut telemetry = Vec::with_capacity(steps / every + 2);
+    let mut sep_min = (f64::INFINITY, [0usize, 0usize], 0.0);
+    let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
+        let pos = backend.positions()?;
+        let t = backend.time();
+        let d = min_separation(&pos).map_or(f64::INFINITY, |(d, i, j)| {
+            if d < sep_min.0 {
+                sep_min = (d, [i, j], t);
+            }
+            d
+        });
+        Ok(d)
+    };
+    let start = Instant::now();
+    let mut bar: Option<indicatif::ProgressBar> = None;
+    let mut done = 0;
+    while done < steps {
+        let batch = every.min(steps - done);
+        let sep = sample(backend)?;
+        let first = records.len();
+        backend.advance(batch, &mut records)?;
+        telemetry.push(Row {
+            rec: records[first],
+            min_separation: sep,
+        });
+        done += batch;
+        if opts.progress && bar.is_none() && start.elapsed() > Duration::from_millis(300) {
+            let eta = start.elapsed().as_secs_f64() * steps as f64 / done as f64;
+            if eta > 2.0 {
+                let b = indicatif::ProgressBar::new(steps as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} steps ({eta} left)",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                bar = Some(b);
+            }
+        }
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        }
+    }
+    sample(backend)?;
+    let wall = start.elapsed().as_secs_f64();
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let n = sc.drones();
+    let mut m = Metrics {
+        scenario: sc.name.clone(),
+        drones: n,
+        backend: backend.name(),
+        adapter: None,
+        controller: sc.law.name().into(),
+        vehicle: sc.vehicle.name().into(),
+        seed: sc.seed,
+        control_rate_hz: sc.control_rate,
+        steps: steps as u64,
+        sim_time_s: steps as f64 * dt,
+        wall_s: wall,
+        drone_steps_per_s: (n * steps) as f64 / wall.max(1e-12),
+        min_separation_m: sep_min.0.is_finite().then_some(sep_min.0),
+        min_separation_pair: sep_min.1,
+        min_separation_time_s: sep_min.2,
+        lambda2: sc.lambda2,
+        graph_components: sc.components,
+        graph_edges: sc.graph.edges(),
+        ..Default::default()
+    };
+    reduce(&mut m, &records, steps as f64 * dt);
+    Ok(RunOutput {
+        metrics: m,
+        telemetry,
+        records,
+    })
+}

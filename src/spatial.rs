@@ -1,0 +1,176 @@
+//! Uniform spatial hashing grid: neighbour queries and the minimum pairwise distance in
+//! O(N) expected time, never O(N²).
+
+use glam::DVec3;
+
+/// Points bucketed into cubic cells of side `cell` (m), sorted by cell key.
+pub struct Grid {
+    /// Cell side, m.
+    pub cell: f64,
+    origin: DVec3,
+    /// (cell key, point index), sorted by key then index.
+    entries: Vec<(u64, u32)>,
+}
+
+const AXIS_BITS: u32 = 21;
+const AXIS_MAX: i64 = (1 << AXIS_BITS) - 1;
+
+/// Axis-aligned bounding box of `points` (min, max); `(0, 0)` when empty.
+pub fn bounds(points: &[DVec3]) -> (DVec3, DVec3) {
+    if points.is_empty() {
+        return (DVec3::ZERO, DVec3::ZERO);
+    }
+    points.iter().fold((points[0], points[0]), |(lo, hi), p| {
+        (lo.min(*p), hi.max(*p))
+    })
+}
+
+impl Grid {
+    /// Builds a grid of cell side `cell` (clamped so that no axis needs more than 2^21 cells).
+    pub fn new(points: &[DVec3], cell: f64) -> Self {
+        let (lo, hi) = bounds(points);
+        let extent = (hi - lo).max_element();
+        let cell = cell.max(extent / (AXIS_MAX - 2) as f64).max(1e-9);
+        let mut grid = Self {
+            cell,
+            origin: lo,
+            entries: Vec::with_capacity(points.len()),
+        };
+        grid.entries = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (grid.key(grid.coords(*p)), i as u32))
+            .collect();
+        grid.entries.sort_unstable();
+        grid
+    }
+
+    /// Integer cell coordinates of a point.
+    pub fn coords(&self, p: DVec3) -> [i64; 3] {
+        let c = (p - self.origin) / self.cell;
+        [c.x as i64, c.y as i64, c.z as i64].map(|v| v.clamp(0, AXIS_MAX))
+    }
+
+    fn key(&self, c: [i64; 3]) -> u64 {
+        ((c[0] as u64) << (2 * AXIS_BITS)) | ((c[1] as u64) << AXIS_BITS) | c[2] as u64
+    }
+
+    /// Indices of the points in cell `c` (empty for coordinates outside the grid).
+    pub fn cell_points(&self, c: [i64; 3]) -> impl Iterator<Item = usize> + '_ {
+        let inside = c.iter().all(|v| (0..=AXIS_MAX).contains(v));
+        let (start, end) = if inside {
+            let k = self.key(c);
+            let s = self.entries.partition_point(|e| e.0 < k);
+            let e = s + self.entries[s..].partition_point(|e| e.0 == k);
+            (s, e)
+        } else {
+            (0, 0)
+        };
+        self.entries[start..end].iter().map(|e| e.1 as usize)
+    }
+
+    /// Points in the cells whose Chebyshev distance from `c` is exactly `ring`.
+    pub fn ring_points(&self, c: [i64; 3], ring: i64, mut f: impl FnMut(usize)) {
+        for dx in -ring..=ring {
+            for dy in -ring..=ring {
+                for dz in -ring..=ring {
+                    if dx.abs().max(dy.abs()).max(dz.abs()) != ring {
+                        continue;
+                    }
+                    for j in self.cell_points([c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        f(j);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Minimum distance between any two distinct points, with the pair `(d, i, j)`, `i < j`.
+/// `None` for fewer than two points. Exact: equals the brute-force minimum.
+pub fn min_separation(points: &[DVec3]) -> Option<(f64, usize, usize)> {
+    let n = points.len();
+    if n < 2 {
+        return None;
+    }
+    // Upper bound from an actual pair: neighbours in a coarse grid's sorted order.
+    let (lo, hi) = bounds(points);
+    let coarse = Grid::new(points, ((hi - lo).length() / (n as f64).cbrt()).max(1e-6));
+    let mut best = (f64::INFINITY, 0usize, 1usize);
+    for w in coarse.entries.windows(2) {
+        let (i, j) = (w[0].1 as usize, w[1].1 as usize);
+        let d = points[i].distance(points[j]);
+        if d < best.0 {
+            best = (d, i.min(j), i.max(j));
+        }
+    }
+    if best.0 == 0.0 {
+        return Some(best);
+    }
+    // Every pair closer than the bound lies in adjacent cells of a grid of that side.
+    let grid = Grid::new(points, best.0);
+    for (i, p) in points.iter().enumerate() {
+        let c = grid.coords(*p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    for j in grid.cell_points([c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        if j <= i {
+                            continue;
+                        }
+                        let d = p.distance(points[j]);
+                        if d < best.0 || (d == best.0 && (i, j) < (best.1, best.2)) {
+                            best = (d, i, j);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Some(best)
+}
+
+/// Brute-force O(N²) minimum distance, for tests and tiny swarms.
+pub fn min_separation_brute(points: &[DVec3]) -> Option<(f64, usize, usize)> {
+    let mut best: Option<(f64, usize, usize)> = None;
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            let d = points[i].distance(points[j]);
+            if best.is_none_or(|b| d < b.0) {
+                best = Some((d, i, j));
+            }
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    #[test]
+    fn grid_min_separation_matches_brute_force() {
+        let mut rng = SplitMix64::new(3);
+        for n in [2usize, 3, 10, 200, 1500] {
+            let pts: Vec<DVec3> = (0..n)
+                .map(|_| {
+                    DVec3::new(
+                        rng.symmetric() * 100.0,
+                        rng.symmetric() * 50.0,
+                        rng.uniform(),
+                    )
+                })
+                .collect();
+            let a = min_separation(&pts).unwrap();
+            let b = min_separation_brute(&pts).unwrap();
+            assert_eq!(a.0, b.0, "n = {n}");
+        }
+    }
+
+    #[test]
+    fn coincident_points_give_zero() {
+        let pts = vec![DVec3::ONE, DVec3::ZERO, DVec3::ONE];
+        assert_eq!(min_separation(&pts).unwrap().0, 0.0);
+    }
+}
