@@ -48,27 +48,32 @@ pub struct Command {
 pub trait Vehicle: Send + Sync {
     /// Per-drone state, including the held commands of the zero-order hold.
     type State: Copy + Send + Sync + std::fmt::Debug;
+    /// Per-step quantities of a state that several methods need (the fixed-wing's
+    /// `sin psi`, `cos psi`), computed once by [`Vehicle::prepare`].
+    type Pre: Copy;
     /// Short name used in outputs (`fixed_wing`, `multirotor`).
     const NAME: &'static str;
 
+    /// The shared per-step quantities of `s`.
+    fn prepare(&self, s: &Self::State) -> Self::Pre;
     /// Initial state: the reference plus a deviation, commands equal to the state.
     fn initial(&self, r: &RefState, dev: &InitialDeviation) -> Self::State;
     /// Body position, m (what metrics and the renderer see).
     fn body(&self, s: &Self::State) -> DVec3;
     /// Control point and its velocity.
-    fn control_point(&self, s: &Self::State) -> (DVec3, DVec3);
+    fn control_point(&self, s: &Self::State, pre: &Self::Pre) -> (DVec3, DVec3);
     /// Unit horizontal direction of travel `e1` (along-track damping axis).
-    fn along(&self, s: &Self::State) -> (f64, f64);
+    fn along(&self, s: &Self::State, pre: &Self::Pre) -> (f64, f64);
     /// Reference of the control point from the body reference.
     fn control_reference(&self, r: &RefState) -> ControlRef;
     /// Control-point acceleration the held commands produce in the current state.
-    fn held_accel(&self, s: &Self::State) -> DVec3;
+    fn held_accel(&self, s: &Self::State, pre: &Self::Pre) -> DVec3;
     /// Sets the held commands so the control point accelerates at `u` now (saturated where
     /// a limit forbids it).
-    fn input_map(&self, s: &mut Self::State, u: DVec3) -> Command;
+    fn input_map(&self, s: &mut Self::State, pre: &Self::Pre, u: DVec3) -> Command;
     /// Integrates one period `dt` (s) with RK4 under the held commands, then applies the
     /// state clamps; returns whether a clamp was active.
-    fn integrate(&self, s: &mut Self::State, dt: f64) -> bool;
+    fn integrate(&self, s: &mut Self::State, pre: &Self::Pre, dt: f64) -> bool;
     /// Whether every state component is finite.
     fn is_finite(&self, s: &Self::State) -> bool;
 }

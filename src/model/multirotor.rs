@@ -45,6 +45,7 @@ pub struct MultirotorState {
 
 impl Vehicle for Multirotor {
     type State = MultirotorState;
+    type Pre = ();
     const NAME: &'static str = "multirotor";
 
     fn initial(&self, r: &RefState, dev: &InitialDeviation) -> MultirotorState {
@@ -56,17 +57,20 @@ impl Vehicle for Multirotor {
     }
 
     #[inline(always)]
+    fn prepare(&self, _s: &MultirotorState) {}
+
+    #[inline(always)]
     fn body(&self, s: &MultirotorState) -> DVec3 {
         s.p
     }
 
     #[inline(always)]
-    fn control_point(&self, s: &MultirotorState) -> (DVec3, DVec3) {
+    fn control_point(&self, s: &MultirotorState, _pre: &()) -> (DVec3, DVec3) {
         (s.p, s.v)
     }
 
     #[inline(always)]
-    fn along(&self, _s: &MultirotorState) -> (f64, f64) {
+    fn along(&self, _s: &MultirotorState, _pre: &()) -> (f64, f64) {
         (1.0, 0.0)
     }
 
@@ -80,13 +84,13 @@ impl Vehicle for Multirotor {
     }
 
     #[inline(always)]
-    fn held_accel(&self, s: &MultirotorState) -> DVec3 {
+    fn held_accel(&self, s: &MultirotorState, _pre: &()) -> DVec3 {
         self.k_v * (s.v_c - s.v)
     }
 
     /// `vc = v + u / kv`, with `|u| <= a_max`, `|vc_xy| <= v_max_h`, `-v_down <= vc_z <= v_up`.
     #[inline(always)]
-    fn input_map(&self, s: &mut MultirotorState, u: DVec3) -> Command {
+    fn input_map(&self, s: &mut MultirotorState, _pre: &(), u: DVec3) -> Command {
         let mut saturated = false;
         let mut u = u;
         let un = u.length();
@@ -111,7 +115,7 @@ impl Vehicle for Multirotor {
     }
 
     #[inline(always)]
-    fn integrate(&self, s: &mut MultirotorState, dt: f64) -> bool {
+    fn integrate(&self, s: &mut MultirotorState, _pre: &(), dt: f64) -> bool {
         let (vc, k) = (s.v_c, self.k_v);
         let y = [s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z];
         let y = rk4(&y, dt, |y| {
@@ -146,16 +150,16 @@ mod tests {
             ..Default::default()
         };
         let u = DVec3::new(0.5, -0.2, 0.1);
-        assert!(!m.input_map(&mut s, u).saturated);
-        assert!((m.held_accel(&s) - u).length() < 1e-12);
-        let c = m.input_map(&mut s, DVec3::new(100.0, 0.0, -100.0));
+        assert!(!m.input_map(&mut s, &(), u).saturated);
+        assert!((m.held_accel(&s, &()) - u).length() < 1e-12);
+        let c = m.input_map(&mut s, &(), DVec3::new(100.0, 0.0, -100.0));
         assert!(c.saturated);
-        assert!(m.held_accel(&s).length() <= m.a_max + 1e-12);
+        assert!(m.held_accel(&s, &()).length() <= m.a_max + 1e-12);
         let mut fast = MultirotorState {
             v: DVec3::new(7.9, 0.0, 0.0),
             ..Default::default()
         };
-        m.input_map(&mut fast, DVec3::new(4.0, 0.0, -4.0));
+        m.input_map(&mut fast, &(), DVec3::new(4.0, 0.0, -4.0));
         assert!(fast.v_c.x <= m.v_max_h + 1e-12 && fast.v_c.z >= -m.v_down - 1e-12);
     }
 }

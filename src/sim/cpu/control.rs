@@ -50,15 +50,16 @@ pub fn control<V: Vehicle>(
             cohesion_sq = cohesion_sq.max((err.eb - nj.eb).length_squared());
         }
         // The law, and how far the held commands had drifted from it (the ZOH mismatch).
-        let e1 = p.vehicle.along(s);
+        let pre = p.vehicle.prepare(s);
+        let e1 = p.vehicle.along(s, &pre);
         let u = law(p.law, p.gains, err, &c, e1);
         if p.judged {
-            let delta = p.vehicle.held_accel(s) - u;
-            part.edot_delta += err.edot.length() * delta.length();
+            let delta = p.vehicle.held_accel(s, &pre) - u;
+            part.edot_delta += (err.edot.length_squared() * delta.length_squared()).sqrt();
         }
         // Input map, then the plant over one period.
-        let cmd = p.vehicle.input_map(s, u);
-        let clamped = p.vehicle.integrate(s, p.dt);
+        let cmd = p.vehicle.input_map(s, &pre, u);
+        let clamped = p.vehicle.integrate(s, &pre, p.dt);
         // Reductions.
         part.h_d += hamiltonian::own(p.gains, err) + h_edges;
         let eb2 = err.eb.length_squared();

@@ -18,7 +18,8 @@ pub fn errors<V: Vehicle>(
     for ((err, s), o) in errs.iter_mut().zip(states).zip(offsets) {
         let r = reference(frame, *o);
         let cr = vehicle.control_reference(&r);
-        let (h, hdot) = vehicle.control_point(s);
+        let pre = vehicle.prepare(s);
+        let (h, hdot) = vehicle.control_point(s, &pre);
         *err = DroneError {
             e: h - cr.h,
             edot: hdot - cr.hdot,
