@@ -49,6 +49,8 @@ enum Cmd {
         /// Scenario file (TOML).
         scenario: PathBuf,
     },
+    /// Print the GPU adapter wgpu finds (or that there is none).
+    Adapters,
     /// Drone-steps per second of the CPU backend, serial and parallel.
     Bench {
         /// Swarm sizes, comma-separated.
@@ -138,6 +140,13 @@ fn real_main() -> swarmlight::Result<()> {
                 sc.components,
                 sc.lambda2.map_or("not computed".into(), |l| format!("{l:.4e}"))
             );
+            Ok(())
+        }
+        Cmd::Adapters => {
+            match swarmlight::gpu::probe() {
+                Some(a) => println!("{a}"),
+                None => println!("no GPU adapter found (on Debian: apt-get install mesa-vulkan-drivers)"),
+            }
             Ok(())
         }
         Cmd::Bench {

@@ -100,7 +100,7 @@ impl Csr {
             adj.push((i as u32, j as u32, w));
             adj.push((j as u32, i as u32, w));
         }
-        adj.sort_by(|a, b| (a.0, a.1).cmp(&(b.0, b.1)));
+        adj.sort_by_key(|a| (a.0, a.1));
         if let Some(w) = adj
             .windows(2)
             .find(|w| (w[0].0, w[0].1) == (w[1].0, w[1].1))

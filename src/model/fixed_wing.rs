@@ -81,8 +81,8 @@ impl FixedWing {
 }
 
 /// `sin`, `cos` of `psi0 + d` from `(sin psi0, cos psi0)`: angle addition with short
-/// Taylor series of `sin d`, `cos d` for `|d| < 0.02` (truncation `d^7/7! < 3e-16`,
-/// `d^8/8! < 1e-18`), else the library. An RK4 stage turns by `omega dt/2`, about 0.01 rad.
+/// Taylor series of `sin d`, `cos d` for `|d| < 0.02` (truncation `d^9/9! < 2e-21`,
+/// `d^8/8! < 1e-18`; what remains is the rounding of the addition, < 1e-15), else the library. An RK4 stage turns by `omega dt/2`, about 0.01 rad.
 #[inline(always)]
 pub fn sin_cos_near(psi0: f64, (s0, c0): (f64, f64), d: f64) -> (f64, f64) {
     if d.abs() >= 0.02 {
@@ -90,7 +90,7 @@ pub fn sin_cos_near(psi0: f64, (s0, c0): (f64, f64), d: f64) -> (f64, f64) {
     }
     // Coefficients 1/k! as multiplications (a division costs ten of them).
     let d2 = d * d;
-    let sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0)));
+    let sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0))));
     let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)));
     (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
 }
@@ -227,7 +227,7 @@ impl Vehicle for FixedWing {
 
     /// RK4 under the held commands. The stages' `sin`/`cos` of `psi` come from the
     /// prepared `sin psi0`, `cos psi0` by angle addition ([`sin_cos_near`]): the same
-    /// values as `sin_cos` to within 1 ulp, at a fraction of the cost.
+    /// values as `sin_cos` to within 1e-15, at a fraction of the cost.
     #[inline(always)]
     fn integrate(&self, s: &mut FixedWingState, pre: &(f64, f64), dt: f64) -> bool {
         let (v_c, psi_dot_c, w_c) = (s.v_c, s.psi_dot_c, s.w_c);
@@ -317,10 +317,9 @@ mod tests {
             for d in [-0.2, -0.0199, -1e-3, 0.0, 2e-5, 0.015, 0.0199, 0.15] {
                 let (s, c) = sin_cos_near(psi0, f64::sin_cos(psi0), d);
                 let (se, ce) = (psi0 + d).sin_cos();
-                assert!(
-                    (s - se).abs() < 4e-16 && (c - ce).abs() < 4e-16,
-                    "{psi0} {d}"
-                );
+                // The library's argument `psi0 + d` is itself rounded, by up to |psi0| eps / 2.
+                let tol = 1e-15 + psi0.abs() * f64::EPSILON;
+                assert!((s - se).abs() < tol && (c - ce).abs() < tol, "{psi0} {d}");
             }
         }
     }

@@ -211,6 +211,37 @@ fn line_of(text: &str, section: &str, key: &str) -> Option<usize> {
     header
 }
 
+/// A TOML error with the line it concerns. For an unknown key the parser's span covers the
+/// whole table, so the key's own line is searched from there.
+fn parse_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
+    let message = e.message().trim().to_string();
+    let mut line = e.span().map(|s| {
+        text.as_bytes()[..s.start.min(text.len())]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1
+    });
+    let unknown = message
+        .strip_prefix("unknown field `")
+        .and_then(|m| m.split('`').next());
+    if let (Some(start), Some(name)) = (line, unknown) {
+        let found = text.lines().enumerate().skip(start - 1).find(|(_, l)| {
+            l.trim_start()
+                .strip_prefix(name)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        });
+        if let Some((n, _)) = found {
+            line = Some(n + 1);
+        }
+    }
+    Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    }
+}
+
 /// Validation context: knows the file to point into.
 struct Check<'a> {
     path: &'a Path,
@@ -308,13 +339,7 @@ impl Scenario {
 
     /// Parses and validates scenario text; `path` is only used in messages and for the name.
     pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
-        let file: File = toml::from_str(text).map_err(|e| Error::Parse {
-            path: path.to_path_buf(),
-            line: e
-                .span()
-                .map(|s| text[..s.start.min(text.len())].lines().count().max(1)),
-            message: e.message().trim().to_string(),
-        })?;
+        let file: File = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
         let ck = Check { path, text };
         let mut warnings = Vec::new();
 

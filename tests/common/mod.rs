@@ -1,0 +1,62 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use swarmlight::sim::{run, RunOptions, RunOutput, Scenario};
+
+/// Path of a shipped asset.
+pub fn asset(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets")
+        .join(rel)
+}
+
+/// Loads a shipped scenario.
+pub fn scenario(name: &str) -> Scenario {
+    Scenario::from_file(asset(&format!("scenarios/{name}.toml")))
+        .expect("shipped scenario is valid")
+}
+
+/// Parses scenario text (as if from `test.toml`).
+pub fn parse(text: &str) -> swarmlight::Result<Scenario> {
+    Scenario::from_toml(text, Path::new("test.toml"))
+}
+
+/// Flies a scenario on the CPU backend.
+pub fn fly(sc: &Scenario, parallel: bool) -> RunOutput {
+    let mut be = sc.cpu_backend(Some(parallel));
+    run(sc, be.as_mut(), &RunOptions::default()).expect("run succeeds")
+}
+
+/// A multirotor lattice scenario of `n` drones (the 1k scaling case).
+pub fn multirotor_lattice(n: usize, duration: f64) -> String {
+    format!(
+        r#"
+[sim]
+duration_s = {duration}
+seed = 5
+telemetry_every = 10
+[vehicle]
+kind = "multirotor"
+[controller]
+kind = "ph"
+k1 = 0.4
+r = 1.5
+r_z = 1.5
+[graph]
+kind = "k_nearest"
+k = 6
+[leader]
+kind = "line"
+start = [0.0, 0.0, 60.0]
+velocity = [2.0, 1.0, 0.0]
+[formation]
+kind = "hex_lattice"
+count = {n}
+spacing_m = 3.0
+[initial]
+position_error_m = 1.0
+altitude_error_m = 0.5
+"#
+    )
+}
