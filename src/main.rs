@@ -145,7 +145,9 @@ fn real_main() -> swarmlight::Result<()> {
         Cmd::Adapters => {
             match swarmlight::gpu::probe() {
                 Some(a) => println!("{a}"),
-                None => println!("no GPU adapter found (on Debian: apt-get install mesa-vulkan-drivers)"),
+                None => println!(
+                    "no GPU adapter found (on Debian: apt-get install mesa-vulkan-drivers)"
+                ),
             }
             Ok(())
         }

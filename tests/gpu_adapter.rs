@@ -7,7 +7,9 @@ use swarmlight::gpu::{gpu_required, probe, REQUIRE_GPU_ENV};
 fn adapter_present_when_required() {
     match probe() {
         Some(a) => println!("GPU adapter: {a}"),
-        None if gpu_required() => panic!("{REQUIRE_GPU_ENV} is set but wgpu finds no adapter (install mesa-vulkan-drivers)"),
+        None if gpu_required() => panic!(
+            "{REQUIRE_GPU_ENV} is set but wgpu finds no adapter (install mesa-vulkan-drivers)"
+        ),
         None => eprintln!("SKIPPED: no GPU adapter and {REQUIRE_GPU_ENV} unset"),
     }
 }
