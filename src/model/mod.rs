@@ -50,7 +50,7 @@ pub trait Vehicle: Send + Sync {
     type State: Copy + Send + Sync + std::fmt::Debug;
     /// Per-step quantities of a state that several methods need (the fixed-wing's
     /// `sin psi`, `cos psi`), computed once by [`Vehicle::prepare`].
-    type Pre: Copy;
+    type Pre: Copy + Send + Sync;
     /// Short name used in outputs (`fixed_wing`, `multirotor`).
     const NAME: &'static str;
 

@@ -19,6 +19,8 @@ pub struct ControlParams<'a, V: Vehicle> {
     pub graph: &'a Csr,
     /// All drones' errors at this instant (the neighbours are read from here).
     pub errs: &'a [DroneError],
+    /// Each drone's prepared per-step quantities, from the `errors` pass.
+    pub pres: &'a [V::Pre],
     /// Control period, s.
     pub dt: f64,
     /// Whether the held commands came from the law (false on the first step), so the
@@ -45,12 +47,14 @@ pub fn control<V: Vehicle>(
             let nj = &p.errs[j];
             let de = err.e - nj.e;
             c.de += a_ij * de;
-            c.dedot += a_ij * (err.edot - nj.edot);
+            if p.law == Law::Cb {
+                c.dedot += a_ij * (err.edot - nj.edot);
+            }
             h_edges += hamiltonian::edge(p.gains, a_ij, de);
             cohesion_sq = cohesion_sq.max((err.eb - nj.eb).length_squared());
         }
         // The law, and how far the held commands had drifted from it (the ZOH mismatch).
-        let pre = p.vehicle.prepare(s);
+        let pre = p.pres[i];
         let e1 = p.vehicle.along(s, &pre);
         let u = law(p.law, p.gains, err, &c, e1);
         if p.judged {

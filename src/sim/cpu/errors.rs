@@ -6,7 +6,8 @@ use crate::model::Vehicle;
 use crate::reference::{reference, Frame};
 use glam::DVec3;
 
-/// Fills `errs[k]` for the drones `states[k]` whose formation offsets are `offsets[k]`.
+/// Fills `errs[k]` (and the prepared quantities `pres[k]` the control pass reuses) for the
+/// drones `states[k]` whose formation offsets are `offsets[k]`.
 #[inline(always)]
 pub fn errors<V: Vehicle>(
     vehicle: &V,
@@ -14,12 +15,18 @@ pub fn errors<V: Vehicle>(
     offsets: &[DVec3],
     states: &[V::State],
     errs: &mut [DroneError],
+    pres: &mut [V::Pre],
 ) {
-    for ((err, s), o) in errs.iter_mut().zip(states).zip(offsets) {
+    for (((err, pre), s), o) in errs
+        .iter_mut()
+        .zip(pres.iter_mut())
+        .zip(states)
+        .zip(offsets)
+    {
         let r = reference(frame, *o);
         let cr = vehicle.control_reference(&r);
-        let pre = vehicle.prepare(s);
-        let (h, hdot) = vehicle.control_point(s, &pre);
+        *pre = vehicle.prepare(s);
+        let (h, hdot) = vehicle.control_point(s, pre);
         *err = DroneError {
             e: h - cr.h,
             edot: hdot - cr.hdot,

@@ -24,6 +24,7 @@ pub struct CpuBackend<V: Vehicle> {
     swarm: Swarm<V>,
     states: Vec<V::State>,
     errs: Vec<DroneError>,
+    pres: Vec<V::Pre>,
     step: u64,
     parallel: bool,
     h_prev: f64,
@@ -34,10 +35,12 @@ impl<V: Vehicle> CpuBackend<V> {
     pub fn new(swarm: Swarm<V>, parallel: bool) -> Self {
         let states = swarm.initial_states();
         let n = states.len();
+        let pres = states.iter().map(|s| swarm.vehicle.prepare(s)).collect();
         Self {
             swarm,
             states,
             errs: vec![DroneError::default(); n],
+            pres,
             step: 0,
             parallel,
             h_prev: 0.0,
@@ -69,17 +72,19 @@ impl<V: Vehicle> CpuBackend<V> {
         if self.parallel {
             self.errs
                 .par_chunks_mut(CHUNK)
+                .zip(self.pres.par_chunks_mut(CHUNK))
                 .zip(self.states.par_chunks(CHUNK))
                 .zip(offsets.par_chunks(CHUNK))
-                .for_each(|((e, s), o)| errors(&sw.vehicle, &frame, o, s, e));
+                .for_each(|(((e, p), s), o)| errors(&sw.vehicle, &frame, o, s, e, p));
         } else {
-            for ((e, s), o) in self
+            for (((e, p), s), o) in self
                 .errs
                 .chunks_mut(CHUNK)
+                .zip(self.pres.chunks_mut(CHUNK))
                 .zip(self.states.chunks(CHUNK))
                 .zip(offsets.chunks(CHUNK))
             {
-                errors(&sw.vehicle, &frame, o, s, e);
+                errors(&sw.vehicle, &frame, o, s, e, p);
             }
         }
         let params = ControlParams {
@@ -88,6 +93,7 @@ impl<V: Vehicle> CpuBackend<V> {
             gains: &sw.gains,
             graph: &sw.graph,
             errs: &self.errs,
+            pres: &self.pres,
             dt: sw.dt,
             judged: self.step > 0,
         };
