@@ -42,3 +42,61 @@ pub fn probe() -> Option<AdapterSummary> {
         device_type: format!("{:?}", info.device_type),
     })
 }
+
+/// A device and queue on the best adapter, with the adapter's own limits (lavapipe's
+/// storage bindings reach 128 MiB, real GPUs more). Uncaptured errors are kept in `errors`.
+pub struct GpuContext {
+    /// The device.
+    pub device: wgpu::Device,
+    /// Its queue.
+    pub queue: wgpu::Queue,
+    /// What adapter it is.
+    pub adapter: AdapterSummary,
+    /// Errors wgpu reported outside an error scope (validation, device loss).
+    pub errors: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+}
+
+impl GpuContext {
+    /// Opens the adapter wgpu prefers; `None` when the machine has none.
+    pub fn new() -> Result<Option<Self>, String> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let Ok(adapter) = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            ..Default::default()
+        })) else {
+            return Ok(None);
+        };
+        let info = adapter.get_info();
+        let summary = AdapterSummary {
+            name: info.name.clone(),
+            backend: format!("{:?}", info.backend),
+            device_type: format!("{:?}", info.device_type),
+        };
+        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("swarmlight"),
+            required_features: features,
+            required_limits: adapter.limits(),
+            ..Default::default()
+        }))
+        .map_err(|e| format!("{summary}: cannot open a device: {e}"))?;
+        let errors = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut v) = sink.lock() {
+                v.push(e.to_string());
+            }
+        }));
+        Ok(Some(Self {
+            device,
+            queue,
+            adapter: summary,
+            errors,
+        }))
+    }
+
+    /// The first error wgpu reported since the last call, if any.
+    pub fn take_error(&self) -> Option<String> {
+        self.errors.lock().ok().and_then(|mut v| (!v.is_empty()).then(|| v.remove(0)))
+    }
+}

@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmlight::sim::{run, RunOptions, Scenario};
+use swarmlight::sim::{run, BackendChoice, RunOptions, Scenario};
 use swarmlight::{bench, report, Error};
 
 #[derive(Parser)]
@@ -23,6 +23,21 @@ enum BackendArg {
     Cpu,
     /// CPU reference backend, one thread (bit-identical to `cpu`).
     CpuSerial,
+    /// GPU backend (wgpu); fails when no adapter exists.
+    Gpu,
+    /// GPU when an adapter exists, else the CPU.
+    Auto,
+}
+
+impl BackendArg {
+    fn choice(self) -> BackendChoice {
+        match self {
+            BackendArg::Cpu => BackendChoice::Cpu,
+            BackendArg::CpuSerial => BackendChoice::CpuSerial,
+            BackendArg::Gpu => BackendChoice::Gpu,
+            BackendArg::Auto => BackendChoice::Auto,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -104,8 +119,17 @@ fn real_main() -> swarmlight::Result<()> {
             for w in &sc.warnings {
                 eprintln!("warning: {}: {w}", scenario.display());
             }
-            let parallel = backend.map(|b| matches!(b, BackendArg::Cpu));
-            let mut be = sc.cpu_backend(parallel);
+            let choice = match backend {
+                Some(b) => b.choice(),
+                None => BackendChoice::parse(&sc.backend).unwrap_or(BackendChoice::Cpu),
+            };
+            let (mut be, notice) = sc.backend(choice)?;
+            if let Some(n) = notice {
+                eprintln!("notice: {n}");
+            }
+            if let Some(a) = be.adapter() {
+                eprintln!("adapter: {a}");
+            }
             let output = run(
                 &sc,
                 be.as_mut(),

@@ -22,9 +22,14 @@
 //! minus the new law) and allow twice the trapezoid value, which covers the O(dt³) remainder
 //! and the variation of `|edot|` inside the period:
 //!
-//! `dh_bound_k = dt · sum_i |edot_i(t_{k+1})| |delta_i(t_{k+1})| + 1e-12 · H(t_k)`,
+//! `dh_bound_k = dt · sum_i |edot_i(t_{k+1})| |delta_i(t_{k+1})| + h_round + 1024 eps H(t_k)`.
 //!
-//! the last term being floating-point rounding of the sum itself. `hamiltonian_monotone`
+//! The last two terms are floating-point rounding, with `eps` the unit roundoff of the
+//! backend (1.1e-16 in f64 on the CPU, 6e-8 in f32 on the GPU): `h_round =
+//! 4 eps sum_i (|grad_i H| |h_i| + |edot_i| |hdot_i|)` is the first-order effect on `H_d` of
+//! rounding the control points and their velocities (positions of magnitude |h| carry an
+//! error of eps |h|, at both ends of the period and in the integration), and `1024 eps H`
+//! covers the rounding of the sum over drones. `hamiltonian_monotone`
 //! means: on every period whose commands did not saturate, `H(t_{k+1}) - H(t_k) <= dh_bound_k`.
 //! A saturated period breaks the matching (the hold is no longer an exact inversion), so
 //! those periods are counted separately (`hamiltonian_saturated_steps`), not judged.
@@ -32,8 +37,8 @@
 use super::{DroneError, Gains};
 use glam::DVec3;
 
-/// Relative floating-point allowance on `H_d` per step (sums of N terms in f64).
-pub const ROUNDING_REL: f64 = 1e-12;
+/// Relative rounding allowance of the sum `H_d`, in units of the unit roundoff.
+pub const SUM_ROUNDING_ULPS: f64 = 1024.0;
 
 /// Drone `i`'s own part of `H_d`: `1/2 e'Kp e + 1/2 |edot|²`.
 #[inline(always)]
@@ -47,7 +52,8 @@ pub fn edge(g: &Gains, a_ij: f64, de: DVec3) -> f64 {
     0.25 * a_ij * de.dot(g.kc * de)
 }
 
-/// Allowed growth of `H_d` over the period that ended now, from `sum_i |edot_i||delta_i|`.
-pub fn dh_bound(dt: f64, edot_delta_sum: f64, h_prev: f64) -> f64 {
-    dt * edot_delta_sum + ROUNDING_REL * h_prev.abs()
+/// Allowed growth of `H_d` over the period that ended now, from `sum_i |edot_i||delta_i|`,
+/// the rounding allowance `h_round` and the unit roundoff `eps`.
+pub fn dh_bound(dt: f64, edot_delta_sum: f64, h_round: f64, h_prev: f64, eps: f64) -> f64 {
+    dt * edot_delta_sum + h_round + SUM_ROUNDING_ULPS * eps * h_prev.abs()
 }

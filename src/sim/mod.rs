@@ -2,14 +2,17 @@
 //! telemetry. Backends (CPU now, GPU next) only step and reduce; everything else is here.
 
 pub mod cpu;
+pub mod gpu;
 pub mod metrics;
 pub mod run;
 pub mod scenario;
+pub mod select;
 pub mod telemetry;
 
 pub use metrics::Metrics;
 pub use run::{run, RunOptions, RunOutput};
 pub use scenario::{Scenario, VehicleSpec};
+pub use select::BackendChoice;
 
 use crate::control::{hamiltonian, Gains, Law};
 use crate::error::Result;
@@ -67,6 +70,8 @@ pub struct StepPartial {
     pub h_d: f64,
     /// `sum_i |edot_i| |delta_i|` (zero-order-hold mismatch, see [`hamiltonian`]).
     pub edot_delta: f64,
+    /// Rounding allowance of `H_d` (see [`hamiltonian`]).
+    pub h_round: f64,
     /// Largest squared body error, m².
     pub e_max_sq: f64,
     /// Sum of squared body errors, m².
@@ -89,6 +94,7 @@ impl StepPartial {
         StepPartial {
             h_d: self.h_d + o.h_d,
             edot_delta: self.edot_delta + o.edot_delta,
+            h_round: self.h_round + o.h_round,
             e_max_sq: self.e_max_sq.max(o.e_max_sq),
             e_sq_sum: self.e_sq_sum + o.e_sq_sum,
             cohesion_sq: self.cohesion_sq.max(o.cohesion_sq),
@@ -100,13 +106,14 @@ impl StepPartial {
     }
 
     /// The step record at time `t` of an `n`-drone swarm; `judged` when the previous
-    /// period's commands came from the law (every step but the first).
-    pub fn record(&self, t: f64, dt: f64, n: usize, h_prev: f64, judged: bool) -> StepRecord {
+    /// period's commands came from the law (every step but the first); `eps` is the unit
+    /// roundoff of the backend's arithmetic.
+    pub fn record(&self, t: f64, dt: f64, n: usize, h_prev: f64, judged: bool, eps: f64) -> StepRecord {
         StepRecord {
             t,
             h_d: self.h_d,
             dh_bound: if judged {
-                hamiltonian::dh_bound(dt, self.edot_delta, h_prev)
+                hamiltonian::dh_bound(dt, self.edot_delta, self.h_round, h_prev, eps)
             } else {
                 f64::NAN
             },
@@ -156,4 +163,8 @@ pub trait Backend {
     fn positions(&mut self) -> Result<Vec<DVec3>>;
     /// Simulation time now, s.
     fn time(&self) -> f64;
+    /// The GPU adapter (name and API), for GPU backends.
+    fn adapter(&self) -> Option<String> {
+        None
+    }
 }

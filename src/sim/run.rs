@@ -88,7 +88,7 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
         scenario: sc.name.clone(),
         drones: n,
         backend: backend.name(),
-        adapter: None,
+        adapter: backend.adapter(),
         controller: sc.law.name().into(),
         vehicle: sc.vehicle.name().into(),
         seed: sc.seed,

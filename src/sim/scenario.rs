@@ -160,7 +160,7 @@ pub struct Scenario {
     pub seed: u64,
     /// Control steps between telemetry rows and separation samples (default 5).
     pub telemetry_every: usize,
-    /// Backend named in the file (default `cpu`).
+    /// Backend named in the file: `cpu` (default), `cpu-serial`, `gpu`, `auto`.
     pub backend: String,
     /// Whether the CPU backend uses every core (default true).
     pub parallel: bool,
@@ -367,7 +367,7 @@ impl Scenario {
             ));
         }
         let backend = s.backend.clone().unwrap_or_else(|| "cpu".into());
-        ck.kind("sim.backend", &backend, &["cpu"])?;
+        ck.kind("sim.backend", &backend, &["cpu", "cpu-serial", "gpu", "auto"])?;
 
         // [vehicle]
         let v = &file.vehicle;

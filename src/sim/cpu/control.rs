@@ -23,6 +23,8 @@ pub struct ControlParams<'a, V: Vehicle> {
     pub pres: &'a [V::Pre],
     /// Control period, s.
     pub dt: f64,
+    /// Unit roundoff of the backend's arithmetic (f64 here), for the rounding allowance.
+    pub eps: f64,
     /// Whether the held commands came from the law (false on the first step), so the
     /// zero-order-hold mismatch is meaningful.
     pub judged: bool,
@@ -61,6 +63,10 @@ pub fn control<V: Vehicle>(
             let delta = p.vehicle.held_accel(s, &pre) - u;
             part.edot_delta += (err.edot.length_squared() * delta.length_squared()).sqrt();
         }
+        // Rounding allowance of H_d: its gradient times the rounding of the control point.
+        let (h, hdot) = p.vehicle.control_point(s, &pre);
+        let grad = p.gains.kp * err.e + p.gains.kc * c.de;
+        part.h_round += 4.0 * p.eps * (grad.length() * h.length() + err.edot.length() * hdot.length());
         // Input map, then the plant over one period.
         let cmd = p.vehicle.input_map(s, &pre, u);
         let clamped = p.vehicle.integrate(s, &pre, p.dt);

@@ -95,6 +95,7 @@ impl<V: Vehicle> CpuBackend<V> {
             errs: &self.errs,
             pres: &self.pres,
             dt: sw.dt,
+            eps: f64::EPSILON / 2.0,
             judged: self.step > 0,
         };
         let parts: Vec<StepPartial> = if self.parallel {
@@ -119,7 +120,7 @@ impl<V: Vehicle> CpuBackend<V> {
                 time_s: t + sw.dt,
             });
         }
-        let rec = total.record(t, sw.dt, self.states.len(), self.h_prev, self.step > 0);
+        let rec = total.record(t, sw.dt, self.states.len(), self.h_prev, self.step > 0, f64::EPSILON / 2.0);
         self.h_prev = rec.h_d;
         self.step += 1;
         Ok(rec)

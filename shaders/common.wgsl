@@ -1,0 +1,124 @@
+// Shared structs and functions of the simulation kernels, prepended to each kernel file.
+// Keep in sync with src/sim/gpu/layout.rs (a test compares the layouts with naga's).
+// Names and order follow the CPU reference backend (src/sim/cpu, src/model, src/control).
+
+const VEHICLE_FIXED_WING: u32 = 0u;
+const VEHICLE_MULTIROTOR: u32 = 1u;
+const LAW_PH: u32 = 0u;
+const LAW_CB: u32 = 1u;
+const WG: u32 = 256u;
+const NONE: u32 = 0xffffffffu;
+
+// Everything the kernels read that is the same for every drone (a uniform).
+struct Params {
+    n: u32, vehicle: u32, law: u32, n_groups: u32,
+    dt: f32, kp_h: f32, kp_v: f32, kc_h: f32,
+    kc_v: f32, r_along: f32, r_cross: f32, r_z: f32,
+    kd: f32, pinning: f32, fw_k_v: f32, fw_k_psi: f32,
+    fw_k_omega: f32, fw_k_z: f32, fw_v_min: f32, fw_v_max: f32,
+    fw_a_max: f32, fw_climb_max: f32, fw_hand: f32, mr_k_v: f32,
+    mr_v_max_h: f32, mr_v_up: f32, mr_v_down: f32, mr_a_max: f32,
+    eps: f32, _pad0: f32, _pad1: f32, _pad2: f32,
+}
+
+// The leader's state and the offset rotation at one control instant (src/reference Frame).
+// rot = (cos, sin, rate, t).
+struct Frame { p: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32> }
+
+// Step index within the current submit (advanced by `reduce`) and of the submit's first step.
+struct Counter { k: u32, first: u32, _pad0: u32, _pad1: u32 }
+
+// Fixed-wing: a = (x, y, z, psi), b = (V, omega, w, psi_c), c = (V_c, psidot_c, w_c, 0).
+// Multirotor: a = (p, 0), b = (v, 0), c = (v_c, 0).
+struct State { a: vec4<f32>, b: vec4<f32>, c: vec4<f32> }
+
+// One drone's errors (src/control DroneError) and, in e.w / edot.w, sin / cos psi (the
+// prepared trig the control pass reuses).
+struct DroneError { e: vec4<f32>, edot: vec4<f32>, eb: vec4<f32>, hddot_d: vec4<f32> }
+
+// A share of a step's reductions (src/sim StepPartial).
+struct Partial {
+    h_d: f32, edot_delta: f32, e_max_sq: f32, e_sq_sum: f32,
+    cohesion_sq: f32, cmd_rate_sum: f32, cmd_rate_sq_sum: f32, h_round: f32,
+    saturated: u32, nonfinite: u32, _pad0: u32, _pad1: u32,
+}
+
+fn empty_partial() -> Partial {
+    return Partial(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0u, NONE, 0u, 0u);
+}
+
+fn combine(a: Partial, b: Partial) -> Partial {
+    return Partial(a.h_d + b.h_d, a.edot_delta + b.edot_delta, max(a.e_max_sq, b.e_max_sq),
+        a.e_sq_sum + b.e_sq_sum, max(a.cohesion_sq, b.cohesion_sq), a.cmd_rate_sum + b.cmd_rate_sum,
+        a.cmd_rate_sq_sum + b.cmd_rate_sq_sum, a.h_round + b.h_round, a.saturated + b.saturated,
+        min(a.nonfinite, b.nonfinite), 0u, 0u);
+}
+
+struct RefState { p: vec3<f32>, v: vec3<f32>, a: vec3<f32>, j: vec3<f32> }
+struct ControlRef { h: vec3<f32>, hdot: vec3<f32>, hddot: vec3<f32> }
+
+// r_i = leader + Rz(theta) o_i and its derivatives (src/reference `reference`).
+fn reference(f: Frame, o: vec3<f32>) -> RefState {
+    let rx = f.rot.x * o.x - f.rot.y * o.y;
+    let ry = f.rot.y * o.x + f.rot.x * o.y;
+    let w = f.rot.z;
+    let w2 = w * w;
+    return RefState(
+        f.p.xyz + vec3<f32>(rx, ry, o.z),
+        f.v.xyz + vec3<f32>(-ry * w, rx * w, 0.0),
+        f.a.xyz + vec3<f32>(-rx * w2, -ry * w2, 0.0),
+        f.j.xyz + vec3<f32>(ry * w2 * w, -rx * w2 * w, 0.0),
+    );
+}
+
+// The hand-point reference (src/model/fixed_wing.rs `control_reference`).
+fn fw_control_reference(P: Params, r: RefState) -> ControlRef {
+    let l = P.fw_hand;
+    let inv_s2 = 1.0 / max(r.v.x * r.v.x + r.v.y * r.v.y, 1e-12);
+    let inv_s = sqrt(inv_s2);
+    let hx = r.v.x * inv_s;
+    let hy = r.v.y * inv_s;
+    let cross_va = r.v.x * r.a.y - r.v.y * r.a.x;
+    let dot_va = r.v.x * r.a.x + r.v.y * r.a.y;
+    let cross_vj = r.v.x * r.j.y - r.v.y * r.j.x;
+    let psid_dot = cross_va * inv_s2;
+    let psid_ddot = (cross_vj - 2.0 * cross_va * dot_va * inv_s2) * inv_s2;
+    return ControlRef(
+        r.p + vec3<f32>(l * hx, l * hy, 0.0),
+        r.v + vec3<f32>(-l * psid_dot * hy, l * psid_dot * hx, 0.0),
+        r.a + vec3<f32>(l * (-psid_ddot * hy - psid_dot * psid_dot * hx), l * (psid_ddot * hx - psid_dot * psid_dot * hy), 0.0),
+    );
+}
+
+fn control_reference(P: Params, r: RefState) -> ControlRef {
+    if (P.vehicle == VEHICLE_FIXED_WING) {
+        return fw_control_reference(P, r);
+    }
+    return ControlRef(r.p, r.v, r.a);
+}
+
+// Control point and its velocity; `trig` = (sin psi, cos psi).
+fn control_point(P: Params, s: State, trig: vec2<f32>) -> array<vec3<f32>, 2> {
+    if (P.vehicle == VEHICLE_FIXED_WING) {
+        let l = P.fw_hand;
+        let sn = trig.x;
+        let cs = trig.y;
+        return array<vec3<f32>, 2>(
+            vec3<f32>(s.a.x + l * cs, s.a.y + l * sn, s.a.z),
+            vec3<f32>(s.b.x * cs - l * s.b.y * sn, s.b.x * sn + l * s.b.y * cs, s.b.z),
+        );
+    }
+    return array<vec3<f32>, 2>(s.a.xyz, s.b.xyz);
+}
+
+// True when the bits of x are a NaN or an infinity (WGSL may assume floats are finite, so
+// the test looks at the exponent bits).
+fn not_finite(x: f32) -> bool {
+    return (bitcast<u32>(x) & 0x7f800000u) == 0x7f800000u;
+}
+
+fn state_not_finite(s: State) -> bool {
+    return not_finite(s.a.x) || not_finite(s.a.y) || not_finite(s.a.z) || not_finite(s.a.w)
+        || not_finite(s.b.x) || not_finite(s.b.y) || not_finite(s.b.z) || not_finite(s.b.w)
+        || not_finite(s.c.x) || not_finite(s.c.y) || not_finite(s.c.z);
+}

@@ -1,0 +1,244 @@
+// The `control` pass: coupling through the CSR neighbours, the formation law, the input map
+// and the RK4 integration of one drone, then the workgroup's share of the step's reductions.
+// Mirrors src/sim/cpu/control.rs (and src/control, src/model).
+
+@group(0) @binding(0) var<uniform> P: Params;
+@group(0) @binding(1) var<storage, read> counter: Counter;
+@group(0) @binding(2) var<storage, read> errs: array<DroneError>;
+@group(0) @binding(3) var<storage, read> row_ptr: array<u32>;
+@group(0) @binding(4) var<storage, read> col: array<u32>;
+@group(0) @binding(5) var<storage, read> weight: array<f32>;
+@group(0) @binding(6) var<storage, read> states_in: array<State>;
+@group(0) @binding(7) var<storage, read_write> states_out: array<State>;
+@group(0) @binding(8) var<storage, read_write> partials: array<Partial>;
+
+var<workgroup> wg: array<Partial, 256>;
+
+fn kp() -> vec3<f32> {
+    return vec3<f32>(P.kp_h, P.kp_h, P.kp_v);
+}
+
+fn kc() -> vec3<f32> {
+    return vec3<f32>(P.kc_h, P.kc_h, P.kc_v);
+}
+
+// R_i edot (src/control `damping`); e1 = (cos, sin) of the direction of travel.
+fn damping(e1: vec2<f32>, edot: vec3<f32>) -> vec3<f32> {
+    let c = e1.x;
+    let s = e1.y;
+    let along = c * edot.x + s * edot.y;
+    let cross = -s * edot.x + c * edot.y;
+    return vec3<f32>(
+        P.r_along * along * c - P.r_cross * cross * s,
+        P.r_along * along * s + P.r_cross * cross * c,
+        P.r_z * edot.z,
+    );
+}
+
+// The desired control-point acceleration (src/control `law`).
+fn law(err: DroneError, de: vec3<f32>, dedot: vec3<f32>, e1: vec2<f32>) -> vec3<f32> {
+    if (P.law == LAW_PH) {
+        return err.hddot_d.xyz - kp() * err.e.xyz - kc() * de - damping(e1, err.edot.xyz);
+    }
+    return err.hddot_d.xyz - kp() * de - P.kd * dedot - P.pinning * (kp() * err.e.xyz + P.kd * err.edot.xyz);
+}
+
+fn along(trig: vec2<f32>) -> vec2<f32> {
+    if (P.vehicle == VEHICLE_FIXED_WING) {
+        return vec2<f32>(trig.y, trig.x);
+    }
+    return vec2<f32>(1.0, 0.0);
+}
+
+fn fw_omega_dot(psi: f32, omega: f32, psi_c: f32, psi_dot_c: f32) -> f32 {
+    return P.fw_k_psi * (psi_c - psi) + P.fw_k_omega * (psi_dot_c - omega);
+}
+
+// Control-point acceleration the held commands produce now (`held_accel`).
+fn held_accel(s: State, trig: vec2<f32>) -> vec3<f32> {
+    if (P.vehicle == VEHICLE_FIXED_WING) {
+        let sn = trig.x;
+        let cs = trig.y;
+        let l = P.fw_hand;
+        let v_dot = P.fw_k_v * (s.c.x - s.b.x);
+        let om_dot = fw_omega_dot(s.a.w, s.b.y, s.b.w, s.c.y);
+        let a1 = v_dot - l * s.b.y * s.b.y;
+        let a2 = s.b.x * s.b.y + l * om_dot;
+        return vec3<f32>(a1 * cs - a2 * sn, a1 * sn + a2 * cs, P.fw_k_z * (s.c.z - s.b.z));
+    }
+    return P.mr_k_v * (s.c.xyz - s.b.xyz);
+}
+
+struct Command { s: State, saturated: bool, change: f32 }
+
+// Sets the held commands so the control point accelerates at u now (`input_map`).
+fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
+    var out = s;
+    var saturated = false;
+    var change = 0.0;
+    if (P.vehicle == VEHICLE_FIXED_WING) {
+        let sn = trig.x;
+        let cs = trig.y;
+        let l = P.fw_hand;
+        var v_dot = cs * u.x + sn * u.y + l * s.b.y * s.b.y;
+        if (abs(v_dot) > P.fw_a_max) {
+            v_dot = clamp(v_dot, -P.fw_a_max, P.fw_a_max);
+            saturated = true;
+        }
+        var v_c = s.b.x + v_dot / P.fw_k_v;
+        if (v_c < P.fw_v_min || v_c > P.fw_v_max) {
+            v_c = clamp(v_c, P.fw_v_min, P.fw_v_max);
+            saturated = true;
+        }
+        let om_dot = (-sn * u.x + cs * u.y - s.b.x * s.b.y) / l;
+        let psi_dot_c = (om_dot + P.fw_k_omega * s.b.y - P.fw_k_psi * (s.b.w - s.a.w)) / P.fw_k_omega;
+        var w_c = s.b.z + u.z / P.fw_k_z;
+        if (abs(w_c) > P.fw_climb_max) {
+            w_c = clamp(w_c, -P.fw_climb_max, P.fw_climb_max);
+            saturated = true;
+        }
+        change = v_c - s.c.x;
+        out.c = vec4<f32>(v_c, psi_dot_c, w_c, 0.0);
+    } else {
+        var uu = u;
+        let un = length(u);
+        if (un > P.mr_a_max) {
+            uu = u * (P.mr_a_max / un);
+            saturated = true;
+        }
+        var v_c = s.b.xyz + uu / P.mr_k_v;
+        let h = length(v_c.xy);
+        if (h > P.mr_v_max_h) {
+            v_c.x = v_c.x * (P.mr_v_max_h / h);
+            v_c.y = v_c.y * (P.mr_v_max_h / h);
+            saturated = true;
+        }
+        if (v_c.z > P.mr_v_up || v_c.z < -P.mr_v_down) {
+            v_c.z = clamp(v_c.z, -P.mr_v_down, P.mr_v_up);
+            saturated = true;
+        }
+        change = length(v_c - s.c.xyz);
+        out.c = vec4<f32>(v_c, 0.0);
+    }
+    return Command(out, saturated, change);
+}
+
+// The integrated part of the state: a and b of State.
+struct Y { a: vec4<f32>, b: vec4<f32> }
+
+fn deriv(y: Y, c: vec4<f32>) -> Y {
+    if (P.vehicle == VEHICLE_FIXED_WING) {
+        let sn = sin(y.a.w);
+        let cs = cos(y.a.w);
+        return Y(
+            vec4<f32>(y.b.x * cs, y.b.x * sn, y.b.z, y.b.y),
+            vec4<f32>(P.fw_k_v * (c.x - y.b.x), fw_omega_dot(y.a.w, y.b.y, y.b.w, c.y), P.fw_k_z * (c.z - y.b.z), c.y),
+        );
+    }
+    return Y(vec4<f32>(y.b.xyz, 0.0), vec4<f32>(P.mr_k_v * (c.xyz - y.b.xyz), 0.0));
+}
+
+fn axpy(y: Y, k: Y, h: f32) -> Y {
+    return Y(y.a + h * k.a, y.b + h * k.b);
+}
+
+struct Integrated { s: State, clamped: bool }
+
+// RK4 over one period under the held commands, then the state clamps (`integrate`).
+fn integrate(s: State) -> Integrated {
+    let dt = P.dt;
+    let y = Y(s.a, s.b);
+    let k1 = deriv(y, s.c);
+    let k2 = deriv(axpy(y, k1, 0.5 * dt), s.c);
+    let k3 = deriv(axpy(y, k2, 0.5 * dt), s.c);
+    let k4 = deriv(axpy(y, k3, dt), s.c);
+    let a = y.a + dt / 6.0 * (k1.a + 2.0 * (k2.a + k3.a) + k4.a);
+    var b = y.b + dt / 6.0 * (k1.b + 2.0 * (k2.b + k3.b) + k4.b);
+    var clamped = false;
+    if (P.vehicle == VEHICLE_FIXED_WING) {
+        let v = clamp(b.x, P.fw_v_min, P.fw_v_max);
+        let w = clamp(b.z, -P.fw_climb_max, P.fw_climb_max);
+        clamped = v != b.x || w != b.z;
+        b.x = v;
+        b.z = w;
+    }
+    return Integrated(State(a, b, s.c), clamped);
+}
+
+fn control(i: u32) -> Partial {
+    var part = empty_partial();
+    let err = errs[i];
+    // Coupling through the CSR neighbours.
+    var de = vec3<f32>(0.0);
+    var dedot = vec3<f32>(0.0);
+    var h_edges = 0.0;
+    var cohesion_sq = 0.0;
+    for (var k = row_ptr[i]; k < row_ptr[i + 1u]; k = k + 1u) {
+        let a_ij = weight[k];
+        let nj = errs[col[k]];
+        let d = err.e.xyz - nj.e.xyz;
+        de = de + a_ij * d;
+        if (P.law == LAW_CB) {
+            dedot = dedot + a_ij * (err.edot.xyz - nj.edot.xyz);
+        }
+        h_edges = h_edges + 0.25 * a_ij * dot(d, kc() * d);
+        let db = err.eb.xyz - nj.eb.xyz;
+        cohesion_sq = max(cohesion_sq, dot(db, db));
+    }
+    // The law, and how far the held commands had drifted from it (the ZOH mismatch).
+    let s = states_in[i];
+    let trig = vec2<f32>(err.e.w, err.edot.w);
+    let e1 = along(trig);
+    let u = law(err, de, dedot, e1);
+    let edot = err.edot.xyz;
+    if (counter.first + counter.k > 0u) {
+        let delta = held_accel(s, trig) - u;
+        part.edot_delta = sqrt(dot(edot, edot) * dot(delta, delta));
+    }
+    // Rounding allowance of H_d: its gradient times the rounding of the control point.
+    let hp = control_point(P, s, trig);
+    let grad = kp() * err.e.xyz + kc() * de;
+    part.h_round = 4.0 * P.eps * (length(grad) * length(hp[0]) + length(edot) * length(hp[1]));
+    // Input map, then the plant over one period.
+    let cmd = input_map(s, trig, u);
+    let next = integrate(cmd.s);
+    states_out[i] = next.s;
+    // Reductions.
+    let e = err.e.xyz;
+    part.h_d = 0.5 * dot(e, kp() * e) + 0.5 * dot(edot, edot) + h_edges;
+    let eb2 = dot(err.eb.xyz, err.eb.xyz);
+    part.e_max_sq = eb2;
+    part.e_sq_sum = eb2;
+    part.cohesion_sq = cohesion_sq;
+    let rate = cmd.change / P.dt;
+    part.cmd_rate_sum = rate;
+    part.cmd_rate_sq_sum = rate * rate;
+    part.saturated = select(0u, 1u, cmd.saturated || next.clamped);
+    if (state_not_finite(next.s)) {
+        part.nonfinite = i;
+    }
+    return part;
+}
+
+@compute @workgroup_size(256)
+fn main(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(local_invocation_index) li: u32,
+    @builtin(workgroup_id) wid: vec3<u32>,
+) {
+    var part = empty_partial();
+    if (gid.x < P.n) {
+        part = control(gid.x);
+    }
+    wg[li] = part;
+    workgroupBarrier();
+    for (var stride = WG / 2u; stride > 0u; stride = stride >> 1u) {
+        if (li < stride) {
+            wg[li] = combine(wg[li], wg[li + stride]);
+        }
+        workgroupBarrier();
+    }
+    if (li == 0u) {
+        partials[wid.x] = wg[0];
+    }
+}

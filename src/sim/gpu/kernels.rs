@@ -1,0 +1,37 @@
+//! The WGSL kernels: sources (each kernel file is prepended with `shaders/common.wgsl`) and
+//! their compute pipelines.
+
+/// Shared structs and functions.
+pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
+
+/// The kernels, by the name of the CPU function each mirrors.
+pub const KERNELS: [(&str, &str); 3] = [
+    ("errors", include_str!("../../../shaders/errors.wgsl")),
+    ("control", include_str!("../../../shaders/control.wgsl")),
+    ("reduce", include_str!("../../../shaders/reduce.wgsl")),
+];
+
+/// The full WGSL source of kernel `name` (common part first).
+pub fn source(name: &str) -> Option<String> {
+    KERNELS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, body)| format!("{COMMON}\n{body}"))
+}
+
+/// A compute pipeline for kernel `name` with its automatic bind group layout.
+pub fn pipeline(device: &wgpu::Device, name: &str) -> wgpu::ComputePipeline {
+    let src = source(name).expect("known kernel");
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(name),
+        source: wgpu::ShaderSource::Wgsl(src.into()),
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(name),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}

@@ -1,0 +1,161 @@
+//! Structs shared with the WGSL kernels: `#[repr(C)]` Pod types, f32/u32 only, with size
+//! asserts. Keep in sync with `shaders/common.wgsl` (a test compares them with naga's layout).
+
+use bytemuck::{Pod, Zeroable};
+
+/// Uniform parameters of every kernel (`Params` in WGSL).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuParams {
+    /// Drones.
+    pub n: u32,
+    /// 0 = fixed-wing, 1 = multirotor.
+    pub vehicle: u32,
+    /// 0 = PH, 1 = CB.
+    pub law: u32,
+    /// Workgroups of the control pass (`ceil(n / 256)`).
+    pub n_groups: u32,
+    /// Control period, s.
+    pub dt: f32,
+    /// Kp horizontal, 1/s².
+    pub kp_h: f32,
+    /// Kp vertical, 1/s².
+    pub kp_v: f32,
+    /// Kc horizontal, 1/s².
+    pub kc_h: f32,
+    /// Kc vertical, 1/s².
+    pub kc_v: f32,
+    /// Along-track damping, 1/s.
+    pub r_along: f32,
+    /// Cross-track damping, 1/s.
+    pub r_cross: f32,
+    /// Vertical damping, 1/s.
+    pub r_z: f32,
+    /// CB velocity gain, 1/s.
+    pub kd: f32,
+    /// CB pinning gain.
+    pub pinning: f32,
+    /// Fixed-wing kV, 1/s.
+    pub fw_k_v: f32,
+    /// Fixed-wing kpsi, 1/s².
+    pub fw_k_psi: f32,
+    /// Fixed-wing komega, 1/s.
+    pub fw_k_omega: f32,
+    /// Fixed-wing kz, 1/s.
+    pub fw_k_z: f32,
+    /// Fixed-wing Vmin, m/s.
+    pub fw_v_min: f32,
+    /// Fixed-wing Vmax, m/s.
+    pub fw_v_max: f32,
+    /// Fixed-wing amax, m/s².
+    pub fw_a_max: f32,
+    /// Fixed-wing climb limit, m/s.
+    pub fw_climb_max: f32,
+    /// Fixed-wing hand distance L, m.
+    pub fw_hand: f32,
+    /// Multirotor kv, 1/s.
+    pub mr_k_v: f32,
+    /// Multirotor horizontal speed limit, m/s.
+    pub mr_v_max_h: f32,
+    /// Multirotor climb limit, m/s.
+    pub mr_v_up: f32,
+    /// Multirotor descent limit, m/s.
+    pub mr_v_down: f32,
+    /// Multirotor acceleration limit, m/s².
+    pub mr_a_max: f32,
+    /// Unit roundoff of f32 (for the rounding allowance of `H_d`).
+    pub eps: f32,
+    /// Padding to 16 bytes.
+    pub _pad: [f32; 3],
+}
+
+/// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuFrame {
+    /// Leader position relative to the origin, m.
+    pub p: [f32; 4],
+    /// Leader velocity, m/s.
+    pub v: [f32; 4],
+    /// Leader acceleration, m/s².
+    pub a: [f32; 4],
+    /// Leader jerk, m/s³.
+    pub j: [f32; 4],
+    /// (cos theta, sin theta, rotation rate, t).
+    pub rot: [f32; 4],
+}
+
+/// Step counter (`Counter`): index within the submit and global index of its first step.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuCounter {
+    /// Step within the current submit.
+    pub k: u32,
+    /// Global index of the submit's first step.
+    pub first: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+}
+
+/// One drone's state (`State`); see `shaders/common.wgsl` for the packing per vehicle.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
+pub struct GpuState {
+    /// Fixed-wing (x, y, z, psi); multirotor (p, 0).
+    pub a: [f32; 4],
+    /// Fixed-wing (V, omega, w, psi_c); multirotor (v, 0).
+    pub b: [f32; 4],
+    /// Fixed-wing (V_c, psidot_c, w_c, 0); multirotor (v_c, 0).
+    pub c: [f32; 4],
+}
+
+/// One drone's errors (`DroneError`), with sin/cos psi in `e[3]`, `edot[3]`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuDroneError {
+    /// Control-point error, m.
+    pub e: [f32; 4],
+    /// Its rate, m/s.
+    pub edot: [f32; 4],
+    /// Body error, m.
+    pub eb: [f32; 4],
+    /// Feed-forward, m/s².
+    pub hddot_d: [f32; 4],
+}
+
+/// A share of a step's reductions (`Partial`), and a step's record.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuPartial {
+    /// Sum of `H_d` shares.
+    pub h_d: f32,
+    /// `sum |edot||delta|`.
+    pub edot_delta: f32,
+    /// Max squared body error, m².
+    pub e_max_sq: f32,
+    /// Sum of squared body errors, m².
+    pub e_sq_sum: f32,
+    /// Max squared cohesion error, m².
+    pub cohesion_sq: f32,
+    /// Sum of command rates.
+    pub cmd_rate_sum: f32,
+    /// Sum of their squares.
+    pub cmd_rate_sq_sum: f32,
+    /// Rounding allowance of `H_d`.
+    pub h_round: f32,
+    /// Saturated drones.
+    pub saturated: u32,
+    /// Lowest non-finite drone index, `u32::MAX` when none.
+    pub nonfinite: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+}
+
+const _: () = {
+    assert!(std::mem::size_of::<GpuParams>() == 128);
+    assert!(std::mem::size_of::<GpuFrame>() == 80);
+    assert!(std::mem::size_of::<GpuCounter>() == 16);
+    assert!(std::mem::size_of::<GpuState>() == 48);
+    assert!(std::mem::size_of::<GpuDroneError>() == 64);
+    assert!(std::mem::size_of::<GpuPartial>() == 48);
+};

@@ -1,0 +1,378 @@
+//! The GPU backend (wgpu, f32). State lives on the GPU for the whole run: ping-pong state
+//! buffers, many control steps recorded per submit, the step counter advanced by the
+//! `reduce` kernel; only step records (and, when asked, positions) are read back.
+
+pub mod kernels;
+pub mod layout;
+mod vehicle;
+
+pub use vehicle::GpuVehicle;
+
+use super::{Backend, StepPartial, StepRecord, Swarm};
+use crate::control::Law;
+use crate::error::{Error, Result};
+use crate::gpu::GpuContext;
+use glam::DVec3;
+use layout::*;
+use wgpu::util::DeviceExt;
+
+/// Threads per workgroup of every kernel (`WG` in WGSL).
+pub const WORKGROUP: u32 = 256;
+/// Most control steps recorded in one submit (frames and records buffers hold this many).
+pub const MAX_BATCH: usize = 512;
+/// Unit roundoff of f32.
+pub const EPS_F32: f64 = f32::EPSILON as f64 / 2.0;
+
+/// GPU backend over vehicle model `V`.
+pub struct GpuBackend<V: GpuVehicle> {
+    swarm: Swarm<V>,
+    origin: DVec3,
+    ctx: GpuContext,
+    states: [wgpu::Buffer; 2],
+    frames: wgpu::Buffer,
+    counter: wgpu::Buffer,
+    records: wgpu::Buffer,
+    records_read: wgpu::Buffer,
+    states_read: wgpu::Buffer,
+    pipelines: [wgpu::ComputePipeline; 3],
+    /// errors[cur], control[cur], reduce.
+    groups: [[wgpu::BindGroup; 2]; 2],
+    reduce_group: wgpu::BindGroup,
+    cur: usize,
+    step: u64,
+    h_prev: f64,
+    n_groups: u32,
+}
+
+fn storage(device: &wgpu::Device, label: &str, bytes: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
+    // wgpu refuses zero-sized bindings: pad empty arrays (an edgeless graph) to 16 bytes.
+    let pad = [0u8; 16];
+    let contents = if bytes.is_empty() { &pad[..] } else { bytes };
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage: wgpu::BufferUsages::STORAGE | extra,
+    })
+}
+
+impl<V: GpuVehicle> GpuBackend<V> {
+    /// Uploads the swarm at t = 0 onto the context's device. Refuses, before allocating,
+    /// swarms that exceed the device's buffer or dispatch limits.
+    pub fn new(swarm: Swarm<V>, ctx: GpuContext) -> Result<Self> {
+        let n = swarm.len();
+        let limits = ctx.device.limits();
+        let n_groups = (n as u32).div_ceil(WORKGROUP).max(1);
+        if n as u64 > limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64 {
+            return Err(Error::Backend(format!(
+                "{n} drones need {n_groups} workgroups; {} allows {} per dispatch",
+                ctx.adapter, limits.max_compute_workgroups_per_dimension
+            )));
+        }
+        let largest = [
+            n * std::mem::size_of::<GpuDroneError>(),
+            n * std::mem::size_of::<GpuState>(),
+            swarm.graph.col.len() * 4,
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(0) as u64;
+        let max_binding = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+        if largest > max_binding {
+            return Err(Error::Backend(format!(
+                "{n} drones need a {largest}-byte storage buffer; {} allows {max_binding} bytes per binding (use fewer drones or the CPU backend)",
+                ctx.adapter
+            )));
+        }
+        let f0 = swarm.reference.frame(0.0);
+        let origin = f0.leader.p;
+        let dev = &ctx.device;
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let g = &swarm.gains;
+        let mut params = GpuParams {
+            n: n as u32,
+            vehicle: V::KIND,
+            law: match swarm.law {
+                Law::Ph => 0,
+                Law::Cb => 1,
+            },
+            n_groups,
+            dt: swarm.dt as f32,
+            kp_h: g.kp.x as f32,
+            kp_v: g.kp.z as f32,
+            kc_h: g.kc.x as f32,
+            kc_v: g.kc.z as f32,
+            r_along: g.r_along as f32,
+            r_cross: g.r_cross as f32,
+            r_z: g.r_z as f32,
+            kd: g.kd as f32,
+            pinning: g.pinning as f32,
+            eps: EPS_F32 as f32,
+            ..Default::default()
+        };
+        swarm.vehicle.params(&mut params);
+        let params = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("params"),
+            contents: bytemuck::bytes_of(&params),
+            usage: wgpu::BufferUsages::UNIFORM,
+        });
+        let init: Vec<GpuState> = swarm.initial_states().iter().map(|s| V::to_gpu(s, origin)).collect();
+        let copy = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let states = [
+            storage(dev, "states[0]", bytemuck::cast_slice(&init), copy),
+            storage(dev, "states[1]", bytemuck::cast_slice(&init), copy),
+        ];
+        let offsets: Vec<[f32; 4]> = swarm
+            .reference
+            .offsets
+            .iter()
+            .map(|o| [o.x as f32, o.y as f32, o.z as f32, 0.0])
+            .collect();
+        let offsets = storage(dev, "offsets", bytemuck::cast_slice(&offsets), wgpu::BufferUsages::empty());
+        let zeros = |label: &str, size: usize, usage: wgpu::BufferUsages| {
+            dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: size.max(16) as u64,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        let st = wgpu::BufferUsages::STORAGE;
+        let errs = zeros("errs", n * std::mem::size_of::<GpuDroneError>(), st);
+        let frames = zeros("frames", MAX_BATCH * std::mem::size_of::<GpuFrame>(), st | copy);
+        let counter = zeros("counter", std::mem::size_of::<GpuCounter>(), st | copy);
+        let partials = zeros("partials", n_groups as usize * std::mem::size_of::<GpuPartial>(), st);
+        let rec_size = MAX_BATCH * std::mem::size_of::<GpuPartial>();
+        let records = zeros("records", rec_size, st | copy);
+        let read = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
+        let records_read = zeros("records_read", rec_size, read);
+        let states_read = zeros("states_read", n * std::mem::size_of::<GpuState>(), read);
+        let row_ptr = storage(dev, "row_ptr", bytemuck::cast_slice(&swarm.graph.row_ptr), wgpu::BufferUsages::empty());
+        let col = storage(dev, "col", bytemuck::cast_slice(&swarm.graph.col), wgpu::BufferUsages::empty());
+        let w32: Vec<f32> = swarm.graph.weight.iter().map(|&w| w as f32).collect();
+        let weight = storage(dev, "weight", bytemuck::cast_slice(&w32), wgpu::BufferUsages::empty());
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(Error::Backend(format!("{}: allocating {n} drones failed: {e}", ctx.adapter)));
+        }
+        let pipelines = ["errors", "control", "reduce"].map(|k| kernels::pipeline(dev, k));
+        let bind = |p: &wgpu::ComputePipeline, label: &str, bufs: &[&wgpu::Buffer]| {
+            let entries: Vec<wgpu::BindGroupEntry> = bufs
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+            dev.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some(label),
+                layout: &p.get_bind_group_layout(0),
+                entries: &entries,
+            })
+        };
+        let groups = [0usize, 1].map(|c| {
+            let (src, dst) = (&states[c], &states[1 - c]);
+            [
+                bind(&pipelines[0], "errors", &[&params, &counter, &frames, &offsets, src, &errs]),
+                bind(
+                    &pipelines[1],
+                    "control",
+                    &[&params, &counter, &errs, &row_ptr, &col, &weight, src, dst, &partials],
+                ),
+            ]
+        });
+        let groups = [[groups[0][0].clone(), groups[1][0].clone()], [groups[0][1].clone(), groups[1][1].clone()]];
+        let reduce_group = bind(&pipelines[2], "reduce", &[&params, &counter, &partials, &records]);
+        if let Some(e) = ctx.take_error() {
+            return Err(Error::Backend(format!("{}: {e}", ctx.adapter)));
+        }
+        Ok(Self {
+            swarm,
+            origin,
+            ctx,
+            states,
+            frames,
+            counter,
+            records,
+            records_read,
+            states_read,
+            pipelines,
+            groups,
+            reduce_group,
+            cur: 0,
+            step: 0,
+            h_prev: 0.0,
+            n_groups,
+        })
+    }
+
+    /// The adapter the backend runs on.
+    pub fn adapter(&self) -> String {
+        self.ctx.adapter.to_string()
+    }
+
+    /// Replaces the states (equivalence tests start both backends from the same states).
+    pub fn set_states(&mut self, states: &[V::State]) {
+        let g: Vec<GpuState> = states.iter().map(|s| V::to_gpu(s, self.origin)).collect();
+        self.ctx.queue.write_buffer(&self.states[self.cur], 0, bytemuck::cast_slice(&g));
+    }
+
+    /// Reads the current states back (f32 values widened to f64).
+    pub fn states(&mut self) -> Result<Vec<V::State>> {
+        let n = self.swarm.len();
+        let size = (n * std::mem::size_of::<GpuState>()) as u64;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&self.states[self.cur], 0, &self.states_read, 0, size.max(16));
+        self.ctx.queue.submit([enc.finish()]);
+        let g: Vec<GpuState> = self.read(&self.states_read, size)?;
+        Ok(g.iter().map(|s| V::from_gpu(s, self.origin)).collect())
+    }
+
+    fn wait(&self) -> Result<()> {
+        self.ctx
+            .device
+            .poll(wgpu::PollType::Wait {
+                submission_index: None,
+                timeout: None,
+            })
+            .map_err(|e| Error::Backend(format!("{}: {e} (device lost?)", self.ctx.adapter)))?;
+        if let Some(e) = self.ctx.take_error() {
+            return Err(Error::Backend(format!("{}: {e}", self.ctx.adapter)));
+        }
+        Ok(())
+    }
+
+    fn read<T: bytemuck::Pod>(&self, buf: &wgpu::Buffer, size: u64) -> Result<Vec<T>> {
+        if size == 0 {
+            return Ok(Vec::new());
+        }
+        let slice = buf.slice(..size);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv()
+            .map_err(|_| Error::Backend("buffer map callback never ran".into()))?
+            .map_err(|e| Error::Backend(format!("{}: reading back failed: {e}", self.ctx.adapter)))?;
+        let out = {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| Error::Backend(format!("{}: {e}", self.ctx.adapter)))?;
+            bytemuck::cast_slice::<u8, T>(&view).to_vec()
+        };
+        buf.unmap();
+        Ok(out)
+    }
+
+    /// Records `steps` (<= MAX_BATCH) control steps in one submit and reads their records.
+    fn batch(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
+        let sw = &self.swarm;
+        let frames: Vec<GpuFrame> = (0..steps)
+            .map(|k| {
+                let t = (self.step + k as u64) as f64 * sw.dt;
+                let f = sw.reference.frame(t);
+                let p = f.leader.p - self.origin;
+                let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+                GpuFrame {
+                    p: v4(p),
+                    v: v4(f.leader.v),
+                    a: v4(f.leader.a),
+                    j: v4(f.leader.j),
+                    rot: [f.cos as f32, f.sin as f32, f.rate as f32, t as f32],
+                }
+            })
+            .collect();
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.frames, 0, bytemuck::cast_slice(&frames));
+        let counter = GpuCounter {
+            k: 0,
+            first: self.step.min(u32::MAX as u64) as u32,
+            _pad: [0; 2],
+        };
+        q.write_buffer(&self.counter, 0, bytemuck::bytes_of(&counter));
+        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("steps") });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("steps"),
+                timestamp_writes: None,
+            });
+            let mut cur = self.cur;
+            for _ in 0..steps {
+                pass.set_pipeline(&self.pipelines[0]);
+                pass.set_bind_group(0, &self.groups[0][cur], &[]);
+                pass.dispatch_workgroups(self.n_groups, 1, 1);
+                pass.set_pipeline(&self.pipelines[1]);
+                pass.set_bind_group(0, &self.groups[1][cur], &[]);
+                pass.dispatch_workgroups(self.n_groups, 1, 1);
+                pass.set_pipeline(&self.pipelines[2]);
+                pass.set_bind_group(0, &self.reduce_group, &[]);
+                pass.dispatch_workgroups(1, 1, 1);
+                cur = 1 - cur;
+            }
+        }
+        let size = (steps * std::mem::size_of::<GpuPartial>()) as u64;
+        enc.copy_buffer_to_buffer(&self.records, 0, &self.records_read, 0, size);
+        q.submit([enc.finish()]);
+        let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
+        let n = sw.len();
+        for (k, r) in recs.iter().enumerate() {
+            let t = (self.step + k as u64) as f64 * sw.dt;
+            if r.nonfinite != u32::MAX {
+                return Err(Error::NonFinite {
+                    drone: r.nonfinite as usize,
+                    time_s: t + sw.dt,
+                });
+            }
+            let part = StepPartial {
+                h_d: r.h_d as f64,
+                edot_delta: r.edot_delta as f64,
+                h_round: r.h_round as f64,
+                e_max_sq: r.e_max_sq as f64,
+                e_sq_sum: r.e_sq_sum as f64,
+                cohesion_sq: r.cohesion_sq as f64,
+                cmd_rate_sum: r.cmd_rate_sum as f64,
+                cmd_rate_sq_sum: r.cmd_rate_sq_sum as f64,
+                saturated: r.saturated,
+                nonfinite: None,
+            };
+            let judged = self.step + k as u64 > 0;
+            let rec = part.record(t, sw.dt, n, self.h_prev, judged, EPS_F32);
+            self.h_prev = rec.h_d;
+            out.push(rec);
+        }
+        self.step += steps as u64;
+        if steps % 2 == 1 {
+            self.cur = 1 - self.cur;
+        }
+        Ok(())
+    }
+}
+
+impl<V: GpuVehicle> Backend for GpuBackend<V> {
+    fn name(&self) -> String {
+        "gpu".into()
+    }
+
+    fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
+        let mut left = steps;
+        while left > 0 {
+            let b = left.min(MAX_BATCH);
+            self.batch(b, out)?;
+            left -= b;
+        }
+        Ok(())
+    }
+
+    fn positions(&mut self) -> Result<Vec<DVec3>> {
+        let v = self.swarm.vehicle.clone();
+        Ok(self.states()?.iter().map(|s| v.body(s)).collect())
+    }
+
+    fn time(&self) -> f64 {
+        self.step as f64 * self.swarm.dt
+    }
+
+    fn adapter(&self) -> Option<String> {
+        Some(GpuBackend::adapter(self))
+    }
+}

@@ -1,0 +1,93 @@
+//! How each vehicle's f64 state and parameters map onto the GPU's f32 layout.
+
+use super::layout::{GpuParams, GpuState};
+use crate::model::{FixedWing, FixedWingState, Multirotor, MultirotorState, Vehicle};
+use glam::DVec3;
+
+/// A vehicle the GPU backend can fly.
+pub trait GpuVehicle: Vehicle + Clone {
+    /// `Params.vehicle` in WGSL.
+    const KIND: u32;
+    /// Writes the vehicle's parameters.
+    fn params(&self, p: &mut GpuParams);
+    /// f64 state → f32 layout, positions relative to `origin`.
+    fn to_gpu(s: &Self::State, origin: DVec3) -> GpuState;
+    /// f32 layout → f64 state.
+    fn from_gpu(g: &GpuState, origin: DVec3) -> Self::State;
+}
+
+impl GpuVehicle for FixedWing {
+    const KIND: u32 = 0;
+
+    fn params(&self, p: &mut GpuParams) {
+        p.fw_k_v = self.k_v as f32;
+        p.fw_k_psi = self.k_psi as f32;
+        p.fw_k_omega = self.k_omega as f32;
+        p.fw_k_z = self.k_z as f32;
+        p.fw_v_min = self.v_min as f32;
+        p.fw_v_max = self.v_max as f32;
+        p.fw_a_max = self.a_max as f32;
+        p.fw_climb_max = self.climb_max as f32;
+        p.fw_hand = self.hand as f32;
+    }
+
+    fn to_gpu(s: &FixedWingState, o: DVec3) -> GpuState {
+        GpuState {
+            a: [(s.x - o.x) as f32, (s.y - o.y) as f32, (s.z - o.z) as f32, s.psi as f32],
+            b: [s.v as f32, s.omega as f32, s.w as f32, s.psi_c as f32],
+            c: [s.v_c as f32, s.psi_dot_c as f32, s.w_c as f32, 0.0],
+        }
+    }
+
+    fn from_gpu(g: &GpuState, o: DVec3) -> FixedWingState {
+        FixedWingState {
+            x: g.a[0] as f64 + o.x,
+            y: g.a[1] as f64 + o.y,
+            z: g.a[2] as f64 + o.z,
+            psi: g.a[3] as f64,
+            v: g.b[0] as f64,
+            omega: g.b[1] as f64,
+            w: g.b[2] as f64,
+            psi_c: g.b[3] as f64,
+            v_c: g.c[0] as f64,
+            psi_dot_c: g.c[1] as f64,
+            w_c: g.c[2] as f64,
+        }
+    }
+}
+
+fn v4(v: DVec3) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, 0.0]
+}
+
+fn d3(a: &[f32; 4]) -> DVec3 {
+    DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64)
+}
+
+impl GpuVehicle for Multirotor {
+    const KIND: u32 = 1;
+
+    fn params(&self, p: &mut GpuParams) {
+        p.mr_k_v = self.k_v as f32;
+        p.mr_v_max_h = self.v_max_h as f32;
+        p.mr_v_up = self.v_up as f32;
+        p.mr_v_down = self.v_down as f32;
+        p.mr_a_max = self.a_max as f32;
+    }
+
+    fn to_gpu(s: &MultirotorState, o: DVec3) -> GpuState {
+        GpuState {
+            a: v4(s.p - o),
+            b: v4(s.v),
+            c: v4(s.v_c),
+        }
+    }
+
+    fn from_gpu(g: &GpuState, o: DVec3) -> MultirotorState {
+        MultirotorState {
+            p: d3(&g.a) + o,
+            v: d3(&g.b),
+            v_c: d3(&g.c),
+        }
+    }
+}
