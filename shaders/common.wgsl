@@ -18,22 +18,28 @@ struct Params {
     fw_k_omega: f32, fw_k_z: f32, fw_v_min: f32, fw_v_max: f32,
     fw_a_max: f32, fw_climb_max: f32, fw_hand: f32, mr_k_v: f32,
     mr_v_max_h: f32, mr_v_up: f32, mr_v_down: f32, mr_a_max: f32,
-    eps: f32, _pad0: f32, _pad1: f32, _pad2: f32,
+    eps: f32, one: f32, _pad1: f32, _pad2: f32,
 }
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
-// rot = (cos, sin, rate, t).
-struct Frame { p: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32> }
+// The leader position relative to the origin is the double-float p + p_lo; rot = (cos, sin, rate, t).
+struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32> }
 
 // Step index within the current submit (advanced by `reduce`) and of the submit's first step.
 struct Counter { k: u32, first: u32, _pad0: u32, _pad1: u32 }
 
-// Fixed-wing: a = (x, y, z, psi), b = (V, omega, w, psi_c), c = (V_c, psidot_c, w_c, 0).
+// Fixed-wing: a = (x, y, z, psi), b = (V, omega, w, psi_c - psi), c = (V_c, psidot_c, w_c, 0).
 // Multirotor: a = (p, 0), b = (v, 0), c = (v_c, 0).
-struct State { a: vec4<f32>, b: vec4<f32>, c: vec4<f32> }
+// Positions (relative to the origin) and the heading are double-floats, a + lo: in plain
+// f32 a swarm kilometres from the origin loses millimetres, and a heading of a few radians
+// advancing by the same ~1e-3 rad every step is rounded the same way every step, a
+// systematic turn-rate bias. The commanded heading is carried as the small difference
+// psi_c - psi (the CPU keeps psi_c itself; f64 does not need the trick).
+struct State { a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, lo: vec4<f32> }
 
 // One drone's errors (src/control DroneError) and, in e.w / edot.w, sin / cos psi (the
-// prepared trig the control pass reuses).
+// prepared trig the control pass reuses); eb.w and hddot_d.w hold |h| and |hdot| (leader-
+// relative control point), the scales of the rounding allowance.
 struct DroneError { e: vec4<f32>, edot: vec4<f32>, eb: vec4<f32>, hddot_d: vec4<f32> }
 
 // A share of a step's reductions (src/sim StepPartial).
@@ -57,14 +63,16 @@ fn combine(a: Partial, b: Partial) -> Partial {
 struct RefState { p: vec3<f32>, v: vec3<f32>, a: vec3<f32>, j: vec3<f32> }
 struct ControlRef { h: vec3<f32>, hdot: vec3<f32>, hddot: vec3<f32> }
 
-// r_i = leader + Rz(theta) o_i and its derivatives (src/reference `reference`).
+// r_i = leader + Rz(theta) o_i and its derivatives (src/reference `reference`). Positions
+// here are relative to the leader; its absolute position enters only through the
+// double-float difference taken in `errors`.
 fn reference(f: Frame, o: vec3<f32>) -> RefState {
     let rx = f.rot.x * o.x - f.rot.y * o.y;
     let ry = f.rot.y * o.x + f.rot.x * o.y;
     let w = f.rot.z;
     let w2 = w * w;
     return RefState(
-        f.p.xyz + vec3<f32>(rx, ry, o.z),
+        vec3<f32>(rx, ry, o.z),
         f.v.xyz + vec3<f32>(-ry * w, rx * w, 0.0),
         f.a.xyz + vec3<f32>(-rx * w2, -ry * w2, 0.0),
         f.j.xyz + vec3<f32>(ry * w2 * w, -rx * w2 * w, 0.0),
@@ -97,18 +105,67 @@ fn control_reference(P: Params, r: RefState) -> ControlRef {
     return ControlRef(r.p, r.v, r.a);
 }
 
-// Control point and its velocity; `trig` = (sin psi, cos psi).
-fn control_point(P: Params, s: State, trig: vec2<f32>) -> array<vec3<f32>, 2> {
+// Control point (at body position `p`) and its velocity; `trig` = (sin psi, cos psi).
+fn control_point(P: Params, p: vec3<f32>, s: State, trig: vec2<f32>) -> array<vec3<f32>, 2> {
     if (P.vehicle == VEHICLE_FIXED_WING) {
         let l = P.fw_hand;
         let sn = trig.x;
         let cs = trig.y;
         return array<vec3<f32>, 2>(
-            vec3<f32>(s.a.x + l * cs, s.a.y + l * sn, s.a.z),
+            vec3<f32>(p.x + l * cs, p.y + l * sn, p.z),
             vec3<f32>(s.b.x * cs - l * s.b.y * sn, s.b.x * sn + l * s.b.y * cs, s.b.z),
         );
     }
-    return array<vec3<f32>, 2>(s.a.xyz, s.b.xyz);
+    return array<vec3<f32>, 2>(p, s.b.xyz);
+}
+
+// sin and cos of x + dx, (sin, cos), to about an ulp for |x| < 6000, |dx| < 0.1, once per
+// drone and step (the `errors` pass; the control pass's RK4 stages rotate from it): Cody-Waite reduction by
+// pi/2 in three parts (k A and k B exact in f32 for k < 4096), Taylor polynomials on
+// [-pi/4, pi/4] (truncation < 3e-9). The built-ins may be off by 2^-11 absolute (Vulkan's
+// bound), and on a circle such an error biases the heading every step: the steady error
+// then differs from the CPU reference by a few tenths of a millimetre.
+// The angle is the sum x + dx (a double-float heading, or a stage offset from it).
+fn sin_cos(P: Params, x: f32, dx: f32) -> vec2<f32> {
+    let k = round(x * 0.63661977236758134);
+    let r = (((x - k * 1.5703125) * P.one - k * 4.838705062866211e-4) * P.one - k * -4.371138828673793e-8) + dx;
+    let r2 = r * r;
+    let sn = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362880.0)))));
+    let cs = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0 + r2 * (-1.0 / 3628800.0)))));
+    switch (i32(k) & 3) {
+        case 0: {
+            return vec2<f32>(sn, cs);
+        }
+        case 1: {
+            return vec2<f32>(cs, -sn);
+        }
+        case 2: {
+            return vec2<f32>(-sn, -cs);
+        }
+        default: {
+            return vec2<f32>(-cs, sn);
+        }
+    }
+}
+
+// sin and cos of psi0 + d from (sin psi0, cos psi0) = sc0, for small |d| (an RK4 stage
+// turns by omega dt / 2): angle addition with the Taylor series of sin d and cos d
+// (truncation below 2e-9 for |d| < 0.1). Mirrors `sin_cos_near` on the CPU.
+fn sin_cos_near(sc0: vec2<f32>, d: f32) -> vec2<f32> {
+    let d2 = d * d;
+    let sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0)));
+    let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0)));
+    return vec2<f32>(sc0.x * cd + sc0.y * sd, sc0.y * cd - sc0.x * sd);
+}
+
+// Error-free sum: (s, e) with s = fl(a + b) and a + b = s + e exactly (Knuth's TwoSum).
+// `one` is the uniform 1.0: multiplying by a value the compiler cannot see stops it from
+// "simplifying" (a + b) - a to b, which shader compilers do (SPIR-V from naga carries no
+// NoContraction/exact marks).
+fn two_sum(P: Params, a: f32, b: f32) -> vec2<f32> {
+    let s = (a + b) * P.one;
+    let bb = s - a;
+    return vec2<f32>(s, (a - (s - bb)) + (b - bb));
 }
 
 // True when the bits of x are a NaN or an infinity (WGSL may assume floats are finite, so
@@ -120,5 +177,6 @@ fn not_finite(x: f32) -> bool {
 fn state_not_finite(s: State) -> bool {
     return not_finite(s.a.x) || not_finite(s.a.y) || not_finite(s.a.z) || not_finite(s.a.w)
         || not_finite(s.b.x) || not_finite(s.b.y) || not_finite(s.b.z) || not_finite(s.b.w)
-        || not_finite(s.c.x) || not_finite(s.c.y) || not_finite(s.c.z);
+        || not_finite(s.c.x) || not_finite(s.c.y) || not_finite(s.c.z)
+        || not_finite(s.lo.x) || not_finite(s.lo.y) || not_finite(s.lo.z) || not_finite(s.lo.w);
 }

@@ -50,8 +50,9 @@ fn along(trig: vec2<f32>) -> vec2<f32> {
     return vec2<f32>(1.0, 0.0);
 }
 
-fn fw_omega_dot(psi: f32, omega: f32, psi_c: f32, psi_dot_c: f32) -> f32 {
-    return P.fw_k_psi * (psi_c - psi) + P.fw_k_omega * (psi_dot_c - omega);
+// `omegadot` of the autopilot; `dpsi` = psi_c - psi.
+fn fw_omega_dot(dpsi: f32, omega: f32, psi_dot_c: f32) -> f32 {
+    return P.fw_k_psi * dpsi + P.fw_k_omega * (psi_dot_c - omega);
 }
 
 // Control-point acceleration the held commands produce now (`held_accel`).
@@ -61,7 +62,7 @@ fn held_accel(s: State, trig: vec2<f32>) -> vec3<f32> {
         let cs = trig.y;
         let l = P.fw_hand;
         let v_dot = P.fw_k_v * (s.c.x - s.b.x);
-        let om_dot = fw_omega_dot(s.a.w, s.b.y, s.b.w, s.c.y);
+        let om_dot = fw_omega_dot(s.b.w, s.b.y, s.c.y);
         let a1 = v_dot - l * s.b.y * s.b.y;
         let a2 = s.b.x * s.b.y + l * om_dot;
         return vec3<f32>(a1 * cs - a2 * sn, a1 * sn + a2 * cs, P.fw_k_z * (s.c.z - s.b.z));
@@ -91,7 +92,7 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
             saturated = true;
         }
         let om_dot = (-sn * u.x + cs * u.y - s.b.x * s.b.y) / l;
-        let psi_dot_c = (om_dot + P.fw_k_omega * s.b.y - P.fw_k_psi * (s.b.w - s.a.w)) / P.fw_k_omega;
+        let psi_dot_c = (om_dot + P.fw_k_omega * s.b.y - P.fw_k_psi * s.b.w) / P.fw_k_omega;
         var w_c = s.b.z + u.z / P.fw_k_z;
         if (abs(w_c) > P.fw_climb_max) {
             w_c = clamp(w_c, -P.fw_climb_max, P.fw_climb_max);
@@ -123,37 +124,49 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
     return Command(out, saturated, change);
 }
 
-// The integrated part of the state: a and b of State.
+// The integrated part of the state: a and b of State. In a stage, a.w stays the heading's
+// high part and the stage's angle offset from the step's heading travels separately
+// (`dpsi`), turned into sin / cos by rotating the step's `trig` (from the errors pass).
 struct Y { a: vec4<f32>, b: vec4<f32> }
 
-fn deriv(y: Y, c: vec4<f32>) -> Y {
+fn deriv(y: Y, c: vec4<f32>, trig0: vec2<f32>, dpsi: f32) -> Y {
     if (P.vehicle == VEHICLE_FIXED_WING) {
-        let sn = sin(y.a.w);
-        let cs = cos(y.a.w);
+        let trig = sin_cos_near(trig0, dpsi);
+        let sn = trig.x;
+        let cs = trig.y;
         return Y(
             vec4<f32>(y.b.x * cs, y.b.x * sn, y.b.z, y.b.y),
-            vec4<f32>(P.fw_k_v * (c.x - y.b.x), fw_omega_dot(y.a.w, y.b.y, y.b.w, c.y), P.fw_k_z * (c.z - y.b.z), c.y),
+            vec4<f32>(P.fw_k_v * (c.x - y.b.x), fw_omega_dot(y.b.w, y.b.y, c.y), P.fw_k_z * (c.z - y.b.z), c.y - y.b.y),
         );
     }
     return Y(vec4<f32>(y.b.xyz, 0.0), vec4<f32>(P.mr_k_v * (c.xyz - y.b.xyz), 0.0));
 }
 
-fn axpy(y: Y, k: Y, h: f32) -> Y {
-    return Y(y.a + h * k.a, y.b + h * k.b);
+// y + h k, keeping the heading's high part (its increment goes to the stage offset).
+fn stage(y: Y, k: Y, h: f32) -> Y {
+    return Y(vec4<f32>(y.a.xyz + h * k.a.xyz, y.a.w), y.b + h * k.b);
 }
 
 struct Integrated { s: State, clamped: bool }
 
 // RK4 over one period under the held commands, then the state clamps (`integrate`).
-fn integrate(s: State) -> Integrated {
+// `trig` = (sin, cos) of the step's heading.
+fn integrate(s: State, trig: vec2<f32>) -> Integrated {
     let dt = P.dt;
     let y = Y(s.a, s.b);
-    let k1 = deriv(y, s.c);
-    let k2 = deriv(axpy(y, k1, 0.5 * dt), s.c);
-    let k3 = deriv(axpy(y, k2, 0.5 * dt), s.c);
-    let k4 = deriv(axpy(y, k3, dt), s.c);
-    let a = y.a + dt / 6.0 * (k1.a + 2.0 * (k2.a + k3.a) + k4.a);
+    let k1 = deriv(y, s.c, trig, 0.0);
+    let k2 = deriv(stage(y, k1, 0.5 * dt), s.c, trig, 0.5 * dt * k1.a.w);
+    let k3 = deriv(stage(y, k2, 0.5 * dt), s.c, trig, 0.5 * dt * k2.a.w);
+    let k4 = deriv(stage(y, k3, dt), s.c, trig, dt * k3.a.w);
+    let da = dt / 6.0 * (k1.a + 2.0 * (k2.a + k3.a) + k4.a);
     var b = y.b + dt / 6.0 * (k1.b + 2.0 * (k2.b + k3.b) + k4.b);
+    // Double-floats: add the increments without losing their low bits.
+    let px = two_sum(P, s.a.x, da.x + s.lo.x);
+    let py = two_sum(P, s.a.y, da.y + s.lo.y);
+    let pz = two_sum(P, s.a.z, da.z + s.lo.z);
+    let psi = two_sum(P, s.a.w, da.w + s.lo.w);
+    let a = vec4<f32>(px.x, py.x, pz.x, psi.x);
+    let lo_new = vec4<f32>(px.y, py.y, pz.y, psi.y);
     var clamped = false;
     if (P.vehicle == VEHICLE_FIXED_WING) {
         let v = clamp(b.x, P.fw_v_min, P.fw_v_max);
@@ -162,7 +175,7 @@ fn integrate(s: State) -> Integrated {
         b.x = v;
         b.z = w;
     }
-    return Integrated(State(a, b, s.c), clamped);
+    return Integrated(State(a, b, s.c, lo_new), clamped);
 }
 
 fn control(i: u32) -> Partial {
@@ -175,14 +188,15 @@ fn control(i: u32) -> Partial {
     var cohesion_sq = 0.0;
     for (var k = row_ptr[i]; k < row_ptr[i + 1u]; k = k + 1u) {
         let a_ij = weight[k];
-        let nj = errs[col[k]];
-        let d = err.e.xyz - nj.e.xyz;
+        let j = col[k];
+        // Field loads, not the whole struct: each is a gather across the SIMD lanes.
+        let d = err.e.xyz - errs[j].e.xyz;
         de = de + a_ij * d;
         if (P.law == LAW_CB) {
-            dedot = dedot + a_ij * (err.edot.xyz - nj.edot.xyz);
+            dedot = dedot + a_ij * (err.edot.xyz - errs[j].edot.xyz);
         }
         h_edges = h_edges + 0.25 * a_ij * dot(d, kc() * d);
-        let db = err.eb.xyz - nj.eb.xyz;
+        let db = err.eb.xyz - errs[j].eb.xyz;
         cohesion_sq = max(cohesion_sq, dot(db, db));
     }
     // The law, and how far the held commands had drifted from it (the ZOH mismatch).
@@ -195,13 +209,13 @@ fn control(i: u32) -> Partial {
         let delta = held_accel(s, trig) - u;
         part.edot_delta = sqrt(dot(edot, edot) * dot(delta, delta));
     }
-    // Rounding allowance of H_d: its gradient times the rounding of the control point.
-    let hp = control_point(P, s, trig);
+    // Rounding allowance of H_d: its gradient times the rounding of the control point
+    // (|h| and |hdot| relative to the leader, from the errors pass).
     let grad = kp() * err.e.xyz + kc() * de;
-    part.h_round = 4.0 * P.eps * (length(grad) * length(hp[0]) + length(edot) * length(hp[1]));
+    part.h_round = 4.0 * P.eps * (length(grad) * err.eb.w + length(edot) * err.hddot_d.w);
     // Input map, then the plant over one period.
     let cmd = input_map(s, trig, u);
-    let next = integrate(cmd.s);
+    let next = integrate(cmd.s, trig);
     states_out[i] = next.s;
     // Reductions.
     let e = err.e.xyz;
@@ -230,15 +244,23 @@ fn main(
     if (gid.x < P.n) {
         part = control(gid.x);
     }
+    // Two-level reduction (two barriers: each costs a full pass over the workgroup on
+    // CPU implementations such as lavapipe).
     wg[li] = part;
     workgroupBarrier();
-    for (var stride = WG / 2u; stride > 0u; stride = stride >> 1u) {
-        if (li < stride) {
-            wg[li] = combine(wg[li], wg[li + stride]);
+    if (li < 32u) {
+        var acc = wg[li];
+        for (var k = li + 32u; k < WG; k = k + 32u) {
+            acc = combine(acc, wg[k]);
         }
-        workgroupBarrier();
+        wg[li] = acc;
     }
+    workgroupBarrier();
     if (li == 0u) {
-        partials[wid.x] = wg[0];
+        var acc = wg[0];
+        for (var k = 1u; k < 32u; k = k + 1u) {
+            acc = combine(acc, wg[k]);
+        }
+        partials[wid.x] = acc;
     }
 }

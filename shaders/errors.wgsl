@@ -19,12 +19,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let cr = control_reference(P, r);
     let s = states[i];
     // prepare: the fixed-wing's sin / cos psi
-    let trig = vec2<f32>(sin(s.a.w), cos(s.a.w));
-    let hp = control_point(P, s, trig);
+    let trig = sin_cos(P, s.a.w, s.lo.w);
+    // Body position relative to the leader: the double-float difference, nearly exact.
+    let p = (s.a.xyz - f.p.xyz) + (s.lo.xyz - f.p_lo.xyz);
+    let hp = control_point(P, p, s, trig);
     errs[i] = DroneError(
         vec4<f32>(hp[0] - cr.h, trig.x),
         vec4<f32>(hp[1] - cr.hdot, trig.y),
-        vec4<f32>(s.a.xyz - r.p, 0.0),
-        vec4<f32>(cr.hddot, 0.0),
+        vec4<f32>(p - r.p, length(hp[0])),
+        vec4<f32>(cr.hddot, length(hp[1])),
     );
 }

@@ -2,7 +2,7 @@
 //! (hexagonal lattice, 6-nearest graph), serial and parallel. A command, never a test.
 
 use crate::error::Result;
-use crate::sim::Scenario;
+use crate::sim::{Backend, BackendChoice, Scenario};
 use std::path::Path;
 use std::time::Instant;
 
@@ -53,26 +53,39 @@ heading_error_rad = 0.1
     Scenario::from_toml(&text, Path::new("<bench>"))
 }
 
-/// Measures `drones` sizes on the CPU backend, serial then parallel, `reps` repetitions of
-/// about `target_drone_steps` each (after one warm-up), reporting medians.
-pub fn run_cpu(drones: &[usize], target_drone_steps: f64, reps: usize) -> Result<Vec<BenchRow>> {
+/// Times `reps` repetitions of `steps` control steps on `backend` (after a warm-up) and
+/// returns the median wall time. `advance` ends with a synchronised read-back of the step
+/// records on every backend, so wall time covers the GPU's work too.
+fn time_backend(backend: &mut dyn Backend, steps: usize, reps: usize) -> Result<f64> {
+    let mut recs = Vec::with_capacity(steps);
+    backend.advance(steps.min(50), &mut recs)?;
+    let mut times = Vec::with_capacity(reps);
+    for _ in 0..reps {
+        recs.clear();
+        let t0 = Instant::now();
+        backend.advance(steps, &mut recs)?;
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+/// Measures each size on each backend (`cpu-serial`, `cpu`, `gpu`), `reps` repetitions of
+/// about `target_drone_steps` drone-steps each (at least `min_steps` steps), reporting medians.
+pub fn run(
+    backends: &[BackendChoice],
+    drones: &[usize],
+    target_drone_steps: f64,
+    min_steps: usize,
+    reps: usize,
+) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     for &n in drones {
         let sc = scenario(n)?;
-        let steps = ((target_drone_steps / n as f64).ceil() as usize).max(10);
-        for parallel in [false, true] {
-            let mut backend = sc.cpu_backend(Some(parallel));
-            let mut recs = Vec::with_capacity(steps);
-            backend.advance(steps.min(50), &mut recs)?;
-            let mut times = Vec::with_capacity(reps);
-            for _ in 0..reps {
-                recs.clear();
-                let t0 = Instant::now();
-                backend.advance(steps, &mut recs)?;
-                times.push(t0.elapsed().as_secs_f64());
-            }
-            times.sort_by(f64::total_cmp);
-            let med = times[times.len() / 2];
+        let steps = ((target_drone_steps / n as f64).ceil() as usize).max(min_steps);
+        for &b in backends {
+            let (mut backend, _) = sc.backend(b)?;
+            let med = time_backend(backend.as_mut(), steps, reps)?;
             rows.push(BenchRow {
                 backend: backend.name(),
                 drones: n,
@@ -85,17 +98,20 @@ pub fn run_cpu(drones: &[usize], target_drone_steps: f64, reps: usize) -> Result
     Ok(rows)
 }
 
-/// The table as Markdown, with the parallel/serial speed-up per size.
+/// The table as Markdown, with each row's speed relative to the CPU backend (`cpu`, both
+/// cores) at the same size, measured in the same run.
 pub fn table(rows: &[BenchRow]) -> String {
-    let mut s = String::from("| backend | drones | steps | drone-steps/s | µs/step | speed-up vs serial |\n|---|---:|---:|---:|---:|---:|\n");
+    let mut s = String::from("| backend | drones | steps | drone-steps/s | µs/step | ratio to cpu |\n|---|---:|---:|---:|---:|---:|\n");
     for r in rows {
-        let serial = rows
+        let ratio = rows
             .iter()
-            .find(|o| o.drones == r.drones && o.backend == "cpu-serial")
-            .map_or(f64::NAN, |o| r.drone_steps_per_s / o.drone_steps_per_s);
+            .find(|o| o.drones == r.drones && o.backend == "cpu")
+            .map_or("-".to_string(), |o| {
+                format!("{:.2}", r.drone_steps_per_s / o.drone_steps_per_s)
+            });
         s.push_str(&format!(
-            "| {} | {} | {} | {:.3e} | {:.1} | {:.2} |\n",
-            r.backend, r.drones, r.steps, r.drone_steps_per_s, r.step_us, serial
+            "| {} | {} | {} | {:.3e} | {:.1} | {} |\n",
+            r.backend, r.drones, r.steps, r.drone_steps_per_s, r.step_us, ratio
         ));
     }
     s

@@ -59,11 +59,14 @@ pub struct GpuContext {
 impl GpuContext {
     /// Opens the adapter wgpu prefers; `None` when the machine has none.
     pub fn new() -> Result<Option<Self>, String> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let Ok(adapter) = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            power_preference: wgpu::PowerPreference::HighPerformance,
-            ..Default::default()
-        })) else {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let Ok(adapter) =
+            pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::HighPerformance,
+                ..Default::default()
+            }))
+        else {
             return Ok(None);
         };
         let info = adapter.get_info();
@@ -97,6 +100,9 @@ impl GpuContext {
 
     /// The first error wgpu reported since the last call, if any.
     pub fn take_error(&self) -> Option<String> {
-        self.errors.lock().ok().and_then(|mut v| (!v.is_empty()).then(|| v.remove(0)))
+        self.errors
+            .lock()
+            .ok()
+            .and_then(|mut v| (!v.is_empty()).then(|| v.remove(0)))
     }
 }

@@ -66,8 +66,11 @@ enum Cmd {
     },
     /// Print the GPU adapter wgpu finds (or that there is none).
     Adapters,
-    /// Drone-steps per second of the CPU backend, serial and parallel.
+    /// Drone-steps per second of the backends on the fixed-wing PH step.
     Bench {
+        /// Backends, comma-separated: cpu-serial, cpu, gpu, auto.
+        #[arg(long, value_delimiter = ',', default_value = "cpu-serial,cpu")]
+        backend: Vec<BackendArg>,
         /// Swarm sizes, comma-separated.
         #[arg(long, value_delimiter = ',', default_value = "1000,10000,100000")]
         drones: Vec<usize>,
@@ -77,6 +80,9 @@ enum Cmd {
         /// Repetitions (the median is reported).
         #[arg(long, default_value_t = 3)]
         reps: usize,
+        /// At least this many control steps per repetition.
+        #[arg(long, default_value_t = 10)]
+        min_steps: usize,
         /// Also write the table as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
@@ -176,16 +182,28 @@ fn real_main() -> swarmlight::Result<()> {
             Ok(())
         }
         Cmd::Bench {
+            backend,
             drones,
             work,
             reps,
+            min_steps,
             json,
         } => {
             println!(
-                "CPU backend, fixed-wing PH step ({} threads available)",
+                "fixed-wing PH step, hexagonal lattice, 6-nearest graph; {} CPU threads",
                 rayon::current_num_threads()
             );
-            let rows = bench::run_cpu(&drones, work, reps.max(1))?;
+            if backend
+                .iter()
+                .any(|b| matches!(b, BackendArg::Gpu | BackendArg::Auto))
+            {
+                match swarmlight::gpu::probe() {
+                    Some(a) => println!("GPU adapter: {a}"),
+                    None => println!("GPU adapter: none"),
+                }
+            }
+            let choices: Vec<BackendChoice> = backend.iter().map(|b| b.choice()).collect();
+            let rows = bench::run(&choices, &drones, work, min_steps, reps.max(1))?;
             print!("{}", bench::table(&rows));
             if let Some(p) = json {
                 swarmlight::io::write_atomic(&p, serde_json::to_string_pretty(&rows)?.as_bytes())?;

@@ -108,7 +108,15 @@ impl StepPartial {
     /// The step record at time `t` of an `n`-drone swarm; `judged` when the previous
     /// period's commands came from the law (every step but the first); `eps` is the unit
     /// roundoff of the backend's arithmetic.
-    pub fn record(&self, t: f64, dt: f64, n: usize, h_prev: f64, judged: bool, eps: f64) -> StepRecord {
+    pub fn record(
+        &self,
+        t: f64,
+        dt: f64,
+        n: usize,
+        h_prev: f64,
+        judged: bool,
+        eps: f64,
+    ) -> StepRecord {
         StepRecord {
             t,
             h_d: self.h_d,

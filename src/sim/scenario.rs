@@ -367,7 +367,11 @@ impl Scenario {
             ));
         }
         let backend = s.backend.clone().unwrap_or_else(|| "cpu".into());
-        ck.kind("sim.backend", &backend, &["cpu", "cpu-serial", "gpu", "auto"])?;
+        ck.kind(
+            "sim.backend",
+            &backend,
+            &["cpu", "cpu-serial", "gpu", "auto"],
+        )?;
 
         // [vehicle]
         let v = &file.vehicle;

@@ -1,7 +1,6 @@
 //! Choosing a backend: `cpu`, `cpu-serial`, `gpu` or `auto` (GPU when an adapter exists,
 //! else the CPU with a one-line notice).
 
-use super::cpu::CpuBackend;
 use super::gpu::{GpuBackend, GpuVehicle};
 use super::{Backend, Scenario, Swarm, VehicleSpec};
 use crate::error::{Error, Result};
@@ -33,7 +32,10 @@ impl BackendChoice {
     }
 }
 
-fn gpu_backend<V: GpuVehicle + 'static>(swarm: Swarm<V>, ctx: GpuContext) -> Result<Box<dyn Backend>> {
+fn gpu_backend<V: GpuVehicle + 'static>(
+    swarm: Swarm<V>,
+    ctx: GpuContext,
+) -> Result<Box<dyn Backend>> {
     Ok(Box::new(GpuBackend::new(swarm, ctx)?))
 }
 

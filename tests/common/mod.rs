@@ -60,3 +60,19 @@ altitude_error_m = 0.5
 "#
     )
 }
+
+/// The GPU, or `None` with a visible skip message; a failure when `SWARMLIGHT_REQUIRE_GPU`
+/// is set (CI sets it, so GPU tests never skip silently there).
+pub fn gpu(test: &str) -> Option<swarmlight::gpu::GpuContext> {
+    match swarmlight::gpu::GpuContext::new() {
+        Ok(Some(ctx)) => Some(ctx),
+        Ok(None) if swarmlight::gpu::gpu_required() => {
+            panic!("{test}: SWARMLIGHT_REQUIRE_GPU is set but no GPU adapter exists")
+        }
+        Ok(None) => {
+            eprintln!("SKIPPED {test}: no GPU adapter (set SWARMLIGHT_REQUIRE_GPU=1 to make this a failure)");
+            None
+        }
+        Err(e) => panic!("{test}: the GPU adapter exists but cannot be opened: {e}"),
+    }
+}

@@ -66,7 +66,8 @@ pub fn control<V: Vehicle>(
         // Rounding allowance of H_d: its gradient times the rounding of the control point.
         let (h, hdot) = p.vehicle.control_point(s, &pre);
         let grad = p.gains.kp * err.e + p.gains.kc * c.de;
-        part.h_round += 4.0 * p.eps * (grad.length() * h.length() + err.edot.length() * hdot.length());
+        part.h_round +=
+            4.0 * p.eps * (grad.length() * h.length() + err.edot.length() * hdot.length());
         // Input map, then the plant over one period.
         let cmd = p.vehicle.input_map(s, &pre, u);
         let clamped = p.vehicle.integrate(s, &pre, p.dt);

@@ -120,7 +120,14 @@ impl<V: Vehicle> CpuBackend<V> {
                 time_s: t + sw.dt,
             });
         }
-        let rec = total.record(t, sw.dt, self.states.len(), self.h_prev, self.step > 0, f64::EPSILON / 2.0);
+        let rec = total.record(
+            t,
+            sw.dt,
+            self.states.len(),
+            self.h_prev,
+            self.step > 0,
+            f64::EPSILON / 2.0,
+        );
         self.h_prev = rec.h_d;
         self.step += 1;
         Ok(rec)

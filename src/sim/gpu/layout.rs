@@ -65,16 +65,20 @@ pub struct GpuParams {
     pub mr_a_max: f32,
     /// Unit roundoff of f32 (for the rounding allowance of `H_d`).
     pub eps: f32,
+    /// Always 1.0: an opaque factor that keeps compilers from folding the TwoSum away.
+    pub one: f32,
     /// Padding to 16 bytes.
-    pub _pad: [f32; 3],
+    pub _pad: [f32; 2],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuFrame {
-    /// Leader position relative to the origin, m.
+    /// Leader position relative to the origin, m (high part).
     pub p: [f32; 4],
+    /// Its low part: the position is the double-float `p + p_lo`.
+    pub p_lo: [f32; 4],
     /// Leader velocity, m/s.
     pub v: [f32; 4],
     /// Leader acceleration, m/s².
@@ -101,12 +105,26 @@ pub struct GpuCounter {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable, PartialEq)]
 pub struct GpuState {
-    /// Fixed-wing (x, y, z, psi); multirotor (p, 0).
+    /// Fixed-wing (x, y, z, psi) high parts; multirotor (p, 0).
     pub a: [f32; 4],
-    /// Fixed-wing (V, omega, w, psi_c); multirotor (v, 0).
+    /// Fixed-wing (V, omega, w, psi_c - psi); multirotor (v, 0).
     pub b: [f32; 4],
     /// Fixed-wing (V_c, psidot_c, w_c, 0); multirotor (v_c, 0).
     pub c: [f32; 4],
+    /// Low parts of the position and heading (double-floats `a + lo`).
+    pub lo: [f32; 4],
+}
+
+/// Splits an f64 into a double-float `(hi, lo)` of f32s.
+pub fn split(x: f64) -> (f32, f32) {
+    let hi = x as f32;
+    (hi, (x - hi as f64) as f32)
+}
+
+/// A position (relative to the origin) as double-float high and low parts.
+pub fn split3(v: glam::DVec3) -> ([f32; 4], [f32; 4]) {
+    let (x, y, z) = (split(v.x), split(v.y), split(v.z));
+    ([x.0, y.0, z.0, 0.0], [x.1, y.1, z.1, 0.0])
 }
 
 /// One drone's errors (`DroneError`), with sin/cos psi in `e[3]`, `edot[3]`.
@@ -153,9 +171,9 @@ pub struct GpuPartial {
 
 const _: () = {
     assert!(std::mem::size_of::<GpuParams>() == 128);
-    assert!(std::mem::size_of::<GpuFrame>() == 80);
+    assert!(std::mem::size_of::<GpuFrame>() == 96);
     assert!(std::mem::size_of::<GpuCounter>() == 16);
-    assert!(std::mem::size_of::<GpuState>() == 48);
+    assert!(std::mem::size_of::<GpuState>() == 64);
     assert!(std::mem::size_of::<GpuDroneError>() == 64);
     assert!(std::mem::size_of::<GpuPartial>() == 48);
 };

@@ -44,7 +44,12 @@ pub struct GpuBackend<V: GpuVehicle> {
     n_groups: u32,
 }
 
-fn storage(device: &wgpu::Device, label: &str, bytes: &[u8], extra: wgpu::BufferUsages) -> wgpu::Buffer {
+fn storage(
+    device: &wgpu::Device,
+    label: &str,
+    bytes: &[u8],
+    extra: wgpu::BufferUsages,
+) -> wgpu::Buffer {
     // wgpu refuses zero-sized bindings: pad empty arrays (an edgeless graph) to 16 bytes.
     let pad = [0u8; 16];
     let contents = if bytes.is_empty() { &pad[..] } else { bytes };
@@ -76,7 +81,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
         .into_iter()
         .max()
         .unwrap_or(0) as u64;
-        let max_binding = (limits.max_storage_buffer_binding_size as u64).min(limits.max_buffer_size);
+        let max_binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
         if largest > max_binding {
             return Err(Error::Backend(format!(
                 "{n} drones need a {largest}-byte storage buffer; {} allows {max_binding} bytes per binding (use fewer drones or the CPU backend)",
@@ -107,6 +114,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             kd: g.kd as f32,
             pinning: g.pinning as f32,
             eps: EPS_F32 as f32,
+            one: 1.0,
             ..Default::default()
         };
         swarm.vehicle.params(&mut params);
@@ -115,7 +123,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
             contents: bytemuck::bytes_of(&params),
             usage: wgpu::BufferUsages::UNIFORM,
         });
-        let init: Vec<GpuState> = swarm.initial_states().iter().map(|s| V::to_gpu(s, origin)).collect();
+        let init: Vec<GpuState> = swarm
+            .initial_states()
+            .iter()
+            .map(|s| V::to_gpu(s, origin))
+            .collect();
         let copy = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
         let states = [
             storage(dev, "states[0]", bytemuck::cast_slice(&init), copy),
@@ -127,7 +139,12 @@ impl<V: GpuVehicle> GpuBackend<V> {
             .iter()
             .map(|o| [o.x as f32, o.y as f32, o.z as f32, 0.0])
             .collect();
-        let offsets = storage(dev, "offsets", bytemuck::cast_slice(&offsets), wgpu::BufferUsages::empty());
+        let offsets = storage(
+            dev,
+            "offsets",
+            bytemuck::cast_slice(&offsets),
+            wgpu::BufferUsages::empty(),
+        );
         let zeros = |label: &str, size: usize, usage: wgpu::BufferUsages| {
             dev.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
@@ -138,20 +155,46 @@ impl<V: GpuVehicle> GpuBackend<V> {
         };
         let st = wgpu::BufferUsages::STORAGE;
         let errs = zeros("errs", n * std::mem::size_of::<GpuDroneError>(), st);
-        let frames = zeros("frames", MAX_BATCH * std::mem::size_of::<GpuFrame>(), st | copy);
+        let frames = zeros(
+            "frames",
+            MAX_BATCH * std::mem::size_of::<GpuFrame>(),
+            st | copy,
+        );
         let counter = zeros("counter", std::mem::size_of::<GpuCounter>(), st | copy);
-        let partials = zeros("partials", n_groups as usize * std::mem::size_of::<GpuPartial>(), st);
+        let partials = zeros(
+            "partials",
+            n_groups as usize * std::mem::size_of::<GpuPartial>(),
+            st,
+        );
         let rec_size = MAX_BATCH * std::mem::size_of::<GpuPartial>();
         let records = zeros("records", rec_size, st | copy);
         let read = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
         let records_read = zeros("records_read", rec_size, read);
         let states_read = zeros("states_read", n * std::mem::size_of::<GpuState>(), read);
-        let row_ptr = storage(dev, "row_ptr", bytemuck::cast_slice(&swarm.graph.row_ptr), wgpu::BufferUsages::empty());
-        let col = storage(dev, "col", bytemuck::cast_slice(&swarm.graph.col), wgpu::BufferUsages::empty());
+        let row_ptr = storage(
+            dev,
+            "row_ptr",
+            bytemuck::cast_slice(&swarm.graph.row_ptr),
+            wgpu::BufferUsages::empty(),
+        );
+        let col = storage(
+            dev,
+            "col",
+            bytemuck::cast_slice(&swarm.graph.col),
+            wgpu::BufferUsages::empty(),
+        );
         let w32: Vec<f32> = swarm.graph.weight.iter().map(|&w| w as f32).collect();
-        let weight = storage(dev, "weight", bytemuck::cast_slice(&w32), wgpu::BufferUsages::empty());
+        let weight = storage(
+            dev,
+            "weight",
+            bytemuck::cast_slice(&w32),
+            wgpu::BufferUsages::empty(),
+        );
         if let Some(e) = pollster::block_on(scope.pop()) {
-            return Err(Error::Backend(format!("{}: allocating {n} drones failed: {e}", ctx.adapter)));
+            return Err(Error::Backend(format!(
+                "{}: allocating {n} drones failed: {e}",
+                ctx.adapter
+            )));
         }
         let pipelines = ["errors", "control", "reduce"].map(|k| kernels::pipeline(dev, k));
         let bind = |p: &wgpu::ComputePipeline, label: &str, bufs: &[&wgpu::Buffer]| {
@@ -172,16 +215,29 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let groups = [0usize, 1].map(|c| {
             let (src, dst) = (&states[c], &states[1 - c]);
             [
-                bind(&pipelines[0], "errors", &[&params, &counter, &frames, &offsets, src, &errs]),
+                bind(
+                    &pipelines[0],
+                    "errors",
+                    &[&params, &counter, &frames, &offsets, src, &errs],
+                ),
                 bind(
                     &pipelines[1],
                     "control",
-                    &[&params, &counter, &errs, &row_ptr, &col, &weight, src, dst, &partials],
+                    &[
+                        &params, &counter, &errs, &row_ptr, &col, &weight, src, dst, &partials,
+                    ],
                 ),
             ]
         });
-        let groups = [[groups[0][0].clone(), groups[1][0].clone()], [groups[0][1].clone(), groups[1][1].clone()]];
-        let reduce_group = bind(&pipelines[2], "reduce", &[&params, &counter, &partials, &records]);
+        let groups = [
+            [groups[0][0].clone(), groups[1][0].clone()],
+            [groups[0][1].clone(), groups[1][1].clone()],
+        ];
+        let reduce_group = bind(
+            &pipelines[2],
+            "reduce",
+            &[&params, &counter, &partials, &records],
+        );
         if let Some(e) = ctx.take_error() {
             return Err(Error::Backend(format!("{}: {e}", ctx.adapter)));
         }
@@ -213,7 +269,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// Replaces the states (equivalence tests start both backends from the same states).
     pub fn set_states(&mut self, states: &[V::State]) {
         let g: Vec<GpuState> = states.iter().map(|s| V::to_gpu(s, self.origin)).collect();
-        self.ctx.queue.write_buffer(&self.states[self.cur], 0, bytemuck::cast_slice(&g));
+        self.ctx
+            .queue
+            .write_buffer(&self.states[self.cur], 0, bytemuck::cast_slice(&g));
     }
 
     /// Reads the current states back (f32 values widened to f64).
@@ -221,7 +279,13 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let n = self.swarm.len();
         let size = (n * std::mem::size_of::<GpuState>()) as u64;
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(&self.states[self.cur], 0, &self.states_read, 0, size.max(16));
+        enc.copy_buffer_to_buffer(
+            &self.states[self.cur],
+            0,
+            &self.states_read,
+            0,
+            size.max(16),
+        );
         self.ctx.queue.submit([enc.finish()]);
         let g: Vec<GpuState> = self.read(&self.states_read, size)?;
         Ok(g.iter().map(|s| V::from_gpu(s, self.origin)).collect())
@@ -253,7 +317,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
         self.wait()?;
         rx.recv()
             .map_err(|_| Error::Backend("buffer map callback never ran".into()))?
-            .map_err(|e| Error::Backend(format!("{}: reading back failed: {e}", self.ctx.adapter)))?;
+            .map_err(|e| {
+                Error::Backend(format!("{}: reading back failed: {e}", self.ctx.adapter))
+            })?;
         let out = {
             let view = slice
                 .get_mapped_range()
@@ -271,10 +337,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
             .map(|k| {
                 let t = (self.step + k as u64) as f64 * sw.dt;
                 let f = sw.reference.frame(t);
-                let p = f.leader.p - self.origin;
+                let (p, p_lo) = split3(f.leader.p - self.origin);
                 let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
                 GpuFrame {
-                    p: v4(p),
+                    p,
+                    p_lo,
                     v: v4(f.leader.v),
                     a: v4(f.leader.a),
                     j: v4(f.leader.j),
@@ -290,7 +357,12 @@ impl<V: GpuVehicle> GpuBackend<V> {
             _pad: [0; 2],
         };
         q.write_buffer(&self.counter, 0, bytemuck::bytes_of(&counter));
-        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("steps") });
+        let mut enc = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("steps"),
+            });
         {
             let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("steps"),

@@ -1,6 +1,6 @@
 //! How each vehicle's f64 state and parameters map onto the GPU's f32 layout.
 
-use super::layout::{GpuParams, GpuState};
+use super::layout::{split, split3, GpuParams, GpuState};
 use crate::model::{FixedWing, FixedWingState, Multirotor, MultirotorState, Vehicle};
 use glam::DVec3;
 
@@ -31,24 +31,34 @@ impl GpuVehicle for FixedWing {
         p.fw_hand = self.hand as f32;
     }
 
+    /// Position and heading as double-floats; `psi_c` as the difference `psi_c - psi`.
     fn to_gpu(s: &FixedWingState, o: DVec3) -> GpuState {
+        let (hi, mut lo) = split3(DVec3::new(s.x, s.y, s.z) - o);
+        let (psi, psi_lo) = split(s.psi);
+        lo[3] = psi_lo;
         GpuState {
-            a: [(s.x - o.x) as f32, (s.y - o.y) as f32, (s.z - o.z) as f32, s.psi as f32],
-            b: [s.v as f32, s.omega as f32, s.w as f32, s.psi_c as f32],
+            a: [hi[0], hi[1], hi[2], psi],
+            b: [
+                s.v as f32,
+                s.omega as f32,
+                s.w as f32,
+                (s.psi_c - s.psi) as f32,
+            ],
             c: [s.v_c as f32, s.psi_dot_c as f32, s.w_c as f32, 0.0],
+            lo,
         }
     }
 
     fn from_gpu(g: &GpuState, o: DVec3) -> FixedWingState {
         FixedWingState {
-            x: g.a[0] as f64 + o.x,
-            y: g.a[1] as f64 + o.y,
-            z: g.a[2] as f64 + o.z,
-            psi: g.a[3] as f64,
+            x: g.a[0] as f64 + g.lo[0] as f64 + o.x,
+            y: g.a[1] as f64 + g.lo[1] as f64 + o.y,
+            z: g.a[2] as f64 + g.lo[2] as f64 + o.z,
+            psi: g.a[3] as f64 + g.lo[3] as f64,
             v: g.b[0] as f64,
             omega: g.b[1] as f64,
             w: g.b[2] as f64,
-            psi_c: g.b[3] as f64,
+            psi_c: g.a[3] as f64 + g.lo[3] as f64 + g.b[3] as f64,
             v_c: g.c[0] as f64,
             psi_dot_c: g.c[1] as f64,
             w_c: g.c[2] as f64,
@@ -76,16 +86,18 @@ impl GpuVehicle for Multirotor {
     }
 
     fn to_gpu(s: &MultirotorState, o: DVec3) -> GpuState {
+        let (a, lo) = split3(s.p - o);
         GpuState {
-            a: v4(s.p - o),
+            a,
             b: v4(s.v),
             c: v4(s.v_c),
+            lo,
         }
     }
 
     fn from_gpu(g: &GpuState, o: DVec3) -> MultirotorState {
         MultirotorState {
-            p: d3(&g.a) + o,
+            p: d3(&g.a) + d3(&g.lo) + o,
             v: d3(&g.b),
             v_c: d3(&g.c),
         }

@@ -1,0 +1,124 @@
+//! Every WGSL kernel parses and validates with naga (no adapter needed), and the structs
+//! shared with Rust have exactly naga's layout (size and member offsets).
+
+use std::mem::{offset_of, size_of};
+use swarmlight::sim::gpu::kernels::{source, KERNELS};
+use swarmlight::sim::gpu::layout::*;
+
+fn module(name: &str) -> naga::Module {
+    let src = source(name).unwrap();
+    let m = naga::front::wgsl::parse_str(&src)
+        .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&m)
+    .unwrap_or_else(|e| panic!("{name}.wgsl does not validate: {e:?}"));
+    m
+}
+
+#[test]
+fn every_kernel_validates() {
+    for (name, _) in KERNELS {
+        module(name);
+    }
+}
+
+/// (size, member offsets) of WGSL struct `name` as naga lays it out.
+fn wgsl_layout(m: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(m.to_ctx()).unwrap();
+    for (handle, ty) in m.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, .. } = &ty.inner {
+                let offsets = members
+                    .iter()
+                    .map(|mm| (mm.name.clone().unwrap_or_default(), mm.offset))
+                    .collect();
+                return (layouter[handle].size, offsets);
+            }
+        }
+    }
+    panic!("struct {name} not in the WGSL");
+}
+
+macro_rules! check {
+    ($m:expr, $wgsl:literal, $rust:ty, [$($field:ident),*]) => {{
+        let (size, offsets) = wgsl_layout($m, $wgsl);
+        assert_eq!(size as usize, size_of::<$rust>(), "size of {}", $wgsl);
+        for (name, off) in &offsets {
+            if name.starts_with('_') {
+                continue;
+            }
+            let rust_off = match name.as_str() {
+                $(stringify!($field) => offset_of!($rust, $field),)*
+                other => panic!("{}.{other} has no Rust twin", $wgsl),
+            };
+            assert_eq!(*off as usize, rust_off, "offset of {}.{name}", $wgsl);
+        }
+    }};
+}
+
+#[test]
+fn shared_structs_match_naga_layouts() {
+    let m = module("control");
+    check!(
+        &m,
+        "Params",
+        GpuParams,
+        [
+            n,
+            vehicle,
+            law,
+            n_groups,
+            dt,
+            kp_h,
+            kp_v,
+            kc_h,
+            kc_v,
+            r_along,
+            r_cross,
+            r_z,
+            kd,
+            pinning,
+            fw_k_v,
+            fw_k_psi,
+            fw_k_omega,
+            fw_k_z,
+            fw_v_min,
+            fw_v_max,
+            fw_a_max,
+            fw_climb_max,
+            fw_hand,
+            mr_k_v,
+            mr_v_max_h,
+            mr_v_up,
+            mr_v_down,
+            mr_a_max,
+            eps,
+            one
+        ]
+    );
+    check!(&m, "Frame", GpuFrame, [p, p_lo, v, a, j, rot]);
+    check!(&m, "Counter", GpuCounter, [k, first]);
+    check!(&m, "State", GpuState, [a, b, c, lo]);
+    check!(&m, "DroneError", GpuDroneError, [e, edot, eb, hddot_d]);
+    check!(
+        &m,
+        "Partial",
+        GpuPartial,
+        [
+            h_d,
+            edot_delta,
+            e_max_sq,
+            e_sq_sum,
+            cohesion_sq,
+            cmd_rate_sum,
+            cmd_rate_sq_sum,
+            h_round,
+            saturated,
+            nonfinite
+        ]
+    );
+}
