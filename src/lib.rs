@@ -12,6 +12,7 @@ pub mod graph;
 pub mod io;
 pub mod model;
 pub mod reference;
+pub mod render;
 pub mod report;
 pub mod rng;
 pub mod sim;

@@ -261,6 +261,20 @@ impl<V: GpuVehicle> GpuBackend<V> {
         })
     }
 
+    /// The device context (a renderer on the same device reads the state buffer directly).
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    /// The current state buffer, for the renderer: no CPU copy of positions.
+    pub fn render_source(&self) -> crate::render::Source<'_> {
+        crate::render::Source::States {
+            buffer: &self.states[self.cur],
+            n: self.swarm.len(),
+            origin: self.origin,
+        }
+    }
+
     /// The adapter the backend runs on.
     pub fn adapter(&self) -> String {
         self.ctx.adapter.to_string()

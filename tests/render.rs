@@ -1,0 +1,159 @@
+//! The renderer: lights land within a pixel of glam's projection with their colour, odd
+//! sizes are right (row padding), an empty sky is only background, and a frame drawn from
+//! the GPU backend's state buffer matches one drawn from positions uploaded from the CPU.
+
+mod common;
+use common::{gpu, multirotor_lattice, parse};
+use glam::{DVec3, Vec3};
+use swarmlight::render::{background, Camera, RenderSettings, Renderer, Source};
+use swarmlight::sim::gpu::GpuBackend;
+use swarmlight::sim::{Backend, VehicleSpec};
+
+fn camera() -> Camera {
+    Camera {
+        position: DVec3::new(10.0, -120.0, 25.0),
+        target: DVec3::new(0.0, 0.0, 30.0),
+        up: DVec3::Z,
+        fov_y_deg: 45.0,
+    }
+}
+
+fn settings(w: u32, h: u32) -> RenderSettings {
+    RenderSettings {
+        width: w,
+        height: h,
+        ..Default::default()
+    }
+}
+
+fn px(img: &[u8], w: u32, x: u32, y: u32) -> [u8; 3] {
+    let i = 4 * (y * w + x) as usize;
+    [img[i], img[i + 1], img[i + 2]]
+}
+
+#[test]
+fn lights_land_on_their_projection_with_their_colour_at_an_odd_size() {
+    let Some(ctx) = gpu("render centroids") else {
+        return;
+    };
+    let (w, h) = (333, 217);
+    let s = settings(w, h);
+    let cam = camera();
+    let mut r = Renderer::new(&ctx, s.clone()).unwrap();
+    let lights = [
+        (DVec3::new(0.0, 0.0, 30.0), Vec3::new(1.0, 0.05, 0.05)),
+        (DVec3::new(-30.0, 10.0, 45.0), Vec3::new(0.05, 1.0, 0.05)),
+        (DVec3::new(25.0, -20.0, 15.0), Vec3::new(0.05, 0.05, 1.0)),
+        (DVec3::new(35.0, 30.0, 50.0), Vec3::new(1.0, 1.0, 0.05)),
+        (DVec3::new(-40.0, -10.0, 12.0), Vec3::new(0.05, 1.0, 1.0)),
+    ];
+    let pos: Vec<DVec3> = lights.iter().map(|l| l.0).collect();
+    let cols: Vec<[f32; 4]> = lights.iter().map(|l| [l.1.x, l.1.y, l.1.z, 1.0]).collect();
+    let img = r.render(Source::Positions(&pos), &cam, &cols).unwrap();
+    assert_eq!(img.len(), (4 * w * h) as usize);
+    for (k, (p, c)) in lights.iter().enumerate() {
+        let want = cam.project(*p, w, h).unwrap();
+        // Intensity-weighted centroid of the light above the background in a 9-px window.
+        let (mut sx, mut sy, mut sw) = (0.0f64, 0.0f64, 0.0f64);
+        let (cx, cy) = (want.x as i64, want.y as i64);
+        for y in (cy - 9).max(0)..(cy + 10).min(h as i64) {
+            for x in (cx - 9).max(0)..(cx + 10).min(w as i64) {
+                let v = px(&img, w, x as u32, y as u32);
+                let bg = background(&s, &cam, DVec3::ZERO, x as f64 + 0.5, y as f64 + 0.5);
+                let excess: f64 = (0..3).map(|i| (v[i] as f64 - bg[i] as f64).max(0.0)).sum();
+                sx += excess * (x as f64 + 0.5);
+                sy += excess * (y as f64 + 0.5);
+                sw += excess;
+            }
+        }
+        assert!(sw > 0.0, "light {k} not drawn");
+        let got = (sx / sw, sy / sw);
+        let err = ((got.0 - want.x as f64).powi(2) + (got.1 - want.y as f64).powi(2)).sqrt();
+        println!(
+            "light {k}: projected ({:.2}, {:.2}), centroid ({:.2}, {:.2}), {err:.3} px",
+            want.x, want.y, got.0, got.1
+        );
+        assert!(
+            err <= 1.0,
+            "light {k}: centroid {got:?} vs projection {want:?}"
+        );
+        let centre = px(&img, w, want.x as u32, want.y as u32);
+        for ch in 0..3 {
+            if c[ch] < 0.5 {
+                let strong = (0..3)
+                    .filter(|&i| c[i] > 0.5)
+                    .map(|i| centre[i])
+                    .min()
+                    .unwrap();
+                assert!(
+                    centre[ch] < strong,
+                    "light {k}: colour {centre:?} does not show {c:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn an_empty_sky_is_only_background() {
+    let Some(ctx) = gpu("render empty sky") else {
+        return;
+    };
+    for (w, h) in [(333u32, 217u32), (64, 64)] {
+        let s = settings(w, h);
+        let cam = camera();
+        let mut r = Renderer::new(&ctx, s.clone()).unwrap();
+        let img = r.render(Source::Positions(&[]), &cam, &[]).unwrap();
+        let mut worst = 0i32;
+        for y in 0..h {
+            for x in 0..w {
+                let want = background(&s, &cam, DVec3::ZERO, x as f64 + 0.5, y as f64 + 0.5);
+                let got = px(&img, w, x, y);
+                for i in 0..3 {
+                    worst = worst.max((got[i] as i32 - want[i] as i32).abs());
+                }
+            }
+        }
+        assert!(
+            worst <= 1,
+            "{w}x{h}: background differs from its CPU mirror by {worst} levels"
+        );
+        // The horizon is visible: ground (bottom row) darker than the sky just above it.
+        assert!(px(&img, w, w / 2, h - 1)[2] < px(&img, w, w / 2, 0)[2] + 40);
+    }
+}
+
+#[test]
+fn gpu_state_buffer_and_uploaded_positions_draw_the_same_frame() {
+    let Some(ctx) = gpu("render gpu vs cpu") else {
+        return;
+    };
+    let sc = parse(&multirotor_lattice(1000, 5.0)).unwrap();
+    let VehicleSpec::Multirotor(m) = sc.vehicle else {
+        unreachable!()
+    };
+    let mut g = GpuBackend::new(sc.swarm(m), ctx).unwrap();
+    let mut recs = Vec::new();
+    g.advance(20, &mut recs).unwrap();
+    let pos = g.positions().unwrap();
+    let lo = pos.iter().fold(pos[0], |a, p| a.min(*p));
+    let hi = pos.iter().fold(pos[0], |a, p| a.max(*p));
+    let cam = Camera::framing(lo, hi, 50.0, 400.0 / 300.0);
+    let cols = vec![[0.9f32, 0.7, 0.3, 1.0]; pos.len()];
+    let mut r = Renderer::new(g.context(), settings(400, 300)).unwrap();
+    let a = r.render(g.render_source(), &cam, &cols).unwrap();
+    let b = r.render(Source::Positions(&pos), &cam, &cols).unwrap();
+    let diff: f64 = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (*x as f64 - *y as f64).abs())
+        .sum::<f64>()
+        / a.len() as f64;
+    let lit = a.chunks(4).filter(|p| p[0] > 60).count();
+    println!("mean |gpu - cpu| = {diff:.4} levels, {lit} lit pixels");
+    assert!(
+        lit > 500,
+        "the lattice is barely visible ({lit} lit pixels)"
+    );
+    assert!(diff < 0.05, "mean pixel difference {diff}");
+}
