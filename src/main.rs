@@ -3,6 +3,8 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use swarmlight::render::Lights;
+use swarmlight::sim::record::FrameOptions;
 use swarmlight::sim::{run, BackendChoice, RunOptions, Scenario};
 use swarmlight::{bench, report, Error};
 
@@ -58,6 +60,18 @@ enum Cmd {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Render preview frames to DIR/frames/frame_00000.png, ... and DIR/preview.gif.
+        #[arg(long)]
+        frames: bool,
+        /// Frames per second of show time (default: the scenario's, else 25).
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Frame size WIDTHxHEIGHT in pixels (default: the scenario's, else 1280x720).
+        #[arg(long)]
+        size: Option<String>,
+        /// Colour each drone by its formation error (heat map with a legend).
+        #[arg(long)]
+        color_by_error: bool,
     },
     /// Validate a scenario and print what it holds, without flying it.
     Check {
@@ -102,6 +116,70 @@ fn main() -> ExitCode {
     }
 }
 
+fn cli_error(flag: &str, message: String) -> Error {
+    Error::Invalid {
+        path: flag.into(),
+        line: None,
+        key: flag.trim_start_matches('-').into(),
+        message,
+    }
+}
+
+/// Frame options from the scenario, overridden by the command line.
+fn frame_options(
+    sc: &Scenario,
+    out: &std::path::Path,
+    fps: Option<f64>,
+    size: Option<&str>,
+    color_by_error: bool,
+) -> swarmlight::Result<FrameOptions> {
+    let mut settings = sc.render.clone();
+    if let Some(s) = size {
+        let parsed = s
+            .split_once(['x', 'X'])
+            .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+            .filter(|(w, h)| (1..=16384).contains(w) && (1..=16384).contains(h));
+        let (w, h) = parsed.ok_or_else(|| {
+            cli_error(
+                "--size",
+                format!("= {s:?}: must be WIDTHxHEIGHT, each 1..16384 px, e.g. 1920x1080"),
+            )
+        })?;
+        settings.width = w;
+        settings.height = h;
+    }
+    let fps = fps.unwrap_or(sc.fps);
+    if !(fps.is_finite() && fps > 0.0 && fps <= 1000.0) {
+        return Err(cli_error(
+            "--fps",
+            format!("= {fps}: must be a number of frames per second in (0, 1000]"),
+        ));
+    }
+    let lights = if color_by_error {
+        match sc.lights {
+            Lights::Error { .. } => sc.lights.clone(),
+            _ => Lights::Error {
+                max_m: sc
+                    .initial
+                    .iter()
+                    .map(|d| d.position.length())
+                    .fold(0.0, f64::max)
+                    .max(1.0),
+            },
+        }
+    } else {
+        sc.lights.clone()
+    };
+    Ok(FrameOptions {
+        dir: out.to_path_buf(),
+        fps,
+        settings,
+        camera: sc.camera,
+        lights,
+        gif: true,
+    })
+}
+
 fn real_main() -> swarmlight::Result<()> {
     match Cli::parse().cmd {
         Cmd::Run {
@@ -110,6 +188,10 @@ fn real_main() -> swarmlight::Result<()> {
             backend,
             duration,
             quiet,
+            frames,
+            fps,
+            size,
+            color_by_error,
         } => {
             if let Some(d) = duration {
                 if !(d.is_finite() && d > 0.0) {
@@ -136,16 +218,36 @@ fn real_main() -> swarmlight::Result<()> {
             if let Some(a) = be.adapter() {
                 eprintln!("adapter: {a}");
             }
+            let frames = if frames || fps.is_some() || size.is_some() || color_by_error {
+                Some(frame_options(
+                    &sc,
+                    &out,
+                    fps,
+                    size.as_deref(),
+                    color_by_error,
+                )?)
+            } else {
+                None
+            };
             let output = run(
                 &sc,
                 be.as_mut(),
                 &RunOptions {
                     duration,
                     progress: !quiet,
+                    frames,
                 },
             )?;
             report::write_outputs(&out, &output)?;
             println!("{}", report::summary(&output.metrics));
+            if output.frames > 0 {
+                println!(
+                    "wrote {} frames to {} and {}",
+                    output.frames,
+                    out.join("frames").display(),
+                    out.join("preview.gif").display()
+                );
+            }
             println!(
                 "wrote {} and {}",
                 out.join("metrics.json").display(),

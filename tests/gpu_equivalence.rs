@@ -189,6 +189,7 @@ pub fn whole_run_agrees(label: &str, sc: &Scenario, duration: Option<f64>) {
     let opts = RunOptions {
         duration,
         progress: false,
+        ..Default::default()
     };
     let mut cpu = sc.cpu_backend(Some(true));
     let c = run(sc, cpu.as_mut(), &opts).unwrap();

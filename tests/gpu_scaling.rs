@@ -19,6 +19,7 @@ fn lattice_10k_on_the_gpu_converges_and_matches_the_cpu() {
     let opts = RunOptions {
         duration: Some(30.0),
         progress: false,
+        ..Default::default()
     };
     let mut g = GpuBackend::new(sc.swarm(m), ctx).unwrap();
     let gm = run(&sc, &mut g, &opts)

@@ -91,6 +91,7 @@ fn a_destabilising_coupling_is_reported_as_not_converged() {
         &RunOptions {
             duration: Some(120.0),
             progress: false,
+            ..Default::default()
         },
     )
     .unwrap()

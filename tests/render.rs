@@ -157,3 +157,44 @@ fn gpu_state_buffer_and_uploaded_positions_draw_the_same_frame() {
     );
     assert!(diff < 0.05, "mean pixel difference {diff}");
 }
+
+/// `run --frames` writes numbered PNGs of the requested (odd) size at t = k / fps, and a GIF.
+#[test]
+fn cli_writes_frame_sequences_and_a_preview() {
+    if gpu("cli frames").is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hex");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
+        .args([
+            "run",
+            common::asset("scenarios/hexagon_line.toml")
+                .to_str()
+                .unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args([
+            "--duration",
+            "2",
+            "--frames",
+            "--fps",
+            "5",
+            "--size",
+            "333x217",
+            "--quiet",
+            "--color-by-error",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // t = 0, 0.2, ..., 2.0 s: 11 frames.
+    for k in 0..11 {
+        let img = image::open(out.join(format!("frames/frame_{k:05}.png"))).unwrap();
+        assert_eq!((img.width(), img.height()), (333, 217), "frame {k}");
+    }
+    assert!(!out.join("frames/frame_00011.png").exists());
+    let gif = std::fs::read(out.join("preview.gif")).unwrap();
+    assert!(gif.starts_with(b"GIF89a"));
+}

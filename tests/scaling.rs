@@ -50,6 +50,7 @@ fn thousand_multirotors_converge_and_separation_is_exact() {
         &RunOptions {
             duration: Some(t_min),
             progress: false,
+            ..Default::default()
         },
     )
     .unwrap();

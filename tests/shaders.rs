@@ -2,11 +2,16 @@
 //! shared with Rust have exactly naga's layout (size and member offsets).
 
 use std::mem::{offset_of, size_of};
+use swarmlight::render::layout::{PostUniform, ViewUniform};
 use swarmlight::sim::gpu::kernels::{source, KERNELS};
 use swarmlight::sim::gpu::layout::*;
 
 fn module(name: &str) -> naga::Module {
-    let src = source(name).unwrap();
+    let src = match name {
+        "sprites" => swarmlight::render::SPRITES_WGSL.to_string(),
+        "tonemap" => swarmlight::render::TONEMAP_WGSL.to_string(),
+        _ => source(name).unwrap(),
+    };
     let m = naga::front::wgsl::parse_str(&src)
         .unwrap_or_else(|e| panic!("{name}.wgsl: {}", e.emit_to_string(&src)));
     naga::valid::Validator::new(
@@ -23,6 +28,8 @@ fn every_kernel_validates() {
     for (name, _) in KERNELS {
         module(name);
     }
+    module("sprites");
+    module("tonemap");
 }
 
 /// (size, member offsets) of WGSL struct `name` as naga lays it out.
@@ -104,6 +111,15 @@ fn shared_structs_match_naga_layouts() {
     check!(&m, "Counter", GpuCounter, [k, first]);
     check!(&m, "State", GpuState, [a, b, c, lo]);
     check!(&m, "DroneError", GpuDroneError, [e, edot, eb, hddot_d]);
+    let sprites = module("sprites");
+    check!(&sprites, "View", ViewUniform, [view_proj, size, sprite, n]);
+    check!(&sprites, "State", GpuState, [a, b, c, lo]);
+    check!(
+        &module("tonemap"),
+        "Post",
+        PostUniform,
+        [inv_view_proj, camera, size, sky_top, sky_horizon, ground]
+    );
     check!(
         &m,
         "Partial",

@@ -60,7 +60,9 @@ pub fn draw(img: &mut [u8], w: u32, h: u32, max_m: f64) {
     let scale = (h as i64 / 240).max(1);
     let bar_h = (h as i64 * 2 / 5).max(10);
     let bar_w = (6 * scale).max(4);
-    let x0 = w as i64 - bar_w - 24 * scale;
+    let label = format!("{max_m:.2}m");
+    // Room for the bar, a gap and the longest label (4 font columns per glyph), and a margin.
+    let x0 = w as i64 - bar_w - (2 + 4 * label.len() as i64 + 4) * scale;
     let y0 = (h as i64 - bar_h) / 2;
     for y in 0..bar_h {
         let c = heat(1.0 - y as f32 / (bar_h - 1).max(1) as f32);
@@ -71,7 +73,6 @@ pub fn draw(img: &mut [u8], w: u32, h: u32, max_m: f64) {
             put(img, w, h, x0 + x, y0 + y, srgb);
         }
     }
-    let label = format!("{max_m:.2}m");
     text(img, w, h, x0 + bar_w + 2 * scale, y0, scale, &label);
     text(
         img,

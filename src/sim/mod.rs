@@ -4,6 +4,7 @@
 pub mod cpu;
 pub mod gpu;
 pub mod metrics;
+pub mod record;
 pub mod run;
 pub mod scenario;
 pub mod select;
@@ -174,5 +175,20 @@ pub trait Backend {
     /// The GPU adapter (name and API), for GPU backends.
     fn adapter(&self) -> Option<String> {
         None
+    }
+    /// The GPU context the backend runs on, if any (a renderer must share its device).
+    fn gpu_context(&self) -> Option<&crate::gpu::GpuContext> {
+        None
+    }
+    /// Draws the current state (the CPU uploads positions; the GPU backend overrides this
+    /// to draw straight from its state buffer).
+    fn draw(
+        &mut self,
+        renderer: &mut crate::render::Renderer,
+        camera: &crate::render::Camera,
+        colors: &[[f32; 4]],
+    ) -> Result<Vec<u8>> {
+        let pos = self.positions()?;
+        renderer.render(crate::render::Source::Positions(&pos), camera, colors)
     }
 }

@@ -2,6 +2,7 @@
 //! reduces the metrics, shows a progress bar on long runs.
 
 use super::metrics::{reduce, Metrics};
+use super::record::{FrameOptions, Recorder};
 use super::telemetry::Row;
 use super::{Backend, Scenario, StepRecord};
 use crate::error::Result;
@@ -15,6 +16,8 @@ pub struct RunOptions {
     pub duration: Option<f64>,
     /// Show a progress bar when the run is expected to take more than about two seconds.
     pub progress: bool,
+    /// Record preview frames.
+    pub frames: Option<FrameOptions>,
 }
 
 /// Results of one run.
@@ -26,6 +29,8 @@ pub struct RunOutput {
     pub telemetry: Vec<Row>,
     /// Every step's record.
     pub records: Vec<StepRecord>,
+    /// Preview frames written.
+    pub frames: usize,
 }
 
 /// Flies `sc` on `backend` from its current state (t = 0).
@@ -48,18 +53,47 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
         });
         Ok(d)
     };
+    // Frame k shows time k / fps: the control instant nearest to it.
+    let fps = opts.frames.as_ref().map(|f| f.fps);
+    let frame_step = |k: usize| fps.map(|f| ((k as f64 / f) / dt).round() as usize);
+    let n_frames = fps.map_or(0, |f| (duration * f).floor() as usize + 1);
+    let mut recorder = match &opts.frames {
+        Some(f) => Some(Recorder::new(f.clone(), sc, &*backend, duration, n_frames)?),
+        None => None,
+    };
+    let mut next_frame = 0usize;
+    let mut record_frames =
+        |backend: &mut dyn Backend, step: usize, next: &mut usize| -> Result<()> {
+            if let Some(r) = recorder.as_mut() {
+                while *next < n_frames && frame_step(*next) == Some(step) {
+                    r.frame(sc, backend, step as f64 * dt)?;
+                    *next += 1;
+                }
+            }
+            Ok(())
+        };
     let start = Instant::now();
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut done = 0;
     while done < steps {
-        let batch = every.min(steps - done);
-        let sep = sample(backend)?;
+        let sep = (done % every == 0).then(|| sample(backend)).transpose()?;
+        record_frames(backend, done, &mut next_frame)?;
+        let mut batch = (every - done % every).min(steps - done);
+        if next_frame < n_frames {
+            if let Some(s) = frame_step(next_frame) {
+                if s > done {
+                    batch = batch.min(s - done);
+                }
+            }
+        }
         let first = records.len();
         backend.advance(batch, &mut records)?;
-        telemetry.push(Row {
-            rec: records[first],
-            min_separation: sep,
-        });
+        if let Some(sep) = sep {
+            telemetry.push(Row {
+                rec: records[first],
+                min_separation: sep,
+            });
+        }
         done += batch;
         if opts.progress && bar.is_none() && start.elapsed() > Duration::from_millis(300) {
             let eta = start.elapsed().as_secs_f64() * steps as f64 / done as f64;
@@ -78,6 +112,11 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
             b.set_position(done as u64);
         }
     }
+    record_frames(backend, steps, &mut next_frame)?;
+    let frames_written = match recorder {
+        Some(r) => r.finish()?,
+        None => 0,
+    };
     sample(backend)?;
     let wall = start.elapsed().as_secs_f64();
     if let Some(b) = bar {
@@ -110,5 +149,6 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
         metrics: m,
         telemetry,
         records,
+        frames: frames_written,
     })
 }

@@ -461,4 +461,17 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     fn adapter(&self) -> Option<String> {
         Some(GpuBackend::adapter(self))
     }
+
+    fn gpu_context(&self) -> Option<&GpuContext> {
+        Some(&self.ctx)
+    }
+
+    fn draw(
+        &mut self,
+        renderer: &mut crate::render::Renderer,
+        camera: &crate::render::Camera,
+        colors: &[[f32; 4]],
+    ) -> Result<Vec<u8>> {
+        renderer.render(self.render_source(), camera, colors)
+    }
 }
