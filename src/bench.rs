@@ -116,3 +116,46 @@ pub fn table(rows: &[BenchRow]) -> String {
     }
     s
 }
+
+/// Frames per second of the renderer: `frames` frames of `n` drones (a vertical lattice on
+/// the GPU backend, drawn from its state buffer) at `w × h`, rendering alone (including the
+/// read-back) and with PNG encoding on the writer thread. Returns (render fps, with-PNG fps).
+pub fn render(n: usize, w: u32, h: u32, frames: usize) -> Result<(f64, f64)> {
+    use crate::render::frames::FrameWriter;
+    use crate::render::{Camera, Lights, RenderSettings, Renderer};
+    let text = format!(
+        "[vehicle]\nkind = \"multirotor\"\n[controller]\nkind = \"ph\"\n[graph]\nkind = \"k_nearest\"\nk = 6\nlambda2 = false\n\
+         [leader]\nkind = \"hold\"\nposition = [0.0, 0.0, 120.0]\n[formation]\nkind = \"hex_lattice\"\ncount = {n}\nspacing_m = 2.0\nplane = \"vertical\"\n"
+    );
+    let sc = Scenario::from_toml(&text, Path::new("<bench-render>"))?;
+    let (mut backend, _) = sc.backend(BackendChoice::Gpu)?;
+    let ctx = backend
+        .gpu_context()
+        .ok_or_else(|| crate::Error::Backend("no GPU backend".into()))?;
+    let settings = RenderSettings {
+        width: w,
+        height: h,
+        ..Default::default()
+    };
+    let mut renderer = Renderer::new(ctx, settings)?;
+    let (lo, hi) = crate::sim::record::reference_bounds(&sc, 1.0);
+    let camera = Camera::framing(lo, hi, 50.0, w as f64 / h as f64);
+    let colors = Lights::default().colors(n, 0.0, None);
+    backend.draw(&mut renderer, &camera, &colors)?;
+    let t0 = Instant::now();
+    for _ in 0..frames {
+        backend.draw(&mut renderer, &camera, &colors)?;
+    }
+    let alone = frames as f64 / t0.elapsed().as_secs_f64();
+    let dir = std::env::temp_dir().join(format!("swarmlight-bench-{}", std::process::id()));
+    let mut writer = FrameWriter::start(&dir, w, h, 25.0, frames, false)?;
+    let t1 = Instant::now();
+    for k in 0..frames {
+        let img = backend.draw(&mut renderer, &camera, &colors)?;
+        writer.push(k, img)?;
+    }
+    writer.finish()?;
+    let with_png = frames as f64 / t1.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok((alone, with_png))
+}

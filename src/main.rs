@@ -100,6 +100,15 @@ enum Cmd {
         /// Also write the table as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Instead, measure the renderer: frames per second at --size for the first --drones.
+        #[arg(long)]
+        render: bool,
+        /// Frame size for --render.
+        #[arg(long, default_value = "1920x1080")]
+        size: String,
+        /// Frames per measurement for --render.
+        #[arg(long, default_value_t = 30)]
+        frames: usize,
     },
 }
 
@@ -290,7 +299,26 @@ fn real_main() -> swarmlight::Result<()> {
             reps,
             min_steps,
             json,
+            render,
+            size,
+            frames,
         } => {
+            if render {
+                let n = drones.first().copied().unwrap_or(10_000);
+                let (w, h) = size
+                    .split_once('x')
+                    .and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)))
+                    .ok_or_else(|| {
+                        cli_error("--size", format!("= {size:?}: must be WIDTHxHEIGHT"))
+                    })?;
+                match swarmlight::gpu::probe() {
+                    Some(a) => println!("GPU adapter: {a}"),
+                    None => println!("GPU adapter: none"),
+                }
+                let (alone, png) = bench::render(n, w, h, frames.max(1))?;
+                println!("| drones | size | frames | render fps | render + PNG fps |\n|---:|---|---:|---:|---:|\n| {n} | {w}x{h} | {frames} | {alone:.2} | {png:.2} |");
+                return Ok(());
+            }
             println!(
                 "fixed-wing PH step, hexagonal lattice, 6-nearest graph; {} CPU threads",
                 rayon::current_num_threads()

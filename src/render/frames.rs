@@ -56,6 +56,14 @@ impl FrameWriter {
     pub fn start(dir: &Path, w: u32, h: u32, fps: f64, expected: usize, gif: bool) -> Result<Self> {
         let frames_dir = dir.join("frames");
         std::fs::create_dir_all(&frames_dir).map_err(|e| Error::io(&frames_dir, e))?;
+        // Frames of an earlier, longer run would otherwise mix with this one's.
+        let stale = std::fs::read_dir(&frames_dir).map_err(|e| Error::io(&frames_dir, e))?;
+        for entry in stale.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.starts_with("frame_") && name.ends_with(".png") {
+                std::fs::remove_file(entry.path()).map_err(|e| Error::io(entry.path(), e))?;
+            }
+        }
         let (tx, rx) = mpsc::sync_channel::<Job>(4);
         let gif_path: Option<PathBuf> = gif.then(|| dir.join("preview.gif"));
         let stride = expected.div_ceil(PREVIEW_MAX_FRAMES).max(1);

@@ -33,6 +33,15 @@ pub struct RunOutput {
     pub frames: usize,
 }
 
+/// Runs a closure when dropped (timing that survives early returns).
+struct Defer<F: FnMut()>(F);
+
+impl<F: FnMut()> Drop for Defer<F> {
+    fn drop(&mut self) {
+        (self.0)()
+    }
+}
+
 /// Flies `sc` on `backend` from its current state (t = 0).
 pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
     let duration = opts.duration.unwrap_or(sc.duration);
@@ -62,8 +71,11 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
         None => None,
     };
     let mut next_frame = 0usize;
+    let frame_time = std::cell::Cell::new(Duration::ZERO);
     let mut record_frames =
         |backend: &mut dyn Backend, step: usize, next: &mut usize| -> Result<()> {
+            let t0 = Instant::now();
+            let _time = Defer(|| frame_time.set(frame_time.get() + t0.elapsed()));
             if let Some(r) = recorder.as_mut() {
                 while *next < n_frames && frame_step(*next) == Some(step) {
                     r.frame(sc, backend, step as f64 * dt)?;
@@ -118,7 +130,8 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
         None => 0,
     };
     sample(backend)?;
-    let wall = start.elapsed().as_secs_f64();
+    // The stepping's cost: rendering frames is not part of it.
+    let wall = (start.elapsed() - frame_time.get().min(start.elapsed())).as_secs_f64();
     if let Some(b) = bar {
         b.finish_and_clear();
     }
