@@ -27,7 +27,7 @@ pub fn gpu_required() -> bool {
 }
 
 /// The adapter wgpu would pick for compute (high-performance preference), if any.
-pub fn probe() -> Option<AdapterSummary> {
+fn request_adapter() -> Option<(wgpu::Adapter, AdapterSummary)> {
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
@@ -36,11 +36,17 @@ pub fn probe() -> Option<AdapterSummary> {
     }))
     .ok()?;
     let info = adapter.get_info();
-    Some(AdapterSummary {
+    let summary = AdapterSummary {
         name: info.name,
         backend: format!("{:?}", info.backend),
         device_type: format!("{:?}", info.device_type),
-    })
+    };
+    Some((adapter, summary))
+}
+
+/// What adapter wgpu would pick, if any (no device is opened).
+pub fn probe() -> Option<AdapterSummary> {
+    request_adapter().map(|(_, s)| s)
 }
 
 /// A device and queue on the best adapter, with the adapter's own limits (lavapipe's
@@ -59,21 +65,8 @@ pub struct GpuContext {
 impl GpuContext {
     /// Opens the adapter wgpu prefers; `None` when the machine has none.
     pub fn new() -> Result<Option<Self>, String> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let Ok(adapter) =
-            pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-                power_preference: wgpu::PowerPreference::HighPerformance,
-                ..Default::default()
-            }))
-        else {
+        let Some((adapter, summary)) = request_adapter() else {
             return Ok(None);
-        };
-        let info = adapter.get_info();
-        let summary = AdapterSummary {
-            name: info.name.clone(),
-            backend: format!("{:?}", info.backend),
-            device_type: format!("{:?}", info.device_type),
         };
         let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
