@@ -1,0 +1,158 @@
+//! Validation helpers: errors that name the file, the line and the key, and say what is allowed.
+
+use crate::error::{Error, Result};
+use glam::DVec3;
+use std::path::Path;
+
+/// Finds the 1-based line of `key` in `[section]` (or of the section header when the key
+/// is absent), for error messages.
+pub(super) fn line_of(text: &str, section: &str, key: &str) -> Option<usize> {
+    let mut cur = String::new();
+    let mut header = None;
+    for (n, raw) in text.lines().enumerate() {
+        let l = raw.trim();
+        if l.starts_with('[') {
+            cur = l.trim_matches(|c| c == '[' || c == ']').trim().to_string();
+            if cur == section {
+                header = Some(n + 1);
+            }
+            continue;
+        }
+        if cur == section && !key.is_empty() {
+            if let Some(rest) = l.strip_prefix(key) {
+                if rest.trim_start().starts_with('=') {
+                    return Some(n + 1);
+                }
+            }
+        }
+    }
+    header
+}
+
+/// A TOML error with the line it concerns. For an unknown key the parser's span covers the
+/// whole table, so the key's own line is searched from there.
+pub(super) fn parse_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
+    let message = e.message().trim().to_string();
+    let mut line = e.span().map(|s| {
+        text.as_bytes()[..s.start.min(text.len())]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+            + 1
+    });
+    let unknown = message
+        .strip_prefix("unknown field `")
+        .and_then(|m| m.split('`').next());
+    if let (Some(start), Some(name)) = (line, unknown) {
+        let found = text.lines().enumerate().skip(start - 1).find(|(_, l)| {
+            l.trim_start()
+                .strip_prefix(name)
+                .is_some_and(|rest| rest.trim_start().starts_with('='))
+        });
+        if let Some((n, _)) = found {
+            line = Some(n + 1);
+        }
+    }
+    Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        message,
+    }
+}
+
+/// Validation context: knows the file to point into.
+pub(super) struct Check<'a> {
+    pub(super) path: &'a Path,
+    pub(super) text: &'a str,
+}
+
+impl Check<'_> {
+    pub(super) fn fail(&self, key: &str, message: impl Into<String>) -> Error {
+        let (section, k) = key.split_once('.').unwrap_or(("", key));
+        Error::Invalid {
+            path: self.path.to_path_buf(),
+            line: line_of(self.text, section, k.split('[').next().unwrap_or(k)),
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// A finite number > 0.
+    pub(super) fn positive(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
+        let x = v.unwrap_or(default);
+        if !(x.is_finite() && x > 0.0) {
+            return Err(self.fail(key, format!("= {x}: must be a finite number > 0")));
+        }
+        Ok(x)
+    }
+
+    /// A finite number >= 0.
+    pub(super) fn non_negative(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
+        let x = v.unwrap_or(default);
+        if !(x.is_finite() && x >= 0.0) {
+            return Err(self.fail(key, format!("= {x}: must be a finite number >= 0")));
+        }
+        Ok(x)
+    }
+
+    /// Any finite number.
+    pub(super) fn finite(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
+        let x = v.unwrap_or(default);
+        if !x.is_finite() {
+            return Err(self.fail(key, format!("= {x}: must be finite")));
+        }
+        Ok(x)
+    }
+
+    /// A finite 3-vector.
+    pub(super) fn vec3(
+        &self,
+        key: &str,
+        v: &Option<Vec<f64>>,
+        default: Option<DVec3>,
+    ) -> Result<DVec3> {
+        match (v, default) {
+            (None, Some(d)) => Ok(d),
+            (None, None) => Err(self.fail(key, "is required: give [x, y, z] in m")),
+            (Some(a), _) if a.len() == 3 && a.iter().all(|x| x.is_finite()) => {
+                Ok(DVec3::new(a[0], a[1], a[2]))
+            }
+            (Some(a), _) => Err(self.fail(
+                key,
+                format!("= {a:?}: must be three finite numbers [x, y, z]"),
+            )),
+        }
+    }
+
+    /// Keys that only some kinds use: refuse them elsewhere rather than ignore them.
+    pub(super) fn only_for(
+        &self,
+        section: &str,
+        kind: &str,
+        keys: &[(&str, bool, &str)],
+    ) -> Result<()> {
+        for (key, present, kinds) in keys {
+            if *present && !kinds.split('|').any(|k| k == kind) {
+                return Err(self.fail(
+                    &format!("{section}.{key}"),
+                    format!(
+                        "is not used by {section}.kind = \"{kind}\" (it applies to: {})",
+                        kinds.replace('|', ", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    pub(super) fn kind<'k>(&self, key: &str, kind: &'k str, allowed: &[&str]) -> Result<&'k str> {
+        if allowed.contains(&kind) {
+            Ok(kind)
+        } else {
+            Err(self.fail(
+                key,
+                format!("= \"{kind}\" is unknown; allowed: {}", allowed.join(", ")),
+            ))
+        }
+    }
+}
