@@ -321,7 +321,7 @@ fn real_main() -> swarmlight::Result<()> {
             }
             println!(
                 "fixed-wing PH step, hexagonal lattice, 6-nearest graph; {} CPU threads",
-                rayon::current_num_threads()
+                std::thread::available_parallelism().map_or(1, |n| n.get())
             );
             if backend
                 .iter()

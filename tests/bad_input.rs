@@ -292,3 +292,39 @@ fn cli_run_writes_metrics_and_telemetry() {
         .collect();
     assert!(leftovers.is_empty());
 }
+
+/// The parallel path (a team of threads, several chunks) stops on the first non-finite
+/// state just like the serial one, with the same drone and time, and keeps no later step.
+#[test]
+fn non_finite_state_stops_the_parallel_path_too() {
+    use swarmlight::sim::cpu::CpuBackend;
+    use swarmlight::sim::{Backend, VehicleSpec};
+    let sc = common::scenario("fixed_wing_1k");
+    let VehicleSpec::FixedWing(fw) = sc.vehicle else {
+        unreachable!()
+    };
+    for parallel in [false, true] {
+        let mut be = CpuBackend::new(sc.swarm(fw), parallel);
+        let mut recs = Vec::new();
+        be.advance(4, &mut recs).unwrap();
+        let mut s = be.states().to_vec();
+        s[733].v = f64::NAN;
+        be.set_states(s);
+        match be.advance(6, &mut recs) {
+            Err(Error::NonFinite { drone, time_s }) => {
+                assert_eq!(drone, 733, "parallel {parallel}");
+                assert!(
+                    (time_s - 0.1).abs() < 1e-12,
+                    "parallel {parallel}: t = {time_s}"
+                );
+            }
+            other => panic!("parallel {parallel}: expected NonFinite, got {other:?}"),
+        }
+        assert_eq!(
+            recs.len(),
+            4,
+            "parallel {parallel}: no record of the failed step"
+        );
+        assert_eq!(be.time(), 4.0 * 0.02);
+    }
+}

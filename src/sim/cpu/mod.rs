@@ -1,9 +1,10 @@
 //! The CPU reference backend (f64). Plain loops over drones in fixed chunks; the parallel
-//! path runs the same chunks on rayon's pool and combines their reductions in chunk order,
-//! so it is bit-identical to the serial path.
+//! path runs the same chunks on a persistent team of threads (`team.rs`) and combines their
+//! reductions in chunk order, so it is bit-identical to the serial path.
 
 mod control;
 mod errors;
+mod team;
 
 pub use control::{control, ControlParams};
 pub use errors::errors;
@@ -13,7 +14,6 @@ use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
 use glam::DVec3;
-use rayon::prelude::*;
 
 /// Drones per work item. Fixed (not derived from the thread count) so reductions are the
 /// same whatever the parallelism.
@@ -63,20 +63,114 @@ impl<V: Vehicle> CpuBackend<V> {
         self.step as f64 * self.swarm.dt
     }
 
+    /// `steps` control steps on a team of `threads` threads, each owning a contiguous range
+    /// of chunks; thread 0 also folds the chunk partials in chunk order, exactly as
+    /// `one_step` does, so the results are bit-identical to the serial path.
+    fn advance_team(
+        &mut self,
+        steps: usize,
+        out: &mut Vec<StepRecord>,
+        threads: usize,
+    ) -> Result<()> {
+        let n = self.states.len();
+        let chunks = n.div_ceil(CHUNK);
+        let barrier = team::SpinBarrier::new(threads);
+        let stop = team::StopFlag::new(false);
+        let mut parts_v = vec![StepPartial::default(); chunks];
+        let states = team::Shared::new(&mut self.states);
+        let errs = team::Shared::new(&mut self.errs);
+        let pres = team::Shared::new(&mut self.pres);
+        let parts = team::Shared::new(&mut parts_v);
+        let sw = &self.swarm;
+        let first_step = self.step;
+        let mut h_prev = self.h_prev;
+        let mut result: Result<()> = Ok(());
+        let mut done = 0u64;
+        let work = |t: usize, reduce: &mut dyn FnMut(u64) -> bool| {
+            let (c0, c1) = (chunks * t / threads, chunks * (t + 1) / threads);
+            let (d0, d1) = (c0 * CHUNK, (c1 * CHUNK).min(n));
+            for k in 0..steps as u64 {
+                let step = first_step + k;
+                let frame = sw.reference.frame(step as f64 * sw.dt);
+                // SAFETY (all blocks below): between barriers, thread t writes only its own
+                // drones d0..d1 and chunks c0..c1; the control pass reads `errs`/`pres` of
+                // all drones only after the barrier that ends the errors pass.
+                unsafe {
+                    let o = &sw.reference.offsets[d0..d1];
+                    errors(
+                        &sw.vehicle,
+                        &frame,
+                        o,
+                        &states.all()[d0..d1],
+                        errs.part(d0..d1),
+                        pres.part(d0..d1),
+                    );
+                }
+                barrier.wait();
+                if stop.load(std::sync::atomic::Ordering::Acquire) {
+                    return;
+                }
+                unsafe {
+                    let params = ControlParams {
+                        vehicle: &sw.vehicle,
+                        law: sw.law,
+                        gains: &sw.gains,
+                        graph: &sw.graph,
+                        errs: errs.all(),
+                        pres: pres.all(),
+                        dt: sw.dt,
+                        eps: f64::EPSILON / 2.0,
+                        judged: step > 0,
+                    };
+                    let my_parts = parts.part(c0..c1);
+                    for (c, part) in (c0..c1).zip(my_parts.iter_mut()) {
+                        let end = ((c + 1) * CHUNK).min(n);
+                        *part = control(&params, c * CHUNK, states.part(c * CHUNK..end));
+                    }
+                }
+                barrier.wait();
+                if t == 0 && !reduce(step) {
+                    stop.store(true, std::sync::atomic::Ordering::Release);
+                }
+            }
+        };
+        std::thread::scope(|scope| {
+            for t in 1..threads {
+                let work = &work;
+                scope.spawn(move || work(t, &mut |_| true));
+            }
+            work(0, &mut |step| {
+                // SAFETY: the other threads write `parts` only after the next barrier.
+                let total = unsafe { parts.all() }
+                    .iter()
+                    .fold(StepPartial::default(), |a, b| a.combine(b));
+                let t = step as f64 * sw.dt;
+                if let Some(drone) = total.nonfinite {
+                    result = Err(Error::NonFinite {
+                        drone,
+                        time_s: t + sw.dt,
+                    });
+                    return false;
+                }
+                let rec = total.record(t, sw.dt, n, h_prev, step > 0, f64::EPSILON / 2.0);
+                h_prev = rec.h_d;
+                out.push(rec);
+                done += 1;
+                true
+            });
+        });
+        self.h_prev = h_prev;
+        self.step += done;
+        result
+    }
+
     /// One control step: the `errors` pass, then the `control` pass, then the reductions.
     fn one_step(&mut self) -> Result<StepRecord> {
         let sw = &self.swarm;
         let t = self.time();
         let frame = sw.reference.frame(t);
         let offsets = &sw.reference.offsets;
-        if self.parallel {
-            self.errs
-                .par_chunks_mut(CHUNK)
-                .zip(self.pres.par_chunks_mut(CHUNK))
-                .zip(self.states.par_chunks(CHUNK))
-                .zip(offsets.par_chunks(CHUNK))
-                .for_each(|(((e, p), s), o)| errors(&sw.vehicle, &frame, o, s, e, p));
-        } else {
+        {
             for (((e, p), s), o) in self
                 .errs
                 .chunks_mut(CHUNK)
@@ -98,19 +192,12 @@ impl<V: Vehicle> CpuBackend<V> {
             eps: f64::EPSILON / 2.0,
             judged: self.step > 0,
         };
-        let parts: Vec<StepPartial> = if self.parallel {
-            self.states
-                .par_chunks_mut(CHUNK)
-                .enumerate()
-                .map(|(c, s)| control(&params, c * CHUNK, s))
-                .collect()
-        } else {
-            self.states
-                .chunks_mut(CHUNK)
-                .enumerate()
-                .map(|(c, s)| control(&params, c * CHUNK, s))
-                .collect()
-        };
+        let parts: Vec<StepPartial> = self
+            .states
+            .chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, s)| control(&params, c * CHUNK, s))
+            .collect();
         let total = parts
             .iter()
             .fold(StepPartial::default(), |a, b| a.combine(b));
@@ -144,6 +231,11 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
     }
 
     fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let chunks = self.states.len().div_ceil(CHUNK);
+        if self.parallel && threads > 1 && chunks > 1 && steps > 1 {
+            return self.advance_team(steps, out, threads.min(chunks));
+        }
         for _ in 0..steps {
             out.push(self.one_step()?);
         }
