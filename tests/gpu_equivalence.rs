@@ -13,7 +13,7 @@
 
 mod common;
 use common::{gpu, multirotor_lattice, parse, scenario};
-use swarmlight::model::{FixedWing, Multirotor, Vehicle};
+use swarmlight::model::Multirotor;
 use swarmlight::rng::SplitMix64;
 use swarmlight::sim::cpu::CpuBackend;
 use swarmlight::sim::gpu::{GpuBackend, GpuVehicle};
@@ -172,7 +172,6 @@ fn one_step_from_random_states_agrees() {
             one_step::<Multirotor, 9>(&format!("{name}/{law}"), &sc, m, mr_perturb, mr_components);
         }
     }
-    let _ = FixedWing::NAME;
 }
 
 /// Whole runs: t5 within one control period, steady-state error within 1e-3 m, and the

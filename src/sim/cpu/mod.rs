@@ -19,6 +19,51 @@ use glam::DVec3;
 /// same whatever the parallelism.
 pub const CHUNK: usize = 512;
 
+/// Unit roundoff of f64 (the rounding allowance of `H_d`).
+const EPS_F64: f64 = f64::EPSILON / 2.0;
+
+/// The control pass's parameters for `step`, reading `errs` and `pres` of every drone.
+fn control_params<'a, V: Vehicle>(
+    sw: &'a Swarm<V>,
+    errs: &'a [DroneError],
+    pres: &'a [V::Pre],
+    step: u64,
+) -> ControlParams<'a, V> {
+    ControlParams {
+        vehicle: &sw.vehicle,
+        law: sw.law,
+        gains: &sw.gains,
+        graph: &sw.graph,
+        errs,
+        pres,
+        dt: sw.dt,
+        eps: EPS_F64,
+        judged: step > 0,
+    }
+}
+
+/// Folds the chunk partials of `step` in chunk order into its record (the serial and the
+/// team path share this, which keeps them bit-identical), or the non-finite error.
+fn reduce_step(
+    parts: &[StepPartial],
+    dt: f64,
+    n: usize,
+    h_prev: f64,
+    step: u64,
+) -> Result<StepRecord> {
+    let total = parts
+        .iter()
+        .fold(StepPartial::default(), |a, b| a.combine(b));
+    let t = step as f64 * dt;
+    if let Some(drone) = total.nonfinite {
+        return Err(Error::NonFinite {
+            drone,
+            time_s: t + dt,
+        });
+    }
+    Ok(total.record(t, dt, n, h_prev, step > 0, EPS_F64))
+}
+
 /// CPU backend over vehicle model `V`.
 pub struct CpuBackend<V: Vehicle> {
     swarm: Swarm<V>,
@@ -111,17 +156,7 @@ impl<V: Vehicle> CpuBackend<V> {
                     return;
                 }
                 unsafe {
-                    let params = ControlParams {
-                        vehicle: &sw.vehicle,
-                        law: sw.law,
-                        gains: &sw.gains,
-                        graph: &sw.graph,
-                        errs: errs.all(),
-                        pres: pres.all(),
-                        dt: sw.dt,
-                        eps: f64::EPSILON / 2.0,
-                        judged: step > 0,
-                    };
+                    let params = control_params(sw, errs.all(), pres.all(), step);
                     let my_parts = parts.part(c0..c1);
                     for (c, part) in (c0..c1).zip(my_parts.iter_mut()) {
                         let end = ((c + 1) * CHUNK).min(n);
@@ -141,22 +176,18 @@ impl<V: Vehicle> CpuBackend<V> {
             }
             work(0, &mut |step| {
                 // SAFETY: the other threads write `parts` only after the next barrier.
-                let total = unsafe { parts.all() }
-                    .iter()
-                    .fold(StepPartial::default(), |a, b| a.combine(b));
-                let t = step as f64 * sw.dt;
-                if let Some(drone) = total.nonfinite {
-                    result = Err(Error::NonFinite {
-                        drone,
-                        time_s: t + sw.dt,
-                    });
-                    return false;
+                match reduce_step(unsafe { parts.all() }, sw.dt, n, h_prev, step) {
+                    Ok(rec) => {
+                        h_prev = rec.h_d;
+                        out.push(rec);
+                        done += 1;
+                        true
+                    }
+                    Err(e) => {
+                        result = Err(e);
+                        false
+                    }
                 }
-                let rec = total.record(t, sw.dt, n, h_prev, step > 0, f64::EPSILON / 2.0);
-                h_prev = rec.h_d;
-                out.push(rec);
-                done += 1;
-                true
             });
         });
         self.h_prev = h_prev;
@@ -167,54 +198,24 @@ impl<V: Vehicle> CpuBackend<V> {
     /// One control step: the `errors` pass, then the `control` pass, then the reductions.
     fn one_step(&mut self) -> Result<StepRecord> {
         let sw = &self.swarm;
-        let t = self.time();
-        let frame = sw.reference.frame(t);
-        let offsets = &sw.reference.offsets;
+        let frame = sw.reference.frame(self.time());
+        for (((e, p), s), o) in self
+            .errs
+            .chunks_mut(CHUNK)
+            .zip(self.pres.chunks_mut(CHUNK))
+            .zip(self.states.chunks(CHUNK))
+            .zip(sw.reference.offsets.chunks(CHUNK))
         {
-            for (((e, p), s), o) in self
-                .errs
-                .chunks_mut(CHUNK)
-                .zip(self.pres.chunks_mut(CHUNK))
-                .zip(self.states.chunks(CHUNK))
-                .zip(offsets.chunks(CHUNK))
-            {
-                errors(&sw.vehicle, &frame, o, s, e, p);
-            }
+            errors(&sw.vehicle, &frame, o, s, e, p);
         }
-        let params = ControlParams {
-            vehicle: &sw.vehicle,
-            law: sw.law,
-            gains: &sw.gains,
-            graph: &sw.graph,
-            errs: &self.errs,
-            pres: &self.pres,
-            dt: sw.dt,
-            eps: f64::EPSILON / 2.0,
-            judged: self.step > 0,
-        };
+        let params = control_params(sw, &self.errs, &self.pres, self.step);
         let parts: Vec<StepPartial> = self
             .states
             .chunks_mut(CHUNK)
             .enumerate()
             .map(|(c, s)| control(&params, c * CHUNK, s))
             .collect();
-        let total = parts
-            .iter()
-            .fold(StepPartial::default(), |a, b| a.combine(b));
-        if let Some(drone) = total.nonfinite {
-            return Err(Error::NonFinite {
-                drone,
-                time_s: t + sw.dt,
-            });
-        }
-        let rec = total.record(
-            t,
-            sw.dt,
-            self.states.len(),
-            self.h_prev,
-            self.step > 0,
-            f64::EPSILON / 2.0,
-        );
+        let rec = reduce_step(&parts, sw.dt, self.states.len(), self.h_prev, self.step)?;
         self.h_prev = rec.h_d;
         self.step += 1;
         Ok(rec)

@@ -212,26 +212,25 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 entries: &entries,
             })
         };
-        let groups = [0usize, 1].map(|c| {
-            let (src, dst) = (&states[c], &states[1 - c]);
-            [
+        // groups[kernel][cur]: `cur` is the state buffer read this step.
+        let groups = [
+            [0usize, 1].map(|c| {
                 bind(
                     &pipelines[0],
                     "errors",
-                    &[&params, &counter, &frames, &offsets, src, &errs],
-                ),
+                    &[&params, &counter, &frames, &offsets, &states[c], &errs],
+                )
+            }),
+            [0usize, 1].map(|c| {
+                let (src, dst) = (&states[c], &states[1 - c]);
                 bind(
                     &pipelines[1],
                     "control",
                     &[
                         &params, &counter, &errs, &row_ptr, &col, &weight, src, dst, &partials,
                     ],
-                ),
-            ]
-        });
-        let groups = [
-            [groups[0][0].clone(), groups[1][0].clone()],
-            [groups[0][1].clone(), groups[1][1].clone()],
+                )
+            }),
         ];
         let reduce_group = bind(
             &pipelines[2],
