@@ -5,6 +5,7 @@
 //! → [`sim::Metrics`] and telemetry.
 
 pub mod bench;
+pub mod compare;
 pub mod control;
 pub mod error;
 pub mod gpu;

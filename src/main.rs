@@ -80,6 +80,23 @@ enum Cmd {
     },
     /// Print the GPU adapter wgpu finds (or that there is none).
     Adapters,
+    /// The seed's comparison: PH vs consensus (CB) vs distributed MPC on the straight-line
+    /// hexagon, over several seeds, seed and tuned gains, cost growth with N; writes
+    /// DIR/comparison.md, DIR/comparison.json, DIR/error.png, DIR/vc.png.
+    Compare {
+        /// Output folder.
+        #[arg(long, default_value = "out/compare")]
+        out: PathBuf,
+        /// Evaluation seeds, comma-separated (default 1,2,3,4,5).
+        #[arg(long, value_delimiter = ',')]
+        seeds: Option<Vec<u64>>,
+        /// Swarm sizes of the cost-growth table, comma-separated (default 7,100,1000,10000).
+        #[arg(long, value_delimiter = ',')]
+        sizes: Option<Vec<usize>>,
+        /// A small version (2 seeds, 2 × 2 tuning grid, sizes 7 and 100) for a quick look.
+        #[arg(long)]
+        quick: bool,
+    },
     /// Drone-steps per second of the backends on the fixed-wing PH step.
     Bench {
         /// Backends, comma-separated: cpu-serial, cpu, gpu, auto.
@@ -191,6 +208,46 @@ fn frame_options(
 
 fn real_main() -> swarmlight::Result<()> {
     match Cli::parse().cmd {
+        Cmd::Compare {
+            out,
+            seeds,
+            sizes,
+            quick,
+        } => {
+            let mut opts = if quick {
+                swarmlight::compare::Options::quick()
+            } else {
+                swarmlight::compare::Options::full()
+            };
+            if let Some(s) = seeds {
+                if s.is_empty() || s.contains(&opts.tuning_seed) {
+                    return Err(cli_error(
+                        "--seeds",
+                        format!(
+                            "= {s:?}: give one or more seeds other than the tuning seed {}",
+                            opts.tuning_seed
+                        ),
+                    ));
+                }
+                opts.seeds = s;
+            }
+            if let Some(n) = sizes {
+                if n.is_empty() || n.iter().any(|&k| !(2..=100_000).contains(&k)) {
+                    return Err(cli_error(
+                        "--sizes",
+                        format!("= {n:?}: give swarm sizes from 2 to 100000"),
+                    ));
+                }
+                opts.scaling_sizes = n;
+            }
+            let cmp = swarmlight::compare::compare(&opts, &out, &mut |line| eprintln!("{line}"))?;
+            println!(
+                "wrote {0}/comparison.md, {0}/comparison.json, {0}/error.png, {0}/vc.png in {1:.0} s",
+                out.display(),
+                cmp.wall_s
+            );
+            Ok(())
+        }
         Cmd::Run {
             scenario,
             out,

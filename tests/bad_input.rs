@@ -328,3 +328,28 @@ fn non_finite_state_stops_the_parallel_path_too() {
         assert_eq!(be.time(), 4.0 * 0.02);
     }
 }
+
+/// DMPC's keys: out-of-range horizons and negative weights are refused with their line;
+/// PH-only keys on a DMPC controller are refused, not ignored; the GPU backend refuses DMPC.
+#[test]
+fn dmpc_controller_keys() {
+    let dmpc = base().replace("kind = \"ph\"", "kind = \"dmpc\"\nhorizon = 0");
+    assert_invalid(&dmpc, "controller.horizon", "horizon = 0", "from 1 to 100");
+    let neg = base().replace("kind = \"ph\"", "kind = \"dmpc\"\nq_track = -1.0");
+    assert_invalid(&neg, "controller.q_track", "q_track = -1.0", ">= 0");
+    let kc = base().replace("kind = \"ph\"", "kind = \"dmpc\"\nkc = [0.1, 0.1]");
+    assert_invalid(&kc, "controller.kc", "kc = [0.1, 0.1]", "applies to: ph");
+    let on_ph = base().replace("kind = \"ph\"", "kind = \"ph\"\nhorizon = 10");
+    assert_invalid(
+        &on_ph,
+        "controller.horizon",
+        "horizon = 10",
+        "applies to: dmpc",
+    );
+    let sc = parse(&base().replace("kind = \"ph\"", "kind = \"dmpc\"")).unwrap();
+    match sc.backend(swarmlight::sim::BackendChoice::Gpu) {
+        Err(Error::Backend(m)) => assert!(m.contains("CPU backend only"), "{m}"),
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(_) => panic!("the GPU backend accepted DMPC"),
+    }
+}

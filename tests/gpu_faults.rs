@@ -36,6 +36,7 @@ fn too_large_for_the_device_is_refused_before_allocation() {
         },
         initial: vec![InitialDeviation::default(); n],
         dt: 0.02,
+        dmpc: None,
     };
     match GpuBackend::new(swarm, ctx) {
         Err(Error::Backend(msg)) => {

@@ -1,6 +1,8 @@
-//! Formation laws: the seed's PH-IDA-PBC law and the consensus (CB) baseline. Pure
-//! functions of one drone's errors and its neighbours' coupling sums (DESIGN §2-3).
+//! Formation laws: the seed's PH-IDA-PBC law and the consensus (CB) baseline, pure
+//! functions of one drone's errors and its neighbours' coupling sums, and the distributed
+//! MPC baseline, which plans (DESIGN §2-3).
 
+pub mod dmpc;
 pub mod hamiltonian;
 
 use glam::DVec3;
@@ -12,6 +14,9 @@ pub enum Law {
     Ph,
     /// Consensus (Ren 2006): `u = hddot_d - sum_j a_ij [kp (e_i-e_j) + kd (edot_i-edot_j)] - b (kp e + kd edot)`.
     Cb,
+    /// Distributed MPC: each drone's command is the first input of its QP plan
+    /// ([`dmpc::Dmpc`]); CPU backend only.
+    Dmpc,
 }
 
 impl Law {
@@ -20,6 +25,7 @@ impl Law {
         match self {
             Law::Ph => "ph",
             Law::Cb => "cb",
+            Law::Dmpc => "dmpc",
         }
     }
 }
@@ -94,6 +100,8 @@ pub fn damping(g: &Gains, e1: (f64, f64), edot: DVec3) -> DVec3 {
 }
 
 /// The desired control-point acceleration `u_i` of `law` (named like the shader's `law`).
+/// DMPC's command comes from its planner, not from a formula: here it is the feed-forward
+/// alone (the backend passes the planned commands instead).
 #[inline(always)]
 pub fn law(law: Law, g: &Gains, err: &DroneError, c: &Coupling, e1: (f64, f64)) -> DVec3 {
     match law {
@@ -104,6 +112,7 @@ pub fn law(law: Law, g: &Gains, err: &DroneError, c: &Coupling, e1: (f64, f64)) 
                 - g.kd * c.dedot
                 - g.pinning * (g.kp * err.e + g.kd * err.edot)
         }
+        Law::Dmpc => err.hddot_d,
     }
 }
 

@@ -78,6 +78,8 @@ pub struct Metrics {
     pub graph_components: usize,
     /// Undirected edges of the graph.
     pub graph_edges: usize,
+    /// What the DMPC planners did (null for the explicit laws).
+    pub dmpc: Option<crate::control::dmpc::DmpcStats>,
 }
 
 /// Fills the record-derived fields of `m` from the step records of one run.

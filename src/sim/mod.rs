@@ -39,6 +39,8 @@ pub struct Swarm<V: Vehicle> {
     pub initial: Vec<InitialDeviation>,
     /// Control period `1/f_c`, s.
     pub dt: f64,
+    /// DMPC horizon and weights, when the law is DMPC.
+    pub dmpc: Option<crate::control::dmpc::DmpcParams>,
 }
 
 impl<V: Vehicle> Swarm<V> {
@@ -172,6 +174,10 @@ pub trait Backend {
     fn positions(&mut self) -> Result<Vec<DVec3>>;
     /// Simulation time now, s.
     fn time(&self) -> f64;
+    /// What the DMPC planners did, when the law is DMPC.
+    fn dmpc_stats(&self) -> Option<crate::control::dmpc::DmpcStats> {
+        None
+    }
     /// The GPU adapter (name and API), for GPU backends.
     fn adapter(&self) -> Option<String> {
         None

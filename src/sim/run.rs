@@ -42,6 +42,39 @@ impl<F: FnMut()> Drop for Defer<F> {
     }
 }
 
+/// The metrics of `records` flown by `backend` in `wall` seconds of stepping (everything but
+/// the separation samples and the adapter, which the caller knows).
+pub fn metrics_of(
+    sc: &Scenario,
+    backend: &dyn Backend,
+    records: &[StepRecord],
+    wall: f64,
+) -> Metrics {
+    let n = sc.drones();
+    let steps = records.len();
+    let dt = 1.0 / sc.control_rate;
+    let mut m = Metrics {
+        scenario: sc.name.clone(),
+        drones: n,
+        backend: backend.name(),
+        controller: sc.law.name().into(),
+        vehicle: sc.vehicle.name().into(),
+        seed: sc.seed,
+        control_rate_hz: sc.control_rate,
+        steps: steps as u64,
+        sim_time_s: steps as f64 * dt,
+        wall_s: wall,
+        drone_steps_per_s: (n * steps) as f64 / wall.max(1e-12),
+        lambda2: sc.lambda2,
+        graph_components: sc.components,
+        graph_edges: sc.graph.edges(),
+        dmpc: backend.dmpc_stats(),
+        ..Default::default()
+    };
+    reduce(&mut m, records, steps as f64 * dt);
+    m
+}
+
 /// Flies `sc` on `backend` from its current state (t = 0).
 pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
     let duration = opts.duration.unwrap_or(sc.duration);
@@ -135,29 +168,13 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let n = sc.drones();
     let mut m = Metrics {
-        scenario: sc.name.clone(),
-        drones: n,
-        backend: backend.name(),
-        adapter: backend.adapter(),
-        controller: sc.law.name().into(),
-        vehicle: sc.vehicle.name().into(),
-        seed: sc.seed,
-        control_rate_hz: sc.control_rate,
-        steps: steps as u64,
-        sim_time_s: steps as f64 * dt,
-        wall_s: wall,
-        drone_steps_per_s: (n * steps) as f64 / wall.max(1e-12),
         min_separation_m: sep_min.0.is_finite().then_some(sep_min.0),
         min_separation_pair: sep_min.1,
         min_separation_time_s: sep_min.2,
-        lambda2: sc.lambda2,
-        graph_components: sc.components,
-        graph_edges: sc.graph.edges(),
-        ..Default::default()
+        ..metrics_of(sc, &*backend, &records, wall)
     };
-    reduce(&mut m, &records, steps as f64 * dt);
+    m.adapter = backend.adapter();
     Ok(RunOutput {
         metrics: m,
         telemetry,

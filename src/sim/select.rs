@@ -47,6 +47,16 @@ fn open_gpu() -> Result<Option<GpuContext>> {
 impl Scenario {
     /// A backend at t = 0. The second value is a notice for the user (the `auto` fallback).
     pub fn backend(&self, choice: BackendChoice) -> Result<(Box<dyn Backend>, Option<String>)> {
+        let choice =
+            match (choice, self.law) {
+                // DMPC plans on the CPU: `auto` picks the CPU for it, `gpu` is refused.
+                (BackendChoice::Auto, crate::control::Law::Dmpc) => BackendChoice::Cpu,
+                (BackendChoice::Gpu, crate::control::Law::Dmpc) => return Err(Error::Backend(
+                    "controller.kind = \"dmpc\" runs on the CPU backend only (use --backend cpu)"
+                        .into(),
+                )),
+                (c, _) => c,
+            };
         let ctx = match choice {
             BackendChoice::Cpu => return Ok((self.cpu_backend(Some(true)), None)),
             BackendChoice::CpuSerial => return Ok((self.cpu_backend(Some(false)), None)),

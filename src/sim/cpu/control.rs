@@ -6,6 +6,7 @@ use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
 use crate::model::Vehicle;
 use crate::sim::StepPartial;
+use glam::DVec3;
 
 /// Everything the control pass reads that is the same for every drone.
 pub struct ControlParams<'a, V: Vehicle> {
@@ -28,6 +29,22 @@ pub struct ControlParams<'a, V: Vehicle> {
     /// Whether the held commands came from the law (false on the first step), so the
     /// zero-order-hold mismatch is meaningful.
     pub judged: bool,
+    /// Planned commands `u_i` (DMPC), used instead of the explicit law.
+    pub commands: Option<&'a [DVec3]>,
+}
+
+/// Drone `i`'s coupling sums alone (what [`control`] gathers beside its metric terms).
+#[inline(always)]
+pub fn coupling(law: Law, graph: &Csr, errs: &[DroneError], i: usize) -> Coupling {
+    let err = &errs[i];
+    let mut c = Coupling::default();
+    for (j, a_ij) in graph.neighbours(i) {
+        c.de += a_ij * (err.e - errs[j].e);
+        if law == Law::Cb {
+            c.dedot += a_ij * (err.edot - errs[j].edot);
+        }
+    }
+    c
 }
 
 /// Steps the drones `first..first + states.len()` and returns their partial reductions.
@@ -58,7 +75,10 @@ pub fn control<V: Vehicle>(
         // The law, and how far the held commands had drifted from it (the ZOH mismatch).
         let pre = p.pres[i];
         let e1 = p.vehicle.along(s, &pre);
-        let u = law(p.law, p.gains, err, &c, e1);
+        let u = match p.commands {
+            Some(cmds) => cmds[i],
+            None => law(p.law, p.gains, err, &c, e1),
+        };
         if p.judged {
             let delta = p.vehicle.held_accel(s, &pre) - u;
             part.edot_delta += (err.edot.length_squared() * delta.length_squared()).sqrt();

@@ -10,6 +10,7 @@ pub use control::{control, ControlParams};
 pub use errors::errors;
 
 use super::{Backend, StepPartial, StepRecord, Swarm};
+use crate::control::dmpc::{Dmpc, DmpcStats};
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
@@ -28,6 +29,7 @@ fn control_params<'a, V: Vehicle>(
     errs: &'a [DroneError],
     pres: &'a [V::Pre],
     step: u64,
+    commands: Option<&'a [DVec3]>,
 ) -> ControlParams<'a, V> {
     ControlParams {
         vehicle: &sw.vehicle,
@@ -39,6 +41,7 @@ fn control_params<'a, V: Vehicle>(
         dt: sw.dt,
         eps: EPS_F64,
         judged: step > 0,
+        commands,
     }
 }
 
@@ -73,6 +76,8 @@ pub struct CpuBackend<V: Vehicle> {
     step: u64,
     parallel: bool,
     h_prev: f64,
+    /// The DMPC planners, when the law is DMPC.
+    dmpc: Option<Dmpc>,
 }
 
 impl<V: Vehicle> CpuBackend<V> {
@@ -81,7 +86,9 @@ impl<V: Vehicle> CpuBackend<V> {
         let states = swarm.initial_states();
         let n = states.len();
         let pres = states.iter().map(|s| swarm.vehicle.prepare(s)).collect();
+        let dmpc = swarm.dmpc.map(|p| Dmpc::new(p, &swarm.graph));
         Self {
+            dmpc,
             swarm,
             states,
             errs: vec![DroneError::default(); n],
@@ -101,6 +108,31 @@ impl<V: Vehicle> CpuBackend<V> {
     pub fn set_states(&mut self, states: Vec<V::State>) {
         assert_eq!(states.len(), self.states.len());
         self.states = states;
+    }
+
+    /// Measured controller time per drone per step, s: the path from the errors of an
+    /// instant to the command `u` (coupling gathers and the formula for PH and CB, timed
+    /// here over repeated passes on the current errors; the planners' in-run mean for DMPC).
+    pub fn controller_seconds(&self) -> f64 {
+        if let Some(d) = &self.dmpc {
+            return d.stats().seconds_per_solve;
+        }
+        let sw = &self.swarm;
+        let n = self.errs.len().max(1);
+        let passes = (4_000_000 / n).clamp(3, 200_000);
+        let mut acc = DVec3::ZERO;
+        let start = std::time::Instant::now();
+        for _ in 0..passes {
+            // Opaque inputs each pass: the passes cannot be folded into one.
+            let errs = std::hint::black_box(&self.errs[..]);
+            for (i, (s, pre)) in self.states.iter().zip(&self.pres).enumerate() {
+                let c = control::coupling(sw.law, &sw.graph, errs, i);
+                let e1 = sw.vehicle.along(s, pre);
+                acc += crate::control::law(sw.law, &sw.gains, &errs[i], &c, e1);
+            }
+            std::hint::black_box(&mut acc);
+        }
+        start.elapsed().as_secs_f64() / (passes * n) as f64
     }
 
     /// Simulation time, s.
@@ -156,7 +188,7 @@ impl<V: Vehicle> CpuBackend<V> {
                     return;
                 }
                 unsafe {
-                    let params = control_params(sw, errs.all(), pres.all(), step);
+                    let params = control_params(sw, errs.all(), pres.all(), step, None);
                     let my_parts = parts.part(c0..c1);
                     for (c, part) in (c0..c1).zip(my_parts.iter_mut()) {
                         let end = ((c + 1) * CHUNK).min(n);
@@ -208,7 +240,20 @@ impl<V: Vehicle> CpuBackend<V> {
         {
             errors(&sw.vehicle, &frame, o, s, e, p);
         }
-        let params = control_params(sw, &self.errs, &self.pres, self.step);
+        if let Some(d) = self.dmpc.as_mut() {
+            let t = self.step as f64 * sw.dt;
+            let h = d.params().step_s;
+            let frames: Vec<_> = (0..d.params().horizon)
+                .map(|k| sw.reference.frame(t + k as f64 * h))
+                .collect();
+            d.plan(t, &self.errs, &sw.graph, |i, k| {
+                sw.vehicle
+                    .control_reference(&sw.reference.eval(&frames[k], i))
+                    .hddot
+            })?;
+        }
+        let commands = self.dmpc.as_ref().map(|d| d.commands());
+        let params = control_params(sw, &self.errs, &self.pres, self.step, commands);
         let parts: Vec<StepPartial> = self
             .states
             .chunks_mut(CHUNK)
@@ -234,7 +279,8 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
     fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
         let chunks = self.states.len().div_ceil(CHUNK);
-        if self.parallel && threads > 1 && chunks > 1 && steps > 1 {
+        // DMPC plans serially (its cost per drone is part of what it reports).
+        if self.parallel && threads > 1 && chunks > 1 && steps > 1 && self.dmpc.is_none() {
             return self.advance_team(steps, out, threads.min(chunks));
         }
         for _ in 0..steps {
@@ -253,5 +299,9 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
 
     fn time(&self) -> f64 {
         CpuBackend::time(self)
+    }
+
+    fn dmpc_stats(&self) -> Option<DmpcStats> {
+        self.dmpc.as_ref().map(|d| d.stats())
     }
 }

@@ -65,6 +65,12 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// swarms that exceed the device's buffer or dispatch limits.
     pub fn new(swarm: Swarm<V>, ctx: GpuContext) -> Result<Self> {
         let n = swarm.len();
+        if swarm.law == Law::Dmpc {
+            return Err(Error::Backend(
+                "controller.kind = \"dmpc\" runs on the CPU backend only (use --backend cpu)"
+                    .into(),
+            ));
+        }
         let limits = ctx.device.limits();
         let n_groups = (n as u32).div_ceil(WORKGROUP).max(1);
         if n as u64 > limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64 {
@@ -100,7 +106,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             vehicle: V::KIND,
             law: match swarm.law {
                 Law::Ph => 0,
-                Law::Cb => 1,
+                Law::Cb | Law::Dmpc => 1,
             },
             n_groups,
             dt: swarm.dt as f32,

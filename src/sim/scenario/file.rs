@@ -44,6 +44,13 @@ pub(super) struct FileController {
     pub(super) r_z: Option<f64>,
     pub(super) kd: Option<f64>,
     pub(super) pinning: Option<f64>,
+    pub(super) horizon: Option<i64>,
+    pub(super) step_s: Option<f64>,
+    pub(super) q_track: Option<f64>,
+    pub(super) q_vel: Option<f64>,
+    pub(super) q_form: Option<f64>,
+    pub(super) r_effort: Option<f64>,
+    pub(super) r_delta: Option<f64>,
 }
 
 #[derive(Deserialize)]

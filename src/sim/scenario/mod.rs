@@ -3,6 +3,7 @@
 
 use super::cpu::CpuBackend;
 use super::{Backend, Swarm};
+use crate::control::dmpc::DmpcParams;
 use crate::control::{Gains, Law};
 use crate::error::{Error, Result};
 use crate::graph::{lambda2, Csr, Topology};
@@ -89,6 +90,8 @@ pub struct Scenario {
     pub camera: Option<Camera>,
     /// LED colours (`[lights]`).
     pub lights: Lights,
+    /// DMPC horizon and weights (`controller.kind = "dmpc"`).
+    pub dmpc: Option<DmpcParams>,
     /// Things worth telling the user that do not stop the run.
     pub warnings: Vec<String>,
 }
@@ -193,8 +196,12 @@ impl Scenario {
 
         // [controller]
         let c = &file.controller;
-        let ckind = ck.kind("controller.kind", &c.kind, &["ph", "cb"])?;
-        let law = if ckind == "ph" { Law::Ph } else { Law::Cb };
+        let ckind = ck.kind("controller.kind", &c.kind, &["ph", "cb", "dmpc"])?;
+        let law = match ckind {
+            "ph" => Law::Ph,
+            "cb" => Law::Cb,
+            _ => Law::Dmpc,
+        };
         ck.only_for(
             "controller",
             ckind,
@@ -202,6 +209,13 @@ impl Scenario {
                 ("kc", c.kc.is_some(), "ph"),
                 ("kd", c.kd.is_some(), "cb"),
                 ("pinning", c.pinning.is_some(), "cb"),
+                ("horizon", c.horizon.is_some(), "dmpc"),
+                ("step_s", c.step_s.is_some(), "dmpc"),
+                ("q_track", c.q_track.is_some(), "dmpc"),
+                ("q_vel", c.q_vel.is_some(), "dmpc"),
+                ("q_form", c.q_form.is_some(), "dmpc"),
+                ("r_effort", c.r_effort.is_some(), "dmpc"),
+                ("r_delta", c.r_delta.is_some(), "dmpc"),
             ],
         )?;
         ck.only_for(
@@ -249,6 +263,15 @@ impl Scenario {
             r_z,
             kd: ck.positive("controller.kd", c.kd, r_along)?,
             pinning: ck.positive("controller.pinning", c.pinning, 1.0)?,
+        };
+        let dmpc = if law == Law::Dmpc {
+            let a_max = match vehicle {
+                VehicleSpec::FixedWing(fw) => fw.a_max,
+                VehicleSpec::Multirotor(m) => m.a_max,
+            };
+            Some(dmpc_params(&ck, c, k1, r_along, a_max)?)
+        } else {
+            None
         };
 
         // [formation]
@@ -517,6 +540,7 @@ impl Scenario {
             fps,
             camera,
             lights,
+            dmpc,
             warnings,
         })
     }
@@ -536,6 +560,7 @@ impl Scenario {
             reference: self.reference.clone(),
             initial: self.initial.clone(),
             dt: 1.0 / self.control_rate,
+            dmpc: self.dmpc,
         }
     }
 
@@ -583,4 +608,36 @@ fn check_fixed_wing_reference(
         ));
     }
     Ok(())
+}
+
+/// `[controller]` of kind `dmpc`: horizon, step and weights; unset weights come from the
+/// fair mapping of `k1` and the damping `r` ([`DmpcParams::from_gains`]).
+fn dmpc_params(
+    ck: &Check,
+    c: &file::FileController,
+    k1: f64,
+    r: f64,
+    a_max: f64,
+) -> Result<DmpcParams> {
+    let d = DmpcParams::from_gains(k1, r, a_max);
+    let horizon = match c.horizon {
+        None => d.horizon,
+        Some(k) if (1..=100).contains(&k) => k as usize,
+        Some(k) => {
+            return Err(ck.fail(
+                "controller.horizon",
+                format!("= {k}: must be an integer from 1 to 100 (steps)"),
+            ))
+        }
+    };
+    Ok(DmpcParams {
+        horizon,
+        step_s: ck.positive("controller.step_s", c.step_s, d.step_s)?,
+        q_track: ck.non_negative("controller.q_track", c.q_track, d.q_track)?,
+        q_vel: ck.non_negative("controller.q_vel", c.q_vel, d.q_vel)?,
+        q_form: ck.non_negative("controller.q_form", c.q_form, d.q_form)?,
+        r_effort: ck.positive("controller.r_effort", c.r_effort, d.r_effort)?,
+        r_delta: ck.non_negative("controller.r_delta", c.r_delta, d.r_delta)?,
+        a_max,
+    })
 }

@@ -1,0 +1,581 @@
+//! The distributed MPC baseline (DESIGN §3, Luis & Schoellig 2019 style): every drone
+//! solves a small QP each control period with OSQP, warm-started from its own previous
+//! solution, over a horizon of `K` steps of `h` seconds of its control point's error.
+//!
+//! Per drone `i`, per axis, the plan is the error acceleration `v_k = u_k - hddot_d(t + k h)`
+//! held over each step of a discrete double integrator. The cost is
+//!
+//! ```text
+//! J = sum_k=1..K h [ q_track |e_k|² + q_vel |edot_k|² + q_form sum_j a_ij |e_k - ê_j(t + k h)|² ]
+//!   + sum_k=0..K-1 h r_effort |v_k|²  +  sum_k (r_delta / h) |u_k - u_k-1|²  +  z_Kᵀ P_T z_K
+//! ```
+//!
+//! where `ê_j` is neighbour `j`'s plan broadcast at the previous period (all drones plan
+//! from the same broadcast: synchronous, distributed), `u_-1` the command applied last
+//! period and `P_T` the discrete Riccati cost-to-go of the own-tracking terms, so that
+//! without constraints and neighbours the finite horizon acts like the infinite-horizon LQR.
+//! With `r_effort = 1`, `q_track = k1²` and `q_vel = r² - 2 k1` that LQR is exactly the
+//! feedback `-k1 e - r edot` of the PH law's own tracking: [`DmpcParams::from_gains`] is the
+//! fair mapping the comparison uses.
+//!
+//! Constraint `|u_k| <= a_max`: OSQP takes linear constraints, so the ball is replaced by an
+//! inscribed polytope, a 16-gon horizontally of circumradius `sqrt(a_max² - a_z²)` and the box
+//! `|u_z| <= a_z = a_max / 4` vertically; every point of it has `|u| <= a_max`. The command
+//! is projected onto it after the solve to remove ADMM's tolerance (how far that was, is
+//! reported as [`DmpcStats::max_violation`]).
+
+use crate::control::DroneError;
+use crate::error::{Error, Result};
+use crate::graph::Csr;
+use glam::DVec3;
+use osqp::{CscMatrix, Problem, Settings, Status};
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// Faces pairs of the horizontal polygon (16 sides).
+const FACES: usize = 8;
+/// Constraint rows per horizon step: the polygon's face pairs and the vertical box.
+const ROWS: usize = FACES + 1;
+
+/// DMPC horizon and weights (DESIGN §3).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DmpcParams {
+    /// Horizon `K`, steps (default 15).
+    pub horizon: usize,
+    /// Prediction step `h`, s (default 0.2).
+    pub step_s: f64,
+    /// Weight of the own tracking error `q_track`, 1/s⁴ (default k1²).
+    pub q_track: f64,
+    /// Weight of the velocity error `q_vel`, 1/s² (default r² - 2 k1).
+    pub q_vel: f64,
+    /// Weight of the relative error to each neighbour's plan `q_form`, 1/s⁴ (default k1²).
+    pub q_form: f64,
+    /// Weight of the effort `|u - hddot_d|²` (default 1; the others are relative to it).
+    pub r_effort: f64,
+    /// Weight of the input change `|u_k - u_k-1|²/h`, s² (default h²: a change over one step
+    /// costs as much as holding it).
+    pub r_delta: f64,
+    /// Bound on the commanded acceleration `|u|`, m/s² (the vehicle's `a_max`).
+    pub a_max: f64,
+}
+
+impl DmpcParams {
+    /// The weights whose unconstrained, uncoupled LQR is the PH law's own feedback
+    /// `-k1 e - r edot` (`r >= sqrt(2 k1)`; below, `q_vel` is 0 and the LQR is damped more).
+    pub fn from_gains(k1: f64, r: f64, a_max: f64) -> Self {
+        let h = 0.2;
+        Self {
+            horizon: 15,
+            step_s: h,
+            q_track: k1 * k1,
+            q_vel: (r * r - 2.0 * k1).max(0.0),
+            q_form: k1 * k1,
+            r_effort: 1.0,
+            r_delta: h * h,
+            a_max,
+        }
+    }
+
+    /// Vertical bound `a_z`, m/s².
+    pub fn a_z(&self) -> f64 {
+        0.25 * self.a_max
+    }
+
+    /// Horizontal polygon's apothem (distance of its faces from the centre), m/s².
+    fn apothem(&self) -> f64 {
+        let az = self.a_z();
+        (self.a_max * self.a_max - az * az).sqrt() * (std::f64::consts::PI / 16.0).cos()
+    }
+}
+
+/// What the planner did over a run (written to `metrics.json`).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct DmpcStats {
+    /// QPs solved (drones × periods).
+    pub solves: u64,
+    /// QPs OSQP did not solve (the previous plan was flown instead).
+    pub failures: u64,
+    /// Mean ADMM iterations per QP.
+    pub mean_iterations: f64,
+    /// Wall time of planning (plans, QP data, solves), s.
+    pub seconds: f64,
+    /// Planning time per drone per period, s.
+    pub seconds_per_solve: f64,
+    /// Largest `|u|` commanded, m/s² (never above `a_max`).
+    pub max_command: f64,
+    /// Largest relative violation of the polytope by OSQP's raw solution before projection.
+    pub max_violation: f64,
+}
+
+/// The planners of every drone, with their broadcast plans and warm starts.
+pub struct Dmpc {
+    p: DmpcParams,
+    /// `s[(k-1) K + m]`: effect of `v_m` on `e_k`, per axis.
+    s: Vec<f64>,
+    /// `t[(k-1) K + m]`: effect of `v_m` on `edot_k`.
+    t: Vec<f64>,
+    /// Terminal cost `P_T` on `[e_K, edot_K]`.
+    p_term: [[f64; 2]; 2],
+    normals: [(f64, f64); FACES],
+    /// One OSQP problem per weighted degree (the quadratic part depends on it only).
+    classes: HashMap<u64, Problem>,
+    degree: Vec<f64>,
+    /// Broadcast plans: knots `e`, `edot` (K+1 per drone), inputs `v` (K per drone), made at `plan_t0`.
+    plan_e: Vec<DVec3>,
+    plan_edot: Vec<DVec3>,
+    plan_v: Vec<DVec3>,
+    next_e: Vec<DVec3>,
+    next_edot: Vec<DVec3>,
+    next_v: Vec<DVec3>,
+    plan_t0: f64,
+    started: bool,
+    warm_x: Vec<f64>,
+    warm_y: Vec<f64>,
+    u_prev: Vec<DVec3>,
+    commands: Vec<DVec3>,
+    stats: DmpcStats,
+    iterations: u64,
+}
+
+fn settings() -> Settings {
+    Settings::default()
+        .verbose(false)
+        .eps_abs(1e-5)
+        .eps_rel(1e-5)
+        .max_iter(4000)
+        .polish(false)
+        .warm_start(true)
+}
+
+impl Dmpc {
+    /// Planners for the drones of `graph`.
+    pub fn new(p: DmpcParams, graph: &Csr) -> Self {
+        let (k, h) = (p.horizon, p.step_s);
+        let mut s = vec![0.0; k * k];
+        let mut t = vec![0.0; k * k];
+        for kk in 1..=k {
+            for m in 0..kk {
+                s[(kk - 1) * k + m] = h * h * (kk as f64 - m as f64 - 0.5);
+                t[(kk - 1) * k + m] = h;
+            }
+        }
+        let n = graph.nodes();
+        let degree = (0..n).map(|i| graph.degree(i)).collect();
+        let normals = std::array::from_fn(|j| {
+            let a = j as f64 * std::f64::consts::PI / FACES as f64;
+            (a.cos(), a.sin())
+        });
+        Self {
+            p,
+            s,
+            t,
+            p_term: riccati(p.q_track * h, p.q_vel * h, p.r_effort * h, h),
+            normals,
+            classes: HashMap::new(),
+            degree,
+            plan_e: vec![DVec3::ZERO; n * (k + 1)],
+            plan_edot: vec![DVec3::ZERO; n * (k + 1)],
+            plan_v: vec![DVec3::ZERO; n * k],
+            next_e: vec![DVec3::ZERO; n * (k + 1)],
+            next_edot: vec![DVec3::ZERO; n * (k + 1)],
+            next_v: vec![DVec3::ZERO; n * k],
+            plan_t0: 0.0,
+            started: false,
+            warm_x: vec![0.0; n * 3 * k],
+            warm_y: vec![0.0; n * ROWS * k],
+            u_prev: vec![DVec3::ZERO; n],
+            commands: vec![DVec3::ZERO; n],
+            stats: DmpcStats::default(),
+            iterations: 0,
+        }
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &DmpcParams {
+        &self.p
+    }
+
+    /// The commands `u_i` of the last [`Dmpc::plan`], m/s².
+    pub fn commands(&self) -> &[DVec3] {
+        &self.commands
+    }
+
+    /// What the planners did so far.
+    pub fn stats(&self) -> DmpcStats {
+        let mut s = self.stats;
+        if s.solves > 0 {
+            s.mean_iterations = self.iterations as f64 / s.solves as f64;
+            s.seconds_per_solve = s.seconds / s.solves as f64;
+        }
+        s
+    }
+
+    /// Plans every drone at time `t` (s) from its errors `errs` and the neighbours' plans of
+    /// the previous period; `ff(i, k)` is drone `i`'s feed-forward `hddot_d(t + k h)`.
+    pub fn plan(
+        &mut self,
+        t: f64,
+        errs: &[DroneError],
+        graph: &Csr,
+        ff: impl Fn(usize, usize) -> DVec3,
+    ) -> Result<()> {
+        let start = Instant::now();
+        let (k, h) = (self.p.horizon, self.p.step_s);
+        if !self.started {
+            // No broadcast yet: everyone's plan is "no correction" from where it is.
+            for (i, e) in errs.iter().enumerate() {
+                let zero = vec![DVec3::ZERO; k];
+                self.propagate(i, e.e, e.edot, &zero, false);
+                self.u_prev[i] = e.hddot_d;
+            }
+            std::mem::swap(&mut self.plan_e, &mut self.next_e);
+            std::mem::swap(&mut self.plan_edot, &mut self.next_edot);
+            self.plan_t0 = t;
+            self.started = true;
+        }
+        let s0 = t - self.plan_t0;
+        let (nx, m) = (3 * k, ROWS * k);
+        let mut q = vec![0.0; nx];
+        let (mut lo, mut hi) = (vec![0.0; m], vec![0.0; m]);
+        let mut ffk = vec![DVec3::ZERO; k];
+        let mut target = vec![DVec3::ZERO; k];
+        let mut v = vec![DVec3::ZERO; k];
+        for (i, err) in errs.iter().enumerate() {
+            for (kk, f) in ffk.iter_mut().enumerate() {
+                *f = if kk == 0 { err.hddot_d } else { ff(i, kk) };
+            }
+            // sum_j a_ij ê_j at t + k h, k = 1..K.
+            target.iter_mut().for_each(|x| *x = DVec3::ZERO);
+            for (j, a) in graph.neighbours(i) {
+                for (kk, x) in target.iter_mut().enumerate() {
+                    *x += a * self.plan_at(j, s0 + (kk + 1) as f64 * h);
+                }
+            }
+            self.linear_term(err, self.degree[i], &ffk, &target, self.u_prev[i], &mut q);
+            self.bounds(&ffk, &mut lo, &mut hi);
+            let d = self.degree[i];
+            let key = d.to_bits();
+            if !self.classes.contains_key(&key) {
+                let prob = self.setup(d, &q, &lo, &hi)?;
+                self.classes.insert(key, prob);
+            }
+            let prob = self.classes.get_mut(&key).expect("inserted above");
+            prob.update_lin_cost(&q);
+            prob.update_bounds(&lo, &hi);
+            let (wx, wy) = (
+                &mut self.warm_x[i * nx..(i + 1) * nx],
+                &mut self.warm_y[i * m..(i + 1) * m],
+            );
+            prob.warm_start(wx, wy);
+            let status = prob.solve();
+            self.iterations += status.iter() as u64;
+            let solved = match status {
+                Status::Solved(sol) | Status::SolvedInaccurate(sol) => {
+                    wx.copy_from_slice(sol.x());
+                    wy.copy_from_slice(sol.y());
+                    true
+                }
+                _ => false,
+            };
+            self.stats.solves += 1;
+            if solved {
+                for (kk, x) in v.iter_mut().enumerate() {
+                    *x = DVec3::new(wx[3 * kk], wx[3 * kk + 1], wx[3 * kk + 2]);
+                }
+            } else {
+                // Fly the previous plan's input of this instant (and keep it as the plan).
+                self.stats.failures += 1;
+                for (kk, x) in v.iter_mut().enumerate() {
+                    let st = ((s0 + kk as f64 * h) / h).floor() as usize;
+                    *x = if st < k {
+                        self.plan_v[j_idx(i, st, k)]
+                    } else {
+                        DVec3::ZERO
+                    };
+                }
+            }
+            let (u, violation) = self.project(ffk[0] + v[0]);
+            self.stats.max_violation = self.stats.max_violation.max(violation);
+            self.stats.max_command = self.stats.max_command.max(u.length());
+            self.commands[i] = u;
+            self.u_prev[i] = u;
+            self.propagate(i, err.e, err.edot, &v, true);
+        }
+        std::mem::swap(&mut self.plan_e, &mut self.next_e);
+        std::mem::swap(&mut self.plan_edot, &mut self.next_edot);
+        std::mem::swap(&mut self.plan_v, &mut self.next_v);
+        self.plan_t0 = t;
+        self.stats.seconds += start.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Writes drone `i`'s next plan: knots from `(e0, edot0)` under inputs `v`.
+    fn propagate(&mut self, i: usize, e0: DVec3, edot0: DVec3, v: &[DVec3], inputs: bool) {
+        let (k, h) = (self.p.horizon, self.p.step_s);
+        let (mut e, mut ed) = (e0, edot0);
+        for kk in 0..=k {
+            self.next_e[i * (k + 1) + kk] = e;
+            self.next_edot[i * (k + 1) + kk] = ed;
+            if let Some(&vk) = v.get(kk) {
+                e += h * ed + 0.5 * h * h * vk;
+                ed += h * vk;
+                if inputs {
+                    self.next_v[j_idx(i, kk, k)] = vk;
+                }
+            }
+        }
+    }
+
+    /// Drone `j`'s broadcast error at `s` seconds after the broadcast (constant velocity
+    /// beyond its horizon).
+    fn plan_at(&self, j: usize, s: f64) -> DVec3 {
+        let (k, h) = (self.p.horizon, self.p.step_s);
+        let st = (s / h).floor().max(0.0) as usize;
+        let b = j * (k + 1);
+        if st >= k {
+            return self.plan_e[b + k] + (s - k as f64 * h) * self.plan_edot[b + k];
+        }
+        let tau = s - st as f64 * h;
+        self.plan_e[b + st]
+            + tau * self.plan_edot[b + st]
+            + 0.5 * tau * tau * self.plan_v[j_idx(j, st, k)]
+    }
+
+    /// OSQP's `q` (twice the linear coefficient of `J` in the stacked inputs).
+    fn linear_term(
+        &self,
+        err: &DroneError,
+        degree: f64,
+        ffk: &[DVec3],
+        target: &[DVec3],
+        u_prev: DVec3,
+        q: &mut [f64],
+    ) {
+        let p = &self.p;
+        let (k, h) = (p.horizon, p.step_s);
+        let mut f = vec![DVec3::ZERO; k];
+        let w_pos = h * (p.q_track + p.q_form * degree);
+        for kk in 1..=k {
+            let a = err.e + kk as f64 * h * err.edot;
+            let b = err.edot;
+            let mut cs = w_pos * a - h * p.q_form * target[kk - 1];
+            let mut ct = h * p.q_vel * b;
+            if kk == k {
+                let pt = &self.p_term;
+                cs += pt[0][0] * a + pt[0][1] * b;
+                ct += pt[1][0] * a + pt[1][1] * b;
+            }
+            for (mm, fm) in f.iter_mut().enumerate().take(kk) {
+                let row = (kk - 1) * k + mm;
+                *fm += self.s[row] * cs + self.t[row] * ct;
+            }
+        }
+        // Input change: (v_k - v_k-1 + c_k) with c_0 = ff_0 - u_prev, c_k = ff_k - ff_k-1.
+        let w_d = p.r_delta / h;
+        for kk in 0..k {
+            let c = if kk == 0 {
+                ffk[0] - u_prev
+            } else {
+                ffk[kk] - ffk[kk - 1]
+            };
+            f[kk] += w_d * c;
+            if kk > 0 {
+                f[kk - 1] -= w_d * c;
+            }
+        }
+        for (kk, fk) in f.iter().enumerate() {
+            q[3 * kk] = 2.0 * fk.x;
+            q[3 * kk + 1] = 2.0 * fk.y;
+            q[3 * kk + 2] = 2.0 * fk.z;
+        }
+    }
+
+    /// Bounds of `n_j · (ff_k + v_k)` within the apothem and `|ff_z + v_z| <= a_z`.
+    fn bounds(&self, ffk: &[DVec3], lo: &mut [f64], hi: &mut [f64]) {
+        let (ap, az) = (self.p.apothem(), self.p.a_z());
+        for (kk, f) in ffk.iter().enumerate() {
+            for (j, (c, s)) in self.normals.iter().enumerate() {
+                let nf = c * f.x + s * f.y;
+                lo[ROWS * kk + j] = -ap - nf;
+                hi[ROWS * kk + j] = ap - nf;
+            }
+            lo[ROWS * kk + FACES] = -az - f.z;
+            hi[ROWS * kk + FACES] = az - f.z;
+        }
+    }
+
+    /// The QP of a drone of weighted degree `d` (its quadratic part and constraint matrix).
+    fn setup(&self, d: f64, q: &[f64], lo: &[f64], hi: &[f64]) -> Result<Problem> {
+        let p = &self.p;
+        let (k, h) = (p.horizon, p.step_s);
+        // Per-axis quadratic H (K × K), J = vᵀ H v + 2 fᵀ v.
+        let mut hm = vec![0.0; k * k];
+        let w_pos = h * (p.q_track + p.q_form * d);
+        let pt = &self.p_term;
+        for kk in 1..=k {
+            let r = (kk - 1) * k;
+            for a in 0..k {
+                for b in 0..k {
+                    let (sa, sb, ta, tb) =
+                        (self.s[r + a], self.s[r + b], self.t[r + a], self.t[r + b]);
+                    let mut x = w_pos * sa * sb + h * p.q_vel * ta * tb;
+                    if kk == k {
+                        x += pt[0][0] * sa * sb
+                            + pt[0][1] * (sa * tb + ta * sb)
+                            + pt[1][1] * ta * tb;
+                    }
+                    hm[a * k + b] += x;
+                }
+            }
+        }
+        let w_d = p.r_delta / h;
+        for a in 0..k {
+            hm[a * k + a] += h * p.r_effort + w_d * if a + 1 < k { 2.0 } else { 1.0 };
+            if a + 1 < k {
+                hm[a * k + a + 1] -= w_d;
+                hm[(a + 1) * k + a] -= w_d;
+            }
+        }
+        let nx = 3 * k;
+        let pmat = CscMatrix::from_column_iter(
+            nx,
+            nx,
+            (0..nx * nx).map(|idx| {
+                let (col, row) = (idx / nx, idx % nx);
+                if col % 3 == row % 3 {
+                    2.0 * hm[(row / 3) * k + col / 3]
+                } else {
+                    0.0
+                }
+            }),
+        )
+        .into_upper_tri();
+        let m = ROWS * k;
+        let amat = CscMatrix::from_column_iter(
+            m,
+            nx,
+            (0..m * nx).map(|idx| {
+                let (col, row) = (idx / m, idx % m);
+                let (stage, axis) = (col / 3, col % 3);
+                if row / ROWS != stage {
+                    return 0.0;
+                }
+                match (row % ROWS, axis) {
+                    (FACES, 2) => 1.0,
+                    (j, 0) if j < FACES => self.normals[j].0,
+                    (j, 1) if j < FACES => self.normals[j].1,
+                    _ => 0.0,
+                }
+            }),
+        );
+        Problem::new(pmat, q, amat, lo, hi, &settings())
+            .map_err(|e| Error::Backend(format!("DMPC: OSQP refused the QP: {e:?}")))
+    }
+
+    /// `u` projected onto the polytope, and how far outside it was (relative).
+    fn project(&self, u: DVec3) -> (DVec3, f64) {
+        let (ap, az) = (self.p.apothem(), self.p.a_z());
+        let worst_h = self
+            .normals
+            .iter()
+            .map(|(c, s)| (c * u.x + s * u.y).abs() / ap)
+            .fold(0.0, f64::max);
+        let worst_z = u.z.abs() / az;
+        let mut out = u;
+        if worst_h > 1.0 {
+            out.x /= worst_h;
+            out.y /= worst_h;
+        }
+        out.z = out.z.clamp(-az, az);
+        (out, (worst_h.max(worst_z) - 1.0).max(0.0))
+    }
+}
+
+/// Index of drone `i`'s input `st` in a plan of horizon `k`.
+fn j_idx(i: usize, st: usize, k: usize) -> usize {
+    i * k + st
+}
+
+/// Steady solution of the discrete Riccati equation of one axis of the double integrator
+/// with step `h`, stage weights `qe` (position), `qv` (velocity), `r` (input).
+fn riccati(qe: f64, qv: f64, r: f64, h: f64) -> [[f64; 2]; 2] {
+    let a = [[1.0, h], [0.0, 1.0]];
+    let b = [0.5 * h * h, h];
+    let mut p = [[qe, 0.0], [0.0, qv]];
+    for _ in 0..100_000 {
+        // AᵀPA, AᵀPB, BᵀPB
+        let pa = mat_mul(&p, &a);
+        let atpa = mat_mul(&transpose(&a), &pa);
+        let pb = [
+            p[0][0] * b[0] + p[0][1] * b[1],
+            p[1][0] * b[0] + p[1][1] * b[1],
+        ];
+        let atpb = [
+            a[0][0] * pb[0] + a[1][0] * pb[1],
+            a[0][1] * pb[0] + a[1][1] * pb[1],
+        ];
+        let btpb = b[0] * pb[0] + b[1] * pb[1];
+        let g = 1.0 / (r + btpb);
+        let next = [
+            [
+                qe + atpa[0][0] - g * atpb[0] * atpb[0],
+                atpa[0][1] - g * atpb[0] * atpb[1],
+            ],
+            [
+                atpa[1][0] - g * atpb[1] * atpb[0],
+                qv + atpa[1][1] - g * atpb[1] * atpb[1],
+            ],
+        ];
+        let change = (0..2)
+            .flat_map(|i| (0..2).map(move |j| (i, j)))
+            .map(|(i, j)| (next[i][j] - p[i][j]).abs())
+            .fold(0.0, f64::max);
+        p = next;
+        if change <= 1e-14 * p[0][0].abs().max(p[1][1].abs()) {
+            break;
+        }
+    }
+    p
+}
+
+fn mat_mul(x: &[[f64; 2]; 2], y: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    std::array::from_fn(|i| std::array::from_fn(|j| x[i][0] * y[0][j] + x[i][1] * y[1][j]))
+}
+
+fn transpose(x: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    [[x[0][0], x[1][0]], [x[0][1], x[1][1]]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The Riccati gain of the mapped weights approaches the PH feedback `-k1 e - r edot`
+    /// as the step shrinks (continuous LQR: gains sqrt(q) and sqrt(q_v + 2 sqrt(q))).
+    #[test]
+    fn mapped_weights_give_the_ph_feedback() {
+        let (k1, r) = (0.08, 1.0);
+        let p = DmpcParams::from_gains(k1, r, 8.0);
+        let h = 0.001;
+        let pt = riccati(p.q_track * h, p.q_vel * h, p.r_effort * h, h);
+        // Gain (r h + BᵀPB)⁻¹ BᵀPA -> [P01, P11] / r_effort as h -> 0.
+        let (kp, kd) = (pt[0][1] / p.r_effort, pt[1][1] / p.r_effort);
+        assert!((kp - k1).abs() < 1e-3 * k1, "kp = {kp}");
+        assert!((kd - r).abs() < 1e-3 * r, "kd = {kd}");
+    }
+
+    /// The polytope lies inside the ball: a command far outside projects to |u| <= a_max.
+    #[test]
+    fn projection_stays_in_the_ball() {
+        let p = DmpcParams::from_gains(0.08, 1.0, 8.0);
+        let g = Csr::from_edges(1, &[]).unwrap();
+        let d = Dmpc::new(p, &g);
+        for k in 0..64 {
+            let a = k as f64 * 0.1;
+            let (u, viol) = d.project(DVec3::new(30.0 * a.cos(), 30.0 * a.sin(), 9.0 * a.sin()));
+            assert!(u.length() <= 8.0 * (1.0 + 1e-12), "|u| = {}", u.length());
+            assert!(viol > 0.0);
+        }
+    }
+}
