@@ -16,6 +16,7 @@ pub mod reference;
 pub mod render;
 pub mod report;
 pub mod rng;
+pub mod show;
 pub mod sim;
 pub mod spatial;
 
