@@ -23,7 +23,9 @@ struct Params {
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
 // The leader position relative to the origin is the double-float p + p_lo; rot = (cos, sin, rate, t).
-struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32> }
+// blend = (s, s', s'', s''') of the timeline segment, keys = (first keyframe k n, last
+// keyframe k n) in `offsets` (src/reference Frame).
+struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32>, blend: vec4<f32>, keys: vec4<u32> }
 
 // Step index within the current submit (advanced by `reduce`) and of the submit's first step.
 struct Counter { k: u32, first: u32, _pad0: u32, _pad1: u32 }
@@ -66,17 +68,28 @@ struct ControlRef { h: vec3<f32>, hdot: vec3<f32>, hddot: vec3<f32> }
 // r_i = leader + Rz(theta) o_i and its derivatives (src/reference `reference`). Positions
 // here are relative to the leader; its absolute position enters only through the
 // double-float difference taken in `errors`.
-fn reference(f: Frame, o: vec3<f32>) -> RefState {
-    let rx = f.rot.x * o.x - f.rot.y * o.y;
-    let ry = f.rot.y * o.x + f.rot.x * o.y;
+fn reference(f: Frame, o: vec3<f32>, d: vec3<f32>) -> RefState {
+    let q = o + f.blend.x * d;
+    let rx = f.rot.x * q.x - f.rot.y * q.y;
+    let ry = f.rot.y * q.x + f.rot.x * q.y;
     let w = f.rot.z;
     let w2 = w * w;
-    return RefState(
-        vec3<f32>(rx, ry, o.z),
+    var r = RefState(
+        vec3<f32>(rx, ry, q.z),
         f.v.xyz + vec3<f32>(-ry * w, rx * w, 0.0),
         f.a.xyz + vec3<f32>(-rx * w2, -ry * w2, 0.0),
         f.j.xyz + vec3<f32>(ry * w2 * w, -rx * w2 * w, 0.0),
     );
+    // The moving offset: product rule over the rotation and the time scaling.
+    let dx = f.rot.x * d.x - f.rot.y * d.y;
+    let dy = f.rot.y * d.x + f.rot.x * d.y;
+    let e0 = vec3<f32>(dx, dy, d.z);
+    let e1 = vec3<f32>(-dy * w, dx * w, 0.0);
+    let e2 = vec3<f32>(-dx * w2, -dy * w2, 0.0);
+    r.v = r.v + f.blend.y * e0;
+    r.a = r.a + 2.0 * f.blend.y * e1 + f.blend.z * e0;
+    r.j = r.j + 3.0 * f.blend.y * e2 + 3.0 * f.blend.z * e1 + f.blend.w * e0;
+    return r;
 }
 
 // The hand-point reference (src/model/fixed_wing.rs `control_reference`).

@@ -15,7 +15,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let f = frames[counter.k];
-    let r = reference(f, offsets[i].xyz);
+    let o = offsets[f.keys.x + i].xyz;
+    let r = reference(f, o, offsets[f.keys.y + i].xyz - o);
     let cr = control_reference(P, r);
     let s = states[i];
     // prepare: the fixed-wing's sin / cos psi

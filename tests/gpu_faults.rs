@@ -33,6 +33,7 @@ fn too_large_for_the_device_is_refused_before_allocation() {
             },
             offsets: vec![glam::DVec3::ZERO; n],
             spin: 0.0,
+            motion: None,
         },
         initial: vec![InitialDeviation::default(); n],
         dt: 0.02,

@@ -107,7 +107,7 @@ fn shared_structs_match_naga_layouts() {
             one
         ]
     );
-    check!(&m, "Frame", GpuFrame, [p, p_lo, v, a, j, rot]);
+    check!(&m, "Frame", GpuFrame, [p, p_lo, v, a, j, rot, blend, keys]);
     check!(&m, "Counter", GpuCounter, [k, first]);
     check!(&m, "State", GpuState, [a, b, c, lo]);
     check!(&m, "DroneError", GpuDroneError, [e, edot, eb, hddot_d]);

@@ -338,6 +338,7 @@ mod tests {
             },
             offsets: vec![DVec3::new(20.0, 30.0, 0.0)],
             spin: 0.04,
+            motion: None,
         };
         let at = |t: f64| fw.control_reference(&r.eval(&r.frame(t), 0));
         let h = 1e-4;

@@ -1,6 +1,7 @@
 //! References: a virtual leader and formation offsets in the leader frame, optionally
-//! rotating about the vertical. Every drone's reference `r_i(t)` comes with its first three
-//! time derivatives (the fixed-wing hand point needs the jerk).
+//! rotating about the vertical, and optionally moving between keyframes along a timeline of
+//! synchronised minimum-jerk (quintic) segments (a show). Every drone's reference `r_i(t)`
+//! comes with its first three time derivatives (the fixed-wing hand point needs the jerk).
 
 pub mod shapes;
 
@@ -64,6 +65,54 @@ fn rotating(x: f64, y: f64, c: f64, s: f64, rate: f64) -> [DVec3; 4] {
     ]
 }
 
+/// One segment of a timeline: from `t0` to `t1` every drone moves from its offset in
+/// keyframe `from` to its offset in keyframe `to` with the quintic time scaling
+/// `s = 10τ³ - 15τ⁴ + 6τ⁵`, `τ = (t - t0)/(t1 - t0)` (a hold has `from == to`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Segment {
+    /// Start, s.
+    pub t0: f64,
+    /// End, s.
+    pub t1: f64,
+    /// Keyframe at the start.
+    pub from: usize,
+    /// Keyframe at the end.
+    pub to: usize,
+}
+
+/// Keyframes of every drone and the segments between them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Motion {
+    /// `keyframes[k * n + i]`: drone `i`'s offset in keyframe `k`, m (keyframe 0 equals
+    /// [`Reference::offsets`]).
+    pub keyframes: Vec<DVec3>,
+    /// Time-ordered segments; before the first the first's start holds, after the last its end.
+    pub segments: Vec<Segment>,
+}
+
+/// The quintic minimum-jerk scaling of a segment at `t`: `[s, s', s'', s''']` (per second).
+pub fn quintic(seg: &Segment, t: f64) -> [f64; 4] {
+    let dur = seg.t1 - seg.t0;
+    if seg.from == seg.to || dur <= 0.0 {
+        return [if t >= seg.t1 { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0];
+    }
+    let tau = ((t - seg.t0) / dur).clamp(0.0, 1.0);
+    let (t2, t3) = (tau * tau, tau * tau * tau);
+    let inside = (0.0..1.0).contains(&tau) && tau > 0.0;
+    let k = if inside { 1.0 } else { 0.0 };
+    [
+        t3 * (10.0 - 15.0 * tau + 6.0 * t2),
+        k * 30.0 * t2 * (1.0 - tau) * (1.0 - tau) / dur,
+        k * 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (dur * dur),
+        k * 60.0 * (1.0 - 6.0 * tau + 6.0 * t2) / (dur * dur * dur),
+    ]
+}
+
+/// Peak speed of a quintic segment per metre of travel and second of duration: `15/8`.
+pub const QUINTIC_PEAK_SPEED: f64 = 1.875;
+/// Peak acceleration per metre and s²: `10/√3`.
+pub const QUINTIC_PEAK_ACCEL: f64 = 5.773_502_691_896_258;
+
 /// Per-instant quantities shared by all drones: the leader's state and the frame rotation.
 /// Computed once per step, so the per-drone reference costs no trigonometry.
 #[derive(Clone, Copy, Debug, Default)]
@@ -76,6 +125,12 @@ pub struct Frame {
     pub sin: f64,
     /// Rotation rate of the offsets (leader turn rate + formation spin), rad/s.
     pub rate: f64,
+    /// Keyframe the offsets come from (0 without a timeline).
+    pub from: usize,
+    /// Keyframe they go to.
+    pub to: usize,
+    /// Time scaling `[s, s', s'', s''']` between them (zero without a timeline).
+    pub blend: [f64; 4],
 }
 
 /// The formation reference of a whole swarm: leader + offsets.
@@ -87,6 +142,8 @@ pub struct Reference {
     pub offsets: Vec<DVec3>,
     /// Spin of the formation about the vertical, on top of the leader frame, rad/s.
     pub spin: f64,
+    /// Keyframes and timeline (shows); `None`: the offsets are fixed.
+    pub motion: Option<Motion>,
 }
 
 impl Reference {
@@ -140,29 +197,72 @@ impl Reference {
         };
         let rate = turn + self.spin;
         let theta = heading0 + rate * t;
+        let (from, to, blend) = match &self.motion {
+            None => (0, 0, [0.0; 4]),
+            Some(m) => {
+                let k = m.segments.partition_point(|s| s.t0 <= t).saturating_sub(1);
+                match m.segments.get(k) {
+                    Some(seg) => (seg.from, seg.to, quintic(seg, t)),
+                    None => (0, 0, [0.0; 4]),
+                }
+            }
+        };
         Frame {
             leader,
             cos: theta.cos(),
             sin: theta.sin(),
             rate,
+            from,
+            to,
+            blend,
+        }
+    }
+
+    /// Drone `i`'s offset at the start of the frame's segment and its change over it.
+    pub fn offset_pair(&self, f: &Frame, i: usize) -> (DVec3, DVec3) {
+        match &self.motion {
+            None => (self.offsets[i], DVec3::ZERO),
+            Some(m) => {
+                let n = self.offsets.len();
+                let a = m.keyframes[f.from * n + i];
+                (a, m.keyframes[f.to * n + i] - a)
+            }
         }
     }
 
     /// Reference of drone `i` in the frame `f`. Named like the shader's `reference`.
     pub fn eval(&self, f: &Frame, i: usize) -> RefState {
-        reference(f, self.offsets[i])
+        let (o, d) = self.offset_pair(f, i);
+        reference(f, o, d)
+    }
+
+    /// Keyframes (1 without a timeline).
+    pub fn keyframes(&self) -> usize {
+        self.motion.as_ref().map_or(1, |m| m.keyframes.len() / self.offsets.len().max(1))
     }
 }
 
-/// `r_i = leader + Rz(theta) o_i` and its derivatives (the `reference` kernel's body).
-pub fn reference(f: &Frame, o: DVec3) -> RefState {
-    let d = rotating(o.x, o.y, f.cos, f.sin, f.rate);
-    RefState {
-        p: f.leader.p + d[0] + DVec3::new(0.0, 0.0, o.z),
-        v: f.leader.v + d[1],
-        a: f.leader.a + d[2],
-        j: f.leader.j + d[3],
+/// `r_i = leader + Rz(theta) (o_i + s d_i)` and its derivatives (the `reference` kernel's
+/// body): the offset `o_i` moving by `d_i` along the frame's time scaling `s`.
+pub fn reference(f: &Frame, o: DVec3, d: DVec3) -> RefState {
+    let [s, s1, s2, s3] = f.blend;
+    let q = o + s * d;
+    let r = rotating(q.x, q.y, f.cos, f.sin, f.rate);
+    let mut out = RefState {
+        p: f.leader.p + r[0] + DVec3::new(0.0, 0.0, q.z),
+        v: f.leader.v + r[1],
+        a: f.leader.a + r[2],
+        j: f.leader.j + r[3],
+    };
+    if s1 != 0.0 || s2 != 0.0 || s3 != 0.0 {
+        // d/dt of R(theta) s(t) d: the product rule over the rotation and the scaling.
+        let e = rotating(d.x, d.y, f.cos, f.sin, f.rate);
+        let z = DVec3::new(0.0, 0.0, d.z);
+        out.v += s1 * (e[0] + z);
+        out.a += 2.0 * s1 * e[1] + s2 * (e[0] + z);
+        out.j += 3.0 * s1 * e[2] + 3.0 * s2 * e[1] + s3 * (e[0] + z);
     }
+    out
 }
 
 #[cfg(test)]
@@ -181,10 +281,19 @@ mod tests {
             },
             offsets: vec![DVec3::new(30.0, -12.0, 4.0)],
             spin: 0.1,
+            motion: Some(Motion {
+                keyframes: vec![DVec3::new(30.0, -12.0, 4.0), DVec3::new(-10.0, 25.0, 40.0)],
+                segments: vec![Segment {
+                    t0: 2.0,
+                    t1: 30.0,
+                    from: 0,
+                    to: 1,
+                }],
+            }),
         };
         let h = 1e-3;
         let at = |t: f64| r.eval(&r.frame(t), 0);
-        for t in [0.0, 3.7, 41.0] {
+        for t in [0.0, 3.7, 17.0, 29.5, 41.0] {
             let (m, c, p) = (at(t - h), at(t), at(t + h));
             let fd = |a: DVec3, b: DVec3| (b - a) / (2.0 * h);
             assert!((fd(m.p, p.p) - c.v).length() < 1e-5);

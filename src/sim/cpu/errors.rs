@@ -3,27 +3,23 @@
 
 use crate::control::DroneError;
 use crate::model::Vehicle;
-use crate::reference::{reference, Frame};
-use glam::DVec3;
+use crate::reference::{reference, Frame, Reference};
 
 /// Fills `errs[k]` (and the prepared quantities `pres[k]` the control pass reuses) for the
-/// drones `states[k]` whose formation offsets are `offsets[k]`.
+/// drones `first + k` whose states are `states[k]`.
 #[inline(always)]
 pub fn errors<V: Vehicle>(
     vehicle: &V,
     frame: &Frame,
-    offsets: &[DVec3],
+    refs: &Reference,
+    first: usize,
     states: &[V::State],
     errs: &mut [DroneError],
     pres: &mut [V::Pre],
 ) {
-    for (((err, pre), s), o) in errs
-        .iter_mut()
-        .zip(pres.iter_mut())
-        .zip(states)
-        .zip(offsets)
-    {
-        let r = reference(frame, *o);
+    for (k, ((err, pre), s)) in errs.iter_mut().zip(pres.iter_mut()).zip(states).enumerate() {
+        let (o, d) = refs.offset_pair(frame, first + k);
+        let r = reference(frame, o, d);
         let cr = vehicle.control_reference(&r);
         *pre = vehicle.prepare(s);
         let (h, hdot) = vehicle.control_point(s, pre);

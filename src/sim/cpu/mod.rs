@@ -173,11 +173,11 @@ impl<V: Vehicle> CpuBackend<V> {
                 // drones d0..d1 and chunks c0..c1; the control pass reads `errs`/`pres` of
                 // all drones only after the barrier that ends the errors pass.
                 unsafe {
-                    let o = &sw.reference.offsets[d0..d1];
                     errors(
                         &sw.vehicle,
                         &frame,
-                        o,
+                        &sw.reference,
+                        d0,
                         &states.all()[d0..d1],
                         errs.part(d0..d1),
                         pres.part(d0..d1),
@@ -231,14 +231,14 @@ impl<V: Vehicle> CpuBackend<V> {
     fn one_step(&mut self) -> Result<StepRecord> {
         let sw = &self.swarm;
         let frame = sw.reference.frame(self.time());
-        for (((e, p), s), o) in self
+        for (c, ((e, p), s)) in self
             .errs
             .chunks_mut(CHUNK)
             .zip(self.pres.chunks_mut(CHUNK))
             .zip(self.states.chunks(CHUNK))
-            .zip(sw.reference.offsets.chunks(CHUNK))
+            .enumerate()
         {
-            errors(&sw.vehicle, &frame, o, s, e, p);
+            errors(&sw.vehicle, &frame, &sw.reference, c * CHUNK, s, e, p);
         }
         if let Some(d) = self.dmpc.as_mut() {
             let t = self.step as f64 * sw.dt;

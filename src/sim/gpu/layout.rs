@@ -87,6 +87,10 @@ pub struct GpuFrame {
     pub j: [f32; 4],
     /// (cos theta, sin theta, rotation rate, t).
     pub rot: [f32; 4],
+    /// Time scaling of the segment `(s, s', s'', s''')` (zero without a timeline).
+    pub blend: [f32; 4],
+    /// Index of the segment's first and last keyframe in `offsets` (`k n`), and padding.
+    pub keys: [u32; 4],
 }
 
 /// Step counter (`Counter`): index within the submit and global index of its first step.
@@ -171,7 +175,7 @@ pub struct GpuPartial {
 
 const _: () = {
     assert!(std::mem::size_of::<GpuParams>() == 128);
-    assert!(std::mem::size_of::<GpuFrame>() == 96);
+    assert!(std::mem::size_of::<GpuFrame>() == 128);
     assert!(std::mem::size_of::<GpuCounter>() == 16);
     assert!(std::mem::size_of::<GpuState>() == 64);
     assert!(std::mem::size_of::<GpuDroneError>() == 64);

@@ -82,6 +82,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let largest = [
             n * std::mem::size_of::<GpuDroneError>(),
             n * std::mem::size_of::<GpuState>(),
+            n * swarm.reference.keyframes() * 16,
             swarm.graph.col.len() * 4,
         ]
         .into_iter()
@@ -139,9 +140,12 @@ impl<V: GpuVehicle> GpuBackend<V> {
             storage(dev, "states[0]", bytemuck::cast_slice(&init), copy),
             storage(dev, "states[1]", bytemuck::cast_slice(&init), copy),
         ];
-        let offsets: Vec<[f32; 4]> = swarm
-            .reference
-            .offsets
+        // Every keyframe of a timeline (the fixed offsets otherwise), keyframe-major.
+        let keys = match &swarm.reference.motion {
+            Some(m) => &m.keyframes,
+            None => &swarm.reference.offsets,
+        };
+        let offsets: Vec<[f32; 4]> = keys
             .iter()
             .map(|o| [o.x as f32, o.y as f32, o.z as f32, 0.0])
             .collect();
@@ -352,6 +356,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// Records `steps` (<= MAX_BATCH) control steps in one submit and reads their records.
     fn batch(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
         let sw = &self.swarm;
+        let n = sw.len();
         let frames: Vec<GpuFrame> = (0..steps)
             .map(|k| {
                 let t = (self.step + k as u64) as f64 * sw.dt;
@@ -365,6 +370,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     a: v4(f.leader.a),
                     j: v4(f.leader.j),
                     rot: [f.cos as f32, f.sin as f32, f.rate as f32, t as f32],
+                    blend: f.blend.map(|x| x as f32),
+                    keys: [(f.from * n) as u32, (f.to * n) as u32, 0, 0],
                 }
             })
             .collect();

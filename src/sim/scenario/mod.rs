@@ -421,6 +421,7 @@ impl Scenario {
             leader,
             offsets,
             spin,
+            motion: None,
         };
 
         // [graph]
