@@ -49,6 +49,9 @@ pub enum Error {
     /// A backend could not be used (e.g. no GPU adapter).
     #[error("backend: {0}")]
     Backend(String),
+    /// A show breaks a safety limit (the report says which, where and when).
+    #[error("safety: {0}")]
+    Safety(String),
     /// JSON serialisation of results failed.
     #[error("json: {0}")]
     Json(#[from] serde_json::Error),

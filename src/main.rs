@@ -80,6 +80,43 @@ enum Cmd {
     },
     /// Print the GPU adapter wgpu finds (or that there is none).
     Adapters,
+    /// Plan a show file and check the plan against the safety limits; exit code 3 when a
+    /// limit is broken. With --out, writes DIR/plan.json and DIR/safety.json.
+    Validate {
+        /// Show file (TOML), e.g. assets/shows/demo_100.toml.
+        show: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Plan, validate, fly and (with --frames) render a show; writes DIR/plan.json,
+    /// safety.json (plan and flight), metrics.json, telemetry.csv, trajectories/*.csv and
+    /// frames; exit code 3 when the plan or the flight breaks a limit.
+    Show {
+        /// Show file (TOML).
+        show: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Backend (default: the show's, else auto).
+        #[arg(long, value_enum)]
+        backend: Option<BackendArg>,
+        /// Render preview frames.
+        #[arg(long)]
+        frames: bool,
+        /// Frames per second of show time (default: the show's).
+        #[arg(long)]
+        fps: Option<f64>,
+        /// Frame size WIDTHxHEIGHT.
+        #[arg(long)]
+        size: Option<String>,
+        /// Seconds between CSV trajectory samples (default 0.25; 0 skips the export).
+        #[arg(long, default_value_t = 0.25)]
+        export_dt: f64,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// The seed's comparison: PH vs consensus (CB) vs distributed MPC on the straight-line
     /// hexagon, over several seeds, seed and tuned gains, cost growth with N; writes
     /// DIR/comparison.md, DIR/comparison.json, DIR/error.png, DIR/vc.png.
@@ -136,6 +173,7 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             match e {
                 Error::Parse { .. } | Error::Invalid { .. } | Error::Graph(_) => ExitCode::from(2),
+                Error::Safety(_) => ExitCode::from(3),
                 _ => ExitCode::FAILURE,
             }
         }
@@ -206,8 +244,104 @@ fn frame_options(
     })
 }
 
+/// `Error::Safety` naming every broken limit of the reports, or Ok.
+fn safety_verdict(reports: &[&swarmlight::show::safety::Report]) -> swarmlight::Result<()> {
+    let broken: Vec<String> = reports
+        .iter()
+        .flat_map(|r| {
+            r.items.iter().filter(|i| !i.ok).map(move |i| {
+                format!(
+                    "{} {}: {:.3} (limit {}) by drone(s) {:?} at t = {:.2} s",
+                    r.source, i.name, i.worst, i.limit, i.drones, i.time_s
+                )
+            })
+        })
+        .collect();
+    if broken.is_empty() {
+        Ok(())
+    } else {
+        Err(Error::Safety(broken.join("; ")))
+    }
+}
+
 fn real_main() -> swarmlight::Result<()> {
+    use swarmlight::show;
     match Cli::parse().cmd {
+        Cmd::Validate { show: path, out } => {
+            let sh = show::file::Show::from_file(&path)?;
+            let plan = show::plan::plan(&sh)?;
+            let rep = show::safety::check_plan(&plan, &sh.limits);
+            print!("{}", show::describe(&plan));
+            print!("{}", rep.table());
+            if let Some(dir) = out {
+                show::write_reports(&dir, &sh, &plan, &[&rep])?;
+                println!("wrote {0}/plan.json and {0}/safety.json", dir.display());
+            }
+            safety_verdict(&[&rep])
+        }
+        Cmd::Show {
+            show: path,
+            out,
+            backend,
+            frames,
+            fps,
+            size,
+            export_dt,
+            quiet,
+        } => {
+            if !(export_dt.is_finite() && export_dt >= 0.0) {
+                return Err(cli_error(
+                    "--export-dt",
+                    format!("= {export_dt}: must be a number of seconds >= 0"),
+                ));
+            }
+            let sh = show::file::Show::from_file(&path)?;
+            let plan = show::plan::plan(&sh)?;
+            let plan_rep = show::safety::check_plan(&plan, &sh.limits);
+            print!("{}", show::describe(&plan));
+            print!("{}", plan_rep.table());
+            let sc = show::fly::scenario(&sh, &plan)?;
+            let choice = match backend {
+                Some(b) => b.choice(),
+                None => BackendChoice::parse(&sc.backend).unwrap_or(BackendChoice::Auto),
+            };
+            let (mut be, notice) = sc.backend(choice)?;
+            if let Some(n) = notice {
+                eprintln!("notice: {n}");
+            }
+            if let Some(a) = be.adapter() {
+                eprintln!("adapter: {a}");
+            }
+            let frames = if frames || fps.is_some() || size.is_some() {
+                Some(frame_options(&sc, &out, fps, size.as_deref(), false)?)
+            } else {
+                None
+            };
+            let mut monitor = show::safety::FlightMonitor::new(sh.limits);
+            let output = swarmlight::sim::run_monitored(
+                &sc,
+                be.as_mut(),
+                &RunOptions {
+                    duration: None,
+                    progress: !quiet,
+                    frames,
+                },
+                &mut |t, p| monitor.sample(t, p),
+            )?;
+            let flight_rep = monitor.report();
+            print!("{}", flight_rep.table());
+            report::write_outputs(&out, &output)?;
+            println!("{}", report::summary(&output.metrics));
+            show::write_reports(&out, &sh, &plan, &[&plan_rep, &flight_rep])?;
+            if export_dt > 0.0 {
+                let k = show::export::write_csv(&plan, &out.join("trajectories"), export_dt)?;
+                println!("wrote {k} trajectories to {}/trajectories", out.display());
+            }
+            if output.frames > 0 {
+                println!("wrote {} frames to {}/frames", output.frames, out.display());
+            }
+            safety_verdict(&[&plan_rep, &flight_rep])
+        }
         Cmd::Compare {
             out,
             seeds,

@@ -130,6 +130,23 @@ pub fn min_separation(points: &[DVec3]) -> Option<(f64, usize, usize)> {
     Some(best)
 }
 
+/// Every pair `(i, j)`, `i < j`, of points closer than `r` (m), through a grid of side `r`.
+pub fn pairs_within(points: &[DVec3], r: f64) -> Vec<(usize, usize)> {
+    let grid = Grid::new(points, r.max(1e-9));
+    let mut out = Vec::new();
+    for (i, p) in points.iter().enumerate() {
+        let c = grid.coords(*p);
+        for ring in 0..=1 {
+            grid.ring_points(c, ring, |j| {
+                if j > i && p.distance_squared(points[j]) < r * r {
+                    out.push((i, j));
+                }
+            });
+        }
+    }
+    out
+}
+
 /// Brute-force O(N²) minimum distance, for tests and tiny swarms.
 pub fn min_separation_brute(points: &[DVec3]) -> Option<(f64, usize, usize)> {
     let mut best: Option<(f64, usize, usize)> = None;

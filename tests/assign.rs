@@ -83,7 +83,11 @@ fn equals_an_independent_exact_method_on_hundreds() {
             let z = 1.0 - 2.0 * (k as f64 + 0.5) / n as f64;
             let r = (1.0 - z * z).sqrt();
             let th = golden * k as f64;
-            DVec3::new(45.0 + 30.0 * r * th.cos(), 45.0 + 30.0 * r * th.sin(), 100.0 + 30.0 * z)
+            DVec3::new(
+                45.0 + 30.0 * r * th.cos(),
+                45.0 + 30.0 * r * th.sin(),
+                100.0 + 30.0 * z,
+            )
         })
         .collect();
     let got = assign(&grid, &sphere);

@@ -108,6 +108,11 @@ pub fn quintic(seg: &Segment, t: f64) -> [f64; 4] {
     ]
 }
 
+/// The segment in force at `t`: the last that has started (the first before any has).
+pub fn segment_at(segments: &[Segment], t: f64) -> Option<&Segment> {
+    segments.get(segments.partition_point(|s| s.t0 <= t).saturating_sub(1))
+}
+
 /// Peak speed of a quintic segment per metre of travel and second of duration: `15/8`.
 pub const QUINTIC_PEAK_SPEED: f64 = 1.875;
 /// Peak acceleration per metre and s²: `10/√3`.
@@ -199,13 +204,10 @@ impl Reference {
         let theta = heading0 + rate * t;
         let (from, to, blend) = match &self.motion {
             None => (0, 0, [0.0; 4]),
-            Some(m) => {
-                let k = m.segments.partition_point(|s| s.t0 <= t).saturating_sub(1);
-                match m.segments.get(k) {
-                    Some(seg) => (seg.from, seg.to, quintic(seg, t)),
-                    None => (0, 0, [0.0; 4]),
-                }
-            }
+            Some(m) => match segment_at(&m.segments, t) {
+                Some(seg) => (seg.from, seg.to, quintic(seg, t)),
+                None => (0, 0, [0.0; 4]),
+            },
         };
         Frame {
             leader,
@@ -238,7 +240,9 @@ impl Reference {
 
     /// Keyframes (1 without a timeline).
     pub fn keyframes(&self) -> usize {
-        self.motion.as_ref().map_or(1, |m| m.keyframes.len() / self.offsets.len().max(1))
+        self.motion
+            .as_ref()
+            .map_or(1, |m| m.keyframes.len() / self.offsets.len().max(1))
     }
 }
 

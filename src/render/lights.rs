@@ -31,6 +31,14 @@ pub enum Lights {
         /// Error at the top of the scale, m.
         max_m: f64,
     },
+    /// A show's lights: each drone's colour in each keyframe (`colors[k n + i]`), blended
+    /// along the timeline's segments with their time scaling.
+    Timeline {
+        /// Colours per keyframe and drone (linear RGB).
+        colors: Vec<[f32; 3]>,
+        /// The timeline.
+        segments: Vec<crate::reference::Segment>,
+    },
 }
 
 impl Default for Lights {
@@ -58,7 +66,10 @@ pub fn heat(x: f32) -> Vec3 {
 impl Lights {
     /// Whether colours change from frame to frame (so they are uploaded per frame).
     pub fn varies(&self) -> bool {
-        matches!(self, Lights::Fade { .. } | Lights::Error { .. })
+        matches!(
+            self,
+            Lights::Fade { .. } | Lights::Error { .. } | Lights::Timeline { .. }
+        )
     }
 
     /// Each drone's colour at time `t` (s); `errors` are the body errors |p - r| (m), needed
@@ -66,6 +77,22 @@ impl Lights {
     pub fn colors(&self, n: usize, t: f64, errors: Option<&[f64]>) -> Vec<[f32; 4]> {
         let c4 = |c: Vec3| [c.x, c.y, c.z, 1.0];
         match *self {
+            Lights::Timeline {
+                ref colors,
+                ref segments,
+            } => {
+                let Some(seg) = crate::reference::segment_at(segments, t) else {
+                    return vec![[1.0; 4]; n];
+                };
+                let s = crate::reference::quintic(seg, t)[0] as f32;
+                (0..n)
+                    .map(|i| {
+                        let a = Vec3::from(colors[seg.from * n + i]);
+                        let b = Vec3::from(colors[seg.to * n + i]);
+                        c4(a.lerp(b, s))
+                    })
+                    .collect()
+            }
             Lights::Constant(c) => vec![c4(c); n],
             Lights::Gradient { from, to } => (0..n)
                 .map(|i| c4(from.lerp(to, i as f32 / (n.max(2) - 1) as f32)))

@@ -74,7 +74,11 @@ struct Solver<'a> {
 
 /// The optimal assignment of drones at `from` to the targets `to` (same count).
 pub fn assign(from: &[DVec3], to: &[DVec3]) -> Assignment {
-    assert_eq!(from.len(), to.len(), "assignment needs as many targets as drones");
+    assert_eq!(
+        from.len(),
+        to.len(),
+        "assignment needs as many targets as drones"
+    );
     let start = Instant::now();
     let (target_of, _, rounds, pairs) = solve(from, to);
     let cost_m2 = target_of
@@ -277,7 +281,15 @@ impl Solver<'_> {
         self.ready.clear();
         for &(j, c) in &self.edges[f] {
             let d = c - self.v[j as usize];
-            relax(&mut self.dist, &mut self.pred, &mut self.touched, &mut self.heap, j, d, f);
+            relax(
+                &mut self.dist,
+                &mut self.pred,
+                &mut self.touched,
+                &mut self.heap,
+                j,
+                d,
+                f,
+            );
         }
         let mut end = None;
         while let Some(Reverse((d, j))) = self.heap.pop() {
@@ -301,7 +313,15 @@ impl Solver<'_> {
             for &(k, c) in &self.edges[iu] {
                 if !self.done[k as usize] {
                     let nd = d + (c - self.v[k as usize]) - ui;
-                    relax(&mut self.dist, &mut self.pred, &mut self.touched, &mut self.heap, k, nd, iu);
+                    relax(
+                        &mut self.dist,
+                        &mut self.pred,
+                        &mut self.touched,
+                        &mut self.heap,
+                        k,
+                        nd,
+                        iu,
+                    );
                 }
             }
         }

@@ -2,3 +2,95 @@
 //! assignment, collision-aware transitions, light programs and the safety report.
 
 pub mod assign;
+pub mod export;
+pub mod file;
+pub mod fly;
+pub mod font;
+pub mod formation;
+pub mod plan;
+pub mod safety;
+
+use crate::error::Result;
+use crate::io::write_atomic;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// What `validate` and `show` write as `plan.json` and `safety.json`.
+#[derive(Serialize)]
+struct PlanJson<'a> {
+    name: &'a str,
+    drones: usize,
+    duration_s: f64,
+    planning_s: f64,
+    scenes: &'a [plan::PlannedScene],
+}
+
+/// A one-line-per-scene description of a plan.
+pub fn describe(p: &plan::Plan) -> String {
+    let mut s = format!(
+        "{} drones, {:.1} s of show, planned in {:.2} s\n",
+        p.n, p.duration_s, p.seconds
+    );
+    for sc in &p.scenes {
+        let _ = writeln!(
+            s,
+            "  {:<14} t {:>7.2} -> {:>7.2} s: transition {:.1} s ({}; needs {:.2} s, bound by {} of drone {}), hold until {:.1} s; assignment {:.3} s ({} rounds, sum d² {:.4e} m²); CAPT {}: spacing {:.2} / {:.2} m, closest {:.2} m{}",
+            sc.name,
+            sc.t_start,
+            sc.t_arrive,
+            sc.transition_s,
+            if sc.auto { "auto" } else { "given" },
+            sc.required_s,
+            sc.bound_by.0,
+            sc.bound_by.1,
+            sc.t_end,
+            sc.assignment_s,
+            sc.assignment_rounds,
+            sc.assignment_cost_m2,
+            if sc.capt.guaranteed { "holds" } else { "does not hold" },
+            sc.capt.start_spacing_m,
+            sc.capt.goal_spacing_m,
+            sc.capt.min_distance_m,
+            if sc.capt.pairs_at_risk > 0 {
+                format!(
+                    "; {} pairs closer than the limit, e.g. drones {} and {} at {:.2} m, t = {:.2} s (stagger the transition or space the formations)",
+                    sc.capt.pairs_at_risk,
+                    sc.capt.at_risk[0].0,
+                    sc.capt.at_risk[0].1,
+                    sc.capt.at_risk[0].2,
+                    sc.capt.at_risk[0].3
+                )
+            } else {
+                String::new()
+            }
+        );
+    }
+    s
+}
+
+/// Writes `dir/plan.json` and `dir/safety.json` (the plan's report and the flight's).
+pub fn write_reports(
+    dir: &Path,
+    show: &file::Show,
+    p: &plan::Plan,
+    reports: &[&safety::Report],
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+    let pj = PlanJson {
+        name: &show.name,
+        drones: p.n,
+        duration_s: p.duration_s,
+        planning_s: p.seconds,
+        scenes: &p.scenes,
+    };
+    write_atomic(
+        &dir.join("plan.json"),
+        serde_json::to_string_pretty(&pj)?.as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("safety.json"),
+        serde_json::to_string_pretty(reports)?.as_bytes(),
+    )?;
+    Ok(())
+}

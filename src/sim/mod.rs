@@ -11,7 +11,7 @@ pub mod select;
 pub mod telemetry;
 
 pub use metrics::Metrics;
-pub use run::{run, RunOptions, RunOutput};
+pub use run::{run, run_monitored, RunOptions, RunOutput};
 pub use scenario::{Scenario, VehicleSpec};
 pub use select::BackendChoice;
 

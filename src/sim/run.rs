@@ -77,6 +77,17 @@ pub fn metrics_of(
 
 /// Flies `sc` on `backend` from its current state (t = 0).
 pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
+    run_monitored(sc, backend, opts, &mut |_, _| {})
+}
+
+/// [`run`], handing every sample of the positions (every `telemetry_every` steps, and the
+/// last instant) to `monitor(t, positions)`.
+pub fn run_monitored(
+    sc: &Scenario,
+    backend: &mut dyn Backend,
+    opts: &RunOptions,
+    monitor: &mut dyn FnMut(f64, &[glam::DVec3]),
+) -> Result<RunOutput> {
     let duration = opts.duration.unwrap_or(sc.duration);
     let dt = 1.0 / sc.control_rate;
     let steps = (duration / dt).round() as usize;
@@ -87,6 +98,7 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
     let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
         let pos = backend.positions()?;
         let t = backend.time();
+        monitor(t, &pos);
         let d = min_separation(&pos).map_or(f64::INFINITY, |(d, i, j)| {
             if d < sep_min.0 {
                 sep_min = (d, [i, j], t);

@@ -6,7 +6,7 @@ use std::path::Path;
 
 /// Finds the 1-based line of `key` in `[section]` (or of the section header when the key
 /// is absent), for error messages.
-pub(super) fn line_of(text: &str, section: &str, key: &str) -> Option<usize> {
+pub(crate) fn line_of(text: &str, section: &str, key: &str) -> Option<usize> {
     let mut cur = String::new();
     let mut header = None;
     for (n, raw) in text.lines().enumerate() {
@@ -31,7 +31,7 @@ pub(super) fn line_of(text: &str, section: &str, key: &str) -> Option<usize> {
 
 /// A TOML error with the line it concerns. For an unknown key the parser's span covers the
 /// whole table, so the key's own line is searched from there.
-pub(super) fn parse_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
+pub(crate) fn parse_error(text: &str, path: &Path, e: &toml::de::Error) -> Error {
     let message = e.message().trim().to_string();
     let mut line = e.span().map(|s| {
         text.as_bytes()[..s.start.min(text.len())]
@@ -61,13 +61,13 @@ pub(super) fn parse_error(text: &str, path: &Path, e: &toml::de::Error) -> Error
 }
 
 /// Validation context: knows the file to point into.
-pub(super) struct Check<'a> {
-    pub(super) path: &'a Path,
-    pub(super) text: &'a str,
+pub(crate) struct Check<'a> {
+    pub(crate) path: &'a Path,
+    pub(crate) text: &'a str,
 }
 
 impl Check<'_> {
-    pub(super) fn fail(&self, key: &str, message: impl Into<String>) -> Error {
+    pub(crate) fn fail(&self, key: &str, message: impl Into<String>) -> Error {
         let (section, k) = key.split_once('.').unwrap_or(("", key));
         Error::Invalid {
             path: self.path.to_path_buf(),
@@ -78,7 +78,7 @@ impl Check<'_> {
     }
 
     /// A finite number > 0.
-    pub(super) fn positive(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
+    pub(crate) fn positive(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
         let x = v.unwrap_or(default);
         if !(x.is_finite() && x > 0.0) {
             return Err(self.fail(key, format!("= {x}: must be a finite number > 0")));
@@ -87,7 +87,7 @@ impl Check<'_> {
     }
 
     /// A finite number >= 0.
-    pub(super) fn non_negative(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
+    pub(crate) fn non_negative(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
         let x = v.unwrap_or(default);
         if !(x.is_finite() && x >= 0.0) {
             return Err(self.fail(key, format!("= {x}: must be a finite number >= 0")));
@@ -96,7 +96,7 @@ impl Check<'_> {
     }
 
     /// Any finite number.
-    pub(super) fn finite(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
+    pub(crate) fn finite(&self, key: &str, v: Option<f64>, default: f64) -> Result<f64> {
         let x = v.unwrap_or(default);
         if !x.is_finite() {
             return Err(self.fail(key, format!("= {x}: must be finite")));
@@ -105,7 +105,7 @@ impl Check<'_> {
     }
 
     /// A finite 3-vector.
-    pub(super) fn vec3(
+    pub(crate) fn vec3(
         &self,
         key: &str,
         v: &Option<Vec<f64>>,
@@ -125,7 +125,7 @@ impl Check<'_> {
     }
 
     /// Keys that only some kinds use: refuse them elsewhere rather than ignore them.
-    pub(super) fn only_for(
+    pub(crate) fn only_for(
         &self,
         section: &str,
         kind: &str,
@@ -145,7 +145,7 @@ impl Check<'_> {
         Ok(())
     }
 
-    pub(super) fn kind<'k>(&self, key: &str, kind: &'k str, allowed: &[&str]) -> Result<&'k str> {
+    pub(crate) fn kind<'k>(&self, key: &str, kind: &'k str, allowed: &[&str]) -> Result<&'k str> {
         if allowed.contains(&kind) {
             Ok(kind)
         } else {

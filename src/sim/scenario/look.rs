@@ -1,20 +1,38 @@
 //! The look of preview frames: `[render]`, `[camera]` and `[lights]`.
 
 use super::check::Check;
-use super::file::File;
+use super::file::{File, FileCamera, FileLights, FileRender};
 use crate::error::Result;
 use crate::render::{Camera, Lights, RenderSettings};
 use glam::{DVec3, Vec3};
 
 /// What `[render]`, `[camera]` and `[lights]` say: settings, frames per second, camera, lights.
 /// `duration` (s) is the default end of a fade; `pos_err` (m) the default heat-map scale.
-pub(super) fn look(
+pub(crate) fn look(
     ck: &Check,
     file: &File,
     duration: f64,
     pos_err: f64,
 ) -> Result<(RenderSettings, f64, Option<Camera>, Lights)> {
-    let r = &file.render;
+    look_of(
+        ck,
+        &file.render,
+        &file.camera,
+        &file.lights,
+        duration,
+        pos_err,
+    )
+}
+
+/// [`look`] from the three sections themselves (show files have them too).
+pub(crate) fn look_of(
+    ck: &Check,
+    r: &FileRender,
+    file_camera: &Option<FileCamera>,
+    file_lights: &Option<FileLights>,
+    duration: f64,
+    pos_err: f64,
+) -> Result<(RenderSettings, f64, Option<Camera>, Lights)> {
     let d = RenderSettings::default();
     let side = |key: &str, v: Option<i64>, def: u32| -> Result<u32> {
         match v {
@@ -36,7 +54,7 @@ pub(super) fn look(
         ..d
     };
     let fps = ck.positive("render.fps", r.fps, 25.0)?;
-    let camera = match &file.camera {
+    let camera = match file_camera {
         None => None,
         Some(c) => {
             let position = ck.vec3("camera.position", &c.position, None)?;
@@ -88,7 +106,7 @@ pub(super) fn look(
             )),
         }
     };
-    let lights = match &file.lights {
+    let lights = match file_lights {
         None => Lights::default(),
         Some(l) => {
             let lk = ck.kind(

@@ -17,9 +17,9 @@ use file::File;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
-mod check;
-mod file;
-mod look;
+pub(crate) mod check;
+pub(crate) mod file;
+pub(crate) mod look;
 
 /// Most drones a scenario may hold (memory of the CPU backend stays under a few GiB).
 pub const MAX_DRONES: usize = 20_000_000;

@@ -1,0 +1,592 @@
+//! Show files (TOML): drones, takeoff grid, safety limits, controller, and a timeline of
+//! scenes (formation, transition time or `auto`, hold time, lights), plus `[render]` and
+//! `[camera]` as in scenario files. Every key is checked; errors name file, line and key.
+
+use super::formation::{Placement, Source};
+use crate::error::{Error, Result};
+use crate::reference::shapes::Plane;
+use crate::render::{Camera, RenderSettings};
+use crate::sim::scenario::check::{parse_error, Check};
+use crate::sim::scenario::file::{FileCamera, FileRender};
+use glam::{DVec3, Vec3};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ShowToml {
+    name: String,
+    #[serde(default)]
+    description: String,
+    drones: FileDrones,
+    #[serde(default)]
+    takeoff: FileTakeoff,
+    #[serde(default)]
+    limits: FileLimits,
+    #[serde(default)]
+    controller: FileShowController,
+    #[serde(default)]
+    sim: FileShowSim,
+    scene: Vec<FileScene>,
+    #[serde(default)]
+    render: FileRender,
+    camera: Option<FileCamera>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileDrones {
+    count: i64,
+    k_v: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileTakeoff {
+    spacing_m: Option<f64>,
+    center: Option<Vec<f64>>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileLimits {
+    min_distance_m: Option<f64>,
+    v_max_h: Option<f64>,
+    v_up: Option<f64>,
+    v_down: Option<f64>,
+    a_max: Option<f64>,
+    ceiling_m: Option<f64>,
+    floor_m: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileShowController {
+    k1: Option<f64>,
+    r: Option<f64>,
+    graph_k: Option<i64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileShowSim {
+    control_rate_hz: Option<f64>,
+    telemetry_every: Option<i64>,
+    backend: Option<String>,
+    land: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileScene {
+    name: Option<String>,
+    formation: FileFormation,
+    center: Option<Vec<f64>>,
+    plane: Option<String>,
+    transition_s: Option<toml::Value>,
+    hold_s: Option<f64>,
+    lights: Option<FileSceneLights>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileFormation {
+    kind: String,
+    spacing_m: Option<f64>,
+    radius_m: Option<f64>,
+    height_m: Option<f64>,
+    turns: Option<f64>,
+    text: Option<String>,
+    path: Option<String>,
+    width_m: Option<f64>,
+    threshold: Option<f64>,
+    scale: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileSceneLights {
+    kind: String,
+    color: Option<Vec<f64>>,
+    from: Option<Vec<f64>>,
+    to: Option<Vec<f64>>,
+    axis: Option<String>,
+}
+
+/// Safety limits, checked on the plan and on the simulated flight (defaults: Skybrush's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Minimum distance between drones, m (default 3).
+    pub min_distance_m: f64,
+    /// Horizontal speed, m/s (default 8).
+    pub v_max_h: f64,
+    /// Climb rate, m/s (default 3).
+    pub v_up: f64,
+    /// Descent rate, m/s (default 2).
+    pub v_down: f64,
+    /// Acceleration, m/s² (default 4).
+    pub a_max: f64,
+    /// Altitude ceiling, m (default 150).
+    pub ceiling_m: f64,
+    /// Altitude floor, m (default 0: the ground the drones take off from).
+    pub floor_m: f64,
+}
+
+/// A scene's lights.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneLights {
+    /// One colour (linear RGB).
+    Constant(Vec3),
+    /// From `from` to `to` along an axis of the formation (0 = x, 1 = y, 2 = z).
+    Gradient { from: Vec3, to: Vec3, axis: usize },
+    /// The source's own colours (images, coloured point files).
+    Source,
+}
+
+/// When a transition starts to when it ends: a number of seconds, or the shortest that meets
+/// the limits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Timing {
+    /// The shortest duration whose quintic profile meets the speed and acceleration limits.
+    Auto,
+    /// This many seconds.
+    Seconds(f64),
+}
+
+/// One scene: a formation, the transition into it, how long it holds, its lights.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Name (default `scene N`).
+    pub name: String,
+    /// The formation's source.
+    pub source: Source,
+    /// Where it stands.
+    pub placement: Placement,
+    /// Transition into this scene.
+    pub transition: Timing,
+    /// Hold, s (default 4).
+    pub hold_s: f64,
+    /// Lights.
+    pub lights: SceneLights,
+    /// Line of its `[[scene]]` header (for messages).
+    pub line: usize,
+}
+
+/// A parsed, validated show.
+#[derive(Clone, Debug)]
+pub struct Show {
+    /// Name.
+    pub name: String,
+    /// Description.
+    pub description: String,
+    /// File it came from.
+    pub path: PathBuf,
+    /// Drones.
+    pub drones: usize,
+    /// Multirotor velocity-autopilot gain, 1/s (default 2).
+    pub k_v: f64,
+    /// Takeoff grid spacing, m (default: max(min distance × 1.5, 4)).
+    pub takeoff_spacing_m: f64,
+    /// Takeoff grid centre on the ground, m.
+    pub takeoff_center: DVec3,
+    /// Safety limits.
+    pub limits: Limits,
+    /// PH gains (multirotor): k1, 1/s² (default 1) and r, 1/s (default 2).
+    pub k1: f64,
+    /// Damping r.
+    pub r: f64,
+    /// Nearest neighbours of the communication graph (on the takeoff grid; default 6).
+    pub graph_k: usize,
+    /// Controller rate, Hz (default 50).
+    pub control_rate_hz: f64,
+    /// Control steps between telemetry rows and flight-safety samples (default 5).
+    pub telemetry_every: usize,
+    /// Backend name (default "auto").
+    pub backend: String,
+    /// Land back on the takeoff grid after the last scene (default true).
+    pub land: bool,
+    /// The scenes in order.
+    pub scenes: Vec<Scene>,
+    /// Render settings.
+    pub render: RenderSettings,
+    /// Frames per second of previews.
+    pub fps: f64,
+    /// Camera (default: framed on the show).
+    pub camera: Option<Camera>,
+}
+
+/// Most drones a show may hold.
+pub const MAX_SHOW_DRONES: usize = 100_000;
+
+/// Line of `key` inside the `k`-th `[[scene]]` (or of its header).
+fn scene_line(text: &str, k: usize, key: &str) -> Option<usize> {
+    let mut seen = 0;
+    let mut header = None;
+    for (n, l) in text.lines().enumerate() {
+        let t = l.trim();
+        if t.starts_with("[[scene]]") {
+            if header.is_some() {
+                break;
+            }
+            if seen == k {
+                header = Some(n + 1);
+            }
+            seen += 1;
+            continue;
+        }
+        if header.is_some() {
+            if t.starts_with('[') {
+                break;
+            }
+            if !key.is_empty()
+                && (t.starts_with(key)
+                    || t.contains(&format!(" {key} "))
+                    || t.contains(&format!("{{ {key} "))
+                    || t.contains(&format!(", {key} ")))
+            {
+                return Some(n + 1);
+            }
+        }
+    }
+    header
+}
+
+impl Show {
+    /// Reads and validates a show file.
+    pub fn from_file(path: impl AsRef<Path>) -> Result<Show> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Show::from_toml(&text, path)
+    }
+
+    /// Parses `text` as the show file at `path` (relative paths inside resolve from there).
+    pub fn from_toml(text: &str, path: &Path) -> Result<Show> {
+        let file: ShowToml = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
+        let ck = Check { path, text };
+        let base = path.parent().unwrap_or(Path::new("."));
+        let count = file.drones.count;
+        if !(1..=MAX_SHOW_DRONES as i64).contains(&count) {
+            return Err(ck.fail(
+                "drones.count",
+                format!("= {count}: must be an integer from 1 to {MAX_SHOW_DRONES}"),
+            ));
+        }
+        let l = &file.limits;
+        let limits = Limits {
+            min_distance_m: ck.positive("limits.min_distance_m", l.min_distance_m, 3.0)?,
+            v_max_h: ck.positive("limits.v_max_h", l.v_max_h, 8.0)?,
+            v_up: ck.positive("limits.v_up", l.v_up, 3.0)?,
+            v_down: ck.positive("limits.v_down", l.v_down, 2.0)?,
+            a_max: ck.positive("limits.a_max", l.a_max, 4.0)?,
+            ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m, 150.0)?,
+            floor_m: ck.finite("limits.floor_m", l.floor_m, 0.0)?,
+        };
+        if limits.floor_m >= limits.ceiling_m {
+            return Err(ck.fail(
+                "limits.floor_m",
+                format!(
+                    "= {}: must be below limits.ceiling_m = {}",
+                    limits.floor_m, limits.ceiling_m
+                ),
+            ));
+        }
+        let spacing = ck.positive(
+            "takeoff.spacing_m",
+            file.takeoff.spacing_m,
+            (1.5 * limits.min_distance_m).max(4.0),
+        )?;
+        let takeoff_center = ck.vec3("takeoff.center", &file.takeoff.center, Some(DVec3::ZERO))?;
+        let graph_k = match file.controller.graph_k {
+            None => 6,
+            Some(k) if (1..=64).contains(&k) => k as usize,
+            Some(k) => {
+                return Err(ck.fail(
+                    "controller.graph_k",
+                    format!("= {k}: must be an integer from 1 to 64"),
+                ))
+            }
+        };
+        let telemetry_every = match file.sim.telemetry_every {
+            None => 5,
+            Some(k) if (1..=1000).contains(&k) => k as usize,
+            Some(k) => {
+                return Err(ck.fail(
+                    "sim.telemetry_every",
+                    format!("= {k}: must be an integer from 1 to 1000"),
+                ))
+            }
+        };
+        let backend = file.sim.backend.clone().unwrap_or_else(|| "auto".into());
+        ck.kind(
+            "sim.backend",
+            &backend,
+            &["auto", "cpu", "cpu-serial", "gpu"],
+        )?;
+        if file.scene.is_empty() {
+            return Err(ck.fail("scene", "a show needs at least one [[scene]]"));
+        }
+        let mut scenes = Vec::new();
+        for (k, s) in file.scene.iter().enumerate() {
+            scenes.push(scene(&ck, text, base, k, s)?);
+        }
+        let (render, fps, camera, _) =
+            crate::sim::scenario::look::look_of(&ck, &file.render, &file.camera, &None, 1.0, 1.0)?;
+        Ok(Show {
+            name: file.name,
+            description: file.description,
+            path: path.to_path_buf(),
+            drones: count as usize,
+            k_v: ck.positive("drones.k_v", file.drones.k_v, 2.0)?,
+            takeoff_spacing_m: spacing,
+            takeoff_center,
+            limits,
+            k1: ck.positive("controller.k1", file.controller.k1, 1.0)?,
+            r: ck.positive("controller.r", file.controller.r, 2.0)?,
+            graph_k,
+            control_rate_hz: ck.positive("sim.control_rate_hz", file.sim.control_rate_hz, 50.0)?,
+            telemetry_every,
+            backend,
+            land: file.sim.land.unwrap_or(true),
+            scenes,
+            render,
+            fps,
+            camera,
+        })
+    }
+}
+
+fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene) -> Result<Scene> {
+    let at = |key: &str, message: String| Error::Invalid {
+        path: ck.path.to_path_buf(),
+        line: scene_line(text, k, key),
+        key: format!("scene[{k}].{key}"),
+        message,
+    };
+    let pos = |key: &str, v: Option<f64>, def: Option<f64>| -> Result<f64> {
+        match v.or(def) {
+            Some(x) if x.is_finite() && x > 0.0 => Ok(x),
+            Some(x) => Err(at(key, format!("= {x}: must be a finite number > 0"))),
+            None => Err(at(
+                key,
+                format!("is required for formation kind = {:?}", s.formation.kind),
+            )),
+        }
+    };
+    let f = &s.formation;
+    const KINDS: [&str; 9] = [
+        "grid",
+        "disc",
+        "ring",
+        "sphere",
+        "helix",
+        "hex_lattice",
+        "text",
+        "image",
+        "points",
+    ];
+    if !KINDS.contains(&f.kind.as_str()) {
+        return Err(at(
+            "kind",
+            format!(
+                "= {:?} is an unknown formation kind; allowed: {}",
+                f.kind,
+                KINDS.join(", ")
+            ),
+        ));
+    }
+    let uses: [(&str, bool, &str); 9] = [
+        ("spacing_m", f.spacing_m.is_some(), "grid|hex_lattice"),
+        ("radius_m", f.radius_m.is_some(), "disc|ring|sphere|helix"),
+        ("height_m", f.height_m.is_some(), "helix|text"),
+        ("turns", f.turns.is_some(), "helix"),
+        ("text", f.text.is_some(), "text"),
+        ("path", f.path.is_some(), "image|points"),
+        ("width_m", f.width_m.is_some(), "image"),
+        ("threshold", f.threshold.is_some(), "image"),
+        ("scale", f.scale.is_some(), "points"),
+    ];
+    for (key, present, kinds) in uses {
+        if present && !kinds.split('|').any(|x| x == f.kind) {
+            return Err(at(
+                key,
+                format!(
+                    "is not used by formation kind = {:?} (it applies to: {})",
+                    f.kind,
+                    kinds.replace('|', ", ")
+                ),
+            ));
+        }
+    }
+    let file_path = |key: &str| -> Result<PathBuf> {
+        let p = f.path.as_ref().ok_or_else(|| {
+            at(
+                key,
+                format!("is required for formation kind = {:?}", f.kind),
+            )
+        })?;
+        let p = base.join(p);
+        if !p.is_file() {
+            return Err(at(
+                key,
+                format!(
+                    "= {:?}: no such file (paths are relative to the show file)",
+                    p.display().to_string()
+                ),
+            ));
+        }
+        Ok(p)
+    };
+    let source = match f.kind.as_str() {
+        "grid" => Source::Grid {
+            spacing: pos("spacing_m", f.spacing_m, None)?,
+        },
+        "hex_lattice" => Source::HexLattice {
+            spacing: pos("spacing_m", f.spacing_m, None)?,
+        },
+        "disc" => Source::Disc {
+            radius: pos("radius_m", f.radius_m, None)?,
+        },
+        "ring" => Source::Ring {
+            radius: pos("radius_m", f.radius_m, None)?,
+        },
+        "sphere" => Source::Sphere {
+            radius: pos("radius_m", f.radius_m, None)?,
+        },
+        "helix" => Source::Helix {
+            radius: pos("radius_m", f.radius_m, None)?,
+            height: pos("height_m", f.height_m, None)?,
+            turns: pos("turns", f.turns, Some(3.0))?,
+        },
+        "text" => Source::Text {
+            text: f
+                .text
+                .clone()
+                .filter(|t| !t.trim().is_empty())
+                .ok_or_else(|| {
+                    at(
+                        "text",
+                        "is required for formation kind = \"text\" (non-empty)".into(),
+                    )
+                })?,
+            height: pos("height_m", f.height_m, None)?,
+        },
+        "image" => {
+            let threshold = f.threshold.unwrap_or(0.2);
+            if !(threshold.is_finite() && (0.0..=1.0).contains(&threshold)) {
+                return Err(at(
+                    "threshold",
+                    format!("= {threshold}: must be in 0..1 (luminance)"),
+                ));
+            }
+            Source::Image {
+                path: file_path("path")?,
+                width: pos("width_m", f.width_m, None)?,
+                threshold,
+            }
+        }
+        _ => Source::Points {
+            path: file_path("path")?,
+            scale: pos("scale", f.scale, Some(1.0))?,
+        },
+    };
+    let center = match &s.center {
+        None => DVec3::new(0.0, 0.0, 60.0),
+        Some(c) if c.len() == 3 && c.iter().all(|x| x.is_finite()) => DVec3::new(c[0], c[1], c[2]),
+        Some(c) => {
+            return Err(at(
+                "center",
+                format!("= {c:?}: must be three finite numbers [x, y, z] in m"),
+            ))
+        }
+    };
+    let plane = match s.plane.as_deref() {
+        None | Some("vertical") => Plane::Vertical,
+        Some("horizontal") => Plane::Horizontal,
+        Some(p) => {
+            return Err(at(
+                "plane",
+                format!("= {p:?}: allowed: vertical, horizontal"),
+            ))
+        }
+    };
+    let transition = match &s.transition_s {
+        None => Timing::Auto,
+        Some(toml::Value::String(a)) if a == "auto" => Timing::Auto,
+        Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
+            Some(x) if x.is_finite() && x > 0.0 => Timing::Seconds(x),
+            _ => {
+                return Err(at(
+                    "transition_s",
+                    format!("= {v}: must be \"auto\" or a number of seconds > 0"),
+                ))
+            }
+        },
+    };
+    let hold_s = match s.hold_s {
+        None => 4.0,
+        Some(x) if x.is_finite() && x >= 0.0 => x,
+        Some(x) => {
+            return Err(at(
+                "hold_s",
+                format!("= {x}: must be a number of seconds >= 0"),
+            ))
+        }
+    };
+    let color = |key: &str, v: &Option<Vec<f64>>, def: Vec3| -> Result<Vec3> {
+        match v {
+            None => Ok(def),
+            Some(a)
+                if a.len() == 3 && a.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)) =>
+            {
+                Ok(Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32))
+            }
+            Some(a) => Err(at(
+                key,
+                format!("= {a:?}: must be [r, g, b], each in 0..1 (linear)"),
+            )),
+        }
+    };
+    let has_colors = matches!(source, Source::Image { .. } | Source::Points { .. });
+    let lights = match &s.lights {
+        None if has_colors => SceneLights::Source,
+        None => SceneLights::Constant(Vec3::new(1.0, 0.85, 0.6)),
+        Some(l) => match l.kind.as_str() {
+            "constant" => {
+                SceneLights::Constant(color("color", &l.color, Vec3::new(1.0, 0.85, 0.6))?)
+            }
+            "gradient" => SceneLights::Gradient {
+                from: color("from", &l.from, Vec3::new(0.1, 0.4, 1.0))?,
+                to: color("to", &l.to, Vec3::new(1.0, 0.2, 0.6))?,
+                axis: match l.axis.as_deref() {
+                    None | Some("z") => 2,
+                    Some("x") => 0,
+                    Some("y") => 1,
+                    Some(a) => return Err(at("axis", format!("= {a:?}: allowed: x, y, z"))),
+                },
+            },
+            "source" if has_colors => SceneLights::Source,
+            "source" => return Err(at(
+                "lights",
+                format!(
+                    "kind = \"source\" needs a formation with colours (image or points), not {:?}",
+                    f.kind
+                ),
+            )),
+            other => {
+                return Err(at(
+                    "lights",
+                    format!("kind = {other:?} is unknown; allowed: constant, gradient, source"),
+                ))
+            }
+        },
+    };
+    Ok(Scene {
+        name: s.name.clone().unwrap_or_else(|| format!("scene {}", k + 1)),
+        source,
+        placement: Placement { center, plane },
+        transition,
+        hold_s,
+        lights,
+        line: scene_line(text, k, "").unwrap_or(0),
+    })
+}

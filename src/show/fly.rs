@@ -1,0 +1,78 @@
+//! A planned show as a scenario the simulator flies: multirotors under PH-IDA-PBC tracking
+//! the per-drone piecewise-quintic references (on the CPU or the GPU backend), lights from
+//! the plan, the communication graph of the k nearest drones on the takeoff grid.
+
+use super::file::Show;
+use super::plan::Plan;
+use crate::control::{Gains, Law};
+use crate::error::{Error, Result};
+use crate::graph::{Csr, Topology};
+use crate::model::{InitialDeviation, Multirotor};
+use crate::reference::{Leader, Motion, Reference};
+use crate::render::Lights;
+use crate::sim::{Scenario, VehicleSpec};
+use glam::DVec3;
+
+/// The scenario of `show` as planned by `plan`.
+pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
+    let n = plan.n;
+    let l = &show.limits;
+    let grid = plan.keyframe(0).to_vec();
+    let topology = Topology::KNearest(show.graph_k.min(n.saturating_sub(1)).max(1));
+    let graph = Csr::build(&topology, &grid, 1.0).map_err(|e| Error::Graph(e.to_string()))?;
+    let (_, components) = graph.components();
+    Ok(Scenario {
+        name: show.name.clone(),
+        description: show.description.clone(),
+        path: show.path.clone(),
+        duration: plan.duration_s,
+        control_rate: show.control_rate_hz,
+        seed: 1,
+        telemetry_every: show.telemetry_every,
+        backend: show.backend.clone(),
+        parallel: true,
+        vehicle: VehicleSpec::Multirotor(Multirotor {
+            k_v: show.k_v,
+            v_max_h: l.v_max_h,
+            v_up: l.v_up,
+            v_down: l.v_down,
+            a_max: l.a_max,
+        }),
+        law: Law::Ph,
+        gains: Gains {
+            kp: DVec3::splat(show.k1),
+            kc: DVec3::splat(show.k1),
+            r_along: show.r,
+            r_cross: show.r,
+            r_z: show.r,
+            kd: show.r,
+            pinning: 1.0,
+        },
+        topology,
+        graph,
+        lambda2: None,
+        components,
+        reference: Reference {
+            leader: Leader::Hold {
+                position: DVec3::ZERO,
+                heading: 0.0,
+            },
+            offsets: grid,
+            spin: 0.0,
+            motion: Some(Motion {
+                keyframes: plan.keyframes.clone(),
+                segments: plan.segments.clone(),
+            }),
+        },
+        initial: vec![InitialDeviation::default(); n],
+        render: show.render.clone(),
+        fps: show.fps,
+        camera: show.camera,
+        lights: Lights::Timeline {
+            colors: plan.colors.clone(),
+            segments: plan.segments.clone(),
+        },
+        dmpc: None,
+        warnings: vec![],
+    })
+}

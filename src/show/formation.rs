@@ -1,0 +1,460 @@
+//! Formation sources of a show scene: generators (grid, disc, ring, sphere, helix, hexagonal
+//! lattice, text), images (the lit pixels, with their colours) and point files (CSV, OBJ,
+//! ASCII PLY). Every formation comes out with exactly N points, evenly spread.
+
+use super::font;
+use crate::reference::shapes::{self, Plane};
+use glam::DVec3;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Where a scene's picture stands: its centre and its plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Centre of the formation, m (default `[0, 0, 60]`).
+    pub center: DVec3,
+    /// `Vertical`: the x-z plane, facing an audience on the -y side (default);
+    /// `Horizontal`: the x-y plane, seen from below.
+    pub plane: Plane,
+}
+
+/// What a scene's formation is made from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Source {
+    /// A square-ish grid, `spacing` m.
+    Grid { spacing: f64 },
+    /// A filled disc of `radius` m (sunflower spiral).
+    Disc { radius: f64 },
+    /// A ring of `radius` m.
+    Ring { radius: f64 },
+    /// A sphere surface of `radius` m (Fibonacci spiral).
+    Sphere { radius: f64 },
+    /// A helix of `radius` m, `height` m and `turns` turns about the vertical.
+    Helix {
+        radius: f64,
+        height: f64,
+        turns: f64,
+    },
+    /// A hexagonal lattice, `spacing` m between neighbours.
+    HexLattice { spacing: f64 },
+    /// `text` in the built-in 5×7 font, `height` m tall.
+    Text { text: String, height: f64 },
+    /// The lit pixels of an image (luminance ≥ `threshold`, alpha ≥ 0.5), `width` m wide.
+    Image {
+        path: PathBuf,
+        width: f64,
+        threshold: f64,
+    },
+    /// Points of a CSV (`x,y,z[,r,g,b]`), OBJ (`v x y z [r g b]`) or ASCII PLY file, in m,
+    /// times `scale`, centred on the placement.
+    Points { path: PathBuf, scale: f64 },
+}
+
+impl Source {
+    /// Short name for messages.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Source::Grid { .. } => "grid",
+            Source::Disc { .. } => "disc",
+            Source::Ring { .. } => "ring",
+            Source::Sphere { .. } => "sphere",
+            Source::Helix { .. } => "helix",
+            Source::HexLattice { .. } => "hex_lattice",
+            Source::Text { .. } => "text",
+            Source::Image { .. } => "image",
+            Source::Points { .. } => "points",
+        }
+    }
+}
+
+/// A formation: exactly N points and, for images and coloured point files, their colours.
+#[derive(Clone, Debug, Default)]
+pub struct Formation {
+    /// Positions, m.
+    pub points: Vec<DVec3>,
+    /// Linear RGB colours in [0, 1] from the source, when it has them.
+    pub colors: Option<Vec<[f32; 3]>>,
+}
+
+fn place(p: &Placement, x: f64, y: f64) -> DVec3 {
+    match p.plane {
+        Plane::Horizontal => p.center + DVec3::new(x, y, 0.0),
+        Plane::Vertical => p.center + DVec3::new(x, 0.0, y),
+    }
+}
+
+/// Builds `src` with exactly `n` points at `pl`. Errors say what is wrong with the source.
+pub fn build(src: &Source, n: usize, pl: &Placement) -> Result<Formation, String> {
+    let planar = |pts: Vec<DVec3>| Formation {
+        points: pts.iter().map(|q| place(pl, q.x, q.y)).collect(),
+        colors: None,
+    };
+    Ok(match src {
+        Source::Grid { spacing } => planar(shapes::grid(n, *spacing, Plane::Horizontal)),
+        Source::Disc { radius } => planar(shapes::disc(n, *radius, Plane::Horizontal)),
+        Source::Ring { radius } => planar(shapes::ring(n, *radius, Plane::Horizontal)),
+        Source::HexLattice { spacing } => {
+            planar(shapes::hex_lattice(n, *spacing, Plane::Horizontal))
+        }
+        Source::Sphere { radius } => Formation {
+            points: shapes::sphere(n, *radius)
+                .into_iter()
+                .map(|q| pl.center + q)
+                .collect(),
+            colors: None,
+        },
+        Source::Helix {
+            radius,
+            height,
+            turns,
+        } => Formation {
+            points: (0..n)
+                .map(|k| {
+                    let f = (k as f64 + 0.5) / n as f64;
+                    let a = std::f64::consts::TAU * turns * f;
+                    pl.center + DVec3::new(radius * a.cos(), radius * a.sin(), height * (f - 0.5))
+                })
+                .collect(),
+            colors: None,
+        },
+        Source::Text { text, height } => text_formation(text, *height, n, pl)?,
+        Source::Image {
+            path,
+            width,
+            threshold,
+        } => image_formation(path, *width, *threshold, n, pl)?,
+        Source::Points { path, scale } => points_formation(path, *scale, n, pl)?,
+    })
+}
+
+fn text_formation(text: &str, height: f64, n: usize, pl: &Placement) -> Result<Formation, String> {
+    let rows = font::render(text).map_err(|c| {
+        format!(
+            "the built-in font has no {c:?}; it draws: {}",
+            font::charset().trim()
+        )
+    })?;
+    let lit: usize = rows.iter().flatten().filter(|b| **b).count();
+    if lit == 0 {
+        return Err("the text has no visible character".into());
+    }
+    // Each font pixel becomes q × q samples, enough to pick n evenly spread ones.
+    let q = ((4.0 * n as f64 / lit as f64).sqrt().ceil() as usize).max(1);
+    let px = height / font::H as f64;
+    let (w, h) = (rows[0].len() as f64 * px, height);
+    let mut pts = Vec::with_capacity(lit * q * q);
+    for (r, row) in rows.iter().enumerate() {
+        for (c, on) in row.iter().enumerate() {
+            if !on {
+                continue;
+            }
+            for a in 0..q {
+                for b in 0..q {
+                    let x = (c as f64 + (a as f64 + 0.5) / q as f64) * px - w / 2.0;
+                    let y = h / 2.0 - (r as f64 + (b as f64 + 0.5) / q as f64) * px;
+                    pts.push(DVec3::new(x, y, 0.0));
+                }
+            }
+        }
+    }
+    let keep = even_subset(&pts, n)
+        .map_err(|m| format!("the text gives {m} sample points, fewer than the {n} drones"))?;
+    Ok(Formation {
+        points: keep
+            .iter()
+            .map(|&k| place(pl, pts[k].x, pts[k].y))
+            .collect(),
+        colors: None,
+    })
+}
+
+fn srgb_to_linear(c: u8) -> f32 {
+    let x = c as f32 / 255.0;
+    if x <= 0.04045 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+fn image_formation(
+    path: &Path,
+    width: f64,
+    threshold: f64,
+    n: usize,
+    pl: &Placement,
+) -> Result<Formation, String> {
+    let img = image::open(path)
+        .map_err(|e| format!("{}: cannot read the image: {e}", path.display()))?
+        .to_rgba8();
+    let (w, h) = img.dimensions();
+    let px = width / w as f64;
+    let mut pts = Vec::new();
+    let mut cols = Vec::new();
+    for (x, y, p) in img.enumerate_pixels() {
+        let [r, g, b, a] = p.0;
+        let lum = (0.2126 * r as f64 + 0.7152 * g as f64 + 0.0722 * b as f64) / 255.0;
+        if a >= 128 && lum >= threshold {
+            pts.push(DVec3::new(
+                (x as f64 + 0.5) * px - width / 2.0,
+                (h as f64 / 2.0 - (y as f64 + 0.5)) * px,
+                0.0,
+            ));
+            cols.push([srgb_to_linear(r), srgb_to_linear(g), srgb_to_linear(b)]);
+        }
+    }
+    let keep = even_subset(&pts, n).map_err(|m| {
+        format!(
+            "{}: {m} lit pixels (luminance >= {threshold}), fewer than the {n} drones: use a larger image, a lower threshold or fewer drones",
+            path.display()
+        )
+    })?;
+    Ok(Formation {
+        points: keep
+            .iter()
+            .map(|&k| place(pl, pts[k].x, pts[k].y))
+            .collect(),
+        colors: Some(keep.iter().map(|&k| cols[k]).collect()),
+    })
+}
+
+/// Points (and colours) of a CSV, OBJ or ASCII PLY file; errors name the file and line.
+pub fn read_points(path: &Path) -> Result<(Vec<DVec3>, Option<Vec<[f32; 3]>>), String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = String::from_utf8(bytes).map_err(|_| {
+        format!(
+            "{}: not a text file (binary PLY is not read: save it as ASCII)",
+            path.display()
+        )
+    })?;
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
+    let at = |line: usize, msg: String| format!("{}:{line}: {msg}", path.display());
+    let nums = |line: usize, fields: &[&str]| -> Result<Vec<f64>, String> {
+        fields
+            .iter()
+            .map(|f| {
+                f.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| at(line, format!("{:?} is not a finite number", f.trim())))
+            })
+            .collect()
+    };
+    let mut pts = Vec::new();
+    let mut cols: Vec<[f32; 3]> = Vec::new();
+    let mut push = |line: usize, v: &[f64], rgb_scale: f64| -> Result<(), String> {
+        pts.push(DVec3::new(v[0], v[1], v[2]));
+        if v.len() >= 6 {
+            let c = [v[3] / rgb_scale, v[4] / rgb_scale, v[5] / rgb_scale];
+            if c.iter().any(|x| !(0.0..=1.0).contains(x)) {
+                return Err(at(
+                    line,
+                    format!("colour {:?} is outside 0..{rgb_scale}", &v[3..6]),
+                ));
+            }
+            cols.push(c.map(|x| x as f32));
+        }
+        Ok(())
+    };
+    match ext.as_str() {
+        "csv" | "txt" | "xyz" => {
+            for (k, l) in text.lines().enumerate() {
+                let l = l.trim();
+                if l.is_empty() || l.starts_with('#') {
+                    continue;
+                }
+                let f: Vec<&str> = l.split([',', ';']).collect();
+                if k == 0 && f[0].trim().parse::<f64>().is_err() {
+                    continue; // a header row
+                }
+                if f.len() != 3 && f.len() != 6 {
+                    return Err(at(
+                        k + 1,
+                        format!("{} fields; rows are x,y,z or x,y,z,r,g,b", f.len()),
+                    ));
+                }
+                let v = nums(k + 1, &f)?;
+                // Colours as 0..1, or 0..255 when any exceeds 1.
+                let scale = if v.len() == 6 && v[3..].iter().any(|x| *x > 1.0) {
+                    255.0
+                } else {
+                    1.0
+                };
+                push(k + 1, &v, scale)?;
+            }
+        }
+        "obj" => {
+            for (k, l) in text.lines().enumerate() {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                if f.first() != Some(&"v") {
+                    continue;
+                }
+                if f.len() != 4 && f.len() != 7 {
+                    return Err(at(k + 1, "a vertex is `v x y z` or `v x y z r g b`".into()));
+                }
+                let v = nums(k + 1, &f[1..])?;
+                push(k + 1, &v, 1.0)?;
+            }
+        }
+        "ply" => {
+            let mut lines = text.lines().enumerate();
+            let mut count = None;
+            let mut props: Vec<String> = Vec::new();
+            let mut in_vertex = false;
+            for (k, l) in lines.by_ref() {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                match f.as_slice() {
+                    ["format", fmt, ..] if *fmt != "ascii" => {
+                        return Err(at(k + 1, format!("PLY format {fmt}: only ascii is read")))
+                    }
+                    ["element", "vertex", c] => {
+                        count = Some(
+                            c.parse::<usize>()
+                                .map_err(|_| at(k + 1, "bad vertex count".into()))?,
+                        );
+                        in_vertex = true;
+                    }
+                    ["element", ..] => in_vertex = false,
+                    ["property", _, name] if in_vertex => props.push(name.to_string()),
+                    ["end_header"] => break,
+                    _ => {}
+                }
+            }
+            let count = count.ok_or_else(|| at(1, "no `element vertex` in the header".into()))?;
+            let idx = |name: &str| props.iter().position(|p| p == name);
+            let (ix, iy, iz) = match (idx("x"), idx("y"), idx("z")) {
+                (Some(a), Some(b), Some(c)) => (a, b, c),
+                _ => return Err(at(1, "vertex properties x, y, z are required".into())),
+            };
+            let rgb = [idx("red"), idx("green"), idx("blue")];
+            for _ in 0..count {
+                let (k, l) = lines.next().ok_or_else(|| {
+                    at(
+                        text.lines().count(),
+                        format!("fewer than the {count} vertices the header declares"),
+                    )
+                })?;
+                let f: Vec<&str> = l.split_whitespace().collect();
+                if f.len() < props.len() {
+                    return Err(at(
+                        k + 1,
+                        format!("{} values, the header declares {}", f.len(), props.len()),
+                    ));
+                }
+                let v = nums(k + 1, &f[..props.len()])?;
+                let mut row = vec![v[ix], v[iy], v[iz]];
+                if let [Some(r), Some(g), Some(b)] = rgb {
+                    row.extend([v[r], v[g], v[b]]);
+                }
+                push(k + 1, &row, 255.0)?;
+            }
+        }
+        other => {
+            return Err(format!(
+                "{}: unknown point file type {other:?}; allowed: csv, obj, ply",
+                path.display()
+            ))
+        }
+    }
+    if !cols.is_empty() && cols.len() != pts.len() {
+        return Err(format!(
+            "{}: some rows have colours and some do not",
+            path.display()
+        ));
+    }
+    Ok((pts, (!cols.is_empty()).then_some(cols)))
+}
+
+fn points_formation(
+    path: &Path,
+    scale: f64,
+    n: usize,
+    pl: &Placement,
+) -> Result<Formation, String> {
+    let (pts, cols) = read_points(path)?;
+    let keep = even_subset(&pts, n)
+        .map_err(|m| format!("{}: {m} points, fewer than the {n} drones", path.display()))?;
+    let centroid = keep.iter().map(|&k| pts[k]).sum::<DVec3>() / keep.len().max(1) as f64;
+    Ok(Formation {
+        points: keep
+            .iter()
+            .map(|&k| pl.center + (pts[k] - centroid) * scale)
+            .collect(),
+        colors: cols.map(|c| keep.iter().map(|&k| c[k]).collect()),
+    })
+}
+
+/// Indices of `n` evenly spread points of `pts`: a Poisson-disk selection (points taken in a
+/// fixed pseudo-random order, each kept when no kept point is within `r`) with the largest
+/// `r` that still keeps `n` (bisection), thinned evenly to exactly `n` — so the kept points
+/// are at least `r` apart. `Err(len)` when there are fewer than `n` points.
+pub fn even_subset(pts: &[DVec3], n: usize) -> Result<Vec<usize>, usize> {
+    if pts.len() < n {
+        return Err(pts.len());
+    }
+    if pts.len() == n || n == 0 {
+        return Ok((0..n).collect());
+    }
+    let mut order: Vec<usize> = (0..pts.len()).collect();
+    let mut rng = crate::rng::SplitMix64::new(pts.len() as u64);
+    for k in (1..order.len()).rev() {
+        let j = ((rng.uniform() * (k + 1) as f64) as usize).min(k);
+        order.swap(k, j);
+    }
+    let (lo, hi) = crate::spatial::bounds(pts);
+    let select = |r: f64| -> Vec<usize> {
+        let mut cells: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+        let key = |p: DVec3| {
+            let c = ((p - lo) / r).floor();
+            (c.x as i64, c.y as i64, c.z as i64)
+        };
+        let mut kept = Vec::new();
+        for &k in &order {
+            let p = pts[k];
+            let c = key(p);
+            let mut free = true;
+            'near: for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(v) = cells.get(&(c.0 + dx, c.1 + dy, c.2 + dz)) {
+                            if v.iter().any(|&j| pts[j].distance_squared(p) < r * r) {
+                                free = false;
+                                break 'near;
+                            }
+                        }
+                    }
+                }
+            }
+            if free {
+                cells.entry(c).or_default().push(k);
+                kept.push(k);
+            }
+        }
+        kept
+    };
+    let (mut a, mut b) = (0.0f64, (hi - lo).length().max(1e-9));
+    let mut best = (0..pts.len()).collect::<Vec<_>>();
+    for _ in 0..40 {
+        let mid = 0.5 * (a + b);
+        let kept = select(mid);
+        if kept.len() >= n {
+            a = mid;
+            best = kept;
+        } else {
+            b = mid;
+        }
+    }
+    best.sort_unstable();
+    let m = best.len();
+    Ok(best
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| (k + 1) * n / m > k * n / m)
+        .map(|(_, &c)| c)
+        .collect())
+}

@@ -1,0 +1,368 @@
+//! Planning a show: every scene's formation built with exactly N points and checked for
+//! spacing, drones assigned to it optimally (sum of squared distances), transitions timed
+//! (quintic, the shortest that meets the limits, or as given and checked), and the CAPT
+//! separation condition checked, with the pairs at risk named where it fails.
+
+use super::assign::assign;
+use super::file::{SceneLights, Show, Timing};
+use super::formation::{build, Formation};
+use crate::error::{Error, Result};
+use crate::reference::shapes::{self, Plane};
+use crate::reference::{Segment, QUINTIC_PEAK_ACCEL, QUINTIC_PEAK_SPEED};
+use crate::spatial::{min_separation, pairs_within};
+use glam::DVec3;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Seconds on the ground before the first transition and after landing.
+pub const PRE_ROLL_S: f64 = 1.0;
+
+/// The CAPT check of one transition (Turpin, Michael & Kumar 2014): with the optimal
+/// assignment and synchronised straight lines, drones stay `d` apart when every start and
+/// every goal are at least `√2 d` apart.
+#[derive(Clone, Debug, Serialize)]
+pub struct Capt {
+    /// Smallest distance between start points, m.
+    pub start_spacing_m: f64,
+    /// Smallest distance between goal points, m.
+    pub goal_spacing_m: f64,
+    /// Whether the condition holds (so the transition is collision-free by the theorem).
+    pub guaranteed: bool,
+    /// Smallest distance between two drones during the transition (computed), m.
+    pub min_distance_m: f64,
+    /// Those two drones.
+    pub pair: [usize; 2],
+    /// When, s (show time).
+    pub at_s: f64,
+    /// Pairs closer than the limit during the transition: (drone, drone, distance m, time s),
+    /// at most 20.
+    pub at_risk: Vec<(usize, usize, f64, f64)>,
+    /// How many pairs are closer than the limit.
+    pub pairs_at_risk: usize,
+}
+
+/// One planned scene.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlannedScene {
+    /// Name.
+    pub name: String,
+    /// Transition start, s.
+    pub t_start: f64,
+    /// Arrival (transition end, hold start), s.
+    pub t_arrive: f64,
+    /// Hold end, s.
+    pub t_end: f64,
+    /// Transition duration, s.
+    pub transition_s: f64,
+    /// Whether it was `auto`.
+    pub auto: bool,
+    /// The shortest duration meeting the limits, s, and what bounds it.
+    pub required_s: f64,
+    /// `horizontal speed`, `climb`, `descent` or `acceleration`, and the drone.
+    pub bound_by: (String, usize),
+    /// Sum of squared travel distances of the optimal assignment, m².
+    pub assignment_cost_m2: f64,
+    /// Assignment wall time, s.
+    pub assignment_s: f64,
+    /// Pricing rounds of the assignment's optimality proof.
+    pub assignment_rounds: usize,
+    /// Smallest distance within the formation, m.
+    pub formation_spacing_m: f64,
+    /// The CAPT check.
+    pub capt: Capt,
+}
+
+/// A planned show: keyframes (0 = the takeoff grid), colours, segments.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// Drones.
+    pub n: usize,
+    /// `keyframes[k n + i]`: drone `i` in keyframe `k`, m (absolute: the leader holds at 0).
+    pub keyframes: Vec<DVec3>,
+    /// `colors[k n + i]`: its light in keyframe `k` (linear RGB).
+    pub colors: Vec<[f32; 3]>,
+    /// The timeline.
+    pub segments: Vec<Segment>,
+    /// The scenes (the landing is the last when the show lands).
+    pub scenes: Vec<PlannedScene>,
+    /// Show length, s.
+    pub duration_s: f64,
+    /// Planning wall time, s.
+    pub seconds: f64,
+}
+
+impl Plan {
+    /// Keyframe `k`.
+    pub fn keyframe(&self, k: usize) -> &[DVec3] {
+        &self.keyframes[k * self.n..(k + 1) * self.n]
+    }
+}
+
+/// The takeoff grid on the ground.
+pub fn takeoff_grid(show: &Show) -> Vec<DVec3> {
+    shapes::grid(show.drones, show.takeoff_spacing_m, Plane::Horizontal)
+        .into_iter()
+        .map(|p| p + show.takeoff_center)
+        .collect()
+}
+
+/// The shortest quintic duration for moving `a` → `b` within the limits, s, and its bound.
+fn required(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize) {
+    let l = &show.limits;
+    let mut best = (0.0, "nothing".to_string(), 0);
+    for (i, (p, q)) in a.iter().zip(b).enumerate() {
+        let d = *q - *p;
+        let dh = (d.x * d.x + d.y * d.y).sqrt();
+        let cands = [
+            (QUINTIC_PEAK_SPEED * dh / l.v_max_h, "horizontal speed"),
+            (
+                QUINTIC_PEAK_SPEED * d.z.abs() / if d.z > 0.0 { l.v_up } else { l.v_down },
+                if d.z > 0.0 {
+                    "climb rate"
+                } else {
+                    "descent rate"
+                },
+            ),
+            (
+                (QUINTIC_PEAK_ACCEL * d.length() / l.a_max).sqrt(),
+                "acceleration",
+            ),
+        ];
+        for (t, what) in cands {
+            if t > best.0 {
+                best = (t, what.to_string(), i);
+            }
+        }
+    }
+    best
+}
+
+/// Smallest distance over `s` in [0, 1] of `r0 + s dr`, and the `s` where it is.
+fn closest(r0: DVec3, dr: DVec3) -> (f64, f64) {
+    let dd = dr.length_squared();
+    let s = if dd > 0.0 {
+        (-r0.dot(dr) / dd).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    ((r0 + s * dr).length(), s)
+}
+
+/// The CAPT check of the synchronised straight-line transition `a` → `b` over `[t0, t1]`.
+pub fn capt(a: &[DVec3], b: &[DVec3], d_min: f64, t0: f64, t1: f64) -> Capt {
+    let start = min_separation(a).map_or(f64::INFINITY, |m| m.0);
+    let goal = min_separation(b).map_or(f64::INFINITY, |m| m.0);
+    // Sample the common path parameter so no drone moves more than d/2 between samples;
+    // a pair within d at some s is then within d + step at the nearest sample.
+    let travel = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f64::max);
+    let step = 0.5 * d_min;
+    let samples = (travel / step).ceil().max(1.0) as usize;
+    let mut cand = std::collections::HashSet::new();
+    let mut pos = vec![DVec3::ZERO; a.len()];
+    for k in 0..=samples {
+        let s = k as f64 / samples as f64;
+        for (i, p) in pos.iter_mut().enumerate() {
+            *p = a[i] + s * (b[i] - a[i]);
+        }
+        cand.extend(pairs_within(&pos, d_min + step));
+    }
+    let time = |s: f64| {
+        // Invert the quintic scaling by bisection (monotone on [0, 1]).
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..40 {
+            let m: f64 = 0.5 * (lo + hi);
+            if m * m * m * (10.0 - 15.0 * m + 6.0 * m * m) < s {
+                lo = m;
+            } else {
+                hi = m;
+            }
+        }
+        t0 + 0.5 * (lo + hi) * (t1 - t0)
+    };
+    let mut best = (f64::INFINITY, [0usize, 0usize], t0);
+    let mut risk = Vec::new();
+    for &(i, j) in &cand {
+        let (d, s) = closest(a[i] - a[j], (b[i] - a[i]) - (b[j] - a[j]));
+        if d < best.0 {
+            best = (d, [i, j], time(s));
+        }
+        if d < d_min {
+            risk.push((i, j, d, time(s)));
+        }
+    }
+    if cand.is_empty() {
+        best.0 = start.min(goal);
+    }
+    risk.sort_by(|x, y| x.2.total_cmp(&y.2));
+    let pairs_at_risk = risk.len();
+    risk.truncate(20);
+    Capt {
+        start_spacing_m: start,
+        goal_spacing_m: goal,
+        guaranteed: start.min(goal) >= std::f64::consts::SQRT_2 * d_min,
+        min_distance_m: best.0,
+        pair: best.1,
+        at_s: best.2,
+        at_risk: risk,
+        pairs_at_risk,
+    }
+}
+
+fn scene_colors(lights: &SceneLights, f: &Formation) -> Vec<[f32; 3]> {
+    match lights {
+        SceneLights::Constant(c) => vec![[c.x, c.y, c.z]; f.points.len()],
+        SceneLights::Gradient { from, to, axis } => {
+            let v: Vec<f64> = f.points.iter().map(|p| p[*axis]).collect();
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                    (a.min(*x), b.max(*x))
+                });
+            v.iter()
+                .map(|x| {
+                    let t = if hi > lo {
+                        ((x - lo) / (hi - lo)) as f32
+                    } else {
+                        0.0
+                    };
+                    let c = from.lerp(*to, t);
+                    [c.x, c.y, c.z]
+                })
+                .collect()
+        }
+        SceneLights::Source => f
+            .colors
+            .clone()
+            .unwrap_or_else(|| vec![[1.0, 0.85, 0.6]; f.points.len()]),
+    }
+}
+
+/// Plans `show`. Errors name the scene (file, line, key) and what to change.
+pub fn plan(show: &Show) -> Result<Plan> {
+    let start = Instant::now();
+    let n = show.drones;
+    let d_min = show.limits.min_distance_m;
+    let fail = |line: usize, key: String, message: String| Error::Invalid {
+        path: show.path.clone(),
+        line: (line > 0).then_some(line),
+        key,
+        message,
+    };
+    let grid = takeoff_grid(show);
+    if let Some((d, i, j)) = min_separation(&grid) {
+        if d < d_min {
+            return Err(fail(0, "takeoff.spacing_m".into(), format!("= {}: takeoff points {i} and {j} are {d:.3} m apart, below limits.min_distance_m = {d_min} m", show.takeoff_spacing_m)));
+        }
+    }
+    let mut keyframes = grid.clone();
+    let mut colors: Vec<[f32; 3]> = Vec::new();
+    let mut segments = Vec::new();
+    let mut scenes = Vec::new();
+    let mut t = PRE_ROLL_S;
+    let mut current = grid.clone();
+    // The scenes, then the landing back onto the takeoff grid.
+    let mut steps: Vec<(String, Formation, Vec<[f32; 3]>, Timing, f64, usize, String)> = Vec::new();
+    for (k, sc) in show.scenes.iter().enumerate() {
+        let f = build(&sc.source, n, &sc.placement)
+            .map_err(|m| fail(sc.line, format!("scene[{k}].formation"), m))?;
+        if let Some((d, i, j)) = min_separation(&f.points) {
+            if d < d_min {
+                return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
+                    "({} {:?}): points {i} and {j} of the formation are {d:.3} m apart, below limits.min_distance_m = {d_min} m: make it larger or use fewer drones",
+                    sc.source.kind(), sc.name
+                )));
+            }
+        }
+        let c = scene_colors(&sc.lights, &f);
+        steps.push((
+            sc.name.clone(),
+            f,
+            c,
+            sc.transition,
+            sc.hold_s,
+            sc.line,
+            format!("scene[{k}].transition_s"),
+        ));
+    }
+    if show.land {
+        let last = steps.last().map(|s| s.2.clone()).unwrap_or_default();
+        let f = Formation {
+            points: grid.clone(),
+            colors: None,
+        };
+        steps.push((
+            "land".into(),
+            f,
+            last,
+            Timing::Auto,
+            0.0,
+            0,
+            "sim.land".into(),
+        ));
+    }
+    for (k, (name, f, c, timing, hold, line, key)) in steps.into_iter().enumerate() {
+        let a = assign(&current, &f.points);
+        let goal: Vec<DVec3> = a.target_of.iter().map(|&j| f.points[j]).collect();
+        let col: Vec<[f32; 3]> = a.target_of.iter().map(|&j| c[j]).collect();
+        if k == 0 {
+            colors.extend(col.iter().copied()); // on the ground, the first scene's colours
+        }
+        let (req, what, drone) = required(show, &current, &goal);
+        let req_r = (req * 10.0 - 1e-9).ceil() / 10.0;
+        let (dur, auto) = match timing {
+            Timing::Auto => (req_r.max(0.1), true),
+            Timing::Seconds(s) if s + 1e-9 >= req => (s, false),
+            Timing::Seconds(s) => {
+                return Err(fail(line, key, format!(
+                    "= {s} s is impossible for {name:?}: drone {drone} would exceed the {what} limit; it needs at least {req:.2} s (or \"auto\")"
+                )))
+            }
+        };
+        let capt = capt(&current, &goal, d_min, t, t + dur);
+        let from = segments.len() / 2;
+        segments.push(Segment {
+            t0: t,
+            t1: t + dur,
+            from,
+            to: from + 1,
+        });
+        segments.push(Segment {
+            t0: t + dur,
+            t1: t + dur + hold,
+            from: from + 1,
+            to: from + 1,
+        });
+        scenes.push(PlannedScene {
+            name,
+            t_start: t,
+            t_arrive: t + dur,
+            t_end: t + dur + hold,
+            transition_s: dur,
+            auto,
+            required_s: req,
+            bound_by: (what, drone),
+            assignment_cost_m2: a.cost_m2,
+            assignment_s: a.seconds,
+            assignment_rounds: a.rounds,
+            formation_spacing_m: min_separation(&goal).map_or(f64::INFINITY, |m| m.0),
+            capt,
+        });
+        t += dur + hold;
+        keyframes.extend(goal.iter().copied());
+        colors.extend(col);
+        current = goal;
+    }
+    Ok(Plan {
+        n,
+        keyframes,
+        colors,
+        segments,
+        scenes,
+        duration_s: t + PRE_ROLL_S,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
