@@ -168,8 +168,10 @@ pub struct Scene {
     pub hold_s: f64,
     /// Lights.
     pub lights: SceneLights,
-    /// Line of its `[[scene]]` header (for messages).
+    /// Line of its `formation` key (or of its `[[scene]]` header), for messages.
     pub line: usize,
+    /// Line of its `transition_s` key (or of its header).
+    pub transition_line: usize,
 }
 
 /// A parsed, validated show.
@@ -565,13 +567,15 @@ fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene) -> Result
                 },
             },
             "source" if has_colors => SceneLights::Source,
-            "source" => return Err(at(
-                "lights",
-                format!(
+            "source" => {
+                return Err(at(
+                    "lights",
+                    format!(
                     "kind = \"source\" needs a formation with colours (image or points), not {:?}",
                     f.kind
                 ),
-            )),
+                ))
+            }
             other => {
                 return Err(at(
                     "lights",
@@ -587,6 +591,7 @@ fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene) -> Result
         transition,
         hold_s,
         lights,
-        line: scene_line(text, k, "").unwrap_or(0),
+        line: scene_line(text, k, "formation").unwrap_or(0),
+        transition_line: scene_line(text, k, "transition_s").unwrap_or(0),
     })
 }

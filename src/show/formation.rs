@@ -218,8 +218,11 @@ fn image_formation(
     })
 }
 
+/// Positions (m) and, when the file has them, colours (linear RGB in [0, 1]).
+pub type PointCloud = (Vec<DVec3>, Option<Vec<[f32; 3]>>);
+
 /// Points (and colours) of a CSV, OBJ or ASCII PLY file; errors name the file and line.
-pub fn read_points(path: &Path) -> Result<(Vec<DVec3>, Option<Vec<[f32; 3]>>), String> {
+pub fn read_points(path: &Path) -> Result<PointCloud, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let text = String::from_utf8(bytes).map_err(|_| {
         format!(
@@ -263,13 +266,14 @@ pub fn read_points(path: &Path) -> Result<(Vec<DVec3>, Option<Vec<[f32; 3]>>), S
     };
     match ext.as_str() {
         "csv" | "txt" | "xyz" => {
+            let mut first = true;
             for (k, l) in text.lines().enumerate() {
                 let l = l.trim();
                 if l.is_empty() || l.starts_with('#') {
                     continue;
                 }
                 let f: Vec<&str> = l.split([',', ';']).collect();
-                if k == 0 && f[0].trim().parse::<f64>().is_err() {
+                if std::mem::take(&mut first) && f[0].trim().parse::<f64>().is_err() {
                     continue; // a header row
                 }
                 if f.len() != 3 && f.len() != 6 {

@@ -152,14 +152,14 @@ fn closest(r0: DVec3, dr: DVec3) -> (f64, f64) {
 pub fn capt(a: &[DVec3], b: &[DVec3], d_min: f64, t0: f64, t1: f64) -> Capt {
     let start = min_separation(a).map_or(f64::INFINITY, |m| m.0);
     let goal = min_separation(b).map_or(f64::INFINITY, |m| m.0);
-    // Sample the common path parameter so no drone moves more than d/2 between samples;
-    // a pair within d at some s is then within d + step at the nearest sample.
+    // Sample the common path parameter so no drone moves more than d between samples: a
+    // pair within d at some s is then within d + d/2 + d/2 = 2d at the nearest sample.
     let travel = a
         .iter()
         .zip(b)
         .map(|(p, q)| p.distance(*q))
         .fold(0.0, f64::max);
-    let step = 0.5 * d_min;
+    let step = d_min;
     let samples = (travel / step).ceil().max(1.0) as usize;
     let mut cand = std::collections::HashSet::new();
     let mut pos = vec![DVec3::ZERO; a.len()];
@@ -241,6 +241,10 @@ fn scene_colors(lights: &SceneLights, f: &Formation) -> Vec<[f32; 3]> {
     }
 }
 
+/// One step of the timeline before timing: name, formation, colours, timing, hold (s),
+/// line and key of its timing (for messages).
+type Step = (String, Formation, Vec<[f32; 3]>, Timing, f64, usize, String);
+
 /// Plans `show`. Errors name the scene (file, line, key) and what to change.
 pub fn plan(show: &Show) -> Result<Plan> {
     let start = Instant::now();
@@ -265,7 +269,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
     let mut t = PRE_ROLL_S;
     let mut current = grid.clone();
     // The scenes, then the landing back onto the takeoff grid.
-    let mut steps: Vec<(String, Formation, Vec<[f32; 3]>, Timing, f64, usize, String)> = Vec::new();
+    let mut steps: Vec<Step> = Vec::new();
     for (k, sc) in show.scenes.iter().enumerate() {
         let f = build(&sc.source, n, &sc.placement)
             .map_err(|m| fail(sc.line, format!("scene[{k}].formation"), m))?;
@@ -284,7 +288,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             c,
             sc.transition,
             sc.hold_s,
-            sc.line,
+            sc.transition_line,
             format!("scene[{k}].transition_s"),
         ));
     }

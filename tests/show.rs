@@ -1,0 +1,211 @@
+//! Shows: the demo plans, validates green, flies within every limit and exports; the CAPT
+//! theorem holds for our assignment; the safety report names what breaks a limit; the GPU
+//! flies a show like the CPU.
+
+mod common;
+use common::asset;
+use glam::DVec3;
+use swarmlight::rng::SplitMix64;
+use swarmlight::show::assign::assign;
+use swarmlight::show::file::Show;
+use swarmlight::show::plan::{capt, plan};
+use swarmlight::show::safety::{check_plan, FlightMonitor};
+use swarmlight::show::{export, fly};
+use swarmlight::sim::cpu::CpuBackend;
+use swarmlight::sim::gpu::GpuBackend;
+use swarmlight::sim::{run_monitored, Backend, RunOptions, VehicleSpec};
+
+fn demo() -> Show {
+    Show::from_file(asset("shows/demo_100.toml")).unwrap()
+}
+
+/// A text show file beside the shipped ones (so `../images/logo.png` resolves).
+pub fn show_text(text: &str) -> swarmlight::Result<Show> {
+    Show::from_toml(text, &asset("shows/test.toml"))
+}
+
+#[test]
+fn demo_plans_green_and_flies_within_every_limit() {
+    let sh = demo();
+    let p = plan(&sh).unwrap();
+    assert_eq!(p.scenes.len(), 3, "ring, logo, land");
+    assert!(p
+        .scenes
+        .iter()
+        .all(|s| s.capt.guaranteed && s.capt.pairs_at_risk == 0));
+    let rep = check_plan(&p, &sh.limits);
+    assert!(rep.ok(), "{}", rep.table());
+    // The planned peaks sit on the limits that bound the auto timings (within 0.1 s rounding).
+    let climb = &rep.items[2];
+    assert!(climb.worst > 0.99 * sh.limits.v_up, "{}", rep.table());
+    let sc = fly::scenario(&sh, &p).unwrap();
+    let mut be = sc.cpu_backend(Some(true));
+    let mut mon = FlightMonitor::new(sh.limits);
+    let out = run_monitored(&sc, be.as_mut(), &RunOptions::default(), &mut |t, x| {
+        mon.sample(t, x)
+    })
+    .unwrap();
+    let flight = mon.report();
+    assert!(flight.ok(), "{}", flight.table());
+    // PH tracks the quintic references: the drones are never more than 5 cm off.
+    let worst = out.records.iter().map(|r| r.e_max).fold(0.0, f64::max);
+    assert!(worst < 0.05, "worst tracking error {worst} m");
+    // Where the drones are at each arrival is the planned keyframe.
+    let dir = tempfile::tempdir().unwrap();
+    assert_eq!(export::write_csv(&p, dir.path(), 0.25).unwrap(), 100);
+    let csv = std::fs::read_to_string(dir.path().join("drone_00007.csv")).unwrap();
+    let mut rows = csv.lines();
+    assert_eq!(rows.next(), Some("t,x,y,z,r,g,b"));
+    let first: Vec<f64> = rows
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    let g = p.keyframe(0)[7];
+    assert_eq!(first[0], 0.0);
+    assert!((DVec3::new(first[1], first[2], first[3]) - g).length() < 1e-3);
+    let arrive = p.scenes[1].t_arrive;
+    let row = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap())
+                .collect::<Vec<_>>()
+        })
+        .find(|r| (r[0] - arrive).abs() < 1e-3)
+        .expect("a row at the arrival instant");
+    assert!((DVec3::new(row[1], row[2], row[3]) - p.keyframe(2)[7]).length() < 1e-3);
+}
+
+/// Turpin, Michael & Kumar's theorem on our assignment: starts and goals spaced at least
+/// √2 d apart, optimal assignment, synchronised straight lines → never closer than d.
+#[test]
+fn capt_theorem_holds_for_the_optimal_assignment() {
+    let mut rng = SplitMix64::new(4);
+    let d = 3.0;
+    let spaced = |rng: &mut SplitMix64, n: usize, z: f64| {
+        let mut v: Vec<DVec3> = Vec::new();
+        while v.len() < n {
+            let p = DVec3::new(
+                rng.symmetric() * 120.0,
+                rng.symmetric() * 120.0,
+                z + rng.symmetric() * 30.0,
+            );
+            if v.iter()
+                .all(|q| q.distance(p) >= std::f64::consts::SQRT_2 * d)
+            {
+                v.push(p);
+            }
+        }
+        v
+    };
+    for _ in 0..3 {
+        let a = spaced(&mut rng, 400, 0.0);
+        let b = spaced(&mut rng, 400, 20.0);
+        let asg = assign(&a, &b);
+        let goal: Vec<DVec3> = asg.target_of.iter().map(|&j| b[j]).collect();
+        let c = capt(&a, &goal, d, 0.0, 10.0);
+        assert!(c.guaranteed);
+        assert!(
+            c.min_distance_m >= d,
+            "closest {} m < {d} m",
+            c.min_distance_m
+        );
+        // An arbitrary (identity) assignment of the same sets does come closer.
+        let bad = capt(&a, &b, d, 0.0, 10.0);
+        assert!(
+            bad.pairs_at_risk > 0,
+            "identity assignment had no close pair"
+        );
+    }
+}
+
+#[test]
+fn safety_report_names_what_breaks_a_limit() {
+    let base = std::fs::read_to_string(asset("shows/demo_100.toml")).unwrap();
+    // A ring of 100 drones 3.77 m apart: CAPT does not hold and pairs come within 3 m.
+    let tight = base.replace("radius_m = 70.0", "radius_m = 60.0");
+    let sh = show_text(&tight).unwrap();
+    let p = plan(&sh).unwrap();
+    assert!(!p.scenes[0].capt.guaranteed);
+    assert!(p.scenes[0].capt.pairs_at_risk > 0);
+    let rep = check_plan(&p, &sh.limits);
+    let dist = &rep.items[0];
+    assert!(
+        !dist.ok && dist.worst < 3.0 && dist.drones.len() == 2,
+        "{}",
+        rep.table()
+    );
+    // A ring reaching 168 m: the ceiling check names a drone at the arrival time.
+    let high = base.replace("center = [0.0, 0.0, 78.0]", "center = [0.0, 0.0, 98.0]");
+    let sh = show_text(&high).unwrap();
+    let p = plan(&sh).unwrap();
+    let rep = check_plan(&p, &sh.limits);
+    let ceiling = &rep.items[5];
+    assert!(
+        !ceiling.ok && (ceiling.worst - 168.0).abs() < 1e-9,
+        "{}",
+        rep.table()
+    );
+    assert!((ceiling.time_s - p.scenes[0].t_arrive).abs() < 1e-9);
+    // The CLI exits 3 and says which limit.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("high.toml");
+    std::fs::write(
+        &f,
+        high.replace(
+            "../images/logo.png",
+            asset("images/logo.png").to_str().unwrap(),
+        ),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
+        .arg("validate")
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("altitude ceiling"));
+}
+
+/// The same planned show on both backends: the GPU evaluates the piecewise-quintic
+/// references in its errors kernel. Positions agree within 0.1 mm over the whole 268 s show
+/// (double-float positions, f32 control math on leader-relative coordinates up to 148 m,
+/// whose ulp is 15 µm: the bound is ~7 ulps; measured 9 µm), and the tracking error traces
+/// within 0.2 mm (measured 19 µm).
+#[test]
+fn gpu_flies_a_show_like_the_cpu() {
+    let Some(ctx) = common::gpu("gpu_flies_a_show_like_the_cpu") else {
+        return;
+    };
+    let sh = demo();
+    let p = plan(&sh).unwrap();
+    let sc = fly::scenario(&sh, &p).unwrap();
+    let VehicleSpec::Multirotor(m) = sc.vehicle else {
+        panic!("shows fly multirotors")
+    };
+    let mut cpu = CpuBackend::new(sc.swarm(m), false);
+    let mut gpu = GpuBackend::new(sc.swarm(m), ctx).unwrap();
+    let steps = (sc.duration * sc.control_rate).round() as usize;
+    let (mut rc, mut rg) = (Vec::new(), Vec::new());
+    let mut worst_pos: f64 = 0.0;
+    for chunk in (0..steps).step_by(500) {
+        let k = 500.min(steps - chunk);
+        cpu.advance(k, &mut rc).unwrap();
+        gpu.advance(k, &mut rg).unwrap();
+        let (a, b) = (cpu.positions().unwrap(), gpu.positions().unwrap());
+        for (x, y) in a.iter().zip(&b) {
+            worst_pos = worst_pos.max(x.distance(*y));
+        }
+    }
+    let worst_e = rc
+        .iter()
+        .zip(&rg)
+        .map(|(a, b)| (a.e_max - b.e_max).abs())
+        .fold(0.0, f64::max);
+    eprintln!("show: worst position gap {worst_pos:.3e} m, worst E gap {worst_e:.3e} m");
+    assert!(worst_pos < 1e-4, "positions {worst_pos} m apart");
+    assert!(worst_e < 2e-4, "tracking error traces {worst_e} m apart");
+}
