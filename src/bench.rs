@@ -4,6 +4,7 @@
 use crate::error::Result;
 use crate::sim::{Backend, BackendChoice, Scenario};
 use std::path::Path;
+use glam::DVec3;
 use std::time::Instant;
 
 /// One measured configuration.
@@ -158,4 +159,44 @@ pub fn render(n: usize, w: u32, h: u32, frames: usize) -> Result<(f64, f64)> {
     let with_png = frames as f64 / t1.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&dir);
     Ok((alone, with_png))
+}
+
+/// One row of the assignment benchmark.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AssignRow {
+    /// Drones.
+    pub drones: usize,
+    /// Wall time, s.
+    pub seconds: f64,
+    /// Pricing rounds until the N² dual check passed.
+    pub rounds: usize,
+    /// Candidate pairs at the end.
+    pub pairs: usize,
+    /// Sum of squared distances, m².
+    pub cost_m2: f64,
+}
+
+/// The exact assignment on the transition the usual solvers find hard: a takeoff grid (4.5 m)
+/// on the ground to a Fibonacci sphere (about 4.5 m spacing) centred 100 m up.
+pub fn assign(sizes: &[usize]) -> Vec<AssignRow> {
+    use crate::reference::shapes::{grid, sphere, Plane};
+    sizes
+        .iter()
+        .map(|&n| {
+            let from = grid(n, 4.5, Plane::Horizontal);
+            let r = 4.5 * (n as f64 / (4.0 * std::f64::consts::PI)).sqrt() / 0.95;
+            let to: Vec<DVec3> = sphere(n, r)
+                .into_iter()
+                .map(|p| p + DVec3::new(0.0, 0.0, 100.0 + r))
+                .collect();
+            let a = crate::show::assign::assign(&from, &to);
+            AssignRow {
+                drones: n,
+                seconds: a.seconds,
+                rounds: a.rounds,
+                pairs: a.pairs,
+                cost_m2: a.cost_m2,
+            }
+        })
+        .collect()
 }

@@ -163,6 +163,9 @@ enum Cmd {
         /// Frames per measurement for --render.
         #[arg(long, default_value_t = 30)]
         frames: usize,
+        /// Instead, time the exact show assignment (takeoff grid → sphere) at --drones.
+        #[arg(long)]
+        assign: bool,
     },
 }
 
@@ -493,7 +496,19 @@ fn real_main() -> swarmlight::Result<()> {
             render,
             size,
             frames,
+            assign,
         } => {
+            if assign {
+                println!("exact assignment, takeoff grid (4.5 m) -> sphere 100 m up, squared distances");
+                println!("| drones | seconds | pricing rounds | candidate pairs | sum d² (m²) |\n|---:|---:|---:|---:|---:|");
+                for r in bench::assign(&drones) {
+                    println!(
+                        "| {} | {:.3} | {} | {} | {:.6e} |",
+                        r.drones, r.seconds, r.rounds, r.pairs, r.cost_m2
+                    );
+                }
+                return Ok(());
+            }
             if render {
                 let n = drones.first().copied().unwrap_or(10_000);
                 let (w, h) = size
