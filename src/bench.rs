@@ -3,8 +3,8 @@
 
 use crate::error::Result;
 use crate::sim::{Backend, BackendChoice, Scenario};
-use std::path::Path;
 use glam::DVec3;
+use std::path::Path;
 use std::time::Instant;
 
 /// One measured configuration.

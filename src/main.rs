@@ -499,7 +499,9 @@ fn real_main() -> swarmlight::Result<()> {
             assign,
         } => {
             if assign {
-                println!("exact assignment, takeoff grid (4.5 m) -> sphere 100 m up, squared distances");
+                println!(
+                    "exact assignment, takeoff grid (4.5 m) -> sphere 100 m up, squared distances"
+                );
                 println!("| drones | seconds | pricing rounds | candidate pairs | sum d² (m²) |\n|---:|---:|---:|---:|---:|");
                 for r in bench::assign(&drones) {
                     println!(

@@ -1,7 +1,7 @@
 //! The seed's comparison: PH, CB and DMPC all converge on the straight-line hexagon; DMPC
 //! never commands more than a_max; `compare` writes both files with every metric.
 
-use std::process::Command;
+mod common;
 use swarmlight::compare::{fly, variant, GainPair, HEXAGON_LINE};
 use swarmlight::control::Law;
 
@@ -56,18 +56,13 @@ fn dmpc_never_commands_more_than_a_max() {
 fn compare_writes_both_files_with_every_metric() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("cmp");
-    let st = Command::new(env!("CARGO_BIN_EXE_swarmlight"))
-        .args(["compare", "--quick", "--sizes", "7,100", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(out.join("comparison.json")).unwrap()).unwrap();
+    let mut args: Vec<std::ffi::OsString> = ["compare", "--quick", "--sizes", "7,100", "--out"]
+        .iter()
+        .map(|a| a.into())
+        .collect();
+    args.push(out.clone().into());
+    common::cli_ok(args);
+    let json = common::json(out.join("comparison.json"));
     let sets = json["gain_sets"].as_array().unwrap();
     assert_eq!(sets.len(), 2);
     for set in sets {

@@ -209,3 +209,42 @@ fn gpu_flies_a_show_like_the_cpu() {
     assert!(worst_pos < 1e-4, "positions {worst_pos} m apart");
     assert!(worst_e < 2e-4, "tracking error traces {worst_e} m apart");
 }
+
+/// The CLI end to end on the demo: plans, validates green, flies, renders, exports; exit 0.
+#[test]
+fn cli_show_writes_everything_and_exits_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let demo = asset("shows/demo_100.toml");
+    let mut args: Vec<std::ffi::OsString> = vec!["show".into(), demo.into()];
+    for a in [
+        "--frames", "--fps", "0.5", "--size", "160x90", "--quiet", "--out",
+    ] {
+        args.push(a.into());
+    }
+    args.push(out.clone().into());
+    common::cli_ok(args);
+    let safety = common::json(out.join("safety.json"));
+    let reports = safety.as_array().unwrap();
+    assert_eq!(reports.len(), 2, "plan and flight");
+    for r in reports {
+        assert_eq!(r["items"].as_array().unwrap().len(), 7);
+        assert!(
+            r["items"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|i| i["ok"] == true),
+            "{r}"
+        );
+    }
+    let plan = common::json(out.join("plan.json"));
+    assert_eq!(plan["scenes"].as_array().unwrap().len(), 3);
+    assert_eq!(
+        std::fs::read_dir(out.join("trajectories")).unwrap().count(),
+        100
+    );
+    let frames = std::fs::read_dir(out.join("frames")).unwrap().count();
+    assert!(frames > 100, "{frames} frames");
+    assert!(out.join("preview.gif").is_file() && out.join("metrics.json").is_file());
+}

@@ -462,3 +462,56 @@ pub fn even_subset(pts: &[DVec3], n: usize) -> Result<Vec<usize>, usize> {
         .map(|(_, &c)| c)
         .collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spatial::min_separation;
+
+    #[test]
+    fn every_generator_gives_exactly_n() {
+        let pl = Placement {
+            center: DVec3::new(0.0, 0.0, 60.0),
+            plane: Plane::Vertical,
+        };
+        let sources = [
+            Source::Grid { spacing: 4.0 },
+            Source::Disc { radius: 50.0 },
+            Source::Ring { radius: 50.0 },
+            Source::Sphere { radius: 50.0 },
+            Source::Helix {
+                radius: 20.0,
+                height: 40.0,
+                turns: 3.0,
+            },
+            Source::HexLattice { spacing: 4.0 },
+            Source::Text {
+                text: "Hi 10".into(),
+                height: 30.0,
+            },
+        ];
+        for s in &sources {
+            for n in [1usize, 7, 100, 1000] {
+                let f = build(s, n, &pl).unwrap();
+                assert_eq!(f.points.len(), n, "{} n = {n}", s.kind());
+            }
+        }
+    }
+
+    /// The selection is exact in count and evenly spread: on 40,000 random points of a unit
+    /// square, 500 kept points are at least 0.6 / sqrt(500) apart (a random choice of 500
+    /// has pairs ~100× closer).
+    #[test]
+    fn even_subset_is_exact_and_spread() {
+        let mut rng = crate::rng::SplitMix64::new(8);
+        let pts: Vec<DVec3> = (0..40_000)
+            .map(|_| DVec3::new(rng.uniform(), rng.uniform(), 0.0))
+            .collect();
+        let keep = even_subset(&pts, 500).unwrap();
+        assert_eq!(keep.len(), 500);
+        let sel: Vec<DVec3> = keep.iter().map(|&k| pts[k]).collect();
+        let d = min_separation(&sel).unwrap().0;
+        assert!(d >= 0.6 / 500f64.sqrt(), "min spacing {d}");
+        assert_eq!(even_subset(&pts[..10], 11), Err(10));
+    }
+}

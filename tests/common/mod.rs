@@ -76,3 +76,28 @@ pub fn gpu(test: &str) -> Option<swarmlight::gpu::GpuContext> {
         Err(e) => panic!("{test}: the GPU adapter exists but cannot be opened: {e}"),
     }
 }
+
+/// Runs the `swarmlight` binary with `args` and asserts it succeeded (printing its stderr).
+#[allow(dead_code)]
+pub fn cli_ok<I, S>(args: I) -> std::process::Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<std::ffi::OsStr>,
+{
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// A JSON file's value.
+#[allow(dead_code)]
+pub fn json(path: impl AsRef<std::path::Path>) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
