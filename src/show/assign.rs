@@ -14,6 +14,10 @@
 //! over every permutation iff `c_ij - v_j >= u_i` for all `i, j` (LP duality). Violating
 //! pairs are added, their rows re-augmented, and the check repeated until none is left: the
 //! result is proven optimal over all N² pairs, not only over the candidates.
+//!
+//! "Optimal" means: no permutation has a smaller sum of the quantised costs (integers, so
+//! the comparison is exact); with the f64 sums, the optimum is within N/2 quanta
+//! (N × 5e-7 m²) of the true one. `SWARMLIGHT_TRACE_ASSIGN=1` prints each pricing round.
 
 use crate::rng::SplitMix64;
 use crate::spatial::Grid;
