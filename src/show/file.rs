@@ -4,7 +4,6 @@
 
 use super::formation::{Placement, Source};
 use crate::error::{Error, Result};
-use crate::reference::shapes::Plane;
 use crate::render::{Camera, RenderSettings};
 use crate::sim::scenario::check::{parse_error, Check};
 use crate::sim::scenario::file::{FileCamera, FileRender};
@@ -27,7 +26,7 @@ struct ShowToml {
     controller: FileShowController,
     #[serde(default)]
     sim: FileShowSim,
-    scene: Vec<FileScene>,
+    scene: Vec<super::scene::FileScene>,
     #[serde(default)]
     render: FileRender,
     camera: Option<FileCamera>,
@@ -74,43 +73,6 @@ struct FileShowSim {
     telemetry_every: Option<i64>,
     backend: Option<String>,
     land: Option<bool>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileScene {
-    name: Option<String>,
-    formation: FileFormation,
-    center: Option<Vec<f64>>,
-    plane: Option<String>,
-    transition_s: Option<toml::Value>,
-    hold_s: Option<f64>,
-    lights: Option<FileSceneLights>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileFormation {
-    kind: String,
-    spacing_m: Option<f64>,
-    radius_m: Option<f64>,
-    height_m: Option<f64>,
-    turns: Option<f64>,
-    text: Option<String>,
-    path: Option<String>,
-    width_m: Option<f64>,
-    threshold: Option<f64>,
-    scale: Option<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct FileSceneLights {
-    kind: String,
-    color: Option<Vec<f64>>,
-    from: Option<Vec<f64>>,
-    to: Option<Vec<f64>>,
-    axis: Option<String>,
 }
 
 /// Safety limits, checked on the plan and on the simulated flight (defaults: Skybrush's).
@@ -220,39 +182,6 @@ pub struct Show {
 /// Most drones a show may hold.
 pub const MAX_SHOW_DRONES: usize = 100_000;
 
-/// Line of `key` inside the `k`-th `[[scene]]` (or of its header).
-fn scene_line(text: &str, k: usize, key: &str) -> Option<usize> {
-    let mut seen = 0;
-    let mut header = None;
-    for (n, l) in text.lines().enumerate() {
-        let t = l.trim();
-        if t.starts_with("[[scene]]") {
-            if header.is_some() {
-                break;
-            }
-            if seen == k {
-                header = Some(n + 1);
-            }
-            seen += 1;
-            continue;
-        }
-        if header.is_some() {
-            if t.starts_with('[') {
-                break;
-            }
-            if !key.is_empty()
-                && (t.starts_with(key)
-                    || t.contains(&format!(" {key} "))
-                    || t.contains(&format!("{{ {key} "))
-                    || t.contains(&format!(", {key} ")))
-            {
-                return Some(n + 1);
-            }
-        }
-    }
-    header
-}
-
 impl Show {
     /// Reads and validates a show file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Show> {
@@ -329,7 +258,7 @@ impl Show {
         }
         let mut scenes = Vec::new();
         for (k, s) in file.scene.iter().enumerate() {
-            scenes.push(scene(&ck, text, base, k, s)?);
+            scenes.push(super::scene::scene(&ck, text, base, k, s)?);
         }
         let (render, fps, camera, _) =
             crate::sim::scenario::look::look_of(&ck, &file.render, &file.camera, &None, 1.0, 1.0)?;
@@ -355,243 +284,4 @@ impl Show {
             camera,
         })
     }
-}
-
-fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene) -> Result<Scene> {
-    let at = |key: &str, message: String| Error::Invalid {
-        path: ck.path.to_path_buf(),
-        line: scene_line(text, k, key),
-        key: format!("scene[{k}].{key}"),
-        message,
-    };
-    let pos = |key: &str, v: Option<f64>, def: Option<f64>| -> Result<f64> {
-        match v.or(def) {
-            Some(x) if x.is_finite() && x > 0.0 => Ok(x),
-            Some(x) => Err(at(key, format!("= {x}: must be a finite number > 0"))),
-            None => Err(at(
-                key,
-                format!("is required for formation kind = {:?}", s.formation.kind),
-            )),
-        }
-    };
-    let f = &s.formation;
-    const KINDS: [&str; 9] = [
-        "grid",
-        "disc",
-        "ring",
-        "sphere",
-        "helix",
-        "hex_lattice",
-        "text",
-        "image",
-        "points",
-    ];
-    if !KINDS.contains(&f.kind.as_str()) {
-        return Err(at(
-            "kind",
-            format!(
-                "= {:?} is an unknown formation kind; allowed: {}",
-                f.kind,
-                KINDS.join(", ")
-            ),
-        ));
-    }
-    let uses: [(&str, bool, &str); 9] = [
-        ("spacing_m", f.spacing_m.is_some(), "grid|hex_lattice"),
-        ("radius_m", f.radius_m.is_some(), "disc|ring|sphere|helix"),
-        ("height_m", f.height_m.is_some(), "helix|text"),
-        ("turns", f.turns.is_some(), "helix"),
-        ("text", f.text.is_some(), "text"),
-        ("path", f.path.is_some(), "image|points"),
-        ("width_m", f.width_m.is_some(), "image"),
-        ("threshold", f.threshold.is_some(), "image"),
-        ("scale", f.scale.is_some(), "points"),
-    ];
-    for (key, present, kinds) in uses {
-        if present && !kinds.split('|').any(|x| x == f.kind) {
-            return Err(at(
-                key,
-                format!(
-                    "is not used by formation kind = {:?} (it applies to: {})",
-                    f.kind,
-                    kinds.replace('|', ", ")
-                ),
-            ));
-        }
-    }
-    let file_path = |key: &str| -> Result<PathBuf> {
-        let p = f.path.as_ref().ok_or_else(|| {
-            at(
-                key,
-                format!("is required for formation kind = {:?}", f.kind),
-            )
-        })?;
-        let p = base.join(p);
-        if !p.is_file() {
-            return Err(at(
-                key,
-                format!(
-                    "= {:?}: no such file (paths are relative to the show file)",
-                    p.display().to_string()
-                ),
-            ));
-        }
-        Ok(p)
-    };
-    let source = match f.kind.as_str() {
-        "grid" => Source::Grid {
-            spacing: pos("spacing_m", f.spacing_m, None)?,
-        },
-        "hex_lattice" => Source::HexLattice {
-            spacing: pos("spacing_m", f.spacing_m, None)?,
-        },
-        "disc" => Source::Disc {
-            radius: pos("radius_m", f.radius_m, None)?,
-        },
-        "ring" => Source::Ring {
-            radius: pos("radius_m", f.radius_m, None)?,
-        },
-        "sphere" => Source::Sphere {
-            radius: pos("radius_m", f.radius_m, None)?,
-        },
-        "helix" => Source::Helix {
-            radius: pos("radius_m", f.radius_m, None)?,
-            height: pos("height_m", f.height_m, None)?,
-            turns: pos("turns", f.turns, Some(3.0))?,
-        },
-        "text" => Source::Text {
-            text: f
-                .text
-                .clone()
-                .filter(|t| !t.trim().is_empty())
-                .ok_or_else(|| {
-                    at(
-                        "text",
-                        "is required for formation kind = \"text\" (non-empty)".into(),
-                    )
-                })?,
-            height: pos("height_m", f.height_m, None)?,
-        },
-        "image" => {
-            let threshold = f.threshold.unwrap_or(0.2);
-            if !(threshold.is_finite() && (0.0..=1.0).contains(&threshold)) {
-                return Err(at(
-                    "threshold",
-                    format!("= {threshold}: must be in 0..1 (luminance)"),
-                ));
-            }
-            Source::Image {
-                path: file_path("path")?,
-                width: pos("width_m", f.width_m, None)?,
-                threshold,
-            }
-        }
-        _ => Source::Points {
-            path: file_path("path")?,
-            scale: pos("scale", f.scale, Some(1.0))?,
-        },
-    };
-    let center = match &s.center {
-        None => DVec3::new(0.0, 0.0, 60.0),
-        Some(c) if c.len() == 3 && c.iter().all(|x| x.is_finite()) => DVec3::new(c[0], c[1], c[2]),
-        Some(c) => {
-            return Err(at(
-                "center",
-                format!("= {c:?}: must be three finite numbers [x, y, z] in m"),
-            ))
-        }
-    };
-    let plane = match s.plane.as_deref() {
-        None | Some("vertical") => Plane::Vertical,
-        Some("horizontal") => Plane::Horizontal,
-        Some(p) => {
-            return Err(at(
-                "plane",
-                format!("= {p:?}: allowed: vertical, horizontal"),
-            ))
-        }
-    };
-    let transition = match &s.transition_s {
-        None => Timing::Auto,
-        Some(toml::Value::String(a)) if a == "auto" => Timing::Auto,
-        Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
-            Some(x) if x.is_finite() && x > 0.0 => Timing::Seconds(x),
-            _ => {
-                return Err(at(
-                    "transition_s",
-                    format!("= {v}: must be \"auto\" or a number of seconds > 0"),
-                ))
-            }
-        },
-    };
-    let hold_s = match s.hold_s {
-        None => 4.0,
-        Some(x) if x.is_finite() && x >= 0.0 => x,
-        Some(x) => {
-            return Err(at(
-                "hold_s",
-                format!("= {x}: must be a number of seconds >= 0"),
-            ))
-        }
-    };
-    let color = |key: &str, v: &Option<Vec<f64>>, def: Vec3| -> Result<Vec3> {
-        match v {
-            None => Ok(def),
-            Some(a)
-                if a.len() == 3 && a.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)) =>
-            {
-                Ok(Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32))
-            }
-            Some(a) => Err(at(
-                key,
-                format!("= {a:?}: must be [r, g, b], each in 0..1 (linear)"),
-            )),
-        }
-    };
-    let has_colors = matches!(source, Source::Image { .. } | Source::Points { .. });
-    let lights = match &s.lights {
-        None if has_colors => SceneLights::Source,
-        None => SceneLights::Constant(Vec3::new(1.0, 0.85, 0.6)),
-        Some(l) => match l.kind.as_str() {
-            "constant" => {
-                SceneLights::Constant(color("color", &l.color, Vec3::new(1.0, 0.85, 0.6))?)
-            }
-            "gradient" => SceneLights::Gradient {
-                from: color("from", &l.from, Vec3::new(0.1, 0.4, 1.0))?,
-                to: color("to", &l.to, Vec3::new(1.0, 0.2, 0.6))?,
-                axis: match l.axis.as_deref() {
-                    None | Some("z") => 2,
-                    Some("x") => 0,
-                    Some("y") => 1,
-                    Some(a) => return Err(at("axis", format!("= {a:?}: allowed: x, y, z"))),
-                },
-            },
-            "source" if has_colors => SceneLights::Source,
-            "source" => {
-                return Err(at(
-                    "lights",
-                    format!(
-                    "kind = \"source\" needs a formation with colours (image or points), not {:?}",
-                    f.kind
-                ),
-                ))
-            }
-            other => {
-                return Err(at(
-                    "lights",
-                    format!("kind = {other:?} is unknown; allowed: constant, gradient, source"),
-                ))
-            }
-        },
-    };
-    Ok(Scene {
-        name: s.name.clone().unwrap_or_else(|| format!("scene {}", k + 1)),
-        source,
-        placement: Placement { center, plane },
-        transition,
-        hold_s,
-        lights,
-        line: scene_line(text, k, "formation").unwrap_or(0),
-        transition_line: scene_line(text, k, "transition_s").unwrap_or(0),
-    })
 }

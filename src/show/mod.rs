@@ -8,7 +8,9 @@ pub mod fly;
 pub mod font;
 pub mod formation;
 pub mod plan;
+mod points;
 pub mod safety;
+mod scene;
 
 use crate::error::Result;
 use crate::io::write_atomic;
