@@ -56,7 +56,7 @@ pub fn describe(p: &plan::Plan) -> String {
             sc.capt.min_distance_m,
             if sc.capt.pairs_at_risk > 0 {
                 format!(
-                    "; {} pairs closer than the limit, e.g. drones {} and {} at {:.2} m, t = {:.2} s (stagger the transition or space the formations)",
+                    "; {} pairs closer than the limit, e.g. drones {} and {} at {:.2} m, t = {:.2} s (space the formations further apart, or lower the minimum distance)",
                     sc.capt.pairs_at_risk,
                     sc.capt.at_risk[0].0,
                     sc.capt.at_risk[0].1,

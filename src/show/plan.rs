@@ -68,7 +68,7 @@ pub struct PlannedScene {
     pub assignment_rounds: usize,
     /// Smallest distance within the formation, m.
     pub formation_spacing_m: f64,
-    /// The CAPT check.
+    /// The CAPT check of the synchronised transition.
     pub capt: Capt,
 }
 
@@ -161,7 +161,7 @@ pub fn capt(a: &[DVec3], b: &[DVec3], d_min: f64, t0: f64, t1: f64) -> Capt {
         .fold(0.0, f64::max);
     let step = d_min;
     let samples = (travel / step).ceil().max(1.0) as usize;
-    let mut cand = std::collections::HashSet::new();
+    let mut cand = Vec::new();
     let mut pos = vec![DVec3::ZERO; a.len()];
     for k in 0..=samples {
         let s = k as f64 / samples as f64;
@@ -169,7 +169,13 @@ pub fn capt(a: &[DVec3], b: &[DVec3], d_min: f64, t0: f64, t1: f64) -> Capt {
             *p = a[i] + s * (b[i] - a[i]);
         }
         cand.extend(pairs_within(&pos, d_min + step));
+        if cand.len() > 8 * a.len() {
+            cand.sort_unstable();
+            cand.dedup();
+        }
     }
+    cand.sort_unstable();
+    cand.dedup();
     let time = |s: f64| {
         // Invert the quintic scaling by bisection (monotone on [0, 1]).
         let (mut lo, mut hi) = (0.0, 1.0);
@@ -326,26 +332,28 @@ pub fn plan(show: &Show) -> Result<Plan> {
                 )))
             }
         };
-        let capt = capt(&current, &goal, d_min, t, t + dur);
-        let from = segments.len() / 2;
+        let sync = capt(&current, &goal, d_min, t, t + dur);
+        let kf = keyframes.len() / n - 1;
         segments.push(Segment {
             t0: t,
             t1: t + dur,
-            from,
-            to: from + 1,
+            from: kf,
+            to: kf + 1,
         });
+        let total = dur;
+        let arrive = kf + 1;
         segments.push(Segment {
-            t0: t + dur,
-            t1: t + dur + hold,
-            from: from + 1,
-            to: from + 1,
+            t0: t + total,
+            t1: t + total + hold,
+            from: arrive,
+            to: arrive,
         });
         scenes.push(PlannedScene {
             name,
             t_start: t,
-            t_arrive: t + dur,
-            t_end: t + dur + hold,
-            transition_s: dur,
+            t_arrive: t + total,
+            t_end: t + total + hold,
+            transition_s: total,
             auto,
             required_s: req,
             bound_by: (what, drone),
@@ -353,9 +361,9 @@ pub fn plan(show: &Show) -> Result<Plan> {
             assignment_s: a.seconds,
             assignment_rounds: a.rounds,
             formation_spacing_m: min_separation(&goal).map_or(f64::INFINITY, |m| m.0),
-            capt,
+            capt: sync,
         });
-        t += dur + hold;
+        t += total + hold;
         keyframes.extend(goal.iter().copied());
         colors.extend(col);
         current = goal;

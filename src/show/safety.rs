@@ -87,19 +87,38 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
         (f64::NEG_INFINITY, vec![], 0.0),
         (f64::INFINITY, vec![], 0.0),
     );
-    for (k, sc) in plan.scenes.iter().enumerate() {
-        let (a, b) = (plan.keyframe(k), plan.keyframe(k + 1));
-        if sc.capt.min_distance_m < dist.0 {
-            dist = (sc.capt.min_distance_m, sc.capt.pair.to_vec(), sc.capt.at_s);
+    // Closest approaches of the transitions.
+    for c in plan.scenes.iter().map(|sc| &sc.capt) {
+        if c.min_distance_m < dist.0 {
+            dist = (c.min_distance_m, c.pair.to_vec(), c.at_s);
         }
-        if let Some((d, i, j)) = min_separation(b) {
-            if d < dist.0 {
-                dist = (d, vec![i, j], sc.t_arrive);
+    }
+    let mut altitude = |k: usize, t: f64| {
+        for (i, p) in plan.keyframe(k).iter().enumerate() {
+            if p.z > top.0 {
+                top = (p.z, vec![i], t);
+            }
+            if p.z < bottom.0 {
+                bottom = (p.z, vec![i], t);
             }
         }
-        let t = sc.transition_s;
-        let mid = sc.t_start + 0.5 * t;
-        let peak_a = sc.t_start + t * (3.0 - 3f64.sqrt()) / 6.0;
+    };
+    altitude(0, 0.0);
+    for seg in &plan.segments {
+        if seg.from == seg.to {
+            // A hold: the formation's own spacing.
+            if let Some((d, i, j)) = min_separation(plan.keyframe(seg.to)) {
+                if d < dist.0 {
+                    dist = (d, vec![i, j], seg.t0);
+                }
+            }
+            continue;
+        }
+        altitude(seg.to, seg.t1);
+        let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
+        let t = seg.t1 - seg.t0;
+        let mid = seg.t0 + 0.5 * t;
+        let peak_a = seg.t0 + t * (3.0 - 3f64.sqrt()) / 6.0;
         for i in 0..n {
             let d = b[i] - a[i];
             let h = (d.x * d.x + d.y * d.y).sqrt() * QUINTIC_PEAK_SPEED / t;
@@ -117,17 +136,6 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
             if ac > acc.0 {
                 acc = (ac, vec![i], peak_a);
             }
-            if b[i].z > top.0 {
-                top = (b[i].z, vec![i], sc.t_arrive);
-            }
-            if b[i].z < bottom.0 {
-                bottom = (b[i].z, vec![i], sc.t_arrive);
-            }
-        }
-    }
-    for (i, p) in plan.keyframe(0).iter().enumerate() {
-        if p.z < bottom.0 {
-            bottom = (p.z, vec![i], 0.0);
         }
     }
     report("plan", l, dist, vh, up, down, acc, top, bottom)
