@@ -247,6 +247,27 @@ fn frame_options(
     })
 }
 
+/// The backend the command line (else the file, else `default`) asks for, with the `auto`
+/// fallback notice and the adapter printed.
+fn open_backend(
+    sc: &Scenario,
+    arg: Option<BackendArg>,
+    default: BackendChoice,
+) -> swarmlight::Result<Box<dyn swarmlight::sim::Backend>> {
+    let choice = match arg {
+        Some(b) => b.choice(),
+        None => BackendChoice::parse(&sc.backend).unwrap_or(default),
+    };
+    let (be, notice) = sc.backend(choice)?;
+    if let Some(n) = notice {
+        eprintln!("notice: {n}");
+    }
+    if let Some(a) = be.adapter() {
+        eprintln!("adapter: {a}");
+    }
+    Ok(be)
+}
+
 /// `Error::Safety` naming every broken limit of the reports, or Ok.
 fn safety_verdict(reports: &[&swarmlight::show::safety::Report]) -> swarmlight::Result<()> {
     let broken: Vec<String> = reports
@@ -304,17 +325,7 @@ fn real_main() -> swarmlight::Result<()> {
             print!("{}", show::describe(&plan));
             print!("{}", plan_rep.table());
             let sc = show::fly::scenario(&sh, &plan)?;
-            let choice = match backend {
-                Some(b) => b.choice(),
-                None => BackendChoice::parse(&sc.backend).unwrap_or(BackendChoice::Auto),
-            };
-            let (mut be, notice) = sc.backend(choice)?;
-            if let Some(n) = notice {
-                eprintln!("notice: {n}");
-            }
-            if let Some(a) = be.adapter() {
-                eprintln!("adapter: {a}");
-            }
+            let mut be = open_backend(&sc, backend, BackendChoice::Auto)?;
             let frames = if frames || fps.is_some() || size.is_some() {
                 Some(frame_options(&sc, &out, fps, size.as_deref(), false)?)
             } else {
@@ -410,17 +421,7 @@ fn real_main() -> swarmlight::Result<()> {
             for w in &sc.warnings {
                 eprintln!("warning: {}: {w}", scenario.display());
             }
-            let choice = match backend {
-                Some(b) => b.choice(),
-                None => BackendChoice::parse(&sc.backend).unwrap_or(BackendChoice::Cpu),
-            };
-            let (mut be, notice) = sc.backend(choice)?;
-            if let Some(n) = notice {
-                eprintln!("notice: {n}");
-            }
-            if let Some(a) = be.adapter() {
-                eprintln!("adapter: {a}");
-            }
+            let mut be = open_backend(&sc, backend, BackendChoice::Cpu)?;
             let frames = if frames || fps.is_some() || size.is_some() || color_by_error {
                 Some(frame_options(
                     &sc,

@@ -60,87 +60,7 @@ impl Report {
     }
 }
 
-fn item(name: &str, limit: f64, worst: (f64, Vec<usize>, f64), ok: bool) -> Item {
-    Item {
-        name: name.into(),
-        limit,
-        worst: worst.0,
-        drones: worst.1,
-        time_s: worst.2,
-        ok,
-    }
-}
-
-/// The report on the planned trajectories (exact for quintic straight lines: peak speed
-/// `15/8 D/T` at mid-transition, peak acceleration `10/√3 D/T²` at `τ = (3 ± √3)/6`,
-/// altitude extremes at the keyframes, distances from the CAPT check and the holds).
-pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
-    let n = plan.n;
-    let mut dist = (f64::INFINITY, vec![], 0.0);
-    let (mut vh, mut up, mut down, mut acc) = (
-        (0.0, vec![], 0.0),
-        (0.0, vec![], 0.0),
-        (0.0, vec![], 0.0),
-        (0.0, vec![], 0.0),
-    );
-    let (mut top, mut bottom) = (
-        (f64::NEG_INFINITY, vec![], 0.0),
-        (f64::INFINITY, vec![], 0.0),
-    );
-    // Closest approaches of the transitions.
-    for c in plan.scenes.iter().map(|sc| &sc.capt) {
-        if c.min_distance_m < dist.0 {
-            dist = (c.min_distance_m, c.pair.to_vec(), c.at_s);
-        }
-    }
-    let mut altitude = |k: usize, t: f64| {
-        for (i, p) in plan.keyframe(k).iter().enumerate() {
-            if p.z > top.0 {
-                top = (p.z, vec![i], t);
-            }
-            if p.z < bottom.0 {
-                bottom = (p.z, vec![i], t);
-            }
-        }
-    };
-    altitude(0, 0.0);
-    for seg in &plan.segments {
-        if seg.from == seg.to {
-            // A hold: the formation's own spacing.
-            if let Some((d, i, j)) = min_separation(plan.keyframe(seg.to)) {
-                if d < dist.0 {
-                    dist = (d, vec![i, j], seg.t0);
-                }
-            }
-            continue;
-        }
-        altitude(seg.to, seg.t1);
-        let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
-        let t = seg.t1 - seg.t0;
-        let mid = seg.t0 + 0.5 * t;
-        let peak_a = seg.t0 + t * (3.0 - 3f64.sqrt()) / 6.0;
-        for i in 0..n {
-            let d = b[i] - a[i];
-            let h = (d.x * d.x + d.y * d.y).sqrt() * QUINTIC_PEAK_SPEED / t;
-            if h > vh.0 {
-                vh = (h, vec![i], mid);
-            }
-            let z = d.z * QUINTIC_PEAK_SPEED / t;
-            if z > up.0 {
-                up = (z, vec![i], mid);
-            }
-            if -z > down.0 {
-                down = (-z, vec![i], mid);
-            }
-            let ac = d.length() * QUINTIC_PEAK_ACCEL / (t * t);
-            if ac > acc.0 {
-                acc = (ac, vec![i], peak_a);
-            }
-        }
-    }
-    report("plan", l, dist, vh, up, down, acc, top, bottom)
-}
-
+/// A worst value: (value, drones, time s).
 type Worst = (f64, Vec<usize>, f64);
 
 /// Resolution of the flight checks: 1 mm on distances and altitudes, 1 mm/s on speeds,
@@ -148,64 +68,9 @@ type Worst = (f64, Vec<usize>, f64);
 /// touches z = 0 within micrometres). The plan is checked to 1e-9.
 pub const FLIGHT_RESOLUTION: f64 = 1e-3;
 
-#[allow(clippy::too_many_arguments)]
-fn report(
-    source: &str,
-    l: &Limits,
-    dist: Worst,
-    vh: Worst,
-    up: Worst,
-    down: Worst,
-    acc: Worst,
-    top: Worst,
-    bottom: Worst,
-) -> Report {
-    let eps = if source == "flight" {
-        FLIGHT_RESOLUTION
-    } else {
-        1e-9
-    };
-    Report {
-        source: source.into(),
-        items: vec![
-            {
-                let ok = dist.0 + eps >= l.min_distance_m;
-                item("min distance (m)", l.min_distance_m, dist, ok)
-            },
-            {
-                let ok = vh.0 <= l.v_max_h + eps;
-                item("horizontal speed (m/s)", l.v_max_h, vh, ok)
-            },
-            {
-                let ok = up.0 <= l.v_up + eps;
-                item("climb rate (m/s)", l.v_up, up, ok)
-            },
-            {
-                let ok = down.0 <= l.v_down + eps;
-                item("descent rate (m/s)", l.v_down, down, ok)
-            },
-            {
-                let ok = acc.0 <= l.a_max + eps;
-                item("acceleration (m/s²)", l.a_max, acc, ok)
-            },
-            {
-                let ok = top.0 <= l.ceiling_m + eps;
-                item("altitude ceiling (m)", l.ceiling_m, top, ok)
-            },
-            {
-                let ok = bottom.0 + eps >= l.floor_m;
-                item("altitude floor (m)", l.floor_m, bottom, ok)
-            },
-        ],
-    }
-}
-
-/// Streams the simulated flight's sampled positions into the same checks: speeds and
-/// accelerations by first and second differences of samples `dt` apart (means over the
-/// interval, so never above the true peak), distances by the spatial grid at each sample.
-pub struct FlightMonitor {
-    limits: Limits,
-    prev: Vec<(f64, Vec<DVec3>)>,
+/// The worst value of every limit seen so far, shared by the plan check and the flight.
+#[derive(Clone, Debug)]
+struct Worsts {
     dist: Worst,
     vh: Worst,
     up: Worst,
@@ -215,13 +80,10 @@ pub struct FlightMonitor {
     bottom: Worst,
 }
 
-impl FlightMonitor {
-    /// A monitor for `limits`.
-    pub fn new(limits: Limits) -> Self {
+impl Worsts {
+    fn new() -> Self {
         let z = || (0.0, vec![], 0.0);
         Self {
-            limits,
-            prev: Vec::new(),
             dist: (f64::INFINITY, vec![], 0.0),
             vh: z(),
             up: z(),
@@ -232,13 +94,33 @@ impl FlightMonitor {
         }
     }
 
-    /// One sample at time `t` (s).
-    pub fn sample(&mut self, t: f64, pos: &[DVec3]) {
-        if let Some((d, i, j)) = min_separation(pos) {
-            if d < self.dist.0 {
-                self.dist = (d, vec![i, j], t);
-            }
+    fn distance(&mut self, d: f64, pair: [usize; 2], t: f64) {
+        if d < self.dist.0 {
+            self.dist = (d, pair.to_vec(), t);
         }
+    }
+
+    /// Drone `i`'s velocity `v` (m/s) at `t`: horizontal speed, climb and descent.
+    fn velocity(&mut self, i: usize, v: DVec3, t: f64) {
+        let h = (v.x * v.x + v.y * v.y).sqrt();
+        if h > self.vh.0 {
+            self.vh = (h, vec![i], t);
+        }
+        if v.z > self.up.0 {
+            self.up = (v.z, vec![i], t);
+        }
+        if -v.z > self.down.0 {
+            self.down = (-v.z, vec![i], t);
+        }
+    }
+
+    fn accel(&mut self, i: usize, a: f64, t: f64) {
+        if a > self.acc.0 {
+            self.acc = (a, vec![i], t);
+        }
+    }
+
+    fn altitudes(&mut self, pos: &[DVec3], t: f64) {
         for (i, p) in pos.iter().enumerate() {
             if p.z > self.top.0 {
                 self.top = (p.z, vec![i], t);
@@ -247,31 +129,136 @@ impl FlightMonitor {
                 self.bottom = (p.z, vec![i], t);
             }
         }
+    }
+
+    /// The report against `l`, within `eps` (the resolution of the source).
+    fn report(&self, source: &str, l: &Limits, eps: f64) -> Report {
+        let item = |name: &str, limit: f64, w: &Worst, ok: bool| Item {
+            name: name.into(),
+            limit,
+            worst: w.0,
+            drones: w.1.clone(),
+            time_s: w.2,
+            ok,
+        };
+        Report {
+            source: source.into(),
+            items: vec![
+                item(
+                    "min distance (m)",
+                    l.min_distance_m,
+                    &self.dist,
+                    self.dist.0 + eps >= l.min_distance_m,
+                ),
+                item(
+                    "horizontal speed (m/s)",
+                    l.v_max_h,
+                    &self.vh,
+                    self.vh.0 <= l.v_max_h + eps,
+                ),
+                item(
+                    "climb rate (m/s)",
+                    l.v_up,
+                    &self.up,
+                    self.up.0 <= l.v_up + eps,
+                ),
+                item(
+                    "descent rate (m/s)",
+                    l.v_down,
+                    &self.down,
+                    self.down.0 <= l.v_down + eps,
+                ),
+                item(
+                    "acceleration (m/s²)",
+                    l.a_max,
+                    &self.acc,
+                    self.acc.0 <= l.a_max + eps,
+                ),
+                item(
+                    "altitude ceiling (m)",
+                    l.ceiling_m,
+                    &self.top,
+                    self.top.0 <= l.ceiling_m + eps,
+                ),
+                item(
+                    "altitude floor (m)",
+                    l.floor_m,
+                    &self.bottom,
+                    self.bottom.0 + eps >= l.floor_m,
+                ),
+            ],
+        }
+    }
+}
+
+/// The report on the planned trajectories (exact for quintic straight lines: peak speed
+/// `15/8 D/T` at mid-transition, peak acceleration `10/√3 D/T²` at `τ = (3 ± √3)/6`,
+/// altitude extremes at the keyframes, distances from the CAPT check and the holds).
+pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
+    let mut w = Worsts::new();
+    for c in plan.scenes.iter().map(|sc| &sc.capt) {
+        w.distance(c.min_distance_m, c.pair, c.at_s);
+    }
+    w.altitudes(plan.keyframe(0), 0.0);
+    for seg in &plan.segments {
+        if seg.from == seg.to {
+            // A hold: the formation's own spacing.
+            if let Some((d, i, j)) = min_separation(plan.keyframe(seg.to)) {
+                w.distance(d, [i, j], seg.t0);
+            }
+            continue;
+        }
+        w.altitudes(plan.keyframe(seg.to), seg.t1);
+        let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
+        let t = seg.t1 - seg.t0;
+        let mid = seg.t0 + 0.5 * t;
+        let peak_a = seg.t0 + t * (3.0 - 3f64.sqrt()) / 6.0;
+        for (i, (p, q)) in a.iter().zip(b).enumerate() {
+            let d = *q - *p;
+            w.velocity(i, d * QUINTIC_PEAK_SPEED / t, mid);
+            w.accel(i, d.length() * QUINTIC_PEAK_ACCEL / (t * t), peak_a);
+        }
+    }
+    w.report("plan", l, 1e-9)
+}
+
+/// Streams the simulated flight's sampled positions into the same checks: speeds and
+/// accelerations by first and second differences of samples `dt` apart (means over the
+/// interval, so never above the true peak), distances by the spatial grid at each sample.
+pub struct FlightMonitor {
+    limits: Limits,
+    prev: Vec<(f64, Vec<DVec3>)>,
+    worst: Worsts,
+}
+
+impl FlightMonitor {
+    /// A monitor for `limits`.
+    pub fn new(limits: Limits) -> Self {
+        Self {
+            limits,
+            prev: Vec::new(),
+            worst: Worsts::new(),
+        }
+    }
+
+    /// One sample at time `t` (s).
+    pub fn sample(&mut self, t: f64, pos: &[DVec3]) {
+        let w = &mut self.worst;
+        if let Some((d, i, j)) = min_separation(pos) {
+            w.distance(d, [i, j], t);
+        }
+        w.altitudes(pos, t);
         if let Some((t1, p1)) = self.prev.last() {
             let dt = t - t1;
             if dt > 0.0 {
-                let tm = 0.5 * (t + t1);
                 for (i, (a, b)) in p1.iter().zip(pos).enumerate() {
-                    let v = (*b - *a) / dt;
-                    let h = (v.x * v.x + v.y * v.y).sqrt();
-                    if h > self.vh.0 {
-                        self.vh = (h, vec![i], tm);
-                    }
-                    if v.z > self.up.0 {
-                        self.up = (v.z, vec![i], tm);
-                    }
-                    if -v.z > self.down.0 {
-                        self.down = (-v.z, vec![i], tm);
-                    }
+                    w.velocity(i, (*b - *a) / dt, 0.5 * (t + t1));
                 }
-                if self.prev.len() == 2 {
-                    let (t0, p0) = &self.prev[0];
+                if let [(t0, p0), _] = self.prev.as_slice() {
                     let h0 = t1 - t0;
                     for (i, ((a, b), c)) in p0.iter().zip(p1).zip(pos).enumerate() {
                         let acc = ((*c - *b) / dt - (*b - *a) / h0) / (0.5 * (dt + h0));
-                        if acc.length() > self.acc.0 {
-                            self.acc = (acc.length(), vec![i], *t1);
-                        }
+                        w.accel(i, acc.length(), *t1);
                     }
                 }
             }
@@ -284,16 +271,6 @@ impl FlightMonitor {
 
     /// The report so far.
     pub fn report(&self) -> Report {
-        report(
-            "flight",
-            &self.limits,
-            self.dist.clone(),
-            self.vh.clone(),
-            self.up.clone(),
-            self.down.clone(),
-            self.acc.clone(),
-            self.top.clone(),
-            self.bottom.clone(),
-        )
+        self.worst.report("flight", &self.limits, FLIGHT_RESOLUTION)
     }
 }

@@ -258,18 +258,7 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
         }
     };
     let color = |key: &str, v: &Option<Vec<f64>>, def: Vec3| -> Result<Vec3> {
-        match v {
-            None => Ok(def),
-            Some(a)
-                if a.len() == 3 && a.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)) =>
-            {
-                Ok(Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32))
-            }
-            Some(a) => Err(at(
-                key,
-                format!("= {a:?}: must be [r, g, b], each in 0..1 (linear)"),
-            )),
-        }
+        crate::sim::scenario::check::rgb(v, def).map_err(|m| at(key, m))
     };
     let has_colors = matches!(source, Source::Image { .. } | Source::Points { .. });
     let lights = match &s.lights {

@@ -60,6 +60,21 @@ pub(crate) fn parse_error(text: &str, path: &Path, e: &toml::de::Error) -> Error
     }
 }
 
+/// An `[r, g, b]` colour, each in 0..1 (linear), or `def` when absent; the message says
+/// what is allowed.
+pub(crate) fn rgb(
+    v: &Option<Vec<f64>>,
+    def: glam::Vec3,
+) -> std::result::Result<glam::Vec3, String> {
+    match v {
+        None => Ok(def),
+        Some(a) if a.len() == 3 && a.iter().all(|x| x.is_finite() && (0.0..=1.0).contains(x)) => {
+            Ok(glam::Vec3::new(a[0] as f32, a[1] as f32, a[2] as f32))
+        }
+        Some(a) => Err(format!("= {a:?}: must be [r, g, b], each in 0..1 (linear)")),
+    }
+}
+
 /// Validation context: knows the file to point into.
 pub(crate) struct Check<'a> {
     pub(crate) path: &'a Path,
