@@ -42,6 +42,20 @@ impl BackendArg {
     }
 }
 
+/// Preview frames, for `run` and `show`.
+#[derive(clap::Args)]
+struct FrameArgs {
+    /// Render preview frames to DIR/frames/frame_00000.png, ... and DIR/preview.gif.
+    #[arg(long)]
+    frames: bool,
+    /// Frames per second of show time (default: the file's, else 25).
+    #[arg(long)]
+    fps: Option<f64>,
+    /// Frame size WIDTHxHEIGHT in pixels (default: the file's, else 1280x720).
+    #[arg(long)]
+    size: Option<String>,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Fly a scenario; write DIR/metrics.json and DIR/telemetry.csv.
@@ -60,15 +74,8 @@ enum Cmd {
         /// No progress bar.
         #[arg(long)]
         quiet: bool,
-        /// Render preview frames to DIR/frames/frame_00000.png, ... and DIR/preview.gif.
-        #[arg(long)]
-        frames: bool,
-        /// Frames per second of show time (default: the scenario's, else 25).
-        #[arg(long)]
-        fps: Option<f64>,
-        /// Frame size WIDTHxHEIGHT in pixels (default: the scenario's, else 1280x720).
-        #[arg(long)]
-        size: Option<String>,
+        #[command(flatten)]
+        look: FrameArgs,
         /// Colour each drone by its formation error (heat map with a legend).
         #[arg(long)]
         color_by_error: bool,
@@ -101,15 +108,8 @@ enum Cmd {
         /// Backend (default: the show's, else auto).
         #[arg(long, value_enum)]
         backend: Option<BackendArg>,
-        /// Render preview frames.
-        #[arg(long)]
-        frames: bool,
-        /// Frames per second of show time (default: the show's).
-        #[arg(long)]
-        fps: Option<f64>,
-        /// Frame size WIDTHxHEIGHT.
-        #[arg(long)]
-        size: Option<String>,
+        #[command(flatten)]
+        look: FrameArgs,
         /// Seconds between CSV trajectory samples (default 0.25; 0 skips the export).
         #[arg(long, default_value_t = 0.25)]
         export_dt: f64,
@@ -190,6 +190,19 @@ fn cli_error(flag: &str, message: String) -> Error {
         key: flag.trim_start_matches('-').into(),
         message,
     }
+}
+
+/// Frame options when the command line asks for frames (any of its frame flags), else None.
+fn frames_for(
+    sc: &Scenario,
+    out: &std::path::Path,
+    look: &FrameArgs,
+    color_by_error: bool,
+) -> swarmlight::Result<Option<FrameOptions>> {
+    if !(look.frames || look.fps.is_some() || look.size.is_some() || color_by_error) {
+        return Ok(None);
+    }
+    frame_options(sc, out, look.fps, look.size.as_deref(), color_by_error).map(Some)
 }
 
 /// Frame options from the scenario, overridden by the command line.
@@ -307,9 +320,7 @@ fn real_main() -> swarmlight::Result<()> {
             show: path,
             out,
             backend,
-            frames,
-            fps,
-            size,
+            look,
             export_dt,
             quiet,
         } => {
@@ -326,11 +337,7 @@ fn real_main() -> swarmlight::Result<()> {
             print!("{}", plan_rep.table());
             let sc = show::fly::scenario(&sh, &plan)?;
             let mut be = open_backend(&sc, backend, BackendChoice::Auto)?;
-            let frames = if frames || fps.is_some() || size.is_some() {
-                Some(frame_options(&sc, &out, fps, size.as_deref(), false)?)
-            } else {
-                None
-            };
+            let frames = frames_for(&sc, &out, &look, false)?;
             let mut monitor = show::safety::FlightMonitor::new(sh.limits);
             let output = swarmlight::sim::run_monitored(
                 &sc,
@@ -402,9 +409,7 @@ fn real_main() -> swarmlight::Result<()> {
             backend,
             duration,
             quiet,
-            frames,
-            fps,
-            size,
+            look,
             color_by_error,
         } => {
             if let Some(d) = duration {
@@ -422,17 +427,7 @@ fn real_main() -> swarmlight::Result<()> {
                 eprintln!("warning: {}: {w}", scenario.display());
             }
             let mut be = open_backend(&sc, backend, BackendChoice::Cpu)?;
-            let frames = if frames || fps.is_some() || size.is_some() || color_by_error {
-                Some(frame_options(
-                    &sc,
-                    &out,
-                    fps,
-                    size.as_deref(),
-                    color_by_error,
-                )?)
-            } else {
-                None
-            };
+            let frames = frames_for(&sc, &out, &look, color_by_error)?;
             let output = run(
                 &sc,
                 be.as_mut(),

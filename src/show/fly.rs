@@ -5,7 +5,7 @@
 use super::file::Show;
 use super::plan::Plan;
 use crate::control::{Gains, Law};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::graph::{Csr, Topology};
 use crate::model::{InitialDeviation, Multirotor};
 use crate::reference::{Leader, Motion, Reference};
@@ -19,7 +19,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
     let l = &show.limits;
     let grid = plan.keyframe(0).to_vec();
     let topology = Topology::KNearest(show.graph_k.min(n.saturating_sub(1)).max(1));
-    let graph = Csr::build(&topology, &grid, 1.0).map_err(|e| Error::Graph(e.to_string()))?;
+    let graph = Csr::build(&topology, &grid, 1.0)?;
     let (_, components) = graph.components();
     Ok(Scenario {
         name: show.name.clone(),

@@ -340,20 +340,19 @@ pub fn plan(show: &Show) -> Result<Plan> {
             from: kf,
             to: kf + 1,
         });
-        let total = dur;
         let arrive = kf + 1;
         segments.push(Segment {
-            t0: t + total,
-            t1: t + total + hold,
+            t0: t + dur,
+            t1: t + dur + hold,
             from: arrive,
             to: arrive,
         });
         scenes.push(PlannedScene {
             name,
             t_start: t,
-            t_arrive: t + total,
-            t_end: t + total + hold,
-            transition_s: total,
+            t_arrive: t + dur,
+            t_end: t + dur + hold,
+            transition_s: dur,
             auto,
             required_s: req,
             bound_by: (what, drone),
@@ -363,7 +362,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             formation_spacing_m: min_separation(&goal).map_or(f64::INFINITY, |m| m.0),
             capt: sync,
         });
-        t += total + hold;
+        t += dur + hold;
         keyframes.extend(goal.iter().copied());
         colors.extend(col);
         current = goal;
