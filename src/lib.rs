@@ -19,5 +19,6 @@ pub mod rng;
 pub mod show;
 pub mod sim;
 pub mod spatial;
+pub mod world;
 
 pub use error::{Error, Result};
