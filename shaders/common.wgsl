@@ -8,6 +8,21 @@ const LAW_PH: u32 = 0u;
 const LAW_CB: u32 = 1u;
 const WG: u32 = 256u;
 const NONE: u32 = 0xffffffffu;
+// Bits of Params.world (src/sim/gpu/mod.rs `world_bits`).
+const WORLD_TURBULENCE: u32 = 1u;
+const WORLD_POSITION: u32 = 2u;
+const WORLD_FAILURES: u32 = 4u;
+const WORLD_LINKS: u32 = 8u;
+const WORLD_BURSTS: u32 = 16u;
+// Fault words (src/world/faults.rs).
+const STEP_MASK: u32 = 0x3fffffffu;
+const MODE_HOVER: u32 = 0u;
+const MODE_LAND: u32 = 1u;
+// Streams of the counter-based draws (src/world/hash.rs).
+const STREAM_NOISE: u32 = 0x1000u;
+const SALT_LINK: u32 = 0x9e3779b9u;
+const GRID: i32 = 64;
+const GRAVITY: f32 = 9.81;
 
 // Everything the kernels read that is the same for every drone (a uniform).
 struct Params {
@@ -18,14 +33,56 @@ struct Params {
     fw_k_omega: f32, fw_k_z: f32, fw_v_min: f32, fw_v_max: f32,
     fw_a_max: f32, fw_climb_max: f32, fw_hand: f32, mr_k_v: f32,
     mr_v_max_h: f32, mr_v_up: f32, mr_v_down: f32, mr_a_max: f32,
-    eps: f32, one: f32, _pad1: f32, _pad2: f32,
+    eps: f32, one: f32, ki: f32, mr_drag: f32,
+    seed: u32, world: u32, noise_a: f32, noise_b: f32,
+    noise_sigma: f32, link_p: u32, link_gb: u32, link_bg: u32,
+    turb_dx_uv: f32, turb_dx_w: f32, ground_z: f32, fall_drag: f32,
+    shift_e_x: f32, shift_e_y: f32, shift_e_z: f32, shift_s_x: f32,
+    shift_s_y: f32, shift_s_z: f32, shift_z_x: f32, shift_z_y: f32,
+    shift_z_z: f32, _pad0: f32, _pad1: f32, _pad2: f32,
 }
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
 // The leader position relative to the origin is the double-float p + p_lo; rot = (cos, sin, rate, t).
 // blend = (s, s', s'', s''') of the timeline segment, keys = (first keyframe k n, last
 // keyframe k n) in `offsets` (src/reference Frame).
-struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32>, blend: vec4<f32>, keys: vec4<u32> }
+// wind = mean + gusts, shift_uv / shift_w the turbulence grids' shifts, common the common
+// position error (src/world/step.rs WorldStep).
+struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32>, blend: vec4<f32>, keys: vec4<u32>,
+    wind: vec4<f32>, shift_uv: vec4<f32>, shift_w: vec4<f32>, common_error: vec4<f32> }
+
+// One drone's world state (src/world/step.rs DroneWorld): wind held over the period, own
+// position error, integrator z and its held rate.
+struct WorldState { wind: vec4<f32>, noise: vec4<f32>, z: vec4<f32>, z_rate: vec4<f32> }
+
+// Counter-based hash, the same bits as src/world/hash.rs.
+fn pcg(v: u32) -> u32 {
+    let s = v * 747796405u + 2891336453u;
+    let w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
+    return (w >> 22u) ^ w;
+}
+
+fn hash4(a: u32, b: u32, c: u32, d: u32) -> u32 {
+    return pcg(d ^ pcg(c ^ pcg(b ^ pcg(a))));
+}
+
+fn uniform01(h: u32) -> f32 {
+    return (f32(h >> 8u) + 0.5) * (1.0 / 16777216.0);
+}
+
+// Three standard normals (Box-Muller), as `gauss3` on the CPU.
+fn gauss3(seed: u32, drone: u32, step: u32, stream: u32) -> vec3<f32> {
+    let r1 = sqrt(-2.0 * log(uniform01(hash4(seed, drone, step, stream))));
+    let a1 = 6.283185307179586 * uniform01(hash4(seed, drone, step, stream + 1u));
+    let r2 = sqrt(-2.0 * log(uniform01(hash4(seed, drone, step, stream + 2u))));
+    let a2 = 6.283185307179586 * uniform01(hash4(seed, drone, step, stream + 3u));
+    return vec3<f32>(r1 * cos(a1), r1 * sin(a1), r2 * cos(a2));
+}
+
+// Whether fault word f has failed at step (src/world/faults.rs `failed`).
+fn has_failed(f: u32, step: u32) -> bool {
+    return f != NONE && step >= (f & STEP_MASK);
+}
 
 // Step index within the current submit (advanced by `reduce`) and of the submit's first step.
 struct Counter { k: u32, first: u32, _pad0: u32, _pad1: u32 }
@@ -48,7 +105,7 @@ struct DroneError { e: vec4<f32>, edot: vec4<f32>, eb: vec4<f32>, hddot_d: vec4<
 struct Partial {
     h_d: f32, edot_delta: f32, e_max_sq: f32, e_sq_sum: f32,
     cohesion_sq: f32, cmd_rate_sum: f32, cmd_rate_sq_sum: f32, h_round: f32,
-    saturated: u32, nonfinite: u32, _pad0: u32, _pad1: u32,
+    saturated: u32, nonfinite: u32, dropped: u32, healthy: u32,
 }
 
 fn empty_partial() -> Partial {
@@ -59,7 +116,7 @@ fn combine(a: Partial, b: Partial) -> Partial {
     return Partial(a.h_d + b.h_d, a.edot_delta + b.edot_delta, max(a.e_max_sq, b.e_max_sq),
         a.e_sq_sum + b.e_sq_sum, max(a.cohesion_sq, b.cohesion_sq), a.cmd_rate_sum + b.cmd_rate_sum,
         a.cmd_rate_sq_sum + b.cmd_rate_sq_sum, a.h_round + b.h_round, a.saturated + b.saturated,
-        min(a.nonfinite, b.nonfinite), 0u, 0u);
+        min(a.nonfinite, b.nonfinite), a.dropped + b.dropped, a.healthy + b.healthy);
 }
 
 struct RefState { p: vec3<f32>, v: vec3<f32>, a: vec3<f32>, j: vec3<f32> }

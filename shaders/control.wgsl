@@ -1,5 +1,6 @@
-// The `control` pass: coupling through the CSR neighbours, the formation law, the input map
-// and the RK4 integration of one drone, then the workgroup's share of the step's reductions.
+// The `control` pass: coupling through the live CSR neighbours, the formation law with its
+// integral action, the input map and the RK4 integration of one drone under its wind (or the
+// failed drone's own motion), then the workgroup's share of the step's reductions.
 // Mirrors src/sim/cpu/control.rs (and src/control, src/model).
 
 @group(0) @binding(0) var<uniform> P: Params;
@@ -11,6 +12,9 @@
 @group(0) @binding(6) var<storage, read> states_in: array<State>;
 @group(0) @binding(7) var<storage, read_write> states_out: array<State>;
 @group(0) @binding(8) var<storage, read_write> partials: array<Partial>;
+@group(0) @binding(9) var<storage, read_write> world: array<WorldState>;
+@group(0) @binding(10) var<storage, read> faults: array<u32>;
+@group(0) @binding(11) var<storage, read_write> links: array<u32>;
 
 var<workgroup> wg: array<Partial, 256>;
 
@@ -35,10 +39,11 @@ fn damping(e1: vec2<f32>, edot: vec3<f32>) -> vec3<f32> {
     );
 }
 
-// The desired control-point acceleration (src/control `law`).
-fn law(err: DroneError, de: vec3<f32>, dedot: vec3<f32>, e1: vec2<f32>) -> vec3<f32> {
+// The desired control-point acceleration (src/control `law`), with the integrator z.
+fn law(err: DroneError, de: vec3<f32>, dedot: vec3<f32>, e1: vec2<f32>, z: vec3<f32>) -> vec3<f32> {
     if (P.law == LAW_PH) {
-        return err.hddot_d.xyz - kp() * err.e.xyz - kc() * de - damping(e1, err.edot.xyz);
+        let b = 1.0 + P.ki * P.ki;
+        return err.hddot_d.xyz - b * (kp() * err.e.xyz) - b * (kc() * de) - damping(e1, err.edot.xyz + P.ki * z);
     }
     return err.hddot_d.xyz - kp() * de - P.kd * dedot - P.pinning * (kp() * err.e.xyz + P.kd * err.edot.xyz);
 }
@@ -129,17 +134,17 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
 // (`dpsi`), turned into sin / cos by rotating the step's `trig` (from the errors pass).
 struct Y { a: vec4<f32>, b: vec4<f32> }
 
-fn deriv(y: Y, c: vec4<f32>, trig0: vec2<f32>, dpsi: f32) -> Y {
+fn deriv(y: Y, c: vec4<f32>, trig0: vec2<f32>, dpsi: f32, wind: vec3<f32>) -> Y {
     if (P.vehicle == VEHICLE_FIXED_WING) {
         let trig = sin_cos_near(trig0, dpsi);
         let sn = trig.x;
         let cs = trig.y;
         return Y(
-            vec4<f32>(y.b.x * cs, y.b.x * sn, y.b.z, y.b.y),
+            vec4<f32>(y.b.x * cs + wind.x, y.b.x * sn + wind.y, y.b.z + wind.z, y.b.y),
             vec4<f32>(P.fw_k_v * (c.x - y.b.x), fw_omega_dot(y.b.w, y.b.y, c.y), P.fw_k_z * (c.z - y.b.z), c.y - y.b.y),
         );
     }
-    return Y(vec4<f32>(y.b.xyz, 0.0), vec4<f32>(P.mr_k_v * (c.xyz - y.b.xyz), 0.0));
+    return Y(vec4<f32>(y.b.xyz, 0.0), vec4<f32>(P.mr_k_v * (c.xyz - y.b.xyz) + P.mr_drag * wind, 0.0));
 }
 
 // y + h k, keeping the heading's high part (its increment goes to the stage offset).
@@ -151,13 +156,13 @@ struct Integrated { s: State, clamped: bool }
 
 // RK4 over one period under the held commands, then the state clamps (`integrate`).
 // `trig` = (sin, cos) of the step's heading.
-fn integrate(s: State, trig: vec2<f32>) -> Integrated {
+fn integrate(s: State, trig: vec2<f32>, wind: vec3<f32>) -> Integrated {
     let dt = P.dt;
     let y = Y(s.a, s.b);
-    let k1 = deriv(y, s.c, trig, 0.0);
-    let k2 = deriv(stage(y, k1, 0.5 * dt), s.c, trig, 0.5 * dt * k1.a.w);
-    let k3 = deriv(stage(y, k2, 0.5 * dt), s.c, trig, 0.5 * dt * k2.a.w);
-    let k4 = deriv(stage(y, k3, dt), s.c, trig, dt * k3.a.w);
+    let k1 = deriv(y, s.c, trig, 0.0, wind);
+    let k2 = deriv(stage(y, k1, 0.5 * dt), s.c, trig, 0.5 * dt * k1.a.w, wind);
+    let k3 = deriv(stage(y, k2, 0.5 * dt), s.c, trig, 0.5 * dt * k2.a.w, wind);
+    let k4 = deriv(stage(y, k3, dt), s.c, trig, dt * k3.a.w, wind);
     let da = dt / 6.0 * (k1.a + 2.0 * (k2.a + k3.a) + k4.a);
     var b = y.b + dt / 6.0 * (k1.b + 2.0 * (k2.b + k3.b) + k4.b);
     // Double-floats: add the increments without losing their low bits.
@@ -178,17 +183,84 @@ fn integrate(s: State, trig: vec2<f32>) -> Integrated {
     return Integrated(State(a, b, s.c, lo_new), clamped);
 }
 
+// One period of a failed multirotor (src/model/multirotor.rs `failed_step`): hover holds a
+// zero velocity command, land descends at the limit, fall is ballistic with drag; at the
+// ground a drone stops.
+fn failed_step(s0: State, mode: u32, wind: vec3<f32>, trig: vec2<f32>) -> State {
+    var s = s0;
+    let pz = s.a.z + s.lo.z;
+    if (pz <= P.ground_z) {
+        s.a.z = P.ground_z;
+        s.lo.z = 0.0;
+        s.b = vec4<f32>(0.0);
+        s.c = vec4<f32>(0.0);
+        return s;
+    }
+    if (mode == MODE_HOVER || mode == MODE_LAND) {
+        s.c = vec4<f32>(0.0, 0.0, select(0.0, -P.mr_v_down, mode == MODE_LAND), 0.0);
+        s = integrate(s, trig, wind).s;
+    } else {
+        // RK4 of pdot = v, vdot = c (w - v) - g: the same stages as the CPU's.
+        let c = P.fall_drag;
+        let g = vec3<f32>(0.0, 0.0, GRAVITY);
+        let dt = P.dt;
+        let v0 = s.b.xyz;
+        let a1 = c * (wind - v0) - g;
+        let v2 = v0 + 0.5 * dt * a1;
+        let a2 = c * (wind - v2) - g;
+        let v3 = v0 + 0.5 * dt * a2;
+        let a3 = c * (wind - v3) - g;
+        let v4 = v0 + dt * a3;
+        let a4 = c * (wind - v4) - g;
+        let dp = dt / 6.0 * (v0 + 2.0 * (v2 + v3) + v4);
+        let px = two_sum(P, s.a.x, dp.x + s.lo.x);
+        let py = two_sum(P, s.a.y, dp.y + s.lo.y);
+        let pzz = two_sum(P, s.a.z, dp.z + s.lo.z);
+        s.a = vec4<f32>(px.x, py.x, pzz.x, s.a.w);
+        s.lo = vec4<f32>(px.y, py.y, pzz.y, s.lo.w);
+        s.b = vec4<f32>(v0 + dt / 6.0 * (a1 + 2.0 * (a2 + a3) + a4), 0.0);
+        s.c = vec4<f32>(0.0);
+    }
+    if (s.a.z + s.lo.z <= P.ground_z) {
+        s.a.z = P.ground_z;
+        s.lo.z = 0.0;
+        s.b = vec4<f32>(0.0);
+    }
+    return s;
+}
+
 fn control(i: u32) -> Partial {
     var part = empty_partial();
     let err = errs[i];
-    // Coupling through the CSR neighbours.
+    let step = counter.first + counter.k;
+    let failures = (P.world & WORLD_FAILURES) != 0u;
+    let links_on = (P.world & WORLD_LINKS) != 0u;
+    let fault = select(NONE, faults[i], failures);
+    let is_failed = has_failed(fault, step);
+    // Coupling through the live CSR neighbours.
     var de = vec3<f32>(0.0);
     var dedot = vec3<f32>(0.0);
     var h_edges = 0.0;
     var cohesion_sq = 0.0;
     for (var k = row_ptr[i]; k < row_ptr[i + 1u]; k = k + 1u) {
-        let a_ij = weight[k];
         let j = col[k];
+        var down = false;
+        if (links_on) {
+            let h = hash4(P.seed ^ SALT_LINK, min(i, j), max(i, j), step);
+            if ((P.world & WORLD_BURSTS) == 0u || step == 0u) {
+                down = h < P.link_p;
+            } else if (links[k] != 0u) {
+                down = h >= P.link_bg;
+            } else {
+                down = h < P.link_gb;
+            }
+            links[k] = select(0u, 1u, down);
+            part.dropped = part.dropped + select(0u, 1u, down);
+        }
+        if (down || is_failed || (failures && has_failed(faults[j], step))) {
+            continue;
+        }
+        let a_ij = weight[k];
         // Field loads, not the whole struct: each is a gather across the SIMD lanes.
         let d = err.e.xyz - errs[j].e.xyz;
         de = de + a_ij * d;
@@ -199,27 +271,55 @@ fn control(i: u32) -> Partial {
         let db = err.eb.xyz - errs[j].eb.xyz;
         cohesion_sq = max(cohesion_sq, dot(db, db));
     }
-    // The law, and how far the held commands had drifted from it (the ZOH mismatch).
     let s = states_in[i];
     let trig = vec2<f32>(err.e.w, err.edot.w);
+    var ws = world[i];
+    if (is_failed) {
+        let next = failed_step(s, fault >> 30u, ws.wind.xyz, trig);
+        states_out[i] = next;
+        if (state_not_finite(next)) {
+            part.nonfinite = i;
+        }
+        return part;
+    }
+    part.healthy = 1u;
+    // The law, and how far the held commands (and the integrator's held rate) had drifted
+    // from it (the ZOH mismatch, see src/control/integral.rs).
     let e1 = along(trig);
-    let u = law(err, de, dedot, e1);
-    let edot = err.edot.xyz;
-    if (counter.first + counter.k > 0u) {
+    let z = ws.z.xyz;
+    let u = law(err, de, dedot, e1, z);
+    let shift_e = vec3<f32>(P.shift_e_x, P.shift_e_y, P.shift_e_z);
+    let shift_s = vec3<f32>(P.shift_s_x, P.shift_s_y, P.shift_s_z);
+    let shift_z = vec3<f32>(P.shift_z_x, P.shift_z_y, P.shift_z_z);
+    let grad = kp() * (err.e.xyz - shift_e) + kc() * de;
+    let m = err.edot.xyz + P.ki * z - shift_s;
+    if (step > 0u) {
         let delta = held_accel(s, trig) - u;
-        part.edot_delta = sqrt(dot(edot, edot) * dot(delta, delta));
+        part.edot_delta = sqrt(dot(m, m) * dot(delta, delta));
+        if (P.ki > 0.0) {
+            let dz = ws.z_rate.xyz - P.ki * grad;
+            let hz = P.ki * m + (z - shift_z);
+            part.edot_delta = part.edot_delta + sqrt(dot(hz, hz) * dot(dz, dz));
+        }
     }
     // Rounding allowance of H_d: its gradient times the rounding of the control point
     // (|h| and |hdot| relative to the leader, from the errors pass).
-    let grad = kp() * err.e.xyz + kc() * de;
-    part.h_round = 4.0 * P.eps * (length(grad) * err.eb.w + length(edot) * err.hddot_d.w);
-    // Input map, then the plant over one period.
+    part.h_round = 4.0 * P.eps * (length(grad) * err.eb.w + length(m) * err.hddot_d.w);
+    // The integrator: its rate held over the period (z continuous, piecewise linear).
+    if (P.ki > 0.0) {
+        let rate = P.ki * grad;
+        ws.z = vec4<f32>(z + P.dt * rate, 0.0);
+        ws.z_rate = vec4<f32>(rate, 0.0);
+        world[i] = ws;
+        part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
+    }
+    // Input map, then the plant over one period under the drone's wind.
     let cmd = input_map(s, trig, u);
-    let next = integrate(cmd.s, trig);
+    let next = integrate(cmd.s, trig, ws.wind.xyz);
     states_out[i] = next.s;
     // Reductions.
-    let e = err.e.xyz;
-    part.h_d = 0.5 * dot(e, kp() * e) + 0.5 * dot(edot, edot) + h_edges;
+    let es = err.e.xyz - shift_e;
+    part.h_d = part.h_d + 0.5 * dot(es, kp() * es) + 0.5 * dot(m, m) + h_edges;
     let eb2 = dot(err.eb.xyz, err.eb.xyz);
     part.e_max_sq = eb2;
     part.e_sq_sum = eb2;

@@ -38,6 +38,8 @@ fn too_large_for_the_device_is_refused_before_allocation() {
         initial: vec![InitialDeviation::default(); n],
         dt: 0.02,
         dmpc: None,
+        world: Default::default(),
+        ground_z: 0.0,
     };
     match GpuBackend::new(swarm, ctx) {
         Err(Error::Backend(msg)) => {

@@ -104,10 +104,52 @@ fn shared_structs_match_naga_layouts() {
             mr_v_down,
             mr_a_max,
             eps,
-            one
+            one,
+            ki,
+            mr_drag,
+            seed,
+            world,
+            noise_a,
+            noise_b,
+            noise_sigma,
+            link_p,
+            link_gb,
+            link_bg,
+            turb_dx_uv,
+            turb_dx_w,
+            ground_z,
+            fall_drag,
+            shift_e_x,
+            shift_e_y,
+            shift_e_z,
+            shift_s_x,
+            shift_s_y,
+            shift_s_z,
+            shift_z_x,
+            shift_z_y,
+            shift_z_z
         ]
     );
-    check!(&m, "Frame", GpuFrame, [p, p_lo, v, a, j, rot, blend, keys]);
+    check!(
+        &m,
+        "Frame",
+        GpuFrame,
+        [
+            p,
+            p_lo,
+            v,
+            a,
+            j,
+            rot,
+            blend,
+            keys,
+            wind,
+            shift_uv,
+            shift_w,
+            common_error
+        ]
+    );
+    check!(&m, "WorldState", GpuWorld, [wind, noise, z, z_rate]);
     check!(&m, "Counter", GpuCounter, [k, first]);
     check!(&m, "State", GpuState, [a, b, c, lo]);
     check!(&m, "DroneError", GpuDroneError, [e, edot, eb, hddot_d]);
@@ -134,7 +176,9 @@ fn shared_structs_match_naga_layouts() {
             cmd_rate_sq_sum,
             h_round,
             saturated,
-            nonfinite
+            nonfinite,
+            dropped,
+            healthy
         ]
     );
 }

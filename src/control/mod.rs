@@ -4,6 +4,7 @@
 
 pub mod dmpc;
 pub mod hamiltonian;
+pub mod integral;
 
 use glam::DVec3;
 
@@ -48,6 +49,9 @@ pub struct Gains {
     pub kd: f64,
     /// CB pinning gain `b_i` to the reference, applied to every drone (default 1).
     pub pinning: f64,
+    /// Integral action `beta` of the PH law (dimensionless, default 0 = off; see
+    /// [`integral`]).
+    pub ki: f64,
 }
 
 impl Default for Gains {
@@ -60,6 +64,7 @@ impl Default for Gains {
             r_z: 1.0,
             kd: 1.0,
             pinning: 1.0,
+            ki: 0.0,
         }
     }
 }
@@ -99,13 +104,20 @@ pub fn damping(g: &Gains, e1: (f64, f64), edot: DVec3) -> DVec3 {
     )
 }
 
-/// The desired control-point acceleration `u_i` of `law` (named like the shader's `law`).
+/// The desired control-point acceleration `u_i` of `law` (named like the shader's `law`),
+/// with the integrator state `z` of the PH law's integral action ([`integral`]).
 /// DMPC's command comes from its planner, not from a formula: here it is the feed-forward
 /// alone (the backend passes the planned commands instead).
 #[inline(always)]
-pub fn law(law: Law, g: &Gains, err: &DroneError, c: &Coupling, e1: (f64, f64)) -> DVec3 {
+pub fn law(law: Law, g: &Gains, err: &DroneError, c: &Coupling, e1: (f64, f64), z: DVec3) -> DVec3 {
     match law {
-        Law::Ph => err.hddot_d - g.kp * err.e - g.kc * c.de - damping(g, e1, err.edot),
+        Law::Ph => {
+            let b = 1.0 + g.ki * g.ki;
+            err.hddot_d
+                - b * (g.kp * err.e)
+                - b * (g.kc * c.de)
+                - damping(g, e1, err.edot + g.ki * z)
+        }
         Law::Cb => {
             err.hddot_d
                 - g.kp * c.de
@@ -151,6 +163,7 @@ mod tests {
                     ..Default::default()
                 },
                 (1.0, 0.0),
+                DVec3::ZERO,
             );
             let grad =
                 g.kp * e[i] + (0..3).fold(DVec3::ZERO, |acc, j| acc + lap[i][j] * (g.kc * e[j]));

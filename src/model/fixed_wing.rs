@@ -229,16 +229,16 @@ impl Vehicle for FixedWing {
     /// prepared `sin psi0`, `cos psi0` by angle addition ([`sin_cos_near`]): the same
     /// values as `sin_cos` to within 1e-15, at a fraction of the cost.
     #[inline(always)]
-    fn integrate(&self, s: &mut FixedWingState, pre: &(f64, f64), dt: f64) -> bool {
+    fn integrate(&self, s: &mut FixedWingState, pre: &(f64, f64), dt: f64, wind: DVec3) -> bool {
         let (v_c, psi_dot_c, w_c) = (s.v_c, s.psi_dot_c, s.w_c);
         let psi0 = s.psi;
         let y = [s.x, s.y, s.z, s.psi, s.v, s.omega, s.w, s.psi_c];
         let y = rk4(&y, dt, |y| {
             let (sn, cs) = sin_cos_near(psi0, *pre, y[3] - psi0);
             [
-                y[4] * cs,
-                y[4] * sn,
-                y[6],
+                y[4] * cs + wind.x,
+                y[4] * sn + wind.y,
+                y[6] + wind.z,
                 y[5],
                 self.k_v * (v_c - y[4]),
                 self.omega_dot(y[3], y[5], y[7], psi_dot_c),
@@ -261,6 +261,44 @@ impl Vehicle for FixedWing {
             ..*s
         };
         clamped
+    }
+
+    const WIND_IN_VELOCITY: bool = true;
+
+    #[inline(always)]
+    fn disturbance(&self, _wind: DVec3) -> DVec3 {
+        DVec3::ZERO
+    }
+
+    /// Failures are modelled for multirotors only (the scenario refuses them for
+    /// fixed-wings); a failed fixed-wing keeps its held commands.
+    fn failed_step(
+        &self,
+        s: &mut FixedWingState,
+        _mode: crate::world::faults::FaultMode,
+        wind: DVec3,
+        _ground_z: f64,
+        dt: f64,
+    ) {
+        let pre = self.prepare(s);
+        self.integrate(s, &pre, dt, wind);
+    }
+
+    #[inline(always)]
+    fn velocity(&self, s: &FixedWingState, pre: &(f64, f64), wind: DVec3) -> DVec3 {
+        DVec3::new(s.v * pre.1, s.v * pre.0, s.w) + wind
+    }
+
+    /// Body acceleration `Vdot e1 + V omega e2` (+ climb), the wind held constant.
+    fn acceleration(&self, s: &FixedWingState, pre: &(f64, f64), _wind: DVec3) -> DVec3 {
+        let (sn, cs) = *pre;
+        let v_dot = self.k_v * (s.v_c - s.v);
+        let a2 = s.v * s.omega;
+        DVec3::new(
+            v_dot * cs - a2 * sn,
+            v_dot * sn + a2 * cs,
+            self.k_z * (s.w_c - s.w),
+        )
     }
 
     fn is_finite(&self, s: &FixedWingState) -> bool {

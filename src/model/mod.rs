@@ -71,9 +71,32 @@ pub trait Vehicle: Send + Sync {
     /// Sets the held commands so the control point accelerates at `u` now (saturated where
     /// a limit forbids it).
     fn input_map(&self, s: &mut Self::State, pre: &Self::Pre, u: DVec3) -> Command;
-    /// Integrates one period `dt` (s) with RK4 under the held commands, then applies the
-    /// state clamps; returns whether a clamp was active.
-    fn integrate(&self, s: &mut Self::State, pre: &Self::Pre, dt: f64) -> bool;
+    /// Integrates one period `dt` (s) with RK4 under the held commands and the wind `wind`
+    /// (m/s, held over the period), then applies the state clamps; returns whether a clamp
+    /// was active.
+    fn integrate(&self, s: &mut Self::State, pre: &Self::Pre, dt: f64, wind: DVec3) -> bool;
+    /// Whether the wind adds to the control point's ground velocity (fixed-wing: the
+    /// kinematics carry it, `pdot = V e1 + w`); multirotors measure their ground velocity
+    /// in the state itself.
+    const WIND_IN_VELOCITY: bool;
+    /// The control-point acceleration a steady wind `wind` adds (the matched disturbance
+    /// the formation law sees): multirotor `c_d w`, fixed-wing zero (a constant wind only
+    /// needs a crab angle).
+    fn disturbance(&self, wind: DVec3) -> DVec3;
+    /// One period of a failed drone in `mode` (see [`crate::world::faults::FaultMode`]),
+    /// above the ground at height `ground_z` (m, same frame as the state).
+    fn failed_step(
+        &self,
+        s: &mut Self::State,
+        mode: crate::world::faults::FaultMode,
+        wind: DVec3,
+        ground_z: f64,
+        dt: f64,
+    );
+    /// Ground velocity, m/s (what the safety report checks against the speed limits).
+    fn velocity(&self, s: &Self::State, pre: &Self::Pre, wind: DVec3) -> DVec3;
+    /// Acceleration now under the held commands and `wind`, m/s² (the safety report's).
+    fn acceleration(&self, s: &Self::State, pre: &Self::Pre, wind: DVec3) -> DVec3;
     /// Whether every state component is finite.
     fn is_finite(&self, s: &Self::State) -> bool;
 }

@@ -18,6 +18,11 @@ pub struct Multirotor {
     pub v_down: f64,
     /// Maximum commanded acceleration `|u|`, m/s² (default 4).
     pub a_max: f64,
+    /// Linear drag on the air-relative velocity `c_d`, 1/s (default 0.3, a ~250 g show
+    /// drone). The velocity autopilot is the drone's closed loop in still air (it already
+    /// balances the drag on its ground velocity) and does not know the wind: the wind's
+    /// share of the drag, `c_d w`, is a force it does not cancel.
+    pub drag: f64,
 }
 
 impl Default for Multirotor {
@@ -28,6 +33,7 @@ impl Default for Multirotor {
             v_up: 3.0,
             v_down: 2.0,
             a_max: 4.0,
+            drag: 0.3,
         }
     }
 }
@@ -114,23 +120,93 @@ impl Vehicle for Multirotor {
         Command { saturated, change }
     }
 
+    /// `pdot = v`, `vdot = kv (vc - v) + c_d w`.
     #[inline(always)]
-    fn integrate(&self, s: &mut MultirotorState, _pre: &(), dt: f64) -> bool {
+    fn integrate(&self, s: &mut MultirotorState, _pre: &(), dt: f64, wind: DVec3) -> bool {
         let (vc, k) = (s.v_c, self.k_v);
+        let f = self.drag * wind;
         let y = [s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z];
         let y = rk4(&y, dt, |y| {
             [
                 y[3],
                 y[4],
                 y[5],
-                k * (vc.x - y[3]),
-                k * (vc.y - y[4]),
-                k * (vc.z - y[5]),
+                k * (vc.x - y[3]) + f.x,
+                k * (vc.y - y[4]) + f.y,
+                k * (vc.z - y[5]) + f.z,
             ]
         });
         s.p = DVec3::new(y[0], y[1], y[2]);
         s.v = DVec3::new(y[3], y[4], y[5]);
         false
+    }
+
+    const WIND_IN_VELOCITY: bool = false;
+
+    #[inline(always)]
+    fn disturbance(&self, wind: DVec3) -> DVec3 {
+        self.drag * wind
+    }
+
+    /// hover: `vc = 0`; land: `vc = (0, 0, -v_down)`; fall: `vdot = g + c_fall (w - v)`,
+    /// `c_fall = GRAVITY / FALL_TERMINAL_MPS`. At the ground a drone stops.
+    #[inline(always)]
+    fn failed_step(
+        &self,
+        s: &mut MultirotorState,
+        mode: crate::world::faults::FaultMode,
+        wind: DVec3,
+        ground_z: f64,
+        dt: f64,
+    ) {
+        use crate::world::faults::FaultMode;
+        if s.p.z <= ground_z {
+            s.p.z = ground_z;
+            s.v = DVec3::ZERO;
+            s.v_c = DVec3::ZERO;
+            return;
+        }
+        match mode {
+            FaultMode::Hover | FaultMode::Land => {
+                s.v_c = if mode == FaultMode::Hover {
+                    DVec3::ZERO
+                } else {
+                    DVec3::new(0.0, 0.0, -self.v_down)
+                };
+                self.integrate(s, &(), dt, wind);
+            }
+            FaultMode::Fall => {
+                let c = crate::world::GRAVITY / crate::world::FALL_TERMINAL_MPS;
+                let y = [s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z];
+                let y = rk4(&y, dt, |y| {
+                    [
+                        y[3],
+                        y[4],
+                        y[5],
+                        c * (wind.x - y[3]),
+                        c * (wind.y - y[4]),
+                        c * (wind.z - y[5]) - crate::world::GRAVITY,
+                    ]
+                });
+                s.p = DVec3::new(y[0], y[1], y[2]);
+                s.v = DVec3::new(y[3], y[4], y[5]);
+                s.v_c = DVec3::ZERO;
+            }
+        }
+        if s.p.z <= ground_z {
+            s.p.z = ground_z;
+            s.v = DVec3::ZERO;
+        }
+    }
+
+    #[inline(always)]
+    fn velocity(&self, s: &MultirotorState, _pre: &(), _wind: DVec3) -> DVec3 {
+        s.v
+    }
+
+    #[inline(always)]
+    fn acceleration(&self, s: &MultirotorState, _pre: &(), wind: DVec3) -> DVec3 {
+        self.k_v * (s.v_c - s.v) + self.drag * wind
     }
 
     fn is_finite(&self, s: &MultirotorState) -> bool {

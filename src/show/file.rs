@@ -30,6 +30,9 @@ struct ShowToml {
     #[serde(default)]
     render: FileRender,
     camera: Option<FileCamera>,
+    wind: Option<crate::world::config::FileWind>,
+    position_error: Option<crate::world::config::FilePositionError>,
+    faults: Option<crate::world::config::FileFaults>,
 }
 
 #[derive(Deserialize)]
@@ -37,6 +40,7 @@ struct ShowToml {
 struct FileDrones {
     count: i64,
     k_v: Option<f64>,
+    drag_per_s: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -64,6 +68,7 @@ struct FileShowController {
     k1: Option<f64>,
     r: Option<f64>,
     graph_k: Option<i64>,
+    ki: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -73,6 +78,7 @@ struct FileShowSim {
     telemetry_every: Option<i64>,
     backend: Option<String>,
     land: Option<bool>,
+    seed: Option<u64>,
 }
 
 /// Safety limits, checked on the plan and on the simulated flight (defaults: Skybrush's).
@@ -149,6 +155,16 @@ pub struct Show {
     pub drones: usize,
     /// Multirotor velocity-autopilot gain, 1/s (default 2).
     pub k_v: f64,
+    /// Multirotor drag on the air-relative velocity, 1/s (default 0.3).
+    pub drag: f64,
+    /// Integral action of the PH law (dimensionless, default 0 = off).
+    pub ki: f64,
+    /// Seed of the flight's random draws (default 1).
+    pub seed: u64,
+    /// The world sections as written (resolved against the plan's duration when flown).
+    pub world: crate::world::config::FileWorld,
+    /// The file's text (for messages about the world sections).
+    pub text: String,
     /// Takeoff grid spacing, m (default: max(min distance × 1.5, 4)).
     pub takeoff_spacing_m: f64,
     /// Takeoff grid centre on the ground, m.
@@ -268,6 +284,15 @@ impl Show {
             path: path.to_path_buf(),
             drones: count as usize,
             k_v: ck.positive("drones.k_v", file.drones.k_v, 2.0)?,
+            drag: ck.non_negative("drones.drag_per_s", file.drones.drag_per_s, 0.3)?,
+            ki: ck.non_negative("controller.ki", file.controller.ki, 0.0)?,
+            seed: file.sim.seed.unwrap_or(1),
+            world: crate::world::config::FileWorld {
+                wind: file.wind.clone(),
+                position_error: file.position_error.clone(),
+                faults: file.faults.clone(),
+            },
+            text: text.to_string(),
             takeoff_spacing_m: spacing,
             takeoff_center,
             limits,

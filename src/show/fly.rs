@@ -21,13 +21,31 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
     let topology = Topology::KNearest(show.graph_k.min(n.saturating_sub(1)).max(1));
     let graph = Csr::build(&topology, &grid, 1.0)?;
     let (_, components) = graph.components();
+    let ck = crate::sim::scenario::check::Check {
+        path: &show.path,
+        text: &show.text,
+    };
+    let dt = 1.0 / show.control_rate_hz;
+    let zs: Vec<f64> = plan.keyframes.iter().map(|p| p.z).collect();
+    let world = crate::world::config::world(
+        &ck,
+        &show.world,
+        &crate::world::config::RunFacts {
+            n,
+            duration: plan.duration_s,
+            dt,
+            seed: show.seed,
+            altitude_m: zs.iter().sum::<f64>() / zs.len().max(1) as f64,
+            multirotor: true,
+        },
+    )?;
     Ok(Scenario {
         name: show.name.clone(),
         description: show.description.clone(),
         path: show.path.clone(),
         duration: plan.duration_s,
         control_rate: show.control_rate_hz,
-        seed: 1,
+        seed: show.seed,
         telemetry_every: show.telemetry_every,
         backend: show.backend.clone(),
         parallel: true,
@@ -37,6 +55,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             v_up: l.v_up,
             v_down: l.v_down,
             a_max: l.a_max,
+            drag: show.drag,
         }),
         law: Law::Ph,
         gains: Gains {
@@ -47,6 +66,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             r_z: show.r,
             kd: show.r,
             pinning: 1.0,
+            ki: show.ki,
         },
         topology,
         graph,
@@ -73,6 +93,8 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             segments: plan.segments.clone(),
         },
         dmpc: None,
+        world: std::sync::Arc::new(world),
+        ground_z: 0.0,
         warnings: vec![],
     })
 }

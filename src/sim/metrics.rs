@@ -80,6 +80,48 @@ pub struct Metrics {
     pub graph_edges: usize,
     /// What the DMPC planners did (null for the explicit laws).
     pub dmpc: Option<crate::control::dmpc::DmpcStats>,
+    /// Integral action `ki` of the PH law (0 = off).
+    pub integral_gain: f64,
+    /// Which Hamiltonian the monotonicity check judges: `H_d`, `H_d shifted to the steady
+    /// wind's offset` or `extended H (integral action)`, see `src/control/integral.rs`.
+    pub hamiltonian_kind: String,
+    /// Whether the check applies to this world (false under time-varying wind, position
+    /// error, failures or link drops, which supply energy or switch the graph: then
+    /// `hamiltonian_monotone` is reported but says nothing about the controller).
+    pub hamiltonian_judged: bool,
+    /// Why it is not judged.
+    pub hamiltonian_note: Option<String>,
+    /// What the world did: wind, turbulence, gusts, position error, faults.
+    pub world: serde_json::Value,
+    /// The same in one line (`calm` when nothing was on).
+    pub world_summary: String,
+    /// Each drone failure: drone, time, mode, where it ended.
+    pub failed_drones: Vec<FailureEvent>,
+    /// Closest any healthy drone came to a failed one at the sampled instants, m.
+    pub closest_to_failed_m: Option<f64>,
+    /// Fraction of (directed) graph edges down per control period, averaged over the run.
+    pub links_dropped_fraction: f64,
+    /// Smallest lambda_2 of the live graph (links up, drones healthy) over the sampled
+    /// instants; null when links never drop and nothing fails.
+    pub lambda2_min: Option<f64>,
+    /// Most connected components of the live graph over the sampled instants.
+    pub components_max: Option<usize>,
+    /// Instants at which the live graph's components were counted (every telemetry
+    /// sample) and at which its lambda_2 was computed.
+    pub live_graph_samples: [usize; 2],
+}
+
+/// One drone failure.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct FailureEvent {
+    /// Drone index.
+    pub drone: usize,
+    /// When it failed, s.
+    pub time_s: f64,
+    /// `hover`, `land` or `fall`.
+    pub mode: String,
+    /// Where it was at the end of the run, m.
+    pub final_position_m: [f64; 3],
 }
 
 /// Fills the record-derived fields of `m` from the step records of one run.
@@ -114,12 +156,18 @@ pub fn reduce(m: &mut Metrics, recs: &[StepRecord], sim_time: f64) {
         .collect();
     m.steady_state_error_m = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
     let (mut n, mut s, mut s2) = (0u64, 0.0, 0.0);
+    let mut dropped = 0u64;
     for r in recs {
+        dropped += r.dropped as u64;
         n += r.cmd_rate_count;
         s += r.cmd_rate_sum;
         s2 += r.cmd_rate_sq_sum;
         m.cohesion_max_m = m.cohesion_max_m.max(r.cohesion);
         m.saturated_drone_steps += r.saturated as u64;
+    }
+    let entries = 2 * m.graph_edges as u64 * recs.len() as u64;
+    if entries > 0 {
+        m.links_dropped_fraction = dropped as f64 / entries as f64;
     }
     if n > 0 {
         let mean = s / n as f64;

@@ -3,6 +3,7 @@
 
 pub mod cpu;
 pub mod gpu;
+pub mod live;
 pub mod metrics;
 pub mod record;
 pub mod run;
@@ -41,6 +42,10 @@ pub struct Swarm<V: Vehicle> {
     pub dt: f64,
     /// DMPC horizon and weights, when the law is DMPC.
     pub dmpc: Option<crate::control::dmpc::DmpcParams>,
+    /// Wind, position error and faults.
+    pub world: std::sync::Arc<crate::world::World>,
+    /// Height of the ground, m (world z).
+    pub ground_z: f64,
 }
 
 impl<V: Vehicle> Swarm<V> {
@@ -52,6 +57,18 @@ impl<V: Vehicle> Swarm<V> {
     /// Whether the swarm is empty.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
+    }
+
+    /// The show origin: the leader's position at t = 0 (the GPU's positions are relative
+    /// to it, and turbulence is sampled relative to it on both backends), m.
+    pub fn origin(&self) -> DVec3 {
+        self.reference.frame(0.0).leader.p
+    }
+
+    /// The disturbed equilibrium of the mean wind, the centre of the checked Hamiltonian.
+    pub fn shift(&self) -> crate::control::integral::Shift {
+        let d = self.vehicle.disturbance(self.world.mean);
+        crate::control::integral::Shift::of(&self.gains, d)
     }
 
     /// States at t = 0: references plus the scenario's deviations.
@@ -89,6 +106,10 @@ pub struct StepPartial {
     pub saturated: u32,
     /// First drone whose new state is not finite.
     pub nonfinite: Option<usize>,
+    /// CSR entries whose link was down.
+    pub dropped: u32,
+    /// Drones that had not failed.
+    pub healthy: u32,
 }
 
 impl StepPartial {
@@ -105,21 +126,16 @@ impl StepPartial {
             cmd_rate_sq_sum: self.cmd_rate_sq_sum + o.cmd_rate_sq_sum,
             saturated: self.saturated + o.saturated,
             nonfinite: self.nonfinite.or(o.nonfinite),
+            dropped: self.dropped + o.dropped,
+            healthy: self.healthy + o.healthy,
         }
     }
 
-    /// The step record at time `t` of an `n`-drone swarm; `judged` when the previous
-    /// period's commands came from the law (every step but the first); `eps` is the unit
-    /// roundoff of the backend's arithmetic.
-    pub fn record(
-        &self,
-        t: f64,
-        dt: f64,
-        n: usize,
-        h_prev: f64,
-        judged: bool,
-        eps: f64,
-    ) -> StepRecord {
+    /// The step record at time `t`; `judged` when the previous period's commands came from
+    /// the law (every step but the first); `eps` is the unit roundoff of the backend's
+    /// arithmetic. Errors and rates are over the healthy drones.
+    pub fn record(&self, t: f64, dt: f64, h_prev: f64, judged: bool, eps: f64) -> StepRecord {
+        let n = self.healthy as usize;
         StepRecord {
             t,
             h_d: self.h_d,
@@ -135,6 +151,8 @@ impl StepPartial {
             cmd_rate_sq_sum: if judged { self.cmd_rate_sq_sum } else { 0.0 },
             cmd_rate_count: if judged { n as u64 } else { 0 },
             saturated: self.saturated,
+            dropped: self.dropped,
+            healthy: self.healthy,
         }
     }
 }
@@ -162,6 +180,10 @@ pub struct StepRecord {
     pub cmd_rate_count: u64,
     /// Drones clipped by a limit during this step's period.
     pub saturated: u32,
+    /// CSR entries (directed edges) whose link was down this period.
+    pub dropped: u32,
+    /// Drones that had not failed.
+    pub healthy: u32,
 }
 
 /// A simulation backend: owns the swarm's state and advances it.
@@ -174,6 +196,10 @@ pub trait Backend {
     fn positions(&mut self) -> Result<Vec<DVec3>>;
     /// Simulation time now, s.
     fn time(&self) -> f64;
+    /// Which CSR entries' links are down now (None when links never drop).
+    fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
+        Ok(None)
+    }
     /// What the DMPC planners did, when the law is DMPC.
     fn dmpc_stats(&self) -> Option<crate::control::dmpc::DmpcStats> {
         None

@@ -69,10 +69,120 @@ pub fn metrics_of(
         graph_components: sc.components,
         graph_edges: sc.graph.edges(),
         dmpc: backend.dmpc_stats(),
+        integral_gain: sc.gains.ki,
+        hamiltonian_kind: hamiltonian_kind(sc).into(),
+        hamiltonian_judged: sc.world.unjudged().is_none(),
+        hamiltonian_note: sc.world.unjudged().map(String::from),
+        world: sc.world.describe(),
+        world_summary: sc.world.summary(),
         ..Default::default()
     };
     reduce(&mut m, records, steps as f64 * dt);
     m
+}
+
+/// Which Hamiltonian the run checks (see `src/control/integral.rs`).
+fn hamiltonian_kind(sc: &Scenario) -> &'static str {
+    let steady = sc.world.mean != glam::DVec3::ZERO
+        && matches!(sc.vehicle, super::VehicleSpec::Multirotor(m) if m.drag > 0.0);
+    match (sc.gains.ki > 0.0, steady) {
+        (true, _) => "extended H (integral action), centred on the steady wind's equilibrium",
+        (false, true) => "H_d shifted to the steady wind's offset",
+        (false, false) => "H_d",
+    }
+}
+
+/// Most instants at which the live graph's lambda_2 is computed (each costs a sparse
+/// eigen-solve: about 1.6 s at 10k drones here when the live graph is connected).
+pub const LIVE_LAMBDA2_SAMPLES: usize = 6;
+
+/// The live graph and failure monitor, fed at every sample.
+struct Live {
+    on: bool,
+    faults: Vec<(usize, u64, crate::world::faults::FaultMode)>,
+    stride: usize,
+    samples: usize,
+    l2_samples: usize,
+    lambda2_min: Option<f64>,
+    components_max: usize,
+    closest: f64,
+}
+
+impl Live {
+    fn new(sc: &Scenario, steps: usize, every: usize) -> Self {
+        let f = &sc.world.faults;
+        let total = steps / every + 2;
+        Self {
+            on: f.any(),
+            faults: f.events(steps as u64),
+            stride: total.div_ceil(LIVE_LAMBDA2_SAMPLES).max(1),
+            samples: 0,
+            l2_samples: 0,
+            lambda2_min: None,
+            components_max: 0,
+            closest: f64::INFINITY,
+        }
+    }
+
+    fn sample(
+        &mut self,
+        sc: &Scenario,
+        backend: &mut dyn Backend,
+        pos: &[glam::DVec3],
+    ) -> Result<()> {
+        if !self.on {
+            return Ok(());
+        }
+        let step = (backend.time() * sc.control_rate).round() as u64;
+        let mut healthy = vec![true; pos.len()];
+        let failed: Vec<usize> = self
+            .faults
+            .iter()
+            .filter(|f| f.1 <= step)
+            .map(|f| f.0)
+            .collect();
+        for &i in &failed {
+            healthy[i] = false;
+        }
+        for &i in &failed {
+            for (j, p) in pos.iter().enumerate() {
+                if healthy[j] {
+                    self.closest = self.closest.min((*p - pos[i]).length());
+                }
+            }
+        }
+        let down = backend.links_down()?.unwrap_or_default();
+        let with_l2 = self.samples % self.stride == 0;
+        let (comps, l2) = super::live::live_graph(&sc.graph, &down, &healthy, with_l2);
+        self.components_max = self.components_max.max(comps);
+        if let Some(l) = l2 {
+            self.l2_samples += 1;
+            self.lambda2_min = Some(self.lambda2_min.map_or(l, |m: f64| m.min(l)));
+        }
+        self.samples += 1;
+        Ok(())
+    }
+
+    fn finish(&self, sc: &Scenario, m: &mut Metrics, end: &[glam::DVec3]) {
+        if !self.on {
+            return;
+        }
+        let dt = 1.0 / sc.control_rate;
+        m.failed_drones = self
+            .faults
+            .iter()
+            .map(|&(i, step, mode)| super::metrics::FailureEvent {
+                drone: i,
+                time_s: step as f64 * dt,
+                mode: mode.name().into(),
+                final_position_m: end.get(i).map_or([f64::NAN; 3], |p| p.to_array()),
+            })
+            .collect();
+        m.closest_to_failed_m = self.closest.is_finite().then_some(self.closest);
+        m.lambda2_min = self.lambda2_min;
+        m.components_max = Some(self.components_max);
+        m.live_graph_samples = [self.samples, self.l2_samples];
+    }
 }
 
 /// Flies `sc` on `backend` from its current state (t = 0).
@@ -95,16 +205,20 @@ pub fn run_monitored(
     let mut records = Vec::with_capacity(steps);
     let mut telemetry = Vec::with_capacity(steps / every + 2);
     let mut sep_min = (f64::INFINITY, [0usize, 0usize], 0.0);
+    let mut live = Live::new(sc, steps, every);
+    let mut end_positions = Vec::new();
     let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
         let pos = backend.positions()?;
         let t = backend.time();
         monitor(t, &pos);
+        live.sample(sc, backend, &pos)?;
         let d = min_separation(&pos).map_or(f64::INFINITY, |(d, i, j)| {
             if d < sep_min.0 {
                 sep_min = (d, [i, j], t);
             }
             d
         });
+        end_positions = pos;
         Ok(d)
     };
     // Frame k shows time k / fps: the control instant nearest to it.
@@ -187,6 +301,7 @@ pub fn run_monitored(
         ..metrics_of(sc, &*backend, &records, wall)
     };
     m.adapter = backend.adapter();
+    live.finish(sc, &mut m, &end_positions);
     Ok(RunOutput {
         metrics: m,
         telemetry,

@@ -1,11 +1,15 @@
-//! The `control` pass: coupling through the CSR neighbours, the formation law, the input
-//! map and the RK4 integration of one drone, with its share of the step's reductions.
+//! The `control` pass: coupling through the live CSR neighbours, the formation law with its
+//! integral action, the input map and the RK4 integration of one drone under its wind (or
+//! the failed drone's own motion), with its share of the step's reductions.
 //! Mirrors `shaders/control.wgsl` (same names, same order).
 
+use crate::control::integral::Shift;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
 use crate::model::Vehicle;
 use crate::sim::StepPartial;
+use crate::world::faults::{failed, Faults};
+use crate::world::step::DroneWorld;
 use glam::DVec3;
 
 /// Everything the control pass reads that is the same for every drone.
@@ -31,6 +35,16 @@ pub struct ControlParams<'a, V: Vehicle> {
     pub judged: bool,
     /// Planned commands `u_i` (DMPC), used instead of the explicit law.
     pub commands: Option<&'a [DVec3]>,
+    /// Failures and link drops.
+    pub faults: &'a Faults,
+    /// Seed of the link draws.
+    pub seed: u32,
+    /// This step's index.
+    pub step: u32,
+    /// The disturbed equilibrium the checked Hamiltonian is centred on.
+    pub shift: Shift,
+    /// Height of the ground, m.
+    pub ground_z: f64,
 }
 
 /// Drone `i`'s coupling sums alone (what [`control`] gathers beside its metric terms).
@@ -47,52 +61,95 @@ pub fn coupling(law: Law, graph: &Csr, errs: &[DroneError], i: usize) -> Couplin
     c
 }
 
-/// Steps the drones `first..first + states.len()` and returns their partial reductions.
+/// Steps the drones `first..first + states.len()` and returns their partial reductions;
+/// `dw` are their world states and `links` the down flags of their CSR entries (empty when
+/// links never drop).
 #[inline(always)]
 pub fn control<V: Vehicle>(
     p: &ControlParams<V>,
     first: usize,
     states: &mut [V::State],
+    dw: &mut [DroneWorld],
+    links: &mut [bool],
 ) -> StepPartial {
     let mut part = StepPartial::default();
-    for (k, s) in states.iter_mut().enumerate() {
+    let g = p.gains;
+    let lk = p.faults.links;
+    let base = p.graph.row_ptr[first] as usize;
+    for (k, (s, d)) in states.iter_mut().zip(dw.iter_mut()).enumerate() {
         let i = first + k;
         let err = &p.errs[i];
-        // Coupling through the CSR neighbours.
+        let fault = failed(p.faults.word(i), p.step);
+        // Coupling through the live CSR neighbours.
         let mut c = Coupling::default();
         let mut h_edges = 0.0;
         let mut cohesion_sq: f64 = 0.0;
-        for (j, a_ij) in p.graph.neighbours(i) {
+        let (r0, r1) = (p.graph.row_ptr[i] as usize, p.graph.row_ptr[i + 1] as usize);
+        for e in r0..r1 {
+            let j = p.graph.col[e] as usize;
+            let mut down = false;
+            if lk.on {
+                let was = &mut links[e - base];
+                down = lk.down(p.seed, i as u32, j as u32, p.step, *was);
+                *was = down;
+                part.dropped += down as u32;
+            }
+            if down || fault.is_some() || failed(p.faults.word(j), p.step).is_some() {
+                continue;
+            }
+            let a_ij = p.graph.weight[e];
             let nj = &p.errs[j];
             let de = err.e - nj.e;
             c.de += a_ij * de;
             if p.law == Law::Cb {
                 c.dedot += a_ij * (err.edot - nj.edot);
             }
-            h_edges += hamiltonian::edge(p.gains, a_ij, de);
+            h_edges += hamiltonian::edge(g, a_ij, de);
             cohesion_sq = cohesion_sq.max((err.eb - nj.eb).length_squared());
         }
-        // The law, and how far the held commands had drifted from it (the ZOH mismatch).
+        if let Some(mode) = fault {
+            p.vehicle.failed_step(s, mode, d.wind, p.ground_z, p.dt);
+            if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
+                part.nonfinite = Some(i);
+            }
+            continue;
+        }
+        part.healthy += 1;
+        // The law, and how far the held commands (and the integrator's held rate) had
+        // drifted from it (the ZOH mismatch, see control/integral.rs).
         let pre = p.pres[i];
         let e1 = p.vehicle.along(s, &pre);
+        let z = d.integ.z;
         let u = match p.commands {
             Some(cmds) => cmds[i],
-            None => law(p.law, p.gains, err, &c, e1),
+            None => law(p.law, g, err, &c, e1, z),
         };
+        let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
+        let m = err.edot + g.ki * z - p.shift.s;
         if p.judged {
             let delta = p.vehicle.held_accel(s, &pre) - u;
-            part.edot_delta += (err.edot.length_squared() * delta.length_squared()).sqrt();
+            part.edot_delta += (m.length_squared() * delta.length_squared()).sqrt();
+            if g.ki > 0.0 {
+                let dz = d.integ.rate - g.ki * grad;
+                let hz = g.ki * m + (z - p.shift.z);
+                part.edot_delta += (hz.length_squared() * dz.length_squared()).sqrt();
+            }
         }
         // Rounding allowance of H_d: its gradient times the rounding of the control point.
         let (h, hdot) = p.vehicle.control_point(s, &pre);
-        let grad = p.gains.kp * err.e + p.gains.kc * c.de;
-        part.h_round +=
-            4.0 * p.eps * (grad.length() * h.length() + err.edot.length() * hdot.length());
-        // Input map, then the plant over one period.
+        part.h_round += 4.0 * p.eps * (grad.length() * h.length() + m.length() * hdot.length());
+        // The integrator: its rate held over the period (z continuous, piecewise linear).
+        if g.ki > 0.0 {
+            d.integ.rate = g.ki * grad;
+            d.integ.z = z + p.dt * d.integ.rate;
+            part.h_d += 0.5 * (z - p.shift.z).length_squared();
+        }
+        // Input map, then the plant over one period under the drone's wind.
         let cmd = p.vehicle.input_map(s, &pre, u);
-        let clamped = p.vehicle.integrate(s, &pre, p.dt);
+        let clamped = p.vehicle.integrate(s, &pre, p.dt, d.wind);
         // Reductions.
-        part.h_d += hamiltonian::own(p.gains, err) + h_edges;
+        let es = err.e - p.shift.e;
+        part.h_d += 0.5 * es.dot(g.kp * es) + 0.5 * m.length_squared() + h_edges;
         let eb2 = err.eb.length_squared();
         part.e_max_sq = part.e_max_sq.max(eb2);
         part.e_sq_sum += eb2;

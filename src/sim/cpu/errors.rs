@@ -1,32 +1,72 @@
-//! The `errors` pass: every drone's reference and tracking errors at one control instant.
-//! Mirrors `shaders/errors.wgsl` (same names, same order).
+//! The `errors` pass: every drone's wind and position estimate, its reference and its
+//! tracking errors at one control instant. Mirrors `shaders/errors.wgsl` (same names, same
+//! order).
 
 use crate::control::DroneError;
 use crate::model::Vehicle;
 use crate::reference::{reference, Frame, Reference};
+use crate::world::step::{DroneWorld, WorldStep};
+use crate::world::World;
+use glam::DVec3;
 
-/// Fills `errs[k]` (and the prepared quantities `pres[k]` the control pass reuses) for the
-/// drones `first + k` whose states are `states[k]`.
+/// The world of one step as the `errors` pass reads it.
+pub struct ErrorsWorld<'a> {
+    /// The world.
+    pub world: &'a World,
+    /// Its swarm-wide part now.
+    pub ws: WorldStep,
+    /// Show origin (turbulence is sampled relative to it, as on the GPU), m.
+    pub origin: DVec3,
+    /// The position error's recursion coefficients `(a, b)` at the control period.
+    pub noise_ab: (f64, f64),
+}
+
+/// Fills `errs[k]` (and the prepared quantities `pres[k]` the control pass reuses, and the
+/// drone's wind and position error in `dw[k]`) for the drones `first + k` whose states are
+/// `states[k]`.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn errors<V: Vehicle>(
     vehicle: &V,
     frame: &Frame,
     refs: &Reference,
+    wd: &ErrorsWorld,
     first: usize,
     states: &[V::State],
     errs: &mut [DroneError],
     pres: &mut [V::Pre],
+    dw: &mut [DroneWorld],
 ) {
-    for (k, ((err, pre), s)) in errs.iter_mut().zip(pres.iter_mut()).zip(states).enumerate() {
-        let (o, d) = refs.offset_pair(frame, first + k);
-        let r = reference(frame, o, d);
+    let w = wd.world;
+    for (k, (((err, pre), s), d)) in errs
+        .iter_mut()
+        .zip(pres.iter_mut())
+        .zip(states)
+        .zip(dw.iter_mut())
+        .enumerate()
+    {
+        let i = first + k;
+        let (o, dd) = refs.offset_pair(frame, i);
+        let r = reference(frame, o, dd);
         let cr = vehicle.control_reference(&r);
         *pre = vehicle.prepare(s);
-        let (h, hdot) = vehicle.control_point(s, pre);
+        let p = vehicle.body(s);
+        // The wind at the true position, held over the period.
+        d.wind = w.wind_at(&wd.ws, p - wd.origin);
+        // The estimate the controller sees: its own error plus the common part.
+        let mut est = DVec3::ZERO;
+        if let Some(pe) = &w.position {
+            d.noise = pe.next(wd.noise_ab, d.noise, w.seed, i as u32, wd.ws.step);
+            est = d.noise + wd.ws.common;
+        }
+        let (h, mut hdot) = vehicle.control_point(s, pre);
+        if V::WIND_IN_VELOCITY {
+            hdot += d.wind;
+        }
         *err = DroneError {
-            e: h - cr.h,
+            e: h + est - cr.h,
             edot: hdot - cr.hdot,
-            eb: vehicle.body(s) - r.p,
+            eb: p - r.p,
             hddot_d: cr.hddot,
         };
     }

@@ -7,13 +7,15 @@ mod errors;
 mod team;
 
 pub use control::{control, ControlParams};
-pub use errors::errors;
+pub use errors::{errors, ErrorsWorld};
 
 use super::{Backend, StepPartial, StepRecord, Swarm};
 use crate::control::dmpc::{Dmpc, DmpcStats};
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
+use crate::world::position::{CommonTrack, PositionError};
+use crate::world::step::{DroneWorld, WorldStep};
 use glam::DVec3;
 
 /// Drones per work item. Fixed (not derived from the thread count) so reductions are the
@@ -42,6 +44,23 @@ fn control_params<'a, V: Vehicle>(
         eps: EPS_F64,
         judged: step > 0,
         commands,
+        faults: &sw.world.faults,
+        seed: sw.world.seed,
+        step: step.min(u32::MAX as u64) as u32,
+        shift: sw.shift(),
+        ground_z: sw.ground_z,
+    }
+}
+
+/// The `errors` pass's view of the world at `ws`.
+fn errors_world<'a, V: Vehicle>(sw: &'a Swarm<V>, ws: WorldStep) -> ErrorsWorld<'a> {
+    ErrorsWorld {
+        world: &sw.world,
+        ws,
+        origin: sw.origin(),
+        noise_ab: sw.world.position.as_ref().map_or((0.0, 0.0), |pe| {
+            PositionError::coeffs(pe.sigma_m, pe.tau_s, sw.dt)
+        }),
     }
 }
 
@@ -64,7 +83,8 @@ fn reduce_step(
             time_s: t + dt,
         });
     }
-    Ok(total.record(t, dt, n, h_prev, step > 0, EPS_F64))
+    let _ = n;
+    Ok(total.record(t, dt, h_prev, step > 0, EPS_F64))
 }
 
 /// CPU backend over vehicle model `V`.
@@ -73,6 +93,12 @@ pub struct CpuBackend<V: Vehicle> {
     states: Vec<V::State>,
     errs: Vec<DroneError>,
     pres: Vec<V::Pre>,
+    /// Each drone's wind, position error and integrator.
+    dw: Vec<DroneWorld>,
+    /// Down flags of the CSR entries (empty when links never drop).
+    links: Vec<bool>,
+    /// The common position error, step by step.
+    common: CommonTrack,
     step: u64,
     parallel: bool,
     h_prev: f64,
@@ -87,8 +113,16 @@ impl<V: Vehicle> CpuBackend<V> {
         let n = states.len();
         let pres = states.iter().map(|s| swarm.vehicle.prepare(s)).collect();
         let dmpc = swarm.dmpc.map(|p| Dmpc::new(p, &swarm.graph));
+        let links = if swarm.world.faults.links.on {
+            vec![false; swarm.graph.col.len()]
+        } else {
+            Vec::new()
+        };
         Self {
             dmpc,
+            dw: vec![DroneWorld::default(); n],
+            links,
+            common: CommonTrack::default(),
             swarm,
             states,
             errs: vec![DroneError::default(); n],
@@ -128,7 +162,7 @@ impl<V: Vehicle> CpuBackend<V> {
             for (i, (s, pre)) in self.states.iter().zip(&self.pres).enumerate() {
                 let c = control::coupling(sw.law, &sw.graph, errs, i);
                 let e1 = sw.vehicle.along(s, pre);
-                acc += crate::control::law(sw.law, &sw.gains, &errs[i], &c, e1);
+                acc += crate::control::law(sw.law, &sw.gains, &errs[i], &c, e1, DVec3::ZERO);
             }
             std::hint::black_box(&mut acc);
         }
@@ -160,6 +194,12 @@ impl<V: Vehicle> CpuBackend<V> {
         let parts = team::Shared::new(&mut parts_v);
         let sw = &self.swarm;
         let first_step = self.step;
+        let worlds: Vec<WorldStep> = (0..steps as u64)
+            .map(|k| sw.world.at_step(&mut self.common, first_step + k, sw.dt))
+            .collect();
+        let dw = team::Shared::new(&mut self.dw);
+        let links = team::Shared::new(&mut self.links);
+        let links_on = !self.links.is_empty();
         let mut h_prev = self.h_prev;
         let mut result: Result<()> = Ok(());
         let mut done = 0u64;
@@ -169,18 +209,21 @@ impl<V: Vehicle> CpuBackend<V> {
             for k in 0..steps as u64 {
                 let step = first_step + k;
                 let frame = sw.reference.frame(step as f64 * sw.dt);
+                let wd = errors_world(sw, worlds[k as usize]);
                 // SAFETY (all blocks below): between barriers, thread t writes only its own
-                // drones d0..d1 and chunks c0..c1; the control pass reads `errs`/`pres` of
-                // all drones only after the barrier that ends the errors pass.
+                // drones d0..d1, their CSR entries and chunks c0..c1; the control pass reads
+                // `errs`/`pres` of all drones only after the barrier that ends the errors pass.
                 unsafe {
                     errors(
                         &sw.vehicle,
                         &frame,
                         &sw.reference,
+                        &wd,
                         d0,
                         &states.all()[d0..d1],
                         errs.part(d0..d1),
                         pres.part(d0..d1),
+                        dw.part(d0..d1),
                     );
                 }
                 barrier.wait();
@@ -191,8 +234,13 @@ impl<V: Vehicle> CpuBackend<V> {
                     let params = control_params(sw, errs.all(), pres.all(), step, None);
                     let my_parts = parts.part(c0..c1);
                     for (c, part) in (c0..c1).zip(my_parts.iter_mut()) {
-                        let end = ((c + 1) * CHUNK).min(n);
-                        *part = control(&params, c * CHUNK, states.part(c * CHUNK..end));
+                        let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                        let lk = if links_on {
+                            links.part(sw.graph.row_ptr[a] as usize..sw.graph.row_ptr[b] as usize)
+                        } else {
+                            links.part(0..0)
+                        };
+                        *part = control(&params, a, states.part(a..b), dw.part(a..b), lk);
                     }
                 }
                 barrier.wait();
@@ -231,14 +279,26 @@ impl<V: Vehicle> CpuBackend<V> {
     fn one_step(&mut self) -> Result<StepRecord> {
         let sw = &self.swarm;
         let frame = sw.reference.frame(self.time());
-        for (c, ((e, p), s)) in self
+        let wd = errors_world(sw, sw.world.at_step(&mut self.common, self.step, sw.dt));
+        for (c, (((e, p), s), d)) in self
             .errs
             .chunks_mut(CHUNK)
             .zip(self.pres.chunks_mut(CHUNK))
             .zip(self.states.chunks(CHUNK))
+            .zip(self.dw.chunks_mut(CHUNK))
             .enumerate()
         {
-            errors(&sw.vehicle, &frame, &sw.reference, c * CHUNK, s, e, p);
+            errors(
+                &sw.vehicle,
+                &frame,
+                &sw.reference,
+                &wd,
+                c * CHUNK,
+                s,
+                e,
+                p,
+                d,
+            );
         }
         if let Some(d) = self.dmpc.as_mut() {
             let t = self.step as f64 * sw.dt;
@@ -254,12 +314,26 @@ impl<V: Vehicle> CpuBackend<V> {
         }
         let commands = self.dmpc.as_ref().map(|d| d.commands());
         let params = control_params(sw, &self.errs, &self.pres, self.step, commands);
-        let parts: Vec<StepPartial> = self
+        let n = self.states.len();
+        let links_on = !self.links.is_empty();
+        let mut links: &mut [bool] = &mut self.links;
+        let mut parts = Vec::with_capacity(n.div_ceil(CHUNK));
+        for (c, (s, d)) in self
             .states
             .chunks_mut(CHUNK)
+            .zip(self.dw.chunks_mut(CHUNK))
             .enumerate()
-            .map(|(c, s)| control(&params, c * CHUNK, s))
-            .collect();
+        {
+            let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+            let len = if links_on {
+                (sw.graph.row_ptr[b] - sw.graph.row_ptr[a]) as usize
+            } else {
+                0
+            };
+            let (lk, rest) = std::mem::take(&mut links).split_at_mut(len);
+            links = rest;
+            parts.push(control(&params, a, s, d, lk));
+        }
         let rec = reduce_step(&parts, sw.dt, self.states.len(), self.h_prev, self.step)?;
         self.h_prev = rec.h_d;
         self.step += 1;
@@ -299,6 +373,10 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
 
     fn time(&self) -> f64 {
         CpuBackend::time(self)
+    }
+
+    fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
+        Ok((!self.links.is_empty()).then(|| self.links.clone()))
     }
 
     fn dmpc_stats(&self) -> Option<DmpcStats> {

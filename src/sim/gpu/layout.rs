@@ -67,8 +67,54 @@ pub struct GpuParams {
     pub eps: f32,
     /// Always 1.0: an opaque factor that keeps compilers from folding the TwoSum away.
     pub one: f32,
+    /// Integral action beta (0 = off).
+    pub ki: f32,
+    /// Multirotor drag on the air-relative velocity, 1/s.
+    pub mr_drag: f32,
+    /// Seed of the counter-based draws.
+    pub seed: u32,
+    /// What the world switches on (`WORLD_*` bits in WGSL).
+    pub world: u32,
+    /// Position error recursion `a`.
+    pub noise_a: f32,
+    /// Position error recursion `b`, m.
+    pub noise_b: f32,
+    /// Position error sigma (the first step), m.
+    pub noise_sigma: f32,
+    /// Link draw threshold of an independent drop (and a bursty link's first period).
+    pub link_p: u32,
+    /// Bursty link: P(good -> bad) threshold.
+    pub link_gb: u32,
+    /// Bursty link: P(bad -> good) threshold.
+    pub link_bg: u32,
+    /// Turbulence grid spacing of u/v, m.
+    pub turb_dx_uv: f32,
+    /// Turbulence grid spacing of w, m.
+    pub turb_dx_w: f32,
+    /// Ground height relative to the origin, m.
+    pub ground_z: f32,
+    /// Linear drag of a falling drone, 1/s.
+    pub fall_drag: f32,
+    /// Shift of the checked Hamiltonian: e*, m.
+    pub shift_e_x: f32,
+    /// e* y.
+    pub shift_e_y: f32,
+    /// e* z.
+    pub shift_e_z: f32,
+    /// s*, m/s.
+    pub shift_s_x: f32,
+    /// s* y.
+    pub shift_s_y: f32,
+    /// s* z.
+    pub shift_s_z: f32,
+    /// z*, m/s.
+    pub shift_z_x: f32,
+    /// z* y.
+    pub shift_z_y: f32,
+    /// z* z.
+    pub shift_z_z: f32,
     /// Padding to 16 bytes.
-    pub _pad: [f32; 2],
+    pub _pad: [f32; 3],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
@@ -91,6 +137,28 @@ pub struct GpuFrame {
     pub blend: [f32; 4],
     /// Index of the segment's first and last keyframe in `offsets` (`k n`), and padding.
     pub keys: [u32; 4],
+    /// Mean wind plus gusts, m/s.
+    pub wind: [f32; 4],
+    /// Turbulence shift of the u/v grid, m.
+    pub shift_uv: [f32; 4],
+    /// Turbulence shift of the w grid, m.
+    pub shift_w: [f32; 4],
+    /// Common position error, m.
+    pub common_error: [f32; 4],
+}
+
+/// One drone's world state (`WorldState`, src/world/step.rs `DroneWorld`).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuWorld {
+    /// Wind at the drone, held over the period, m/s.
+    pub wind: [f32; 4],
+    /// Its position error, m.
+    pub noise: [f32; 4],
+    /// Integrator state z, m/s.
+    pub z: [f32; 4],
+    /// Its held rate, m/s².
+    pub z_rate: [f32; 4],
 }
 
 /// Step counter (`Counter`): index within the submit and global index of its first step.
@@ -169,13 +237,16 @@ pub struct GpuPartial {
     pub saturated: u32,
     /// Lowest non-finite drone index, `u32::MAX` when none.
     pub nonfinite: u32,
-    /// Padding.
-    pub _pad: [u32; 2],
+    /// CSR entries whose link was down.
+    pub dropped: u32,
+    /// Drones that had not failed.
+    pub healthy: u32,
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<GpuParams>() == 128);
-    assert!(std::mem::size_of::<GpuFrame>() == 128);
+    assert!(std::mem::size_of::<GpuParams>() == 224);
+    assert!(std::mem::size_of::<GpuFrame>() == 192);
+    assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);
     assert!(std::mem::size_of::<GpuState>() == 64);
     assert!(std::mem::size_of::<GpuDroneError>() == 64);

@@ -34,6 +34,9 @@ pub struct GpuBackend<V: GpuVehicle> {
     records: wgpu::Buffer,
     records_read: wgpu::Buffer,
     states_read: wgpu::Buffer,
+    links: wgpu::Buffer,
+    links_read: Option<wgpu::Buffer>,
+    common: crate::world::position::CommonTrack,
     pipelines: [wgpu::ComputePipeline; 3],
     /// errors[cur], control[cur], reduce.
     groups: [[wgpu::BindGroup; 2]; 2],
@@ -125,6 +128,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             ..Default::default()
         };
         swarm.vehicle.params(&mut params);
+        world_params(&mut params, &swarm, origin);
         let params = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("params"),
             contents: bytemuck::bytes_of(&params),
@@ -181,6 +185,30 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let read = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
         let records_read = zeros("records_read", rec_size, read);
         let states_read = zeros("states_read", n * std::mem::size_of::<GpuState>(), read);
+        let w = &swarm.world;
+        let world = zeros("world", n * std::mem::size_of::<GpuWorld>(), st);
+        let faults = storage(
+            dev,
+            "faults",
+            bytemuck::cast_slice(&w.faults.fault),
+            wgpu::BufferUsages::empty(),
+        );
+        let links_on = w.faults.links.on;
+        let link_bytes = if links_on {
+            swarm.graph.col.len() * 4
+        } else {
+            0
+        };
+        let links = zeros("links", link_bytes, st | copy);
+        let links_read = links_on.then(|| zeros("links_read", link_bytes, read));
+        let turb = storage(
+            dev,
+            "turbulence",
+            w.turbulence
+                .as_ref()
+                .map_or(&[][..], |t| bytemuck::cast_slice(&t.grid[..])),
+            wgpu::BufferUsages::empty(),
+        );
         let row_ptr = storage(
             dev,
             "row_ptr",
@@ -228,7 +256,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 bind(
                     &pipelines[0],
                     "errors",
-                    &[&params, &counter, &frames, &offsets, &states[c], &errs],
+                    &[
+                        &params, &counter, &frames, &offsets, &states[c], &errs, &world, &turb,
+                    ],
                 )
             }),
             [0usize, 1].map(|c| {
@@ -238,6 +268,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     "control",
                     &[
                         &params, &counter, &errs, &row_ptr, &col, &weight, src, dst, &partials,
+                        &world, &faults, &links,
                     ],
                 )
             }),
@@ -260,6 +291,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
             records,
             records_read,
             states_read,
+            links,
+            links_read,
+            common: Default::default(),
             pipelines,
             groups,
             reduce_group,
@@ -357,10 +391,12 @@ impl<V: GpuVehicle> GpuBackend<V> {
     fn batch(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
         let sw = &self.swarm;
         let n = sw.len();
+        let common = &mut self.common;
         let frames: Vec<GpuFrame> = (0..steps)
             .map(|k| {
                 let t = (self.step + k as u64) as f64 * sw.dt;
                 let f = sw.reference.frame(t);
+                let ws = sw.world.at_step(common, self.step + k as u64, sw.dt);
                 let (p, p_lo) = split3(f.leader.p - self.origin);
                 let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
                 GpuFrame {
@@ -372,6 +408,10 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     rot: [f.cos as f32, f.sin as f32, f.rate as f32, t as f32],
                     blend: f.blend.map(|x| x as f32),
                     keys: [(f.from * n) as u32, (f.to * n) as u32, 0, 0],
+                    wind: v4(ws.wind),
+                    shift_uv: v4(ws.shifts[0]),
+                    shift_w: v4(ws.shifts[1]),
+                    common_error: v4(ws.common),
                 }
             })
             .collect();
@@ -412,7 +452,6 @@ impl<V: GpuVehicle> GpuBackend<V> {
         enc.copy_buffer_to_buffer(&self.records, 0, &self.records_read, 0, size);
         q.submit([enc.finish()]);
         let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
-        let n = sw.len();
         for (k, r) in recs.iter().enumerate() {
             let t = (self.step + k as u64) as f64 * sw.dt;
             if r.nonfinite != u32::MAX {
@@ -432,9 +471,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 cmd_rate_sq_sum: r.cmd_rate_sq_sum as f64,
                 saturated: r.saturated,
                 nonfinite: None,
+                dropped: r.dropped,
+                healthy: r.healthy,
             };
             let judged = self.step + k as u64 > 0;
-            let rec = part.record(t, sw.dt, n, self.h_prev, judged, EPS_F32);
+            let rec = part.record(t, sw.dt, self.h_prev, judged, EPS_F32);
             self.h_prev = rec.h_d;
             out.push(rec);
         }
@@ -444,6 +485,60 @@ impl<V: GpuVehicle> GpuBackend<V> {
         }
         Ok(())
     }
+}
+
+/// Bits of `Params.world` (WGSL `WORLD_*`).
+pub mod world_bits {
+    /// Turbulence grid sampled.
+    pub const TURBULENCE: u32 = 1;
+    /// Position error on.
+    pub const POSITION: u32 = 2;
+    /// Some drone may fail.
+    pub const FAILURES: u32 = 4;
+    /// Links drop.
+    pub const LINKS: u32 = 8;
+    /// In Gilbert-Elliott bursts.
+    pub const BURSTS: u32 = 16;
+}
+
+/// The world's and the integral action's parameters (`origin`: the positions' origin).
+fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, origin: DVec3) {
+    let w = &sw.world;
+    let mut bits = 0;
+    if let Some(t) = &w.turbulence {
+        bits |= world_bits::TURBULENCE;
+        p.turb_dx_uv = t.dx[0] as f32;
+        p.turb_dx_w = t.dx[1] as f32;
+    }
+    if let Some(pe) = &w.position {
+        bits |= world_bits::POSITION;
+        let (a, b) = crate::world::position::PositionError::coeffs(pe.sigma_m, pe.tau_s, sw.dt);
+        p.noise_a = a as f32;
+        p.noise_b = b as f32;
+        p.noise_sigma = pe.sigma_m as f32;
+    }
+    if !w.faults.fault.is_empty() {
+        bits |= world_bits::FAILURES;
+    }
+    let l = w.faults.links;
+    if l.on {
+        bits |= world_bits::LINKS;
+        if l.bursty {
+            bits |= world_bits::BURSTS;
+        }
+    }
+    p.world = bits;
+    p.seed = w.seed;
+    p.link_p = l.p;
+    p.link_gb = l.gb;
+    p.link_bg = l.bg;
+    p.ki = sw.gains.ki as f32;
+    p.ground_z = (sw.ground_z - origin.z) as f32;
+    p.fall_drag = (crate::world::GRAVITY / crate::world::FALL_TERMINAL_MPS) as f32;
+    let sh = sw.shift();
+    [p.shift_e_x, p.shift_e_y, p.shift_e_z] = sh.e.to_array().map(|x| x as f32);
+    [p.shift_s_x, p.shift_s_y, p.shift_s_z] = sh.s.to_array().map(|x| x as f32);
+    [p.shift_z_x, p.shift_z_y, p.shift_z_z] = sh.z.to_array().map(|x| x as f32);
 }
 
 impl<V: GpuVehicle> Backend for GpuBackend<V> {
@@ -472,6 +567,18 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
 
     fn adapter(&self) -> Option<String> {
         Some(GpuBackend::adapter(self))
+    }
+
+    fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
+        let Some(read) = &self.links_read else {
+            return Ok(None);
+        };
+        let size = (self.swarm.graph.col.len() * 4) as u64;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&self.links, 0, read, 0, size.max(16));
+        self.ctx.queue.submit([enc.finish()]);
+        let v: Vec<u32> = self.read(read, size)?;
+        Ok(Some(v.iter().map(|&d| d != 0).collect()))
     }
 
     fn gpu_context(&self) -> Option<&GpuContext> {

@@ -83,6 +83,7 @@ impl GpuVehicle for Multirotor {
         p.mr_v_up = self.v_up as f32;
         p.mr_v_down = self.v_down as f32;
         p.mr_a_max = self.a_max as f32;
+        p.mr_drag = self.drag as f32;
     }
 
     fn to_gpu(s: &MultirotorState, o: DVec3) -> GpuState {

@@ -29,6 +29,7 @@ pub(crate) struct FileVehicle {
     pub(crate) v_max_h: Option<f64>,
     pub(crate) v_up: Option<f64>,
     pub(crate) v_down: Option<f64>,
+    pub(crate) drag_per_s: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -51,6 +52,7 @@ pub(crate) struct FileController {
     pub(crate) q_form: Option<f64>,
     pub(crate) r_effort: Option<f64>,
     pub(crate) r_delta: Option<f64>,
+    pub(crate) ki: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -151,4 +153,7 @@ pub(crate) struct File {
     pub(crate) render: FileRender,
     pub(crate) camera: Option<FileCamera>,
     pub(crate) lights: Option<FileLights>,
+    pub(crate) wind: Option<crate::world::config::FileWind>,
+    pub(crate) position_error: Option<crate::world::config::FilePositionError>,
+    pub(crate) faults: Option<crate::world::config::FileFaults>,
 }

@@ -92,6 +92,10 @@ pub struct Scenario {
     pub lights: Lights,
     /// DMPC horizon and weights (`controller.kind = "dmpc"`).
     pub dmpc: Option<DmpcParams>,
+    /// Wind, position error and faults (`[wind]`, `[position_error]`, `[faults]`).
+    pub world: std::sync::Arc<crate::world::World>,
+    /// Height of the ground, m (world z; failed drones stop there).
+    pub ground_z: f64,
     /// Things worth telling the user that do not stop the run.
     pub warnings: Vec<String>,
 }
@@ -157,6 +161,7 @@ impl Scenario {
                 ("v_max_h", v.v_max_h.is_some(), "multirotor"),
                 ("v_up", v.v_up.is_some(), "multirotor"),
                 ("v_down", v.v_down.is_some(), "multirotor"),
+                ("drag_per_s", v.drag_per_s.is_some(), "multirotor"),
             ],
         )?;
         let vehicle = if vk == "fixed_wing" {
@@ -190,6 +195,7 @@ impl Scenario {
                 v_up: ck.positive("vehicle.v_up", v.v_up, d.v_up)?,
                 v_down: ck.positive("vehicle.v_down", v.v_down, d.v_down)?,
                 a_max: ck.positive("vehicle.a_max", v.a_max, d.a_max)?,
+                drag: ck.non_negative("vehicle.drag_per_s", v.drag_per_s, d.drag)?,
             })
         };
         let fixed_wing = matches!(vehicle, VehicleSpec::FixedWing(_));
@@ -263,7 +269,14 @@ impl Scenario {
             r_z,
             kd: ck.positive("controller.kd", c.kd, r_along)?,
             pinning: ck.positive("controller.pinning", c.pinning, 1.0)?,
+            ki: ck.non_negative("controller.ki", c.ki, 0.0)?,
         };
+        if gains.ki > 0.0 && law != Law::Ph {
+            return Err(ck.fail(
+                "controller.ki",
+                "integral action is part of the PH law only (controller.kind = \"ph\")",
+            ));
+        }
         let dmpc = if law == Law::Dmpc {
             let a_max = match vehicle {
                 VehicleSpec::FixedWing(fw) => fw.a_max,
@@ -513,6 +526,28 @@ impl Scenario {
         }
 
         let (render, fps, camera, lights) = look::look(&ck, &file, duration, pos_err)?;
+        let world = crate::world::config::world(
+            &ck,
+            &crate::world::config::FileWorld {
+                wind: file.wind.clone(),
+                position_error: file.position_error.clone(),
+                faults: file.faults.clone(),
+            },
+            &crate::world::config::RunFacts {
+                n: reference.offsets.len(),
+                duration,
+                dt: 1.0 / control_rate,
+                seed,
+                altitude_m: mean_altitude(&reference),
+                multirotor: !fixed_wing,
+            },
+        )?;
+        if law == Law::Dmpc && !world.is_calm() {
+            return Err(ck.fail(
+                "controller.kind",
+                "= \"dmpc\" flies in calm air only ([wind], [position_error] and [faults] are for ph and cb)",
+            ));
+        }
         let name = file.name.clone().unwrap_or_else(|| {
             path.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -542,6 +577,8 @@ impl Scenario {
             camera,
             lights,
             dmpc,
+            world: std::sync::Arc::new(world),
+            ground_z: 0.0,
             warnings,
         })
     }
@@ -562,6 +599,8 @@ impl Scenario {
             initial: self.initial.clone(),
             dt: 1.0 / self.control_rate,
             dmpc: self.dmpc,
+            world: self.world.clone(),
+            ground_z: self.ground_z,
         }
     }
 
@@ -573,6 +612,13 @@ impl Scenario {
             VehicleSpec::Multirotor(m) => Box::new(CpuBackend::new(self.swarm(m), par)),
         }
     }
+}
+
+/// Mean altitude of the reference at t = 0, m (the turbulence's default altitude).
+pub(crate) fn mean_altitude(r: &Reference) -> f64 {
+    let f = r.frame(0.0);
+    let n = r.offsets.len().max(1);
+    (0..r.offsets.len()).map(|i| r.eval(&f, i).p.z).sum::<f64>() / n as f64
 }
 
 /// A fixed-wing needs a moving reference (its hand point is defined by the direction of

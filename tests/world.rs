@@ -1,0 +1,123 @@
+//! The world in flight: steady wind and integral action, link drops on the 10k lattice,
+//! failures, position error — measured as a user would read them from metrics.json.
+
+mod common;
+
+use common::{fly, multirotor_lattice, parse};
+
+/// Seven multirotors in a horizontal hexagon holding station (default PH gains: k1 = 0.08,
+/// r = 1) in a steady wind along x.
+fn hexagon_in_wind(ki: f64, wind: f64, duration: f64) -> String {
+    format!(
+        r#"
+[sim]
+duration_s = {duration}
+telemetry_every = 25
+[vehicle]
+kind = "multirotor"
+[controller]
+kind = "ph"
+ki = {ki}
+[graph]
+kind = "k_nearest"
+k = 3
+[leader]
+kind = "hold"
+position = [0.0, 0.0, 60.0]
+[formation]
+kind = "hexagon"
+count = 7
+radius_m = 10.0
+plane = "horizontal"
+[wind]
+mean_mps = [{wind}, 0.0, 0.0]
+"#
+    )
+}
+
+#[test]
+fn integral_action_removes_the_steady_wind_offset_and_its_h_never_rises() {
+    // Without integral action the equilibrium is e* = Kp^-1 c_d w = 0.3 * 6 / 0.08 = 22.5 m
+    // (DESIGN §2): the offset a user sees, here measured as the steady-state E.
+    let off = fly(&parse(&hexagon_in_wind(0.0, 6.0, 300.0)).unwrap(), false).metrics;
+    let with = fly(&parse(&hexagon_in_wind(1.0, 6.0, 300.0)).unwrap(), false).metrics;
+    println!(
+        "steady offset: {:.4} m without ki, {:.6} m with ki = 1; H kind '{}', violations {} / {}, saturated {} / {}",
+        off.steady_state_error_m, with.steady_state_error_m, with.hamiltonian_kind,
+        off.hamiltonian_violations, with.hamiltonian_violations,
+        off.hamiltonian_saturated_steps, with.hamiltonian_saturated_steps
+    );
+    assert!(off.steady_state_error_m >= 0.05);
+    assert!(
+        (off.steady_state_error_m / 22.5 - 1.0).abs() < 0.01,
+        "offset {} m, theory 22.5 m",
+        off.steady_state_error_m
+    );
+    assert!(
+        with.steady_state_error_m < off.steady_state_error_m / 10.0,
+        "integral action left {} m",
+        with.steady_state_error_m
+    );
+    // A steady wind is judged: the shifted H_d without ki, the extended H with it.
+    for m in [&off, &with] {
+        assert!(m.hamiltonian_judged, "{:?}", m.hamiltonian_note);
+        assert!(
+            m.hamiltonian_monotone,
+            "{}: {} violations, worst excess {}",
+            m.hamiltonian_kind, m.hamiltonian_violations, m.hamiltonian_max_excess
+        );
+        // most periods judged: a check that skips everything proves nothing
+        assert!(m.hamiltonian_saturated_steps * 10 < m.steps);
+    }
+    assert!(with.hamiltonian_kind.starts_with("extended"));
+    assert!(
+        with.hamiltonian_final < 1e-3 * with.hamiltonian_initial.max(1e-9) + 1e-9
+            || with.hamiltonian_final < with.hamiltonian_initial
+    );
+}
+
+#[test]
+fn link_drops_up_to_30_percent_on_the_10k_lattice_still_converge() {
+    let text = multirotor_lattice(10_000, 30.0)
+        .replace("[initial]", "[faults]\nlink_drop = 0.3\n[initial]");
+    let sc = parse(&text).unwrap();
+    assert_eq!(sc.components, 1, "the union graph is connected");
+    let m = fly(&sc, true).metrics;
+    println!(
+        "30 % drops: t5 {:?} s, final E {:.4} m (E0 {:.3}), dropped {:.4}, lambda2_min {:?}, components_max {:?}, samples {:?}",
+        m.t5_s, m.final_max_error_m, m.initial_max_error_m, m.links_dropped_fraction,
+        m.lambda2_min, m.components_max, m.live_graph_samples
+    );
+    assert!(m.t5_s.is_some(), "the formation converged");
+    assert!((m.links_dropped_fraction - 0.3).abs() < 0.01);
+    assert!(m.lambda2_min.is_some() && m.components_max.is_some());
+    assert!(!m.hamiltonian_judged);
+}
+
+#[test]
+fn a_failed_drone_falls_to_the_ground_and_its_neighbours_let_it_go() {
+    let text = hexagon_in_wind(0.0, 0.0, 45.0).replace(
+        "[wind]",
+        "[faults]\ndrones = [{ id = 3, at_s = 5.0, mode = \"fall\" }, { id = 5, at_s = 8.0, mode = \"land\" }]\n[wind]",
+    );
+    let m = fly(&parse(&text).unwrap(), false).metrics;
+    assert_eq!(m.failed_drones.len(), 2);
+    let fall = &m.failed_drones[0];
+    assert_eq!((fall.drone, fall.mode.as_str()), (3, "fall"));
+    assert!((fall.time_s - 5.0).abs() < 1e-9);
+    assert!(
+        fall.final_position_m[2].abs() < 1e-9,
+        "on the ground: {:?}",
+        fall.final_position_m
+    );
+    let land = &m.failed_drones[1];
+    assert!(land.final_position_m[2].abs() < 1e-9);
+    // Landing from 60 m at 2 m/s takes 30 s (8 s -> 38 s): down before the end at 45 s.
+    assert!(m.closest_to_failed_m.is_some());
+    // the healthy five stay in formation (the failed ones are not in E)
+    assert!(
+        m.final_max_error_m < 0.01,
+        "healthy drones' error {}",
+        m.final_max_error_m
+    );
+}
