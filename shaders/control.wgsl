@@ -307,7 +307,8 @@ fn control(i: u32) -> Partial {
     part.h_round = 4.0 * P.eps * (length(grad) * err.eb.w + length(m) * err.hddot_d.w);
     // The integrator: its rate held over the period (z continuous, piecewise linear).
     if (P.ki > 0.0) {
-        let rate = P.ki * grad;
+        let grounded = P.vehicle == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
+        let rate = select(P.ki * grad, vec3<f32>(0.0), grounded);
         ws.z = vec4<f32>(z + P.dt * rate, 0.0);
         ws.z_rate = vec4<f32>(rate, 0.0);
         world[i] = ws;
@@ -315,7 +316,14 @@ fn control(i: u32) -> Partial {
     }
     // Input map, then the plant over one period under the drone's wind.
     let cmd = input_map(s, trig, u);
-    let next = integrate(cmd.s, trig, ws.wind.xyz);
+    var next = integrate(cmd.s, trig, ws.wind.xyz);
+    // Ground contact (src/model `ground_contact`): a multirotor rests on the ground.
+    if (P.vehicle == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {
+        next.s.a.z = P.ground_z;
+        next.s.lo.z = 0.0;
+        next.s.b = vec4<f32>(0.0);
+        next.s.c = vec4<f32>(0.0);
+    }
     states_out[i] = next.s;
     // Reductions.
     let es = err.e.xyz - shift_e;

@@ -339,6 +339,8 @@ fn real_main() -> swarmlight::Result<()> {
             let mut be = open_backend(&sc, backend, BackendChoice::Auto)?;
             let frames = frames_for(&sc, &out, &look, false)?;
             let mut monitor = show::safety::FlightMonitor::new(sh.limits);
+            let faults = &sc.world.faults;
+            let dt = 1.0 / sc.control_rate;
             let output = swarmlight::sim::run_monitored(
                 &sc,
                 be.as_mut(),
@@ -346,8 +348,15 @@ fn real_main() -> swarmlight::Result<()> {
                     duration: None,
                     progress: !quiet,
                     frames,
+                    kinematics: true,
                 },
-                &mut |t, p| monitor.sample(t, p),
+                &mut |t, k| {
+                    let step = (t / dt).round() as u32;
+                    let healthy = |i: usize| {
+                        swarmlight::world::faults::failed(faults.word(i), step).is_none()
+                    };
+                    monitor.sample(t, k, healthy)
+                },
             )?;
             let flight_rep = monitor.report();
             print!("{}", flight_rep.table());
@@ -435,6 +444,7 @@ fn real_main() -> swarmlight::Result<()> {
                     duration,
                     progress: !quiet,
                     frames,
+                    kinematics: false,
                 },
             )?;
             report::write_outputs(&out, &output)?;

@@ -35,8 +35,38 @@ pub fn summary(m: &Metrics) -> String {
     let l2 = m
         .lambda2
         .map_or("not computed".into(), |l| format!("{l:.4e}"));
+    let mono = match (&m.hamiltonian_note, m.hamiltonian_monotone) {
+        (Some(why), _) => format!("not judged ({why})"),
+        (None, true) => "yes".into(),
+        (None, false) => "NO".into(),
+    };
+    let mut world = format!("world: {}", m.world_summary);
+    if m.integral_gain > 0.0 {
+        world += &format!("; integral action ki = {}", m.integral_gain);
+    }
+    if m.world_summary != "calm" || m.integral_gain > 0.0 {
+        world += &format!("; H checked: {}", m.hamiltonian_kind);
+    }
+    for f in &m.failed_drones {
+        let p = f.final_position_m;
+        world += &format!(
+            "\nfailure: drone {} at {:.2} s ({}), ended at [{:.1}, {:.1}, {:.1}] m",
+            f.drone, f.time_s, f.mode, p[0], p[1], p[2]
+        );
+    }
+    if let Some(d) = m.closest_to_failed_m {
+        world += &format!("\nclosest a healthy drone came to a failed one: {d:.3} m");
+    }
+    if let Some(c) = m.components_max {
+        world += &format!(
+            "\nlive graph: {:.2} % of links down on average, at most {c} component(s), lambda2 min {}",
+            100.0 * m.links_dropped_fraction,
+            m.lambda2_min.map_or("n/a".into(), |l| format!("{l:.4e}"))
+        );
+    }
     format!(
         "{name}: {n} {veh} drones, {ctl} on {backend}, {sim:.1} s simulated in {wall:.2} s ({rate:.3e} drone-steps/s)\n\
+         {world}\n\
          formation error: {e0:.3} m -> {ef:.4} m; t5 = {t5}; steady state {ss:.4} m (last {win:.0} s)\n\
          H_d: {h0:.4e} -> {hf:.4e} ({drop:.3} % drop), monotone within the ZOH bound: {mono} ({viol} violations, {sat} saturated periods)\n\
          cohesion max {coh:.3} m, min separation {sep}, var(Vc-dot) {var:.4e}; graph: {edges} edges, {comp} component(s), lambda2 {l2}",
@@ -54,7 +84,6 @@ pub fn summary(m: &Metrics) -> String {
         win = m.steady_state_window_s,
         h0 = m.hamiltonian_initial,
         hf = m.hamiltonian_final,
-        mono = if m.hamiltonian_monotone { "yes" } else { "NO" },
         viol = m.hamiltonian_violations,
         sat = m.hamiltonian_saturated_steps,
         coh = m.cohesion_max_m,

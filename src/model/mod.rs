@@ -93,6 +93,14 @@ pub trait Vehicle: Send + Sync {
         ground_z: f64,
         dt: f64,
     );
+    /// A drone that reached the ground (height `ground_z`, m) rests there: it cannot sink
+    /// into it, and friction holds it against the wind (multirotors; a fixed-wing flies).
+    fn ground_contact(&self, _s: &mut Self::State, _ground_z: f64) {}
+    /// Whether the drone rests on the ground (the integral action holds still there: no
+    /// wind-up while a drone waits for its takeoff).
+    fn on_ground(&self, _s: &Self::State, _ground_z: f64) -> bool {
+        false
+    }
     /// Ground velocity, m/s (what the safety report checks against the speed limits).
     fn velocity(&self, s: &Self::State, pre: &Self::Pre, wind: DVec3) -> DVec3;
     /// Acceleration now under the held commands and `wind`, m/s² (the safety report's).

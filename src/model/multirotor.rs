@@ -200,6 +200,20 @@ impl Vehicle for Multirotor {
     }
 
     #[inline(always)]
+    fn on_ground(&self, s: &MultirotorState, ground_z: f64) -> bool {
+        s.p.z <= ground_z
+    }
+
+    #[inline(always)]
+    fn ground_contact(&self, s: &mut MultirotorState, ground_z: f64) {
+        if s.p.z < ground_z {
+            s.p.z = ground_z;
+            s.v = DVec3::ZERO;
+            s.v_c = DVec3::ZERO;
+        }
+    }
+
+    #[inline(always)]
     fn velocity(&self, s: &MultirotorState, _pre: &(), _wind: DVec3) -> DVec3 {
         s.v
     }

@@ -46,7 +46,10 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         duration: plan.duration_s,
         control_rate: show.control_rate_hz,
         seed: show.seed,
-        telemetry_every: show.telemetry_every,
+        // The flight's safety report samples at least every 0.1 s of show time.
+        telemetry_every: show
+            .telemetry_every
+            .min(((0.1 * show.control_rate_hz + 1e-9).floor() as usize).max(1)),
         backend: show.backend.clone(),
         parallel: true,
         vehicle: VehicleSpec::Multirotor(Multirotor {

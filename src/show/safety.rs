@@ -222,12 +222,12 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
     w.report("plan", l, 1e-9)
 }
 
-/// Streams the simulated flight's sampled positions into the same checks: speeds and
-/// accelerations by first and second differences of samples `dt` apart (means over the
-/// interval, so never above the true peak), distances by the spatial grid at each sample.
+/// Streams the simulated flight's samples into the same checks: speeds and accelerations
+/// read from the state at each sample (exact at that instant: the ground velocity, and the
+/// held commands' acceleration plus the wind's), distances by the spatial grid. A show
+/// samples at least every 0.1 s of show time (`fly.rs`).
 pub struct FlightMonitor {
     limits: Limits,
-    prev: Vec<(f64, Vec<DVec3>)>,
     worst: Worsts,
 }
 
@@ -236,37 +236,28 @@ impl FlightMonitor {
     pub fn new(limits: Limits) -> Self {
         Self {
             limits,
-            prev: Vec::new(),
             worst: Worsts::new(),
         }
     }
 
-    /// One sample at time `t` (s).
-    pub fn sample(&mut self, t: f64, pos: &[DVec3]) {
+    /// One sample at time `t` (s); `healthy(i)` says whether drone i still flies (a failed
+    /// drone's fall is the failure's report, not a limit broken by the show).
+    pub fn sample(&mut self, t: f64, k: &crate::sim::Kinematics, healthy: impl Fn(usize) -> bool) {
         let w = &mut self.worst;
-        if let Some((d, i, j)) = min_separation(pos) {
+        if let Some((d, i, j)) = min_separation(&k.pos) {
             w.distance(d, [i, j], t);
         }
-        w.altitudes(pos, t);
-        if let Some((t1, p1)) = self.prev.last() {
-            let dt = t - t1;
-            if dt > 0.0 {
-                for (i, (a, b)) in p1.iter().zip(pos).enumerate() {
-                    w.velocity(i, (*b - *a) / dt, 0.5 * (t + t1));
-                }
-                if let [(t0, p0), _] = self.prev.as_slice() {
-                    let h0 = t1 - t0;
-                    for (i, ((a, b), c)) in p0.iter().zip(p1).zip(pos).enumerate() {
-                        let acc = ((*c - *b) / dt - (*b - *a) / h0) / (0.5 * (dt + h0));
-                        w.accel(i, acc.length(), *t1);
-                    }
-                }
+        let live: Vec<DVec3> = (0..k.pos.len())
+            .filter(|&i| healthy(i))
+            .map(|i| k.pos[i])
+            .collect();
+        w.altitudes(&live, t);
+        for (i, (v, a)) in k.vel.iter().zip(&k.acc).enumerate() {
+            if healthy(i) {
+                w.velocity(i, *v, t);
+                w.accel(i, a.length(), t);
             }
         }
-        if self.prev.len() == 2 {
-            self.prev.remove(0);
-        }
-        self.prev.push((t, pos.to_vec()));
     }
 
     /// The report so far.

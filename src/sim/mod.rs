@@ -186,6 +186,31 @@ pub struct StepRecord {
     pub healthy: u32,
 }
 
+/// Positions, velocities and accelerations of every drone at one instant, read from the
+/// state (the safety report's inputs): velocity is the ground velocity, acceleration the
+/// held commands' plus the wind's at that instant.
+#[derive(Clone, Debug, Default)]
+pub struct Kinematics {
+    /// Body positions, m.
+    pub pos: Vec<DVec3>,
+    /// Ground velocities, m/s (empty when not asked for).
+    pub vel: Vec<DVec3>,
+    /// Accelerations, m/s² (empty when not asked for).
+    pub acc: Vec<DVec3>,
+}
+
+/// The kinematics of `states` under their held winds.
+pub fn kinematics_of<V: Vehicle>(v: &V, states: &[V::State], winds: &[DVec3]) -> Kinematics {
+    let mut k = Kinematics::default();
+    for (s, w) in states.iter().zip(winds) {
+        let pre = v.prepare(s);
+        k.pos.push(v.body(s));
+        k.vel.push(v.velocity(s, &pre, *w));
+        k.acc.push(v.acceleration(s, &pre, *w));
+    }
+    k
+}
+
 /// A simulation backend: owns the swarm's state and advances it.
 pub trait Backend {
     /// Name written to metrics (`cpu`, `cpu-serial`, `gpu`).
@@ -196,6 +221,8 @@ pub trait Backend {
     fn positions(&mut self) -> Result<Vec<DVec3>>;
     /// Simulation time now, s.
     fn time(&self) -> f64;
+    /// Positions, velocities and accelerations now, from the state.
+    fn kinematics(&mut self) -> Result<Kinematics>;
     /// Which CSR entries' links are down now (None when links never drop).
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok(None)

@@ -18,6 +18,9 @@ pub struct RunOptions {
     pub progress: bool,
     /// Record preview frames.
     pub frames: Option<FrameOptions>,
+    /// Hand the monitor velocities and accelerations from the state too (a show's flight
+    /// safety report), not only positions.
+    pub kinematics: bool,
 }
 
 /// Results of one run.
@@ -190,13 +193,13 @@ pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Resul
     run_monitored(sc, backend, opts, &mut |_, _| {})
 }
 
-/// [`run`], handing every sample of the positions (every `telemetry_every` steps, and the
-/// last instant) to `monitor(t, positions)`.
+/// [`run`], handing every sample (every `telemetry_every` steps, and the last instant) to
+/// `monitor(t, kinematics)` (velocities and accelerations only with `opts.kinematics`).
 pub fn run_monitored(
     sc: &Scenario,
     backend: &mut dyn Backend,
     opts: &RunOptions,
-    monitor: &mut dyn FnMut(f64, &[glam::DVec3]),
+    monitor: &mut dyn FnMut(f64, &super::Kinematics),
 ) -> Result<RunOutput> {
     let duration = opts.duration.unwrap_or(sc.duration);
     let dt = 1.0 / sc.control_rate;
@@ -208,9 +211,17 @@ pub fn run_monitored(
     let mut live = Live::new(sc, steps, every);
     let mut end_positions = Vec::new();
     let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
-        let pos = backend.positions()?;
+        let kin = if opts.kinematics {
+            backend.kinematics()?
+        } else {
+            super::Kinematics {
+                pos: backend.positions()?,
+                ..Default::default()
+            }
+        };
         let t = backend.time();
-        monitor(t, &pos);
+        monitor(t, &kin);
+        let pos = kin.pos;
         live.sample(sc, backend, &pos)?;
         let d = min_separation(&pos).map_or(f64::INFINITY, |(d, i, j)| {
             if d < sep_min.0 {

@@ -140,13 +140,18 @@ pub fn control<V: Vehicle>(
         part.h_round += 4.0 * p.eps * (grad.length() * h.length() + m.length() * hdot.length());
         // The integrator: its rate held over the period (z continuous, piecewise linear).
         if g.ki > 0.0 {
-            d.integ.rate = g.ki * grad;
+            d.integ.rate = if p.vehicle.on_ground(s, p.ground_z) {
+                DVec3::ZERO
+            } else {
+                g.ki * grad
+            };
             d.integ.z = z + p.dt * d.integ.rate;
             part.h_d += 0.5 * (z - p.shift.z).length_squared();
         }
         // Input map, then the plant over one period under the drone's wind.
         let cmd = p.vehicle.input_map(s, &pre, u);
         let clamped = p.vehicle.integrate(s, &pre, p.dt, d.wind);
+        p.vehicle.ground_contact(s, p.ground_z);
         // Reductions.
         let es = err.e - p.shift.e;
         part.h_d += 0.5 * es.dot(g.kp * es) + 0.5 * m.length_squared() + h_edges;

@@ -375,6 +375,15 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
         CpuBackend::time(self)
     }
 
+    fn kinematics(&mut self) -> Result<super::Kinematics> {
+        let winds: Vec<DVec3> = self.dw.iter().map(|d| d.wind).collect();
+        Ok(super::kinematics_of(
+            &self.swarm.vehicle,
+            &self.states,
+            &winds,
+        ))
+    }
+
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok((!self.links.is_empty()).then(|| self.links.clone()))
     }

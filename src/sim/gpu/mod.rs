@@ -36,6 +36,8 @@ pub struct GpuBackend<V: GpuVehicle> {
     states_read: wgpu::Buffer,
     links: wgpu::Buffer,
     links_read: Option<wgpu::Buffer>,
+    world: wgpu::Buffer,
+    world_read: wgpu::Buffer,
     common: crate::world::position::CommonTrack,
     pipelines: [wgpu::ComputePipeline; 3],
     /// errors[cur], control[cur], reduce.
@@ -186,7 +188,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let records_read = zeros("records_read", rec_size, read);
         let states_read = zeros("states_read", n * std::mem::size_of::<GpuState>(), read);
         let w = &swarm.world;
-        let world = zeros("world", n * std::mem::size_of::<GpuWorld>(), st);
+        let world = zeros("world", n * std::mem::size_of::<GpuWorld>(), st | copy);
+        let world_read = zeros("world_read", n * std::mem::size_of::<GpuWorld>(), read);
         let faults = storage(
             dev,
             "faults",
@@ -293,6 +296,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
             states_read,
             links,
             links_read,
+            world,
+            world_read,
             common: Default::default(),
             pipelines,
             groups,
@@ -567,6 +572,20 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
 
     fn adapter(&self) -> Option<String> {
         Some(GpuBackend::adapter(self))
+    }
+
+    fn kinematics(&mut self) -> Result<super::Kinematics> {
+        let states = self.states()?;
+        let size = (self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&self.world, 0, &self.world_read, 0, size.max(16));
+        self.ctx.queue.submit([enc.finish()]);
+        let w: Vec<GpuWorld> = self.read(&self.world_read, size)?;
+        let winds: Vec<DVec3> = w
+            .iter()
+            .map(|g| DVec3::new(g.wind[0] as f64, g.wind[1] as f64, g.wind[2] as f64))
+            .collect();
+        Ok(super::kinematics_of(&self.swarm.vehicle, &states, &winds))
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
