@@ -70,13 +70,18 @@ fn uniform01(h: u32) -> f32 {
     return (f32(h >> 8u) + 0.5) * (1.0 / 16777216.0);
 }
 
-// Three standard normals (Box-Muller), as `gauss3` on the CPU.
+// Three unit-variance near-normal draws (Irwin-Hall sums of four 16-bit uniforms), the
+// same integers as `gauss3` on the CPU (src/world/hash.rs).
 fn gauss3(seed: u32, drone: u32, step: u32, stream: u32) -> vec3<f32> {
-    let r1 = sqrt(-2.0 * log(uniform01(hash4(seed, drone, step, stream))));
-    let a1 = 6.283185307179586 * uniform01(hash4(seed, drone, step, stream + 1u));
-    let r2 = sqrt(-2.0 * log(uniform01(hash4(seed, drone, step, stream + 2u))));
-    let a2 = 6.283185307179586 * uniform01(hash4(seed, drone, step, stream + 3u));
-    return vec3<f32>(r1 * cos(a1), r1 * sin(a1), r2 * cos(a2));
+    var h = hash4(seed, drone, step, stream);
+    var out = vec3<f32>(0.0);
+    for (var k = 0; k < 3; k = k + 1) {
+        let h2 = pcg(h);
+        let s = (h & 0xffffu) + (h >> 16u) + (h2 & 0xffffu) + (h2 >> 16u);
+        out[k] = 1.7320508075688772 * ((f32(s) + 2.0) * (1.0 / 65536.0) - 2.0);
+        h = select(h2, pcg(h2), k < 2);
+    }
+    return out;
 }
 
 // Whether fault word f has failed at step (src/world/faults.rs `failed`).

@@ -22,9 +22,20 @@ pub struct BenchRow {
     pub step_us: f64,
 }
 
-/// The benchmark scenario at `n` drones: the seed's fixed-wing and gains in a moving lattice.
-pub fn scenario(n: usize) -> Result<Scenario> {
-    let text = format!(
+/// What `--world` switches on: 6 m/s wind with light turbulence and RTK-float position
+/// error (the per-drone costs: a turbulence sample, a Gauss-Markov draw per step).
+pub const BENCH_WORLD: &str = r#"
+[wind]
+mean_mps = [6.0, 0.0, 0.0]
+turbulence = "light"
+[position_error]
+kind = "rtk_float"
+"#;
+
+/// The benchmark scenario at `n` drones: the seed's fixed-wing and gains in a moving
+/// lattice, in calm air or (`world`) in [`BENCH_WORLD`].
+pub fn scenario(n: usize, world: bool) -> Result<Scenario> {
+    let mut text = format!(
         r#"
 name = "bench_fixed_wing_{n}"
 [sim]
@@ -51,6 +62,9 @@ position_error_m = 10.0
 heading_error_rad = 0.1
 "#
     );
+    if world {
+        text.push_str(BENCH_WORLD);
+    }
     Scenario::from_toml(&text, Path::new("<bench>"))
 }
 
@@ -72,28 +86,36 @@ fn time_backend(backend: &mut dyn Backend, steps: usize, reps: usize) -> Result<
 }
 
 /// Measures each size on each backend (`cpu-serial`, `cpu`, `gpu`), `reps` repetitions of
-/// about `target_drone_steps` drone-steps each (at least `min_steps` steps), reporting medians.
+/// about `target_drone_steps` drone-steps each (at least `min_steps` steps), reporting medians;
+/// with `world`, each backend also in [`BENCH_WORLD`] (rows `BACKEND+world`).
 pub fn run(
     backends: &[BackendChoice],
     drones: &[usize],
     target_drone_steps: f64,
     min_steps: usize,
     reps: usize,
+    world: bool,
 ) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     for &n in drones {
-        let sc = scenario(n)?;
         let steps = ((target_drone_steps / n as f64).ceil() as usize).max(min_steps);
-        for &b in backends {
-            let (mut backend, _) = sc.backend(b)?;
-            let med = time_backend(backend.as_mut(), steps, reps)?;
-            rows.push(BenchRow {
-                backend: backend.name(),
-                drones: n,
-                steps,
-                drone_steps_per_s: (n * steps) as f64 / med,
-                step_us: med / steps as f64 * 1e6,
-            });
+        for (w, sc) in [(false, scenario(n, false)?)].into_iter().chain(
+            world
+                .then(|| scenario(n, true).map(|s| (true, s)))
+                .transpose()?,
+        ) {
+            for &b in backends {
+                let (mut backend, _) = sc.backend(b)?;
+                let med = time_backend(backend.as_mut(), steps, reps)?;
+                let suffix = if w { "+world" } else { "" };
+                rows.push(BenchRow {
+                    backend: format!("{}{suffix}", backend.name()),
+                    drones: n,
+                    steps,
+                    drone_steps_per_s: (n * steps) as f64 / med,
+                    step_us: med / steps as f64 * 1e6,
+                });
+            }
         }
     }
     Ok(rows)

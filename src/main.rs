@@ -154,6 +154,10 @@ enum Cmd {
         /// Also write the table as JSON here.
         #[arg(long)]
         json: Option<PathBuf>,
+        /// Also measure each backend with 6 m/s wind, light turbulence and RTK-float position
+        /// error (rows BACKEND+world).
+        #[arg(long)]
+        world: bool,
         /// Instead, measure the renderer: frames per second at --size for the first --drones.
         #[arg(long)]
         render: bool,
@@ -499,6 +503,7 @@ fn real_main() -> swarmlight::Result<()> {
             reps,
             min_steps,
             json,
+            world,
             render,
             size,
             frames,
@@ -547,7 +552,7 @@ fn real_main() -> swarmlight::Result<()> {
                 }
             }
             let choices: Vec<BackendChoice> = backend.iter().map(|b| b.choice()).collect();
-            let rows = bench::run(&choices, &drones, work, min_steps, reps.max(1))?;
+            let rows = bench::run(&choices, &drones, work, min_steps, reps.max(1), world)?;
             print!("{}", bench::table(&rows));
             if let Some(p) = json {
                 swarmlight::io::write_atomic(&p, serde_json::to_string_pretty(&rows)?.as_bytes())?;

@@ -121,3 +121,21 @@ fn a_failed_drone_falls_to_the_ground_and_its_neighbours_let_it_go() {
         m.final_max_error_m
     );
 }
+
+#[test]
+fn the_windy_demo_show_names_its_failed_drone_and_time() {
+    use swarmlight::show::{file::Show, fly, plan};
+    let sh = Show::from_file(common::asset("shows/demo_100_windy.toml")).unwrap();
+    let p = plan::plan(&sh).unwrap();
+    let sc = fly::scenario(&sh, &p).unwrap();
+    let m = fly(&sc, true).metrics;
+    assert_eq!(m.failed_drones.len(), 1);
+    let f = &m.failed_drones[0];
+    assert_eq!((f.drone, f.mode.as_str()), (42, "fall"));
+    assert!((f.time_s - 40.0).abs() < 1e-9);
+    assert!(f.final_position_m[2].abs() < 1e-9, "it fell to the ground");
+    let summary = swarmlight::report::summary(&m);
+    assert!(summary.contains("failure: drone 42 at 40.00 s (fall)"), "{summary}");
+    assert!(summary.contains("wind 6.0 m/s") && summary.contains("rtk_float"));
+    assert!(!m.hamiltonian_judged);
+}

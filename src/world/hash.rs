@@ -51,13 +51,23 @@ pub fn gauss2(h1: u32, h2: u32) -> (f64, f64) {
     (r * a.cos(), r * a.sin())
 }
 
-/// Three standard normals for `drone` at `step` in `stream` (4 hashes).
+/// Three unit-variance, near-normal draws for `drone` at `step` in `stream`: each the
+/// Irwin-Hall sum of four 16-bit uniforms, `sqrt(3) (u1 + u2 + u3 + u4 - 2)` (bounded at
+/// ±3.46, kurtosis 2.7 instead of 3), from one [`hash4`] and five [`pcg`] steps. A tenth of
+/// the cost of Box-Muller, whose logs and cosines cost more than the rest of the world
+/// per drone and step; the position error is a Gauss-Markov process, whose spectrum and
+/// variance these draws give exactly.
 #[inline(always)]
 pub fn gauss3(seed: u32, drone: u32, step: u32, stream: u32) -> [f64; 3] {
-    let h = |j: u32| hash4(seed, drone, step, stream + j);
-    let (a, b) = gauss2(h(0), h(1));
-    let (c, _) = gauss2(h(2), h(3));
-    [a, b, c]
+    let mut h = hash4(seed, drone, step, stream);
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let h2 = pcg(h);
+        let s = (h & 0xffff) + (h >> 16) + (h2 & 0xffff) + (h2 >> 16);
+        *o = 1.732_050_807_568_877_2 * ((s as f64 + 2.0) * (1.0 / 65_536.0) - 2.0);
+        h = if k < 2 { pcg(h2) } else { h2 };
+    }
+    out
 }
 
 #[cfg(test)]

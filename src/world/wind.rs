@@ -298,9 +298,12 @@ fn trilinear(q: glam::DVec3, dx: f64, load: impl Fn(usize) -> [f64; 2]) -> [f64;
     let g = q / dx;
     let f = g.floor();
     let t = g - f;
-    let wrap = |v: f64| (v as i64).rem_euclid(GRID as i64) as usize;
+    // GRID is a power of two: the mask is the Euclidean remainder, negatives included.
+    const MASK: i64 = GRID as i64 - 1;
+    let wrap = |v: f64| ((v as i64) & MASK) as usize;
     let (x0, y0, z0) = (wrap(f.x), wrap(f.y), wrap(f.z));
-    let (x1, y1, z1) = ((x0 + 1) % GRID, (y0 + 1) % GRID, (z0 + 1) % GRID);
+    let m = GRID - 1;
+    let (x1, y1, z1) = ((x0 + 1) & m, (y0 + 1) & m, (z0 + 1) & m);
     let mut out = [0.0; 2];
     for (z, wz) in [(z0, 1.0 - t.z), (z1, t.z)] {
         for (y, wy) in [(y0, 1.0 - t.y), (y1, t.y)] {

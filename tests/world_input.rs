@@ -1,0 +1,144 @@
+//! Bad input in the world sections: each a clear error naming the file, the line and the
+//! key (exit 2 from the CLI), never a panic.
+
+mod common;
+use common::{multirotor_lattice, parse};
+use swarmlight::Error;
+
+fn with(section: &str) -> String {
+    multirotor_lattice(50, 20.0).replace("[initial]", &format!("{section}\n[initial]"))
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+fn invalid(section: &str, key: &str, needle: &str, says: &str) {
+    let text = with(section);
+    match parse(&text) {
+        Err(Error::Invalid {
+            key: k,
+            line,
+            message,
+            ..
+        }) => {
+            assert_eq!(k, key, "{message}");
+            assert_eq!(line, Some(line_of(&text, needle)), "line of {key}");
+            assert!(message.contains(says), "{key}: {message:?} lacks {says:?}");
+        }
+        Err(e) => panic!("{key}: wrong error kind: {e}"),
+        Ok(_) => panic!("{key}: accepted"),
+    }
+}
+
+#[test]
+fn world_sections_refuse_bad_values_with_file_line_and_key() {
+    invalid(
+        "[wind]\nturbulence = \"stormy\"",
+        "wind.turbulence",
+        "stormy",
+        "allowed: none, light, moderate, severe",
+    );
+    invalid(
+        "[wind]\nmean_mps = [1.0, 2.0]",
+        "wind.mean_mps",
+        "mean_mps",
+        "three finite numbers",
+    );
+    invalid(
+        "[wind]\nmean_mps = [45.0, 0.0, 0.0]",
+        "wind.mean_mps",
+        "mean_mps",
+        "up to 30 m/s",
+    );
+    invalid(
+        "[wind]\ngusts = [{ start_s = 18.0, duration_s = 4.0, peak_mps = [6.0, 0.0, 0.0] }]",
+        "wind.gusts[0].start_s",
+        "gusts",
+        "inside the run",
+    );
+    invalid(
+        "[wind]\ngusts = [{ start_s = 1.0, duration_s = -4.0, peak_mps = [6.0, 0.0, 0.0] }]",
+        "wind.gusts[0].duration_s",
+        "gusts",
+        "> 0",
+    );
+    invalid(
+        "[faults]\nlink_drop = 1.5",
+        "faults.link_drop",
+        "link_drop",
+        "probability in [0, 1]",
+    );
+    invalid(
+        "[faults]\nlink_drop = -0.1",
+        "faults.link_drop",
+        "link_drop",
+        "probability in [0, 1]",
+    );
+    invalid(
+        "[faults]\nlink_drop = 0.9\nlink_burst_s = 0.02",
+        "faults.link_drop",
+        "link_drop",
+        "longer bursts",
+    );
+    invalid(
+        "[faults]\ndrones = [{ id = 50, at_s = 3.0, mode = \"fall\" }]",
+        "faults.drones[0].id",
+        "drones =",
+        "ids run from 0 to 49",
+    );
+    invalid(
+        "[faults]\ndrones = [{ id = 3, at_s = 3.0, mode = \"explode\" }]",
+        "faults.drones[0].mode",
+        "drones =",
+        "allowed: hover, land, fall",
+    );
+    invalid(
+        "[faults]\ndrones = [{ id = 3, at_s = 25.0, mode = \"fall\" }]",
+        "faults.drones[0].at_s",
+        "drones =",
+        "after the end",
+    );
+    invalid(
+        "[faults]\nfailure_rate_per_hour = -1.0",
+        "faults.failure_rate_per_hour",
+        "failure_rate",
+        ">= 0",
+    );
+    invalid(
+        "[position_error]\nkind = \"galileo\"",
+        "position_error.kind",
+        "galileo",
+        "allowed: rtk_fixed, rtk_float, gnss",
+    );
+    invalid(
+        "[position_error]\nsigma_m = -0.5",
+        "position_error.sigma_m",
+        "sigma_m",
+        ">= 0",
+    );
+    invalid(
+        "[position_error]\ntau_s = 0.0",
+        "position_error.tau_s",
+        "tau_s",
+        "> 0",
+    );
+    // non-finite and unknown keys
+    invalid(
+        "[position_error]\nsigma_m = nan",
+        "position_error.sigma_m",
+        "sigma_m",
+        "finite",
+    );
+    let text = with("[wind]\nspeed = 3.0");
+    match parse(&text) {
+        Err(Error::Parse { line, message, .. }) => {
+            assert!(message.contains("speed"), "{message}");
+            assert_eq!(line, Some(line_of(&text, "speed = 3.0")));
+        }
+        other => panic!("unknown key accepted or wrong error: {other:?}"),
+    }
+    // integral action is the PH law's
+    let cb = multirotor_lattice(50, 20.0).replace("kind = \"ph\"", "kind = \"cb\"\nki = 0.5");
+    assert!(matches!(parse(&cb), Err(Error::Invalid { key, .. }) if key == "controller.ki"));
+}
