@@ -41,8 +41,12 @@ fn demo_plans_green_and_flies_within_every_limit() {
     let sc = fly::scenario(&sh, &p).unwrap();
     let mut be = sc.cpu_backend(Some(true));
     let mut mon = FlightMonitor::new(sh.limits);
-    let out = run_monitored(&sc, be.as_mut(), &RunOptions::default(), &mut |t, x| {
-        mon.sample(t, x)
+    let opts = RunOptions {
+        kinematics: true,
+        ..Default::default()
+    };
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, x| {
+        mon.sample(t, x, |_| true)
     })
     .unwrap();
     let flight = mon.report();

@@ -135,7 +135,10 @@ fn the_windy_demo_show_names_its_failed_drone_and_time() {
     assert!((f.time_s - 40.0).abs() < 1e-9);
     assert!(f.final_position_m[2].abs() < 1e-9, "it fell to the ground");
     let summary = swarmlight::report::summary(&m);
-    assert!(summary.contains("failure: drone 42 at 40.00 s (fall)"), "{summary}");
+    assert!(
+        summary.contains("failure: drone 42 at 40.00 s (fall)"),
+        "{summary}"
+    );
     assert!(summary.contains("wind 6.0 m/s") && summary.contains("rtk_float"));
     assert!(!m.hamiltonian_judged);
 }
