@@ -26,14 +26,15 @@ fn measure(intensity: Intensity, altitude: f64, seeds: u64) -> ([f64; 3], [f64; 
             var[1] += a.y * a.y;
             var[2] += a.z * a.z;
             count += 1.0;
-            for k in 0..4 {
+            let [ch, cv] = &mut cov;
+            for (k, (h, v)) in ch.iter_mut().zip(cv.iter_mut()).enumerate() {
                 let r_u = d.l_u * (k + 1) as f64 / 4.0;
                 let r_w = d.l_w * (k + 1) as f64 / 4.0;
                 let bx = t.at(p + DVec3::X * r_u, &sh);
                 let by = t.at(p + DVec3::Y * r_u, &sh);
                 let bz = t.at(p + DVec3::Z * r_w, &sh);
-                cov[0][k] += 0.5 * (a.x * bx.x + a.y * by.y);
-                cov[1][k] += a.z * bz.z;
+                *h += 0.5 * (a.x * bx.x + a.y * by.y);
+                *v += a.z * bz.z;
             }
         }
         last = Some(t);
