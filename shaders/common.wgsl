@@ -39,7 +39,7 @@ struct Params {
     turb_dx_uv: f32, turb_dx_w: f32, ground_z: f32, fall_drag: f32,
     shift_e_x: f32, shift_e_y: f32, shift_e_z: f32, shift_s_x: f32,
     shift_s_y: f32, shift_s_z: f32, shift_z_x: f32, shift_z_y: f32,
-    shift_z_z: f32, _pad0: f32, _pad1: f32, _pad2: f32,
+    shift_z_z: f32, turb_every: u32, _pad1: f32, _pad2: f32,
 }
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
@@ -52,7 +52,8 @@ struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec
     wind: vec4<f32>, shift_uv: vec4<f32>, shift_w: vec4<f32>, common_error: vec4<f32> }
 
 // One drone's world state (src/world/step.rs DroneWorld): wind held over the period, own
-// position error, integrator z and its held rate.
+// position error, integrator z and its held rate; the held turbulence is packed in
+// (wind.w, noise.w, z.w).
 struct WorldState { wind: vec4<f32>, noise: vec4<f32>, z: vec4<f32>, z_rate: vec4<f32> }
 
 // Counter-based hash, the same bits as src/world/hash.rs.

@@ -309,7 +309,7 @@ fn control(i: u32) -> Partial {
     if (P.ki > 0.0) {
         let grounded = P.vehicle == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
         let rate = select(P.ki * grad, vec3<f32>(0.0), grounded);
-        ws.z = vec4<f32>(z + P.dt * rate, 0.0);
+        ws.z = vec4<f32>(z + P.dt * rate, ws.z.w);
         ws.z_rate = vec4<f32>(rate, 0.0);
         world[i] = ws;
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);

@@ -79,13 +79,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     // Body position relative to the leader: the double-float difference, nearly exact.
     let p = (s.a.xyz - f.p.xyz) + (s.lo.xyz - f.p_lo.xyz);
     // The wind at the true position (relative to the origin), held over the period.
+    // (the turbulence sampled every turb_every steps, held in between).
     var ws = world[i];
-    var wind = f.wind.xyz;
-    if ((P.world & WORLD_TURBULENCE) != 0u) {
+    var turb = vec3<f32>(ws.wind.w, ws.noise.w, ws.z.w);
+    if ((P.world & WORLD_TURBULENCE) != 0u && step % P.turb_every == 0u) {
         let p0 = s.a.xyz + s.lo.xyz;
-        wind = wind + turbulence(p0 - f.shift_uv.xyz, p0 - f.shift_w.xyz);
+        turb = turbulence(p0 - f.shift_uv.xyz, p0 - f.shift_w.xyz);
     }
-    ws.wind = vec4<f32>(wind, 0.0);
+    let wind = f.wind.xyz + turb;
+    ws.wind = vec4<f32>(wind, turb.x);
+    ws.noise.w = turb.y;
+    ws.z.w = turb.z;
     // The estimate the controller sees: its own error plus the common part.
     var est = vec3<f32>(0.0);
     if ((P.world & WORLD_POSITION) != 0u) {
@@ -94,7 +98,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         if (step > 0u) {
             noise = P.noise_a * ws.noise.xyz + P.noise_b * xi;
         }
-        ws.noise = vec4<f32>(noise, 0.0);
+        ws.noise = vec4<f32>(noise, turb.y);
         est = noise + f.common_error.xyz;
     }
     world[i] = ws;

@@ -34,7 +34,7 @@ kind = "rtk_float"
 
 /// The benchmark scenario at `n` drones: the seed's fixed-wing and gains in a moving
 /// lattice, in calm air or (`world`) in [`BENCH_WORLD`].
-pub fn scenario(n: usize, world: bool) -> Result<Scenario> {
+pub fn scenario(n: usize, world: Option<&str>) -> Result<Scenario> {
     let mut text = format!(
         r#"
 name = "bench_fixed_wing_{n}"
@@ -62,8 +62,8 @@ position_error_m = 10.0
 heading_error_rad = 0.1
 "#
     );
-    if world {
-        text.push_str(BENCH_WORLD);
+    if let Some(w) = world {
+        text.push_str(w);
     }
     Scenario::from_toml(&text, Path::new("<bench>"))
 }
@@ -87,23 +87,22 @@ fn time_backend(backend: &mut dyn Backend, steps: usize, reps: usize) -> Result<
 
 /// Measures each size on each backend (`cpu-serial`, `cpu`, `gpu`), `reps` repetitions of
 /// about `target_drone_steps` drone-steps each (at least `min_steps` steps), reporting medians;
-/// with `world`, each backend also in [`BENCH_WORLD`] (rows `BACKEND+world`).
+/// with `world` (TOML sections such as [`BENCH_WORLD`]), each backend also in that world
+/// (rows `BACKEND+world`).
 pub fn run(
     backends: &[BackendChoice],
     drones: &[usize],
     target_drone_steps: f64,
     min_steps: usize,
     reps: usize,
-    world: bool,
+    world: Option<&str>,
 ) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     for &n in drones {
         let steps = ((target_drone_steps / n as f64).ceil() as usize).max(min_steps);
-        for (w, sc) in [(false, scenario(n, false)?)].into_iter().chain(
-            world
-                .then(|| scenario(n, true).map(|s| (true, s)))
-                .transpose()?,
-        ) {
+        let calm = scenario(n, None)?;
+        let windy = world.map(|t| scenario(n, Some(t))).transpose()?;
+        for (w, sc) in [(false, calm)].into_iter().chain(windy.map(|s| (true, s))) {
             for &b in backends {
                 let (mut backend, _) = sc.backend(b)?;
                 let med = time_backend(backend.as_mut(), steps, reps)?;

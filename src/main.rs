@@ -158,6 +158,10 @@ enum Cmd {
         /// error (rows BACKEND+world).
         #[arg(long)]
         world: bool,
+        /// With --world: the world's sections ([wind], [position_error], [faults]) from this
+        /// TOML file instead.
+        #[arg(long)]
+        world_toml: Option<PathBuf>,
         /// Instead, measure the renderer: frames per second at --size for the first --drones.
         #[arg(long)]
         render: bool,
@@ -504,6 +508,7 @@ fn real_main() -> swarmlight::Result<()> {
             min_steps,
             json,
             world,
+            world_toml,
             render,
             size,
             frames,
@@ -538,6 +543,13 @@ fn real_main() -> swarmlight::Result<()> {
                 println!("| drones | size | frames | render fps | render + PNG fps |\n|---:|---|---:|---:|---:|\n| {n} | {w}x{h} | {frames} | {alone:.2} | {png:.2} |");
                 return Ok(());
             }
+            let world_text = match (&world_toml, world) {
+                (Some(p), _) => {
+                    Some(std::fs::read_to_string(p).map_err(|e| swarmlight::Error::io(p, e))?)
+                }
+                (None, true) => Some(bench::BENCH_WORLD.to_string()),
+                (None, false) => None,
+            };
             println!(
                 "fixed-wing PH step, hexagonal lattice, 6-nearest graph; {} CPU threads",
                 std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -552,7 +564,14 @@ fn real_main() -> swarmlight::Result<()> {
                 }
             }
             let choices: Vec<BackendChoice> = backend.iter().map(|b| b.choice()).collect();
-            let rows = bench::run(&choices, &drones, work, min_steps, reps.max(1), world)?;
+            let rows = bench::run(
+                &choices,
+                &drones,
+                work,
+                min_steps,
+                reps.max(1),
+                world_text.as_deref(),
+            )?;
             print!("{}", bench::table(&rows));
             if let Some(p) = json {
                 swarmlight::io::write_atomic(&p, serde_json::to_string_pretty(&rows)?.as_bytes())?;

@@ -127,7 +127,8 @@ fn shared_structs_match_naga_layouts() {
             shift_s_z,
             shift_z_x,
             shift_z_y,
-            shift_z_z
+            shift_z_z,
+            turb_every
         ]
     );
     check!(

@@ -16,6 +16,9 @@ pub struct WorldStep {
     pub shifts: [DVec3; 2],
     /// Common position error (offset included), m.
     pub common: DVec3,
+    /// Whether the turbulence is sampled anew at this step (every
+    /// [`super::wind::Turbulence::every`] steps; held in between).
+    pub sample_turbulence: bool,
 }
 
 /// Each drone's world state (CPU; the GPU's `WorldState` holds the same).
@@ -23,6 +26,8 @@ pub struct WorldStep {
 pub struct DroneWorld {
     /// Wind at the drone, held over the period, m/s.
     pub wind: DVec3,
+    /// Its turbulent part, held between turbulence samples, m/s.
+    pub turb: DVec3,
     /// Its own position error, m.
     pub noise: DVec3,
     /// Integral action's state (see [`crate::control::integral`]).
@@ -46,15 +51,22 @@ impl World {
                 .position
                 .as_ref()
                 .map_or(DVec3::ZERO, |pe| track.at(pe, dt, self.seed, step)),
+            sample_turbulence: self
+                .turbulence
+                .as_ref()
+                .is_some_and(|tb| step % tb.every(dt) == 0),
         }
     }
 
-    /// The wind at true position `p` (m, relative to the show origin) at `ws`.
+    /// Drone `d`'s wind at its true position `p` (m, relative to the show origin) at `ws`:
+    /// the uniform part now, the turbulence sampled anew or held.
     #[inline(always)]
-    pub fn wind_at(&self, ws: &WorldStep, p: DVec3) -> DVec3 {
-        match &self.turbulence {
-            Some(t) => ws.wind + t.at(p, &ws.shifts),
-            None => ws.wind,
+    pub fn update_wind(&self, ws: &WorldStep, p: DVec3, d: &mut DroneWorld) {
+        if let Some(t) = &self.turbulence {
+            if ws.sample_turbulence {
+                d.turb = t.at(p, &ws.shifts);
+            }
         }
+        d.wind = ws.wind + d.turb;
     }
 }

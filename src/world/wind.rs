@@ -30,6 +30,8 @@ use std::sync::Arc;
 pub const GRID: usize = 64;
 /// Grid spacing in correlation lengths.
 pub const CELLS_PER_L: f64 = 8.0;
+/// How often a drone samples the field, Hz (see [`Turbulence::every`]).
+pub const SAMPLE_HZ: f64 = 10.0;
 
 /// Turbulence intensity (MIL-F-8785C low altitude: the wind at 20 ft).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -268,6 +270,16 @@ impl Turbulence {
         }
     }
 
+    /// Control steps between samples of the field at period `dt`: at [`SAMPLE_HZ`], held in
+    /// between. The field is linear within a cell of L/8 >= 1.25 m (L_w at the 10 ft floor
+    /// of the model: 3 m; 12.5 m at 100 m altitude); a drone moving at 8 m/s through a field
+    /// advected at 10 m/s crosses 1.8 m in a 0.1 s hold, so holding changes the sampled
+    /// wind by at most that fraction of a cell's difference — a few percent of sigma at
+    /// show altitudes — at a tenth of the cost of sampling every step.
+    pub fn every(&self, dt: f64) -> u32 {
+        ((1.0 / (SAMPLE_HZ * dt)).floor() as u32).max(1)
+    }
+
     /// The frozen field's shifts at time `t` for the u/v and the w grid, each reduced
     /// modulo its box (so f32 positions stay exact to the centimetre on the GPU).
     pub fn shifts(&self, t: f64) -> [glam::DVec3; 2] {
@@ -282,36 +294,38 @@ impl Turbulence {
     /// shifts of [`Turbulence::shifts`].
     #[inline(always)]
     pub fn at(&self, p: glam::DVec3, shifts: &[glam::DVec3; 2]) -> glam::DVec3 {
-        let g = &self.grid;
-        let uv = trilinear(p - shifts[0], self.dx[0], |k| {
-            [g[2 * k] as f64, g[2 * k + 1] as f64]
-        });
-        let n3 = GRID * GRID * GRID;
-        let w = trilinear(p - shifts[1], self.dx[1], |k| [g[2 * n3 + k] as f64, 0.0]);
+        let g = &self.grid[..];
+        let uv = trilinear::<2>(g, 0, p - shifts[0], self.dx[0]);
+        let w = trilinear::<1>(g, 2 * GRID * GRID * GRID, p - shifts[1], self.dx[1]);
         glam::DVec3::new(uv[0], uv[1], w[0])
     }
 }
 
-/// Trilinear interpolation of a periodic grid of spacing `dx` at `q` (two channels).
+/// Cells added to every grid coordinate so that it is positive and truncation is the floor
+/// (a multiple of `GRID`, so the periodic index is unchanged; positions to ±6e7 cells).
+const POSITIVE: f64 = (GRID << 20) as f64;
+
+/// Trilinear interpolation of a periodic grid of spacing `dx` at `q`: `C` channels
+/// interleaved from `base` in `g` (stride `C` per node).
 #[inline(always)]
-fn trilinear(q: glam::DVec3, dx: f64, load: impl Fn(usize) -> [f64; 2]) -> [f64; 2] {
-    let g = q / dx;
-    let f = g.floor();
-    let t = g - f;
-    // GRID is a power of two: the mask is the Euclidean remainder, negatives included.
-    const MASK: i64 = GRID as i64 - 1;
-    let wrap = |v: f64| ((v as i64) & MASK) as usize;
-    let (x0, y0, z0) = (wrap(f.x), wrap(f.y), wrap(f.z));
+fn trilinear<const C: usize>(g: &[f32], base: usize, q: glam::DVec3, dx: f64) -> [f64; C] {
     let m = GRID - 1;
+    let cell = |v: f64| {
+        let c = v / dx + POSITIVE;
+        let i = c as u64;
+        ((i as usize) & m, c - i as f64)
+    };
+    let ((x0, tx), (y0, ty), (z0, tz)) = (cell(q.x), cell(q.y), cell(q.z));
     let (x1, y1, z1) = ((x0 + 1) & m, (y0 + 1) & m, (z0 + 1) & m);
-    let mut out = [0.0; 2];
-    for (z, wz) in [(z0, 1.0 - t.z), (z1, t.z)] {
-        for (y, wy) in [(y0, 1.0 - t.y), (y1, t.y)] {
+    let mut out = [0.0; C];
+    for (z, wz) in [(z0, 1.0 - tz), (z1, tz)] {
+        for (y, wy) in [(y0, 1.0 - ty), (y1, ty)] {
             let w = wz * wy;
-            let a = load(node(x0, y, z));
-            let b = load(node(x1, y, z));
-            out[0] += w * ((1.0 - t.x) * a[0] + t.x * b[0]);
-            out[1] += w * ((1.0 - t.x) * a[1] + t.x * b[1]);
+            let a = base + C * node(x0, y, z);
+            let b = base + C * node(x1, y, z);
+            for (c, o) in out.iter_mut().enumerate() {
+                *o += w * ((1.0 - tx) * g[a + c] as f64 + tx * g[b + c] as f64);
+            }
         }
     }
     out

@@ -52,7 +52,7 @@ pub fn errors<V: Vehicle>(
         *pre = vehicle.prepare(s);
         let p = vehicle.body(s);
         // The wind at the true position, held over the period.
-        d.wind = w.wind_at(&wd.ws, p - wd.origin);
+        w.update_wind(&wd.ws, p - wd.origin, d);
         // The estimate the controller sees: its own error plus the common part.
         let mut est = DVec3::ZERO;
         if let Some(pe) = &w.position {

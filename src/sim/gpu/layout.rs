@@ -113,8 +113,10 @@ pub struct GpuParams {
     pub shift_z_y: f32,
     /// z* z.
     pub shift_z_z: f32,
+    /// Control steps between turbulence samples.
+    pub turb_every: u32,
     /// Padding to 16 bytes.
-    pub _pad: [f32; 3],
+    pub _pad: [f32; 2],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
@@ -147,7 +149,8 @@ pub struct GpuFrame {
     pub common_error: [f32; 4],
 }
 
-/// One drone's world state (`WorldState`, src/world/step.rs `DroneWorld`).
+/// One drone's world state (`WorldState`, src/world/step.rs `DroneWorld`); the held
+/// turbulence is packed in `(wind[3], noise[3], z[3])`.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuWorld {

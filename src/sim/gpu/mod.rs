@@ -514,6 +514,7 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
         bits |= world_bits::TURBULENCE;
         p.turb_dx_uv = t.dx[0] as f32;
         p.turb_dx_w = t.dx[1] as f32;
+        p.turb_every = t.every(sw.dt);
     }
     if let Some(pe) = &w.position {
         bits |= world_bits::POSITION;
