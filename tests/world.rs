@@ -70,9 +70,13 @@ fn integral_action_removes_the_steady_wind_offset_and_its_h_never_rises() {
         assert!(m.hamiltonian_saturated_steps * 10 < m.steps);
     }
     assert!(with.hamiltonian_kind.starts_with("extended"));
+    // Centred on the disturbed equilibrium, the extended H starts at 1/2 |s*|² + 1/2 |z*|²
+    // (e = 0 but z = 0 != z*) and decays to it.
     assert!(
-        with.hamiltonian_final < 1e-3 * with.hamiltonian_initial.max(1e-9) + 1e-9
-            || with.hamiltonian_final < with.hamiltonian_initial
+        with.hamiltonian_final < 1e-3 * with.hamiltonian_initial,
+        "H {} -> {}",
+        with.hamiltonian_initial,
+        with.hamiltonian_final
     );
 }
 
