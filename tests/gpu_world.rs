@@ -73,3 +73,32 @@ fn a_windy_noisy_faulty_run_agrees() {
     assert!(worst_fail < 1e-3, "failed drones end {worst_fail} m apart");
     assert_eq!(mc.components_max, mg.components_max);
 }
+
+/// The windy demo (show timeline, ground contact, a falling drone at 40 s) for its first
+/// 60 s: the same per-step counts, E within 1 mm (measured 1.6e-5 m).
+#[test]
+fn the_windy_demo_show_flies_alike() {
+    use swarmlight::show::{file::Show, fly, plan};
+    let Some(ctx) = gpu("windy show") else { return };
+    let sh = Show::from_file(common::asset("shows/demo_100_windy.toml")).unwrap();
+    let p = plan::plan(&sh).unwrap();
+    let sc = fly::scenario(&sh, &p).unwrap();
+    let VehicleSpec::Multirotor(m) = sc.vehicle else {
+        unreachable!()
+    };
+    let mut cpu = sc.cpu_backend(Some(true));
+    let mut g = GpuBackend::new(sc.swarm(m), ctx).unwrap();
+    let (mut rc, mut rg) = (Vec::new(), Vec::new());
+    cpu.advance(3000, &mut rc).unwrap();
+    g.advance(3000, &mut rg).unwrap();
+    let mut worst = (0.0f64, 0usize);
+    for (k, (a, b)) in rc.iter().zip(&rg).enumerate() {
+        assert_eq!((a.dropped, a.healthy), (b.dropped, b.healthy), "step {k}");
+        let d = (a.e_max - b.e_max).abs();
+        if d > worst.0 {
+            worst = (d, k);
+        }
+        assert!(d < 1e-3, "step {k}: E cpu {} gpu {}", a.e_max, b.e_max);
+    }
+    println!("windy show: worst |E_gpu - E_cpu| {:.2e} m at step {}", worst.0, worst.1);
+}
