@@ -100,5 +100,8 @@ fn the_windy_demo_show_flies_alike() {
         }
         assert!(d < 1e-3, "step {k}: E cpu {} gpu {}", a.e_max, b.e_max);
     }
-    println!("windy show: worst |E_gpu - E_cpu| {:.2e} m at step {}", worst.0, worst.1);
+    println!(
+        "windy show: worst |E_gpu - E_cpu| {:.2e} m at step {}",
+        worst.0, worst.1
+    );
 }
