@@ -305,17 +305,19 @@ fn control(i: u32) -> Partial {
     // Rounding allowance of H_d: its gradient times the rounding of the control point
     // (|h| and |hdot| relative to the leader, from the errors pass).
     part.h_round = 4.0 * P.eps * (length(grad) * err.eb.w + length(m) * err.hddot_d.w);
-    // The integrator: its rate held over the period (z continuous, piecewise linear).
+    // Input map, then the integrator: its rate held over the period (z continuous,
+    // piecewise linear), and held still (conditional integration, no wind-up) while the
+    // command saturates or the drone rests on the ground.
+    let grounded = P.vehicle == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
+    let cmd = input_map(s, trig, u);
     if (P.ki > 0.0) {
-        let grounded = P.vehicle == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
-        let rate = select(P.ki * grad, vec3<f32>(0.0), grounded);
+        let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated);
         ws.z = vec4<f32>(z + P.dt * rate, ws.z.w);
         ws.z_rate = vec4<f32>(rate, 0.0);
         world[i] = ws;
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
     }
-    // Input map, then the plant over one period under the drone's wind.
-    let cmd = input_map(s, trig, u);
+    // The plant over one period under the drone's wind.
     var next = integrate(cmd.s, trig, ws.wind.xyz);
     // Ground contact (src/model `ground_contact`): a multirotor rests on the ground.
     if (P.vehicle == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {

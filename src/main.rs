@@ -489,6 +489,12 @@ fn real_main() -> swarmlight::Result<()> {
                 sc.components,
                 sc.lambda2.map_or("not computed".into(), |l| format!("{l:.4e}"))
             );
+            let ki = if sc.gains.ki > 0.0 {
+                format!("; integral action ki = {}", sc.gains.ki)
+            } else {
+                String::new()
+            };
+            println!("world: {}{ki}", sc.world.summary());
             Ok(())
         }
         Cmd::Adapters => {

@@ -32,6 +32,12 @@
 //! `e* = Kp⁻¹ d` (uniform d is in the Laplacian's kernel), the offset a user sees, and the
 //! checked function is `H_d` shifted to it, `1/2 (e - e*)'Kp(e - e*) + edges + 1/2 |v|²`.
 //!
+//! # Saturation
+//! Where a limit clips the command the loop is no longer this one, and an integrator that
+//! keeps integrating winds up (a 300-drone show in 5 m/s wind with `ki = 0.8` diverged). The
+//! integrator is held still (conditional integration) in every period whose command
+//! saturated, and while the drone rests on the ground; those periods are not judged anyway.
+//!
 //! # Zero-order hold
 //! The integrator is advanced like the plant: its rate `beta [K e]_k` is held over the
 //! period (z is continuous, piecewise linear). Its mismatch to the continuous law,

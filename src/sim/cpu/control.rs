@@ -138,9 +138,13 @@ pub fn control<V: Vehicle>(
         // Rounding allowance of H_d: its gradient times the rounding of the control point.
         let (h, hdot) = p.vehicle.control_point(s, &pre);
         part.h_round += 4.0 * p.eps * (grad.length() * h.length() + m.length() * hdot.length());
-        // The integrator: its rate held over the period (z continuous, piecewise linear).
+        // Input map, then the integrator: its rate held over the period (z continuous,
+        // piecewise linear), and held still (conditional integration, no wind-up) while the
+        // command saturates or the drone rests on the ground.
+        let grounded = p.vehicle.on_ground(s, p.ground_z);
+        let cmd = p.vehicle.input_map(s, &pre, u);
         if g.ki > 0.0 {
-            d.integ.rate = if p.vehicle.on_ground(s, p.ground_z) {
+            d.integ.rate = if grounded || cmd.saturated {
                 DVec3::ZERO
             } else {
                 g.ki * grad
@@ -148,8 +152,7 @@ pub fn control<V: Vehicle>(
             d.integ.z = z + p.dt * d.integ.rate;
             part.h_d += 0.5 * (z - p.shift.z).length_squared();
         }
-        // Input map, then the plant over one period under the drone's wind.
-        let cmd = p.vehicle.input_map(s, &pre, u);
+        // The plant over one period under the drone's wind.
         let clamped = p.vehicle.integrate(s, &pre, p.dt, d.wind);
         p.vehicle.ground_contact(s, p.ground_z);
         // Reductions.
