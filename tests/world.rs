@@ -146,3 +146,49 @@ fn the_windy_demo_show_names_its_failed_drone_and_time() {
     assert!(summary.contains("wind 6.0 m/s") && summary.contains("rtk_float"));
     assert!(!m.hamiltonian_judged);
 }
+
+/// A show of 300 drones (sphere, then HELLO) in a 5 m/s wind with integral action: its
+/// transitions saturate the commands thousands of times. Without conditional integration
+/// the integrator wound up and the formation diverged (measured: E 104 m at the end, H
+/// 5e7, 6,140 saturated periods); with it E ends at 1e-4 m (367 saturated periods).
+#[test]
+fn integral_action_does_not_wind_up_when_commands_saturate() {
+    use swarmlight::show::{file::Show, fly, plan};
+    let text = r#"
+name = "windup"
+[drones]
+count = 300
+[controller]
+ki = 0.8
+[wind]
+mean_mps = [4.0, -3.0, 0.0]
+[[scene]]
+formation = { kind = "sphere", radius_m = 30.0 }
+center = [0.0, 0.0, 70.0]
+hold_s = 5.0
+[[scene]]
+formation = { kind = "text", text = "HELLO", height_m = 60.0 }
+center = [0.0, 0.0, 80.0]
+plane = "vertical"
+hold_s = 5.0
+"#;
+    let sh = Show::from_toml(text, std::path::Path::new("windup.toml")).unwrap();
+    let p = plan::plan(&sh).unwrap();
+    let m = fly(&fly::scenario(&sh, &p).unwrap(), true).metrics;
+    println!(
+        "windup show: E final {:.4} m, saturated periods {}, H {:.3e} -> {:.3e}",
+        m.final_max_error_m,
+        m.hamiltonian_saturated_steps,
+        m.hamiltonian_initial,
+        m.hamiltonian_final
+    );
+    assert!(
+        m.hamiltonian_saturated_steps > 100,
+        "the test must saturate"
+    );
+    assert!(
+        m.final_max_error_m < 0.5,
+        "E ends at {} m",
+        m.final_max_error_m
+    );
+}
