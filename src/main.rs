@@ -315,6 +315,11 @@ fn real_main() -> swarmlight::Result<()> {
         Cmd::Validate { show: path, out } => {
             let sh = show::file::Show::from_file(&path)?;
             let plan = show::plan::plan(&sh)?;
+            // The world sections depend on the plan's duration: check them too.
+            let sc = show::fly::scenario(&sh, &plan)?;
+            if !sc.world.is_calm() || sh.ki > 0.0 {
+                println!("world: {}", sc.world.summary());
+            }
             let rep = show::safety::check_plan(&plan, &sh.limits);
             print!("{}", show::describe(&plan));
             print!("{}", rep.table());

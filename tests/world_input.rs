@@ -142,3 +142,30 @@ fn world_sections_refuse_bad_values_with_file_line_and_key() {
     let cb = multirotor_lattice(50, 20.0).replace("kind = \"ph\"", "kind = \"cb\"\nki = 0.5");
     assert!(matches!(parse(&cb), Err(Error::Invalid { key, .. }) if key == "controller.ki"));
 }
+
+#[test]
+fn a_show_failure_after_its_end_names_file_line_and_key() {
+    use swarmlight::show::{file::Show, fly, plan};
+    let text = r#"
+name = "late"
+[drones]
+count = 20
+[faults]
+drones = [{ id = 3, at_s = 9999.0, mode = "hover" }]
+[[scene]]
+formation = { kind = "ring", radius_m = 20.0 }
+center = [0.0, 0.0, 30.0]
+"#;
+    let sh = Show::from_toml(text, std::path::Path::new("late.toml")).unwrap();
+    let p = plan::plan(&sh).unwrap();
+    match fly::scenario(&sh, &p) {
+        Err(Error::Invalid {
+            key, line, message, ..
+        }) => {
+            assert_eq!(key, "faults.drones[0].at_s");
+            assert_eq!(line, Some(line_of(text, "drones = [")));
+            assert!(message.contains("after the end of the run"), "{message}");
+        }
+        other => panic!("accepted or wrong error: {:?}", other.map(|s| s.name)),
+    }
+}
