@@ -198,3 +198,60 @@ fn cli_writes_frame_sequences_and_a_preview() {
     let gif = std::fs::read(out.join("preview.gif")).unwrap();
     assert!(gif.starts_with(b"GIF89a"));
 }
+
+/// A failed drone shows as a dim red light in the frames from its failure on; before it,
+/// no light in the frame is red.
+#[test]
+fn a_failed_drone_is_drawn_red() {
+    if gpu("failed drone frames").is_none() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("fall.toml");
+    std::fs::write(
+        &file,
+        r#"[sim]
+duration_s = 4.0
+[vehicle]
+kind = "multirotor"
+[controller]
+kind = "ph"
+[graph]
+kind = "k_nearest"
+k = 3
+[leader]
+kind = "hold"
+position = [0.0, 0.0, 30.0]
+[formation]
+kind = "hexagon"
+count = 7
+radius_m = 10.0
+plane = "vertical"
+[faults]
+drones = [{ id = 3, at_s = 2.0, mode = "hover" }]
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--frames", "--fps", "1", "--size", "320x180", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let red_pixels = |k: usize| {
+        let img = image::open(out.join(format!("frames/frame_{k:05}.png")))
+            .unwrap()
+            .to_rgb8();
+        img.pixels()
+            .filter(|p| p[0] > 80 && p[0] as u32 > 2 * p[1] as u32 + 20)
+            .count()
+    };
+    assert_eq!(red_pixels(1), 0, "no red light before the failure");
+    assert!(red_pixels(3) > 0, "the failed drone is red");
+}

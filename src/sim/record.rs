@@ -10,6 +10,9 @@ use crate::render::lights::body_errors;
 use crate::render::{legend, Camera, Lights, RenderSettings, Renderer};
 use std::path::PathBuf;
 
+/// Colour of a failed drone in previews (linear RGBA): a dim red.
+pub const FAILED_COLOR: [f32; 4] = [0.6, 0.04, 0.02, 1.0];
+
 /// What frames to record.
 #[derive(Clone, Debug)]
 pub struct FrameOptions {
@@ -98,8 +101,12 @@ impl Recorder {
     pub fn frame(&mut self, sc: &Scenario, backend: &mut dyn Backend, t: f64) -> Result<()> {
         let n = sc.drones();
         let lights = &self.opts.lights;
+        let faults = &sc.world.faults;
+        let step = (t * sc.control_rate).round() as u32;
+        let any_failed = (0..faults.fault.len())
+            .any(|i| crate::world::faults::failed(faults.word(i), step).is_some());
         let colors = match self.colors.take() {
-            Some(c) if !lights.varies() => c,
+            Some(c) if !lights.varies() && !any_failed => c,
             _ => {
                 let errors = match lights {
                     Lights::Error { .. } => {
@@ -110,6 +117,13 @@ impl Recorder {
                 lights.colors(n, t, errors.as_deref())
             }
         };
+        let mut colors = colors;
+        // A failed drone shows in the preview as a dim red light (the user should see it).
+        for (i, c) in colors.iter_mut().enumerate().take(faults.fault.len()) {
+            if crate::world::faults::failed(faults.word(i), step).is_some() {
+                *c = FAILED_COLOR;
+            }
+        }
         let colors = self.colors.insert(colors);
         let mut img = backend.draw(&mut self.renderer, &self.camera, colors)?;
         if let Lights::Error { max_m } = lights {
