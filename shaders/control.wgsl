@@ -325,6 +325,7 @@ fn control(i: u32) -> Partial {
         next.s.lo.z = 0.0;
         next.s.b = vec4<f32>(0.0);
         next.s.c = vec4<f32>(0.0);
+        next.clamped = true;
     }
     states_out[i] = next.s;
     // Reductions.

@@ -51,6 +51,13 @@ fn demo_plans_green_and_flies_within_every_limit() {
     .unwrap();
     let flight = mon.report();
     assert!(flight.ok(), "{}", flight.table());
+    // Takeoff and landing touch the ground: those periods are counted like saturations,
+    // the rest keep H_d within its zero-order-hold bound.
+    assert!(
+        out.metrics.hamiltonian_monotone,
+        "{} violations",
+        out.metrics.hamiltonian_violations
+    );
     // PH tracks the quintic references: the drones are never more than 5 cm off.
     let worst = out.records.iter().map(|r| r.e_max).fold(0.0, f64::max);
     assert!(worst < 0.05, "worst tracking error {worst} m");
@@ -251,4 +258,46 @@ fn cli_show_writes_everything_and_exits_zero() {
     let frames = std::fs::read_dir(out.join("frames")).unwrap().count();
     assert!(frames > 100, "{frames} frames");
     assert!(out.join("preview.gif").is_file() && out.join("metrics.json").is_file());
+}
+
+/// `[planning] profile = "scurve"`: the demo's transitions cruise at 90 % of the limits
+/// instead of peaking at them, so the show gets much shorter, and it still plans and flies
+/// within every limit, tracking to centimetres with H_d monotone.
+#[test]
+fn s_curve_transitions_shorten_the_demo_and_stay_within_the_limits() {
+    let text = std::fs::read_to_string(common::asset("shows/demo_100.toml")).unwrap();
+    let text = text.replacen(
+        "[[scene]]",
+        "[planning]\nprofile = \"scurve\"\n\n[[scene]]",
+        1,
+    );
+    let path = common::asset("shows/demo_100_scurve.toml"); // resolves the logo's relative path
+    let sc_show = swarmlight::show::file::Show::from_toml(&text, &path).unwrap();
+    let quintic = plan(&demo()).unwrap();
+    let p = plan(&sc_show).unwrap();
+    println!(
+        "demo: {:.1} s of show with quintics, {:.1} s with S-curves",
+        quintic.duration_s, p.duration_s
+    );
+    assert!(p.duration_s < 0.7 * quintic.duration_s);
+    let rep = check_plan(&p, &sc_show.limits);
+    assert!(rep.ok(), "{}", rep.table());
+    let sc = fly::scenario(&sc_show, &p).unwrap();
+    let mut be = sc.cpu_backend(Some(true));
+    let mut mon = FlightMonitor::new(sc_show.limits);
+    let opts = RunOptions {
+        kinematics: true,
+        ..Default::default()
+    };
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, x| {
+        mon.sample(t, x, |_| true)
+    })
+    .unwrap();
+    let flight = mon.report();
+    assert!(flight.ok(), "{}", flight.table());
+    // The S-curve's jerk steps cost some lag where the quintic's smooth start does not:
+    // measured 0.084 m worst (quintic: under 0.05 m); a decimetre is the bound.
+    let worst = out.records.iter().map(|r| r.e_max).fold(0.0, f64::max);
+    assert!(worst < 0.1, "worst tracking error {worst} m");
+    assert!(out.metrics.hamiltonian_monotone);
 }

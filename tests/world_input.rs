@@ -169,3 +169,28 @@ center = [0.0, 0.0, 30.0]
         other => panic!("accepted or wrong error: {:?}", other.map(|s| s.name)),
     }
 }
+
+#[test]
+fn planning_refuses_unknown_profiles_and_bad_jerk() {
+    use swarmlight::show::file::Show;
+    let show = |planning: &str| {
+        let text = format!(
+            "name = \"p\"\n[drones]\ncount = 10\n[planning]\n{planning}\n[[scene]]\nformation = {{ kind = \"ring\", radius_m = 20.0 }}\ncenter = [0.0, 0.0, 30.0]\n"
+        );
+        (Show::from_toml(&text, std::path::Path::new("p.toml")), text)
+    };
+    for (planning, key, says) in [
+        ("profile = \"trapezoid\"", "planning.profile", "allowed: quintic, scurve"),
+        ("jerk_mps3 = -1.0", "planning.jerk_mps3", "> 0"),
+    ] {
+        let (r, text) = show(planning);
+        match r {
+            Err(Error::Invalid { key: k, line, message, .. }) => {
+                assert_eq!(k, key);
+                assert_eq!(line, Some(line_of(&text, planning)));
+                assert!(message.contains(says), "{message}");
+            }
+            other => panic!("{planning}: {:?}", other.map(|s| s.name)),
+        }
+    }
+}

@@ -95,7 +95,11 @@ pub trait Vehicle: Send + Sync {
     );
     /// A drone that reached the ground (height `ground_z`, m) rests there: it cannot sink
     /// into it, and friction holds it against the wind (multirotors; a fixed-wing flies).
-    fn ground_contact(&self, _s: &mut Self::State, _ground_z: f64) {}
+    /// Returns whether the ground acted (a constraint force: the period is not the designed
+    /// closed loop, counted like a saturation).
+    fn ground_contact(&self, _s: &mut Self::State, _ground_z: f64) -> bool {
+        false
+    }
     /// Whether the drone rests on the ground (the integral action holds still there: no
     /// wind-up while a drone waits for its takeoff).
     fn on_ground(&self, _s: &Self::State, _ground_z: f64) -> bool {

@@ -205,12 +205,14 @@ impl Vehicle for Multirotor {
     }
 
     #[inline(always)]
-    fn ground_contact(&self, s: &mut MultirotorState, ground_z: f64) {
+    fn ground_contact(&self, s: &mut MultirotorState, ground_z: f64) -> bool {
         if s.p.z < ground_z {
             s.p.z = ground_z;
             s.v = DVec3::ZERO;
             s.v_c = DVec3::ZERO;
+            return true;
         }
+        false
     }
 
     #[inline(always)]

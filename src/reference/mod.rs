@@ -3,6 +3,7 @@
 //! synchronised minimum-jerk (quintic) segments (a show). Every drone's reference `r_i(t)`
 //! comes with its first three time derivatives (the fixed-wing hand point needs the jerk).
 
+pub mod profile;
 pub mod shapes;
 
 use glam::DVec3;
@@ -66,8 +67,9 @@ fn rotating(x: f64, y: f64, c: f64, s: f64, rate: f64) -> [DVec3; 4] {
 }
 
 /// One segment of a timeline: from `t0` to `t1` every drone moves from its offset in
-/// keyframe `from` to its offset in keyframe `to` with the quintic time scaling
-/// `s = 10τ³ - 15τ⁴ + 6τ⁵`, `τ = (t - t0)/(t1 - t0)` (a hold has `from == to`).
+/// keyframe `from` to its offset in keyframe `to` with the segment's time scaling: the
+/// quintic `s = 10τ³ - 15τ⁴ + 6τ⁵`, `τ = (t - t0)/(t1 - t0)`, or an S-curve
+/// ([`profile`]) (a hold has `from == to`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
     /// Start, s.
@@ -78,6 +80,8 @@ pub struct Segment {
     pub from: usize,
     /// Keyframe at the end.
     pub to: usize,
+    /// Its time scaling.
+    pub profile: profile::Profile,
 }
 
 /// Keyframes of every drone and the segments between them.
@@ -106,6 +110,23 @@ pub fn quintic(seg: &Segment, t: f64) -> [f64; 4] {
         k * 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (dur * dur),
         k * 60.0 * (1.0 - 6.0 * tau + 6.0 * t2) / (dur * dur * dur),
     ]
+}
+
+/// The time scaling of a segment at `t`, `[s, s', s'', s''']` (per second): its quintic,
+/// or its S-curve stretched from the fastest duration to the segment's (`lambda` <= 1).
+pub fn blend(seg: &Segment, t: f64) -> [f64; 4] {
+    match seg.profile {
+        profile::Profile::Quintic => quintic(seg, t),
+        profile::Profile::SCurve(c) => {
+            let dur = seg.t1 - seg.t0;
+            if seg.from == seg.to || dur <= 0.0 {
+                return [if t >= seg.t1 { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0];
+            }
+            let l = (c.duration() / dur).min(1.0);
+            let [s, v, a, j] = c.at(l * (t - seg.t0));
+            [s, l * v, l * l * a, l * l * l * j]
+        }
+    }
 }
 
 /// The segment in force at `t`: the last that has started (the first before any has).
@@ -205,7 +226,7 @@ impl Reference {
         let (from, to, blend) = match &self.motion {
             None => (0, 0, [0.0; 4]),
             Some(m) => match segment_at(&m.segments, t) {
-                Some(seg) => (seg.from, seg.to, quintic(seg, t)),
+                Some(seg) => (seg.from, seg.to, blend(seg, t)),
                 None => (0, 0, [0.0; 4]),
             },
         };

@@ -84,7 +84,7 @@ impl Lights {
                 let Some(seg) = crate::reference::segment_at(segments, t) else {
                     return vec![[1.0; 4]; n];
                 };
-                let s = crate::reference::quintic(seg, t)[0] as f32;
+                let s = crate::reference::blend(seg, t)[0] as f32;
                 (0..n)
                     .map(|i| {
                         let a = Vec3::from(colors[seg.from * n + i]);

@@ -5,7 +5,7 @@
 use super::plan::Plan;
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
-use crate::reference::{quintic, segment_at, Segment};
+use crate::reference::{blend, segment_at, Segment};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -42,7 +42,7 @@ pub fn write_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
             let Some(seg) = segment_at(&plan.segments, t) else {
                 continue;
             };
-            let q = quintic(seg, t)[0];
+            let q = blend(seg, t)[0];
             let (a, b) = (
                 plan.keyframes[seg.from * n + i],
                 plan.keyframes[seg.to * n + i],

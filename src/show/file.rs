@@ -33,6 +33,15 @@ struct ShowToml {
     wind: Option<crate::world::config::FileWind>,
     position_error: Option<crate::world::config::FilePositionError>,
     faults: Option<crate::world::config::FileFaults>,
+    #[serde(default)]
+    planning: FilePlanning,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FilePlanning {
+    profile: Option<String>,
+    jerk_mps3: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -165,6 +174,11 @@ pub struct Show {
     pub world: crate::world::config::FileWorld,
     /// The file's text (for messages about the world sections).
     pub text: String,
+    /// Transitions as jerk-limited S-curves that cruise at the limits (`[planning] profile =
+    /// "scurve"`), or quintics (`"quintic"`, default for now).
+    pub scurve: bool,
+    /// The S-curve's jerk limit, m/s³ (default 4).
+    pub jerk_mps3: f64,
     /// Takeoff grid spacing, m (default: max(min distance × 1.5, 4)).
     pub takeoff_spacing_m: f64,
     /// Takeoff grid centre on the ground, m.
@@ -293,6 +307,12 @@ impl Show {
                 faults: file.faults.clone(),
             },
             text: text.to_string(),
+            scurve: ck.kind(
+                "planning.profile",
+                file.planning.profile.as_deref().unwrap_or("quintic"),
+                &["quintic", "scurve"],
+            )? == "scurve",
+            jerk_mps3: ck.positive("planning.jerk_mps3", file.planning.jerk_mps3, 4.0)?,
             takeoff_spacing_m: spacing,
             takeoff_center,
             limits,

@@ -7,8 +7,9 @@ use super::assign::assign;
 use super::file::{SceneLights, Show, Timing};
 use super::formation::{build, Formation};
 use crate::error::{Error, Result};
+use crate::reference::profile::{Profile, SCurve};
 use crate::reference::shapes::{self, Plane};
-use crate::reference::{Segment, QUINTIC_PEAK_ACCEL, QUINTIC_PEAK_SPEED};
+use crate::reference::{blend, Segment, QUINTIC_PEAK_ACCEL, QUINTIC_PEAK_SPEED};
 use crate::spatial::{min_separation, pairs_within};
 use glam::DVec3;
 use serde::Serialize;
@@ -106,23 +107,31 @@ pub fn takeoff_grid(show: &Show) -> Vec<DVec3> {
         .collect()
 }
 
-/// The shortest quintic duration for moving `a` → `b` within the limits, s, and its bound.
-fn required(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize) {
+/// Fraction of the speed, acceleration and jerk limits an S-curve plans to.
+pub const SCURVE_HEADROOM: f64 = 0.9;
+
+/// The shortest duration for moving `a` → `b` within the limits, s, its bound and drone,
+/// and the time scaling: a quintic, or (`show.scurve`) the fastest S-curve, whose limits in
+/// units of `s` are the physical ones divided by the largest displacement they bind.
+fn required(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize, Profile) {
     let l = &show.limits;
     let mut best = (0.0, "nothing".to_string(), 0);
+    // S-curve limits on the speed, acceleration and jerk of s, and who binds them.
+    let (mut v_s, mut a_s, mut j_s) = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    let mut v_who = ("horizontal speed", 0usize);
+    let mut a_who = 0usize;
     for (i, (p, q)) in a.iter().zip(b).enumerate() {
         let d = *q - *p;
         let dh = (d.x * d.x + d.y * d.y).sqrt();
+        let vz = if d.z > 0.0 { l.v_up } else { l.v_down };
+        let vz_what = if d.z > 0.0 {
+            "climb rate"
+        } else {
+            "descent rate"
+        };
         let cands = [
             (QUINTIC_PEAK_SPEED * dh / l.v_max_h, "horizontal speed"),
-            (
-                QUINTIC_PEAK_SPEED * d.z.abs() / if d.z > 0.0 { l.v_up } else { l.v_down },
-                if d.z > 0.0 {
-                    "climb rate"
-                } else {
-                    "descent rate"
-                },
-            ),
+            (QUINTIC_PEAK_SPEED * d.z.abs() / vz, vz_what),
             (
                 (QUINTIC_PEAK_ACCEL * d.length() / l.a_max).sqrt(),
                 "acceleration",
@@ -133,8 +142,36 @@ fn required(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize) {
                 best = (t, what.to_string(), i);
             }
         }
+        if dh > 0.0 && l.v_max_h / dh < v_s {
+            v_s = l.v_max_h / dh;
+            v_who = ("horizontal speed", i);
+        }
+        if d.z != 0.0 && vz / d.z.abs() < v_s {
+            v_s = vz / d.z.abs();
+            v_who = (vz_what, i);
+        }
+        let dl = d.length();
+        if dl > 0.0 && l.a_max / dl < a_s {
+            a_s = l.a_max / dl;
+            a_who = i;
+            j_s = show.jerk_mps3 / dl;
+        }
     }
-    best
+    if !show.scurve || !v_s.is_finite() {
+        return (best.0, best.1, best.2, Profile::Quintic);
+    }
+    // Cruising exactly at a limit leaves the tracking controller no headroom (the
+    // autopilot's own clamp stops it catching up: measured 0.25 m of lag on the demo's
+    // landing at 2 m/s), so the S-curve plans at SCURVE_HEADROOM of each limit.
+    let h = SCURVE_HEADROOM;
+    let c = SCurve::fastest(h * v_s, h * a_s, h * j_s);
+    // What binds: the cruise when it is reached at the limit, else the acceleration.
+    let (what, who) = if (c.v - h * v_s).abs() <= 1e-9 * v_s {
+        (v_who.0.to_string(), v_who.1)
+    } else {
+        ("acceleration and jerk".to_string(), a_who)
+    };
+    (c.duration(), what, who, Profile::SCurve(c))
 }
 
 /// Smallest distance over `s` in [0, 1] of `r0 + s dr`, and the `s` where it is.
@@ -148,8 +185,21 @@ fn closest(r0: DVec3, dr: DVec3) -> (f64, f64) {
     ((r0 + s * dr).length(), s)
 }
 
-/// The CAPT check of the synchronised straight-line transition `a` → `b` over `[t0, t1]`.
+/// The CAPT check of the synchronised straight-line transition `a` → `b` over `[t0, t1]`
+/// with the quintic time scaling.
 pub fn capt(a: &[DVec3], b: &[DVec3], d_min: f64, t0: f64, t1: f64) -> Capt {
+    capt_timed(a, b, d_min, t0, t1, Profile::Quintic)
+}
+
+/// [`capt`] with the time scaling `profile`.
+pub fn capt_timed(
+    a: &[DVec3],
+    b: &[DVec3],
+    d_min: f64,
+    t0: f64,
+    t1: f64,
+    profile: Profile,
+) -> Capt {
     let start = min_separation(a).map_or(f64::INFINITY, |m| m.0);
     let goal = min_separation(b).map_or(f64::INFINITY, |m| m.0);
     // Sample the common path parameter so no drone moves more than d between samples: a
@@ -176,18 +226,25 @@ pub fn capt(a: &[DVec3], b: &[DVec3], d_min: f64, t0: f64, t1: f64) -> Capt {
     }
     cand.sort_unstable();
     cand.dedup();
+    let seg = Segment {
+        t0,
+        t1,
+        from: 0,
+        to: 1,
+        profile,
+    };
     let time = |s: f64| {
-        // Invert the quintic scaling by bisection (monotone on [0, 1]).
-        let (mut lo, mut hi) = (0.0, 1.0);
-        for _ in 0..40 {
+        // Invert the time scaling by bisection (monotone on [t0, t1]).
+        let (mut lo, mut hi) = (t0, t1);
+        for _ in 0..60 {
             let m: f64 = 0.5 * (lo + hi);
-            if m * m * m * (10.0 - 15.0 * m + 6.0 * m * m) < s {
+            if blend(&seg, m)[0] < s {
                 lo = m;
             } else {
                 hi = m;
             }
         }
-        t0 + 0.5 * (lo + hi) * (t1 - t0)
+        0.5 * (lo + hi)
     };
     let mut best = (f64::INFINITY, [0usize, 0usize], t0);
     let mut risk = Vec::new();
@@ -321,7 +378,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
         if k == 0 {
             colors.extend(col.iter().copied()); // on the ground, the first scene's colours
         }
-        let (req, what, drone) = required(show, &current, &goal);
+        let (req, what, drone, profile) = required(show, &current, &goal);
         let req_r = (req * 10.0 - 1e-9).ceil() / 10.0;
         let (dur, auto) = match timing {
             Timing::Auto => (req_r.max(0.1), true),
@@ -332,13 +389,14 @@ pub fn plan(show: &Show) -> Result<Plan> {
                 )))
             }
         };
-        let sync = capt(&current, &goal, d_min, t, t + dur);
+        let sync = capt_timed(&current, &goal, d_min, t, t + dur, profile);
         let kf = keyframes.len() / n - 1;
         segments.push(Segment {
             t0: t,
             t1: t + dur,
             from: kf,
             to: kf + 1,
+            profile,
         });
         let arrive = kf + 1;
         segments.push(Segment {
@@ -346,6 +404,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             t1: t + dur + hold,
             from: arrive,
             to: arrive,
+            profile: Profile::Quintic,
         });
         scenes.push(PlannedScene {
             name,

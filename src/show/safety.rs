@@ -212,11 +212,22 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
         let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
         let t = seg.t1 - seg.t0;
         let mid = seg.t0 + 0.5 * t;
-        let peak_a = seg.t0 + t * (3.0 - 3f64.sqrt()) / 6.0;
+        // Peaks of s' (at mid-transition for both scalings) and of s'' and when.
+        let (speed, accel, peak_a) = match seg.profile {
+            crate::reference::profile::Profile::Quintic => (
+                QUINTIC_PEAK_SPEED / t,
+                QUINTIC_PEAK_ACCEL / (t * t),
+                seg.t0 + t * (3.0 - 3f64.sqrt()) / 6.0,
+            ),
+            crate::reference::profile::Profile::SCurve(c) => {
+                let l = (c.duration() / t).min(1.0);
+                (l * c.v, l * l * c.a, seg.t0 + c.peak_accel_time() / l)
+            }
+        };
         for (i, (p, q)) in a.iter().zip(b).enumerate() {
             let d = *q - *p;
-            w.velocity(i, d * QUINTIC_PEAK_SPEED / t, mid);
-            w.accel(i, d.length() * QUINTIC_PEAK_ACCEL / (t * t), peak_a);
+            w.velocity(i, d * speed, mid);
+            w.accel(i, d.length() * accel, peak_a);
         }
     }
     w.report("plan", l, 1e-9)

@@ -154,7 +154,7 @@ pub fn control<V: Vehicle>(
         }
         // The plant over one period under the drone's wind.
         let clamped = p.vehicle.integrate(s, &pre, p.dt, d.wind);
-        p.vehicle.ground_contact(s, p.ground_z);
+        let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped;
         // Reductions.
         let es = err.e - p.shift.e;
         part.h_d += 0.5 * es.dot(g.kp * es) + 0.5 * m.length_squared() + h_edges;
