@@ -180,12 +180,21 @@ fn planning_refuses_unknown_profiles_and_bad_jerk() {
         (Show::from_toml(&text, std::path::Path::new("p.toml")), text)
     };
     for (planning, key, says) in [
-        ("profile = \"trapezoid\"", "planning.profile", "allowed: quintic, scurve"),
+        (
+            "profile = \"trapezoid\"",
+            "planning.profile",
+            "allowed: quintic, scurve",
+        ),
         ("jerk_mps3 = -1.0", "planning.jerk_mps3", "> 0"),
     ] {
         let (r, text) = show(planning);
         match r {
-            Err(Error::Invalid { key: k, line, message, .. }) => {
+            Err(Error::Invalid {
+                key: k,
+                line,
+                message,
+                ..
+            }) => {
                 assert_eq!(k, key);
                 assert_eq!(line, Some(line_of(&text, planning)));
                 assert!(message.contains(says), "{message}");

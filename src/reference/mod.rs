@@ -313,6 +313,7 @@ mod tests {
                     t1: 30.0,
                     from: 0,
                     to: 1,
+                    profile: Default::default(),
                 }],
             }),
         };
