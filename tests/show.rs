@@ -24,6 +24,26 @@ pub fn show_text(text: &str) -> swarmlight::Result<Show> {
     Show::from_toml(text, &asset("shows/test.toml"))
 }
 
+/// Flies the plan `p` of `sh` on the CPU with the flight safety monitor (speeds and
+/// accelerations from the state): the run and the flight's report.
+fn fly_checked(
+    sh: &swarmlight::show::file::Show,
+    p: &swarmlight::show::plan::Plan,
+) -> (swarmlight::sim::RunOutput, swarmlight::show::safety::Report) {
+    let sc = fly::scenario(sh, p).unwrap();
+    let mut be = sc.cpu_backend(Some(true));
+    let mut mon = FlightMonitor::new(sh.limits);
+    let opts = RunOptions {
+        kinematics: true,
+        ..Default::default()
+    };
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, x| {
+        mon.sample(t, x, |_| true)
+    })
+    .unwrap();
+    (out, mon.report())
+}
+
 #[test]
 fn demo_plans_green_and_flies_within_every_limit() {
     let sh = demo();
@@ -38,18 +58,7 @@ fn demo_plans_green_and_flies_within_every_limit() {
     // The planned peaks sit on the limits that bound the auto timings (within 0.1 s rounding).
     let climb = &rep.items[2];
     assert!(climb.worst > 0.99 * sh.limits.v_up, "{}", rep.table());
-    let sc = fly::scenario(&sh, &p).unwrap();
-    let mut be = sc.cpu_backend(Some(true));
-    let mut mon = FlightMonitor::new(sh.limits);
-    let opts = RunOptions {
-        kinematics: true,
-        ..Default::default()
-    };
-    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, x| {
-        mon.sample(t, x, |_| true)
-    })
-    .unwrap();
-    let flight = mon.report();
+    let (out, flight) = fly_checked(&sh, &p);
     assert!(flight.ok(), "{}", flight.table());
     // Takeoff and landing touch the ground: those periods are counted like saturations,
     // the rest keep H_d within its zero-order-hold bound.
@@ -282,18 +291,7 @@ fn s_curve_transitions_shorten_the_demo_and_stay_within_the_limits() {
     assert!(p.duration_s < 0.7 * quintic.duration_s);
     let rep = check_plan(&p, &sc_show.limits);
     assert!(rep.ok(), "{}", rep.table());
-    let sc = fly::scenario(&sc_show, &p).unwrap();
-    let mut be = sc.cpu_backend(Some(true));
-    let mut mon = FlightMonitor::new(sc_show.limits);
-    let opts = RunOptions {
-        kinematics: true,
-        ..Default::default()
-    };
-    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, x| {
-        mon.sample(t, x, |_| true)
-    })
-    .unwrap();
-    let flight = mon.report();
+    let (out, flight) = fly_checked(&sc_show, &p);
     assert!(flight.ok(), "{}", flight.table());
     // The S-curve's jerk steps cost some lag where the quintic's smooth start does not:
     // measured 0.084 m worst (quintic: under 0.05 m); a decimetre is the bound.
