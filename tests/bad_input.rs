@@ -2,7 +2,7 @@
 //! exits non-zero, and nothing panics.
 
 mod common;
-use common::{asset, parse};
+use common::{asset, line_of, parse};
 use std::process::Command;
 use swarmlight::Error;
 
@@ -28,30 +28,10 @@ fn set(text: &str, key: &str, line: &str) -> String {
     out.join("\n")
 }
 
-fn line_of(text: &str, needle: &str) -> usize {
-    text.lines().position(|l| l.contains(needle)).unwrap() + 1
-}
-
 /// Asserts an `Invalid` error on `key`, at the line holding `needle`, whose message
 /// contains `says`.
 fn assert_invalid(text: &str, key: &str, needle: &str, says: &str) {
-    match parse(text) {
-        Err(Error::Invalid {
-            key: k,
-            line,
-            message,
-            ..
-        }) => {
-            assert_eq!(k, key);
-            assert_eq!(line, Some(line_of(text, needle)), "line of {key}");
-            assert!(
-                message.contains(says),
-                "{key}: message {message:?} lacks {says:?}"
-            );
-        }
-        Err(e) => panic!("{key}: wrong error kind: {e}"),
-        Ok(_) => panic!("{key}: accepted"),
-    }
+    common::assert_invalid_at(parse(text), text, key, needle, says);
 }
 
 #[test]

@@ -6,7 +6,6 @@ use common::asset;
 use swarmlight::show::file::Show;
 use swarmlight::show::formation::read_points;
 use swarmlight::show::plan::plan;
-use swarmlight::Error;
 
 fn base() -> String {
     std::fs::read_to_string(asset("shows/demo_100.toml")).unwrap()
@@ -21,32 +20,11 @@ fn with_scene(formation: &str, extra: &str) -> String {
     )
 }
 
-fn line_of(text: &str, needle: &str) -> usize {
-    text.lines().position(|l| l.contains(needle)).unwrap() + 1
-}
-
 /// Planning `text` fails with `Invalid` on `key` at the line holding `needle`, saying `says`.
 fn fails(text: &str, key: &str, needle: &str, says: &str) {
     let path = asset("shows/test.toml");
     let r = Show::from_toml(text, &path).and_then(|s| plan(&s).map(|_| ()));
-    match r {
-        Err(Error::Invalid {
-            key: k,
-            line,
-            message,
-            ..
-        }) => {
-            assert_eq!(k, key, "{message}");
-            assert_eq!(
-                line,
-                Some(line_of(text, needle)),
-                "line of {key}: {message}"
-            );
-            assert!(message.contains(says), "{key}: {message:?} lacks {says:?}");
-        }
-        Err(e) => panic!("{key}: wrong error kind: {e}"),
-        Ok(()) => panic!("{key}: accepted"),
-    }
+    common::assert_invalid_at(r, text, key, needle, says);
 }
 
 #[test]

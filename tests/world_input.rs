@@ -2,33 +2,16 @@
 //! key (exit 2 from the CLI), never a panic.
 
 mod common;
-use common::{multirotor_lattice, parse};
+use common::{line_of, multirotor_lattice, parse};
 use swarmlight::Error;
 
 fn with(section: &str) -> String {
     multirotor_lattice(50, 20.0).replace("[initial]", &format!("{section}\n[initial]"))
 }
 
-fn line_of(text: &str, needle: &str) -> usize {
-    text.lines().position(|l| l.contains(needle)).unwrap() + 1
-}
-
 fn invalid(section: &str, key: &str, needle: &str, says: &str) {
     let text = with(section);
-    match parse(&text) {
-        Err(Error::Invalid {
-            key: k,
-            line,
-            message,
-            ..
-        }) => {
-            assert_eq!(k, key, "{message}");
-            assert_eq!(line, Some(line_of(&text, needle)), "line of {key}");
-            assert!(message.contains(says), "{key}: {message:?} lacks {says:?}");
-        }
-        Err(e) => panic!("{key}: wrong error kind: {e}"),
-        Ok(_) => panic!("{key}: accepted"),
-    }
+    common::assert_invalid_at(parse(&text), &text, key, needle, says);
 }
 
 #[test]

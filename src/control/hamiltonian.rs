@@ -34,16 +34,18 @@
 //! A saturated period breaks the matching (the hold is no longer an exact inversion), so
 //! those periods are counted separately (`hamiltonian_saturated_steps`), not judged.
 
-use super::{DroneError, Gains};
+use super::Gains;
 use glam::DVec3;
 
 /// Relative rounding allowance of the sum `H_d`, in units of the unit roundoff.
 pub const SUM_ROUNDING_ULPS: f64 = 1024.0;
 
-/// Drone `i`'s own part of `H_d`: `1/2 e'Kp e + 1/2 |edot|²`.
+/// Drone `i`'s own part of `H_d`: `1/2 e'Kp e + 1/2 |m|²`, with `e` and the momentum `m`
+/// (`edot`, or `edot + ki z`) centred on the disturbed equilibrium (`src/control/integral.rs`;
+/// plain `e`, `edot` in calm air without integral action).
 #[inline(always)]
-pub fn own(g: &Gains, err: &DroneError) -> f64 {
-    0.5 * err.e.dot(g.kp * err.e) + 0.5 * err.edot.length_squared()
+pub fn own(g: &Gains, e: DVec3, m: DVec3) -> f64 {
+    0.5 * e.dot(g.kp * e) + 0.5 * m.length_squared()
 }
 
 /// Drone `i`'s share of one edge's energy: `1/4 a_ij (e_i - e_j)' Kc (e_i - e_j)`.

@@ -43,14 +43,6 @@ pub fn threshold(p: f64) -> u32 {
     (p.clamp(0.0, 1.0) * 4_294_967_296.0).min(4_294_967_295.0) as u32
 }
 
-/// Two standard normals from two hashes (Box-Muller).
-#[inline(always)]
-pub fn gauss2(h1: u32, h2: u32) -> (f64, f64) {
-    let r = (-2.0 * uniform01(h1).ln()).sqrt();
-    let a = std::f64::consts::TAU * uniform01(h2);
-    (r * a.cos(), r * a.sin())
-}
-
 /// Three unit-variance, near-normal draws for `drone` at `step` in `stream`: each the
 /// Irwin-Hall sum of four 16-bit uniforms, `sqrt(3) (u1 + u2 + u3 + u4 - 2)` (bounded at
 /// ±3.46, kurtosis 2.7 instead of 3), from one [`hash4`] and five [`pcg`] steps. A tenth of

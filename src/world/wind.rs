@@ -347,6 +347,13 @@ mod tests {
     }
 
     #[test]
+    fn trilinear_interpolation_keeps_0_905_of_the_variance_at_l_over_8() {
+        // The figure wind.rs and the README quote (standard deviation 0.95 of Dryden's).
+        let f = interpolation_variance();
+        assert!((f - 0.9046).abs() < 1e-3, "{f}");
+    }
+
+    #[test]
     fn gust_is_one_minus_cosine() {
         let g = Gust {
             start_s: 10.0,

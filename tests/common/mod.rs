@@ -101,3 +101,37 @@ where
 pub fn json(path: impl AsRef<std::path::Path>) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
+
+/// The 1-based line of the first line of `text` containing `needle`.
+pub fn line_of(text: &str, needle: &str) -> usize {
+    text.lines().position(|l| l.contains(needle)).unwrap() + 1
+}
+
+/// Asserts that `r` is an `Invalid` error on `key`, at the line of `text` holding `needle`,
+/// whose message contains `says`.
+pub fn assert_invalid_at<T>(
+    r: swarmlight::Result<T>,
+    text: &str,
+    key: &str,
+    needle: &str,
+    says: &str,
+) {
+    match r {
+        Err(swarmlight::Error::Invalid {
+            key: k,
+            line,
+            message,
+            ..
+        }) => {
+            assert_eq!(k, key, "{message}");
+            assert_eq!(
+                line,
+                Some(line_of(text, needle)),
+                "line of {key}: {message}"
+            );
+            assert!(message.contains(says), "{key}: {message:?} lacks {says:?}");
+        }
+        Err(e) => panic!("{key}: wrong error kind: {e}"),
+        Ok(_) => panic!("{key}: accepted"),
+    }
+}

@@ -157,7 +157,7 @@ pub fn control<V: Vehicle>(
         let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped;
         // Reductions.
         let es = err.e - p.shift.e;
-        part.h_d += 0.5 * es.dot(g.kp * es) + 0.5 * m.length_squared() + h_edges;
+        part.h_d += hamiltonian::own(g, es, m) + h_edges;
         let eb2 = err.eb.length_squared();
         part.e_max_sq = part.e_max_sq.max(eb2);
         part.e_sq_sum += eb2;

@@ -66,13 +66,7 @@ fn errors_world<'a, V: Vehicle>(sw: &'a Swarm<V>, ws: WorldStep) -> ErrorsWorld<
 
 /// Folds the chunk partials of `step` in chunk order into its record (the serial and the
 /// team path share this, which keeps them bit-identical), or the non-finite error.
-fn reduce_step(
-    parts: &[StepPartial],
-    dt: f64,
-    n: usize,
-    h_prev: f64,
-    step: u64,
-) -> Result<StepRecord> {
+fn reduce_step(parts: &[StepPartial], dt: f64, h_prev: f64, step: u64) -> Result<StepRecord> {
     let total = parts
         .iter()
         .fold(StepPartial::default(), |a, b| a.combine(b));
@@ -83,7 +77,6 @@ fn reduce_step(
             time_s: t + dt,
         });
     }
-    let _ = n;
     Ok(total.record(t, dt, h_prev, step > 0, EPS_F64))
 }
 
@@ -256,7 +249,7 @@ impl<V: Vehicle> CpuBackend<V> {
             }
             work(0, &mut |step| {
                 // SAFETY: the other threads write `parts` only after the next barrier.
-                match reduce_step(unsafe { parts.all() }, sw.dt, n, h_prev, step) {
+                match reduce_step(unsafe { parts.all() }, sw.dt, h_prev, step) {
                     Ok(rec) => {
                         h_prev = rec.h_d;
                         out.push(rec);
@@ -334,7 +327,7 @@ impl<V: Vehicle> CpuBackend<V> {
             links = rest;
             parts.push(control(&params, a, s, d, lk));
         }
-        let rec = reduce_step(&parts, sw.dt, self.states.len(), self.h_prev, self.step)?;
+        let rec = reduce_step(&parts, sw.dt, self.h_prev, self.step)?;
         self.h_prev = rec.h_d;
         self.step += 1;
         Ok(rec)
