@@ -17,6 +17,9 @@ pub fn write_outputs(dir: &Path, out: &RunOutput) -> Result<()> {
     Ok(())
 }
 
+/// Most failures the summary names one by one.
+pub const SUMMARY_FAILURES: usize = 10;
+
 /// A few lines a person reads after a run.
 pub fn summary(m: &Metrics) -> String {
     let t5 = m
@@ -47,11 +50,17 @@ pub fn summary(m: &Metrics) -> String {
     if m.world_summary != "calm" || m.integral_gain > 0.0 {
         world += &format!("; H checked: {}", m.hamiltonian_kind);
     }
-    for f in &m.failed_drones {
+    for f in m.failed_drones.iter().take(SUMMARY_FAILURES) {
         let p = f.final_position_m;
         world += &format!(
             "\nfailure: drone {} at {:.2} s ({}), ended at [{:.1}, {:.1}, {:.1}] m",
             f.drone, f.time_s, f.mode, p[0], p[1], p[2]
+        );
+    }
+    if m.failed_drones.len() > SUMMARY_FAILURES {
+        world += &format!(
+            "\n... and {} more failures (metrics.json `failed_drones` lists them all)",
+            m.failed_drones.len() - SUMMARY_FAILURES
         );
     }
     if let Some(d) = m.closest_to_failed_m {
