@@ -44,11 +44,11 @@ struct Params {
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
 // The leader position relative to the origin is the double-float p + p_lo; rot = (cos, sin, rate, t).
-// blend = (s, s', s'', s''') of the timeline segment, keys = (first keyframe k n, last
+// blend[l] = (s, s', s'', s''') of the timeline segment for start-delay level l, keys = (first keyframe k n, last
 // keyframe k n) in `offsets` (src/reference Frame).
 // wind = mean + gusts, shift_uv / shift_w the turbulence grids' shifts, common the common
 // position error (src/world/step.rs WorldStep).
-struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32>, blend: vec4<f32>, keys: vec4<u32>,
+struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32>, blend: array<vec4<f32>, 8 /* STAGGER_LEVELS */>, keys: vec4<u32>,
     wind: vec4<f32>, shift_uv: vec4<f32>, shift_w: vec4<f32>, common_error: vec4<f32> }
 
 // One drone's world state (src/world/step.rs DroneWorld): wind held over the period, own
@@ -131,8 +131,8 @@ struct ControlRef { h: vec3<f32>, hdot: vec3<f32>, hddot: vec3<f32> }
 // r_i = leader + Rz(theta) o_i and its derivatives (src/reference `reference`). Positions
 // here are relative to the leader; its absolute position enters only through the
 // double-float difference taken in `errors`.
-fn reference(f: Frame, o: vec3<f32>, d: vec3<f32>) -> RefState {
-    let q = o + f.blend.x * d;
+fn reference(f: Frame, o: vec3<f32>, d: vec3<f32>, b: vec4<f32>) -> RefState {
+    let q = o + b.x * d;
     let rx = f.rot.x * q.x - f.rot.y * q.y;
     let ry = f.rot.y * q.x + f.rot.x * q.y;
     let w = f.rot.z;
@@ -149,9 +149,9 @@ fn reference(f: Frame, o: vec3<f32>, d: vec3<f32>) -> RefState {
     let e0 = vec3<f32>(dx, dy, d.z);
     let e1 = vec3<f32>(-dy * w, dx * w, 0.0);
     let e2 = vec3<f32>(-dx * w2, -dy * w2, 0.0);
-    r.v = r.v + f.blend.y * e0;
-    r.a = r.a + 2.0 * f.blend.y * e1 + f.blend.z * e0;
-    r.j = r.j + 3.0 * f.blend.y * e2 + 3.0 * f.blend.z * e1 + f.blend.w * e0;
+    r.v = r.v + b.y * e0;
+    r.a = r.a + 2.0 * b.y * e1 + b.z * e0;
+    r.j = r.j + 3.0 * b.y * e2 + 3.0 * b.z * e1 + b.w * e0;
     return r;
 }
 

@@ -71,7 +71,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let step = counter.first + counter.k;
     let f = frames[counter.k];
     let o = offsets[f.keys.x + i].xyz;
-    let r = reference(f, o, offsets[f.keys.y + i].xyz - o);
+    let goal = offsets[f.keys.y + i];
+    let r = reference(f, o, goal.xyz - o, frames[counter.k].blend[u32(goal.w)]);
     let cr = control_reference(P, r);
     let s = states[i];
     // prepare: the fixed-wing's sin / cos psi

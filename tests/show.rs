@@ -145,8 +145,10 @@ fn capt_theorem_holds_for_the_optimal_assignment() {
 #[test]
 fn safety_report_names_what_breaks_a_limit() {
     let base = std::fs::read_to_string(asset("shows/demo_100.toml")).unwrap();
-    // A ring of 100 drones 3.77 m apart: CAPT does not hold and pairs come within 3 m.
-    let tight = base.replace("radius_m = 70.0", "radius_m = 60.0");
+    // A ring of 100 drones 3.77 m apart: CAPT does not hold and synchronised straight lines
+    // (the planner's start delays off) bring pairs within 3 m.
+    let tight = base.replace("radius_m = 70.0", "radius_m = 60.0")
+        + "\n[planning]\ncollision_free = false\n";
     let sh = show_text(&tight).unwrap();
     let p = plan(&sh).unwrap();
     assert!(!p.scenes[0].capt.guaranteed);

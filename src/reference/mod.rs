@@ -2,6 +2,9 @@
 //! rotating about the vertical, and optionally moving between keyframes along a timeline of
 //! synchronised minimum-jerk (quintic) segments (a show). Every drone's reference `r_i(t)`
 //! comes with its first three time derivatives (the fixed-wing hand point needs the jerk).
+//! A segment may be staggered: drone `i` starts its move `level_i Δ` late (at most
+//! [`STAGGER_LEVELS`] levels), so the collision-free planner can let one drone pass before
+//! another; the frame carries the time scaling of every level.
 
 pub mod profile;
 pub mod shapes;
@@ -69,8 +72,10 @@ fn rotating(x: f64, y: f64, c: f64, s: f64, rate: f64) -> [DVec3; 4] {
 /// One segment of a timeline: from `t0` to `t1` every drone moves from its offset in
 /// keyframe `from` to its offset in keyframe `to` with the segment's time scaling: the
 /// quintic `s = 10τ³ - 15τ⁴ + 6τ⁵`, `τ = (t - t0)/(t1 - t0)`, or an S-curve
-/// ([`profile`]) (a hold has `from == to`).
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// ([`profile`]) (a hold has `from == to`). Staggered (`levels > 1`): a drone of level `l`
+/// moves over `[t0 + l stagger_s, t0 + l stagger_s + core]`, `core = t1 - t0 - (levels - 1)
+/// stagger_s`, and stands still before and after.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Segment {
     /// Start, s.
     pub t0: f64,
@@ -82,6 +87,48 @@ pub struct Segment {
     pub to: usize,
     /// Its time scaling.
     pub profile: profile::Profile,
+    /// Start delay between consecutive levels, s (0: synchronised).
+    pub stagger_s: f64,
+    /// Levels in use (0 or 1: synchronised; at most [`STAGGER_LEVELS`]).
+    pub levels: usize,
+}
+
+/// Most start-delay levels of a staggered segment.
+pub const STAGGER_LEVELS: usize = 8;
+
+impl Segment {
+    /// The motion of the drones of level `level`: the same scaling, delayed.
+    pub fn level(&self, level: usize) -> Segment {
+        if self.levels <= 1 || self.from == self.to {
+            return *self;
+        }
+        let core = self.t1 - self.t0 - (self.levels - 1) as f64 * self.stagger_s;
+        let t0 = self.t0 + level as f64 * self.stagger_s;
+        Segment {
+            t0,
+            t1: t0 + core,
+            levels: 1,
+            stagger_s: 0.0,
+            ..*self
+        }
+    }
+
+    /// Peaks of `|s'|` (1/s) and `|s''|` (1/s²) of one drone's move (exact: the quintic's
+    /// `15/8 / T` and `10/√3 / T²`, the S-curve's stretched cruise and acceleration).
+    pub fn peaks(&self) -> (f64, f64) {
+        let core = self.level(0);
+        let t = core.t1 - core.t0;
+        if t <= 0.0 || self.from == self.to {
+            return (0.0, 0.0);
+        }
+        match self.profile {
+            profile::Profile::Quintic => (QUINTIC_PEAK_SPEED / t, QUINTIC_PEAK_ACCEL / (t * t)),
+            profile::Profile::SCurve(c) => {
+                let l = (c.duration() / t).min(1.0);
+                (l * c.v, l * l * c.a)
+            }
+        }
+    }
 }
 
 /// Keyframes of every drone and the segments between them.
@@ -92,6 +139,9 @@ pub struct Motion {
     pub keyframes: Vec<DVec3>,
     /// Time-ordered segments; before the first the first's start holds, after the last its end.
     pub segments: Vec<Segment>,
+    /// `levels[k * n + i]`: drone `i`'s start-delay level on the segment into keyframe `k`
+    /// (empty: every drone at level 0).
+    pub levels: Vec<u8>,
 }
 
 /// The quintic minimum-jerk scaling of a segment at `t`: `[s, s', s'', s''']` (per second).
@@ -113,8 +163,15 @@ pub fn quintic(seg: &Segment, t: f64) -> [f64; 4] {
 }
 
 /// The time scaling of a segment at `t`, `[s, s', s'', s''']` (per second): its quintic,
-/// or its S-curve stretched from the fastest duration to the segment's (`lambda` <= 1).
+/// or its S-curve stretched from the fastest duration to the segment's (`lambda` <= 1);
+/// of a staggered segment, its level-0 drones'.
 pub fn blend(seg: &Segment, t: f64) -> [f64; 4] {
+    blend_level(seg, t, 0)
+}
+
+/// [`blend`] for the drones of start-delay level `level`.
+pub fn blend_level(seg: &Segment, t: f64, level: usize) -> [f64; 4] {
+    let seg = &seg.level(level);
     match seg.profile {
         profile::Profile::Quintic => quintic(seg, t),
         profile::Profile::SCurve(c) => {
@@ -155,8 +212,9 @@ pub struct Frame {
     pub from: usize,
     /// Keyframe they go to.
     pub to: usize,
-    /// Time scaling `[s, s', s'', s''']` between them (zero without a timeline).
-    pub blend: [f64; 4],
+    /// Time scaling `[s, s', s'', s''']` between them for each start-delay level (zero
+    /// without a timeline).
+    pub blend: [[f64; 4]; STAGGER_LEVELS],
 }
 
 /// The formation reference of a whole swarm: leader + offsets.
@@ -223,11 +281,23 @@ impl Reference {
         };
         let rate = turn + self.spin;
         let theta = heading0 + rate * t;
-        let (from, to, blend) = match &self.motion {
-            None => (0, 0, [0.0; 4]),
+        let mut blends = [[0.0; 4]; STAGGER_LEVELS];
+        let (from, to) = match &self.motion {
+            None => (0, 0),
             Some(m) => match segment_at(&m.segments, t) {
-                Some(seg) => (seg.from, seg.to, blend(seg, t)),
-                None => (0, 0, [0.0; 4]),
+                Some(seg) => {
+                    // Levels beyond the segment's move like level 0 (holds, synchronised).
+                    let used = seg.levels.max(1);
+                    for l in 0..STAGGER_LEVELS {
+                        blends[l] = if l < used {
+                            blend_level(seg, t, l)
+                        } else {
+                            blends[0]
+                        };
+                    }
+                    (seg.from, seg.to)
+                }
+                None => (0, 0),
             },
         };
         Frame {
@@ -237,7 +307,7 @@ impl Reference {
             rate,
             from,
             to,
-            blend,
+            blend: blends,
         }
     }
 
@@ -253,10 +323,18 @@ impl Reference {
         }
     }
 
+    /// Drone `i`'s start-delay level in the frame's segment.
+    pub fn level(&self, f: &Frame, i: usize) -> usize {
+        match &self.motion {
+            Some(m) if !m.levels.is_empty() => m.levels[f.to * self.offsets.len() + i] as usize,
+            _ => 0,
+        }
+    }
+
     /// Reference of drone `i` in the frame `f`. Named like the shader's `reference`.
     pub fn eval(&self, f: &Frame, i: usize) -> RefState {
         let (o, d) = self.offset_pair(f, i);
-        reference(f, o, d)
+        reference(f, o, d, &f.blend[self.level(f, i)])
     }
 
     /// Keyframes (1 without a timeline).
@@ -268,9 +346,9 @@ impl Reference {
 }
 
 /// `r_i = leader + Rz(theta) (o_i + s d_i)` and its derivatives (the `reference` kernel's
-/// body): the offset `o_i` moving by `d_i` along the frame's time scaling `s`.
-pub fn reference(f: &Frame, o: DVec3, d: DVec3) -> RefState {
-    let [s, s1, s2, s3] = f.blend;
+/// body): the offset `o_i` moving by `d_i` along the time scaling `b` of its level.
+pub fn reference(f: &Frame, o: DVec3, d: DVec3, b: &[f64; 4]) -> RefState {
+    let [s, s1, s2, s3] = *b;
     let q = o + s * d;
     let r = rotating(q.x, q.y, f.cos, f.sin, f.rate);
     let mut out = RefState {
@@ -313,8 +391,9 @@ mod tests {
                     t1: 30.0,
                     from: 0,
                     to: 1,
-                    profile: Default::default(),
+                    ..Default::default()
                 }],
+                levels: vec![],
             }),
         };
         let h = 1e-3;

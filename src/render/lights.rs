@@ -38,6 +38,8 @@ pub enum Lights {
         colors: Vec<[f32; 3]>,
         /// The timeline.
         segments: Vec<crate::reference::Segment>,
+        /// Start-delay levels per keyframe and drone (empty: all 0).
+        levels: Vec<u8>,
     },
 }
 
@@ -80,13 +82,15 @@ impl Lights {
             Lights::Timeline {
                 ref colors,
                 ref segments,
+                ref levels,
             } => {
                 let Some(seg) = crate::reference::segment_at(segments, t) else {
                     return vec![[1.0; 4]; n];
                 };
-                let s = crate::reference::blend(seg, t)[0] as f32;
+                let level = |i: usize| levels.get(seg.to * n + i).map_or(0, |&l| l as usize);
                 (0..n)
                     .map(|i| {
+                        let s = crate::reference::blend_level(seg, t, level(i))[0] as f32;
                         let a = Vec3::from(colors[seg.from * n + i]);
                         let b = Vec3::from(colors[seg.to * n + i]);
                         c4(a.lerp(b, s))

@@ -5,7 +5,7 @@
 use super::plan::Plan;
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
-use crate::reference::{blend, segment_at, Segment};
+use crate::reference::{segment_at, Segment};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -24,7 +24,12 @@ fn times(segments: &[Segment], end: f64, dt: f64) -> Vec<f64> {
     let mut t: Vec<f64> = (0..=((end / dt).floor() as usize))
         .map(|k| k as f64 * dt)
         .collect();
-    t.extend(segments.iter().flat_map(|s| [s.t0, s.t1]));
+    for s in segments {
+        for l in 0..s.levels.max(1) {
+            let m = s.level(l);
+            t.extend([m.t0, m.t1]);
+        }
+    }
     t.push(end);
     t.sort_by(|a, b| a.total_cmp(b));
     t.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
@@ -42,12 +47,7 @@ pub fn write_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
             let Some(seg) = segment_at(&plan.segments, t) else {
                 continue;
             };
-            let q = blend(seg, t)[0];
-            let (a, b) = (
-                plan.keyframes[seg.from * n + i],
-                plan.keyframes[seg.to * n + i],
-            );
-            let p = a + q * (b - a);
+            let (p, q) = plan.position(i, t);
             let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
             let c: Vec<u8> = (0..3)
                 .map(|k| srgb8(ca[k] + q as f32 * (cb[k] - ca[k])))

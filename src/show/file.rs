@@ -42,6 +42,7 @@ struct ShowToml {
 struct FilePlanning {
     profile: Option<String>,
     jerk_mps3: Option<f64>,
+    collision_free: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -179,6 +180,9 @@ pub struct Show {
     pub scurve: bool,
     /// The S-curve's jerk limit, m/s³ (default 4).
     pub jerk_mps3: f64,
+    /// Start delays where synchronised straight lines break the minimum distance
+    /// (`[planning] collision_free`, default true).
+    pub collision_free: bool,
     /// Takeoff grid spacing, m (default: max(min distance × 1.5, 4)).
     pub takeoff_spacing_m: f64,
     /// Takeoff grid centre on the ground, m.
@@ -313,6 +317,7 @@ impl Show {
                 &["quintic", "scurve"],
             )? == "scurve",
             jerk_mps3: ck.positive("planning.jerk_mps3", file.planning.jerk_mps3, 4.0)?,
+            collision_free: file.planning.collision_free.unwrap_or(true),
             takeoff_spacing_m: spacing,
             takeoff_center,
             limits,

@@ -85,6 +85,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             motion: Some(Motion {
                 keyframes: plan.keyframes.clone(),
                 segments: plan.segments.clone(),
+                levels: plan.levels.clone(),
             }),
         },
         initial: vec![InitialDeviation::default(); n],
@@ -94,6 +95,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         lights: Lights::Timeline {
             colors: plan.colors.clone(),
             segments: plan.segments.clone(),
+            levels: plan.levels.clone(),
         },
         dmpc: None,
         world: std::sync::Arc::new(world),

@@ -11,6 +11,7 @@ pub mod plan;
 mod points;
 pub mod safety;
 mod scene;
+pub mod stagger;
 
 use crate::error::Result;
 use crate::io::write_atomic;
@@ -54,17 +55,16 @@ pub fn describe(p: &plan::Plan) -> String {
             sc.capt.start_spacing_m,
             sc.capt.goal_spacing_m,
             sc.capt.min_distance_m,
-            if sc.capt.pairs_at_risk > 0 {
-                format!(
-                    "; {} pairs closer than the limit, e.g. drones {} and {} at {:.2} m, t = {:.2} s (space the formations further apart, or lower the minimum distance)",
-                    sc.capt.pairs_at_risk,
+            match (&sc.collision_free, sc.capt.pairs_at_risk) {
+                (Some(note), _) => format!("; {note}"),
+                (None, 0) => String::new(),
+                (None, k) => format!(
+                    "; {k} pairs closer than the limit, e.g. drones {} and {} at {:.2} m, t = {:.2} s (plan with [planning] collision_free = true, space the formations further apart, or lower the minimum distance)",
                     sc.capt.at_risk[0].0,
                     sc.capt.at_risk[0].1,
                     sc.capt.at_risk[0].2,
                     sc.capt.at_risk[0].3
-                )
-            } else {
-                String::new()
+                ),
             }
         );
     }

@@ -1,11 +1,14 @@
 //! Planning a show: every scene's formation built with exactly N points and checked for
 //! spacing, drones assigned to it optimally (sum of squared distances), transitions timed
 //! (quintic, the shortest that meets the limits, or as given and checked), and the CAPT
-//! separation condition checked, with the pairs at risk named where it fails.
+//! separation condition checked, with the pairs at risk named where it fails. Where CAPT
+//! does not keep the drones apart, start delays do (`stagger.rs`, `[planning]
+//! collision_free`, default on).
 
 use super::assign::assign;
 use super::file::{SceneLights, Show, Timing};
 use super::formation::{build, Formation};
+use super::stagger::{closest_timed, path_pairs, stagger, Lines};
 use crate::error::{Error, Result};
 use crate::reference::profile::{Profile, SCurve};
 use crate::reference::shapes::{self, Plane};
@@ -69,8 +72,13 @@ pub struct PlannedScene {
     pub assignment_rounds: usize,
     /// Smallest distance within the formation, m.
     pub formation_spacing_m: f64,
-    /// The CAPT check of the synchronised transition.
+    /// The CAPT check of the synchronised transition, or (staggered) the closest approach
+    /// of the planned curves.
     pub capt: Capt,
+    /// How the collision-free planner changed the transition (`None`: not needed or off).
+    pub collision_free: Option<String>,
+    /// Start-delay levels used (1: synchronised) and the delay between them, s.
+    pub stagger: (usize, f64),
 }
 
 /// A planned show: keyframes (0 = the takeoff grid), colours, segments.
@@ -84,6 +92,8 @@ pub struct Plan {
     pub colors: Vec<[f32; 3]>,
     /// The timeline.
     pub segments: Vec<Segment>,
+    /// `levels[k n + i]`: drone `i`'s start-delay level on the segment into keyframe `k`.
+    pub levels: Vec<u8>,
     /// The scenes (the landing is the last when the show lands).
     pub scenes: Vec<PlannedScene>,
     /// Show length, s.
@@ -96,6 +106,21 @@ impl Plan {
     /// Keyframe `k`.
     pub fn keyframe(&self, k: usize) -> &[DVec3] {
         &self.keyframes[k * self.n..(k + 1) * self.n]
+    }
+
+    /// Drone `i`'s start-delay level on `seg`.
+    pub fn level(&self, seg: &Segment, i: usize) -> usize {
+        self.levels[seg.to * self.n + i] as usize
+    }
+
+    /// Drone `i`'s planned position and time scaling `s` at `t` (s).
+    pub fn position(&self, i: usize, t: f64) -> (DVec3, f64) {
+        let Some(seg) = crate::reference::segment_at(&self.segments, t) else {
+            return (self.keyframes[i], 0.0);
+        };
+        let s = crate::reference::blend_level(seg, t, self.level(seg, i))[0];
+        let a = self.keyframes[seg.from * self.n + i];
+        (a + s * (self.keyframes[seg.to * self.n + i] - a), s)
     }
 }
 
@@ -232,6 +257,7 @@ pub fn capt_timed(
         from: 0,
         to: 1,
         profile,
+        ..Default::default()
     };
     let time = |s: f64| {
         // Invert the time scaling by bisection (monotone on [t0, t1]).
@@ -272,6 +298,91 @@ pub fn capt_timed(
         at_s: best.2,
         at_risk: risk,
         pairs_at_risk,
+    }
+}
+
+/// Start delays for a transition whose synchronised lines break `d_min` (`sync`): on
+/// success `seg` becomes staggered and the check is the planned curves' exact closest
+/// approach; otherwise `seg` stays synchronised and the note says which pairs no delay
+/// separates. Returns the check, the note and each drone's level.
+fn collision_free(
+    a: &[DVec3],
+    b: &[DVec3],
+    seg: &mut Segment,
+    d_min: f64,
+    sync: Capt,
+) -> (Capt, Option<String>, Vec<u8>) {
+    let n = a.len();
+    let lines = Lines::new(a, b);
+    // Pairs whose paths come within 1.5 d_min: the report's minimum is exact below that.
+    let near = path_pairs(&lines, 1.5 * d_min);
+    let risky: Vec<(usize, usize)> = near
+        .iter()
+        .copied()
+        .filter(|&(i, j)| {
+            super::stagger::segment_distance(a[i], lines.d[i], a[j], lines.d[j]) < d_min
+        })
+        .collect();
+    let mut drones: Vec<usize> = risky
+        .iter()
+        .filter(|&&(i, j)| closest(a[i] - a[j], lines.d[i] - lines.d[j]).0 < d_min)
+        .flat_map(|&(i, j)| [i, j])
+        .collect();
+    drones.sort_unstable();
+    drones.dedup();
+    match stagger(&lines, seg, &risky, &drones, d_min) {
+        Ok(st) => {
+            let extra = (st.used - 1) as f64 * st.delay_s;
+            seg.t1 += extra;
+            seg.stagger_s = st.delay_s;
+            seg.levels = st.used;
+            let lv = |i: usize| st.levels[i] as usize;
+            let mut best = (f64::INFINITY, [0, 0], seg.t0);
+            if lv(sync.pair[0]) == lv(sync.pair[1]) {
+                let dt = st.delay_s * lv(sync.pair[0]) as f64;
+                best = (sync.min_distance_m, sync.pair, sync.at_s + dt);
+            }
+            let mut risk = Vec::new();
+            for &(i, j) in &near {
+                let (d, t) = closest_timed(&lines, seg, (i, lv(i)), (j, lv(j)), None);
+                if d < best.0 {
+                    best = (d, [i, j], t);
+                }
+                if d < d_min {
+                    risk.push((i, j, d, t));
+                }
+            }
+            let moved = st.levels.iter().filter(|&&l| l > 0).count();
+            let note = format!(
+                "{} pairs closer than {d_min} m when synchronised: {moved} drones start late, {} levels {:.1} s apart (+{extra:.1} s)",
+                sync.pairs_at_risk, st.used, st.delay_s
+            );
+            let pairs_at_risk = risk.len();
+            risk.truncate(20);
+            let capt = Capt {
+                min_distance_m: best.0,
+                pair: best.1,
+                at_s: best.2,
+                at_risk: risk,
+                pairs_at_risk,
+                ..sync
+            };
+            (capt, Some(note), st.levels)
+        }
+        Err(e) => {
+            let why = match e.pairs.first() {
+                Some(&(i, j, d, t)) => format!(
+                    "no start delay of up to {} levels separates drones {i} and {j} ({d:.2} m at t = {t:.1} s): their straight paths pass {:.2} m apart; change the formations or their placement",
+                    crate::reference::STAGGER_LEVELS,
+                    super::stagger::segment_distance(a[i], lines.d[i], a[j], lines.d[j]),
+                ),
+                None => "no staggering found".into(),
+            };
+            let mut capt = sync;
+            capt.at_risk = e.pairs;
+            capt.at_risk.truncate(20);
+            (capt, Some(why), vec![0; n])
+        }
     }
 }
 
@@ -326,6 +437,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
         }
     }
     let mut keyframes = grid.clone();
+    let mut levels = vec![0u8; n];
     let mut colors: Vec<[f32; 3]> = Vec::new();
     let mut segments = Vec::new();
     let mut scenes = Vec::new();
@@ -391,20 +503,28 @@ pub fn plan(show: &Show) -> Result<Plan> {
         };
         let sync = capt_timed(&current, &goal, d_min, t, t + dur, profile);
         let kf = keyframes.len() / n - 1;
-        segments.push(Segment {
+        let mut seg = Segment {
             t0: t,
             t1: t + dur,
             from: kf,
             to: kf + 1,
             profile,
-        });
+            ..Default::default()
+        };
+        let (capt, note, lv) = if show.collision_free && sync.pairs_at_risk > 0 {
+            collision_free(&current, &goal, &mut seg, d_min, sync)
+        } else {
+            (sync, None, vec![0; n])
+        };
+        let dur = seg.t1 - seg.t0;
+        segments.push(seg);
         let arrive = kf + 1;
         segments.push(Segment {
             t0: t + dur,
             t1: t + dur + hold,
             from: arrive,
             to: arrive,
-            profile: Profile::Quintic,
+            ..Default::default()
         });
         scenes.push(PlannedScene {
             name,
@@ -419,9 +539,12 @@ pub fn plan(show: &Show) -> Result<Plan> {
             assignment_s: a.seconds,
             assignment_rounds: a.rounds,
             formation_spacing_m: min_separation(&goal).map_or(f64::INFINITY, |m| m.0),
-            capt: sync,
+            capt,
+            collision_free: note,
+            stagger: (seg.levels.max(1), seg.stagger_s),
         });
         t += dur + hold;
+        levels.extend(lv);
         keyframes.extend(goal.iter().copied());
         colors.extend(col);
         current = goal;
@@ -431,6 +554,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
         keyframes,
         colors,
         segments,
+        levels,
         scenes,
         duration_s: t + PRE_ROLL_S,
         seconds: start.elapsed().as_secs_f64(),

@@ -5,7 +5,7 @@
 
 use super::file::Limits;
 use super::plan::Plan;
-use crate::reference::{QUINTIC_PEAK_ACCEL, QUINTIC_PEAK_SPEED};
+use crate::reference::profile::Profile;
 use crate::spatial::min_separation;
 use glam::DVec3;
 use serde::Serialize;
@@ -191,9 +191,11 @@ impl Worsts {
     }
 }
 
-/// The report on the planned trajectories (exact for quintic straight lines: peak speed
-/// `15/8 D/T` at mid-transition, peak acceleration `10/√3 D/T²` at `τ = (3 ± √3)/6`,
-/// altitude extremes at the keyframes, distances from the CAPT check and the holds).
+/// The report on the planned trajectories (exact for straight lines: the quintic's peak
+/// speed `15/8 D/T` at mid-move, peak acceleration `10/√3 D/T²` at `τ = (3 ± √3)/6`, the
+/// S-curve's cruise and acceleration; each drone's move delayed by its start-delay level;
+/// altitude extremes at the keyframes; distances from the transitions' closest approaches
+/// and the holds).
 pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
     let mut w = Worsts::new();
     for c in plan.scenes.iter().map(|sc| &sc.capt) {
@@ -210,23 +212,17 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
         }
         w.altitudes(plan.keyframe(seg.to), seg.t1);
         let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
-        let t = seg.t1 - seg.t0;
-        let mid = seg.t0 + 0.5 * t;
-        // Peaks of s' (at mid-transition for both scalings) and of s'' and when.
-        let (speed, accel, peak_a) = match seg.profile {
-            crate::reference::profile::Profile::Quintic => (
-                QUINTIC_PEAK_SPEED / t,
-                QUINTIC_PEAK_ACCEL / (t * t),
-                seg.t0 + t * (3.0 - 3f64.sqrt()) / 6.0,
-            ),
-            crate::reference::profile::Profile::SCurve(c) => {
-                let l = (c.duration() / t).min(1.0);
-                (l * c.v, l * l * c.a, seg.t0 + c.peak_accel_time() / l)
-            }
-        };
+        // Peaks of s' (at mid-move for both scalings) and of s'' and when, per level.
+        let (speed, accel) = seg.peaks();
         for (i, (p, q)) in a.iter().zip(b).enumerate() {
+            let m = seg.level(plan.level(seg, i));
+            let t = m.t1 - m.t0;
+            let peak_a = match m.profile {
+                Profile::Quintic => m.t0 + t * (3.0 - 3f64.sqrt()) / 6.0,
+                Profile::SCurve(c) => m.t0 + c.peak_accel_time() / (c.duration() / t).min(1.0),
+            };
             let d = *q - *p;
-            w.velocity(i, d * speed, mid);
+            w.velocity(i, d * speed, m.t0 + 0.5 * t);
             w.accel(i, d.length() * accel, peak_a);
         }
     }

@@ -47,7 +47,7 @@ pub fn errors<V: Vehicle>(
     {
         let i = first + k;
         let (o, dd) = refs.offset_pair(frame, i);
-        let r = reference(frame, o, dd);
+        let r = reference(frame, o, dd, &frame.blend[refs.level(frame, i)]);
         let cr = vehicle.control_reference(&r);
         *pre = vehicle.prepare(s);
         let p = vehicle.body(s);

@@ -136,7 +136,7 @@ pub struct GpuFrame {
     /// (cos theta, sin theta, rotation rate, t).
     pub rot: [f32; 4],
     /// Time scaling of the segment `(s, s', s'', s''')` (zero without a timeline).
-    pub blend: [f32; 4],
+    pub blend: [[f32; 4]; crate::reference::STAGGER_LEVELS],
     /// Index of the segment's first and last keyframe in `offsets` (`k n`), and padding.
     pub keys: [u32; 4],
     /// Mean wind plus gusts, m/s.
@@ -248,7 +248,7 @@ pub struct GpuPartial {
 
 const _: () = {
     assert!(std::mem::size_of::<GpuParams>() == 224);
-    assert!(std::mem::size_of::<GpuFrame>() == 192);
+    assert!(std::mem::size_of::<GpuFrame>() == 192 + 16 * (crate::reference::STAGGER_LEVELS - 1));
     assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);
     assert!(std::mem::size_of::<GpuState>() == 64);

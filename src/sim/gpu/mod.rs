@@ -151,9 +151,15 @@ impl<V: GpuVehicle> GpuBackend<V> {
             Some(m) => &m.keyframes,
             None => &swarm.reference.offsets,
         };
+        // w: the drone's start-delay level on the segment into that keyframe.
+        let levels = swarm.reference.motion.as_ref().map(|m| &m.levels);
         let offsets: Vec<[f32; 4]> = keys
             .iter()
-            .map(|o| [o.x as f32, o.y as f32, o.z as f32, 0.0])
+            .enumerate()
+            .map(|(k, o)| {
+                let l = levels.and_then(|l| l.get(k)).copied().unwrap_or(0);
+                [o.x as f32, o.y as f32, o.z as f32, l as f32]
+            })
             .collect();
         let offsets = storage(
             dev,
@@ -411,7 +417,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     a: v4(f.leader.a),
                     j: v4(f.leader.j),
                     rot: [f.cos as f32, f.sin as f32, f.rate as f32, t as f32],
-                    blend: f.blend.map(|x| x as f32),
+                    blend: f.blend.map(|b| b.map(|x| x as f32)),
                     keys: [(f.from * n) as u32, (f.to * n) as u32, 0, 0],
                     wind: v4(ws.wind),
                     shift_uv: v4(ws.shifts[0]),
