@@ -63,6 +63,16 @@ pub fn summary(m: &Metrics) -> String {
             m.failed_drones.len() - SUMMARY_FAILURES
         );
     }
+    if m.filter != "none" {
+        world += &format!(
+            "\nsafety filter {}: acted in {} periods ({} drone-periods), worst barrier {}",
+            m.filter,
+            m.filter_periods,
+            m.filter_drone_periods,
+            m.barrier_min
+                .map_or("n/a (nobody in range)".into(), |b| format!("{b:.3} m/s"))
+        );
+    }
     if let Some(d) = m.closest_to_failed_m {
         world += &format!("\nclosest a healthy drone came to a failed one: {d:.3} m");
     }

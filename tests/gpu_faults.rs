@@ -39,6 +39,7 @@ fn too_large_for_the_device_is_refused_before_allocation() {
         dt: 0.02,
         dmpc: None,
         world: Default::default(),
+        filter: None,
         ground_z: 0.0,
     };
     match GpuBackend::new(swarm, ctx) {

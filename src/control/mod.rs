@@ -2,6 +2,7 @@
 //! functions of one drone's errors and its neighbours' coupling sums, and the distributed
 //! MPC baseline, which plans (DESIGN §2-3).
 
+pub mod cbf;
 pub mod dmpc;
 pub mod hamiltonian;
 pub mod integral;

@@ -35,6 +35,7 @@ struct ShowToml {
     faults: Option<crate::world::config::FileFaults>,
     #[serde(default)]
     planning: FilePlanning,
+    safety: Option<crate::sim::scenario::filter::FileSafety>,
 }
 
 #[derive(Deserialize, Default)]
@@ -180,6 +181,9 @@ pub struct Show {
     pub scurve: bool,
     /// The S-curve's jerk limit, m/s³ (default 4).
     pub jerk_mps3: f64,
+    /// `[safety]` as written (the filter is resolved with the world when flown; default
+    /// `cbf`).
+    pub safety: Option<crate::sim::scenario::filter::FileSafety>,
     /// Start delays where synchronised straight lines break the minimum distance
     /// (`[planning] collision_free`, default true).
     pub collision_free: bool,
@@ -318,6 +322,15 @@ impl Show {
             )? == "scurve",
             jerk_mps3: ck.positive("planning.jerk_mps3", file.planning.jerk_mps3, 4.0)?,
             collision_free: file.planning.collision_free.unwrap_or(true),
+            safety: match file.safety {
+                Some(s) if s.min_distance_m.is_some() => {
+                    return Err(ck.fail(
+                        "safety.min_distance_m",
+                        "is for scenarios: a show's filter keeps limits.min_distance_m",
+                    ))
+                }
+                s => s,
+            },
             takeoff_spacing_m: spacing,
             takeoff_center,
             limits,

@@ -39,7 +39,18 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             multirotor: true,
         },
     )?;
+    let filter = crate::sim::scenario::filter::filter(
+        &ck,
+        &show.safety,
+        &crate::sim::scenario::filter::FilterFacts {
+            default_on: true,
+            min_distance_m: l.min_distance_m,
+            a_max: Some(l.a_max),
+            position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
+        },
+    )?;
     Ok(Scenario {
+        filter,
         name: show.name.clone(),
         description: show.description.clone(),
         path: show.path.clone(),

@@ -109,6 +109,16 @@ pub struct Metrics {
     /// Instants at which the live graph's components were counted (every telemetry
     /// sample) and at which its lambda_2 was computed.
     pub live_graph_samples: [usize; 2],
+    /// The in-flight safety filter: `none` or `cbf (D_s = .. m, radius .. m)`.
+    pub filter: String,
+    /// Periods in which the filter changed some drone's command (counted among the
+    /// saturated periods too: the PH matching is broken there).
+    pub filter_periods: u64,
+    /// Drone-periods it changed.
+    pub filter_drone_periods: u64,
+    /// Smallest barrier value `h_ij` it saw, m/s (negative: a pair inside the safety
+    /// distance and closing; null when off or nobody came within the sensing radius).
+    pub barrier_min: Option<f64>,
 }
 
 /// One drone failure.
@@ -164,6 +174,14 @@ pub fn reduce(m: &mut Metrics, recs: &[StepRecord], sim_time: f64) {
         s2 += r.cmd_rate_sq_sum;
         m.cohesion_max_m = m.cohesion_max_m.max(r.cohesion);
         m.saturated_drone_steps += r.saturated as u64;
+        m.filter_drone_periods += r.filtered as u64;
+        m.filter_periods += (r.filtered > 0) as u64;
+        if r.barrier_min.is_finite() {
+            m.barrier_min = Some(
+                m.barrier_min
+                    .map_or(r.barrier_min, |b: f64| b.min(r.barrier_min)),
+            );
+        }
     }
     let entries = 2 * m.graph_edges as u64 * recs.len() as u64;
     if entries > 0 {

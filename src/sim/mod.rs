@@ -46,6 +46,8 @@ pub struct Swarm<V: Vehicle> {
     pub world: std::sync::Arc<crate::world::World>,
     /// Height of the ground, m (world z).
     pub ground_z: f64,
+    /// The CBF safety filter (None: off).
+    pub filter: Option<crate::control::cbf::CbfParams>,
 }
 
 impl<V: Vehicle> Swarm<V> {
@@ -110,6 +112,10 @@ pub struct StepPartial {
     pub dropped: u32,
     /// Drones that had not failed.
     pub healthy: u32,
+    /// Drones whose command the safety filter changed.
+    pub filtered: u32,
+    /// Smallest barrier value seen by the filter, m/s (None: no neighbour in range).
+    pub barrier_min: Option<f64>,
 }
 
 impl StepPartial {
@@ -128,6 +134,11 @@ impl StepPartial {
             nonfinite: self.nonfinite.or(o.nonfinite),
             dropped: self.dropped + o.dropped,
             healthy: self.healthy + o.healthy,
+            filtered: self.filtered + o.filtered,
+            barrier_min: match (self.barrier_min, o.barrier_min) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            },
         }
     }
 
@@ -153,6 +164,8 @@ impl StepPartial {
             saturated: self.saturated,
             dropped: self.dropped,
             healthy: self.healthy,
+            filtered: self.filtered,
+            barrier_min: self.barrier_min.unwrap_or(f64::INFINITY),
         }
     }
 }
@@ -184,6 +197,11 @@ pub struct StepRecord {
     pub dropped: u32,
     /// Drones that had not failed.
     pub healthy: u32,
+    /// Drones whose command the safety filter changed this period (counted in `saturated`
+    /// too: the PH matching is broken there).
+    pub filtered: u32,
+    /// Smallest barrier value the filter saw, m/s (+inf: filter off or nobody in range).
+    pub barrier_min: f64,
 }
 
 /// Positions, velocities and accelerations of every drone at one instant, read from the

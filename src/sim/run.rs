@@ -73,6 +73,9 @@ pub fn metrics_of(
         graph_edges: sc.graph.edges(),
         dmpc: backend.dmpc_stats(),
         integral_gain: sc.gains.ki,
+        filter: sc.filter.map_or("none".into(), |f| {
+            format!("cbf (D_s = {:.2} m, sensing radius {} m)", f.d_s, f.radius)
+        }),
         hamiltonian_kind: hamiltonian_kind(sc).into(),
         hamiltonian_judged: sc.world.unjudged().is_none(),
         hamiltonian_note: sc.world.unjudged().map(String::from),

@@ -1,8 +1,10 @@
 //! The `control` pass: coupling through the live CSR neighbours, the formation law with its
 //! integral action, the input map and the RK4 integration of one drone under its wind (or
-//! the failed drone's own motion), with its share of the step's reductions.
+//! the failed drone's own motion), with its share of the step's reductions; the safety
+//! filter between the law and the input map when it is on.
 //! Mirrors `shaders/control.wgsl` (same names, same order).
 
+use crate::control::cbf::{cbf, CbfParams, CellGrid, Sensed};
 use crate::control::integral::Shift;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
@@ -45,6 +47,8 @@ pub struct ControlParams<'a, V: Vehicle> {
     pub shift: Shift,
     /// Height of the ground, m.
     pub ground_z: f64,
+    /// The safety filter, what every drone senses and their grid (None: off).
+    pub filter: Option<(&'a CbfParams, &'a [Sensed], &'a CellGrid)>,
 }
 
 /// Drone `i`'s coupling sums alone (what [`control`] gathers beside its metric terms).
@@ -76,6 +80,7 @@ pub fn control<V: Vehicle>(
     let g = p.gains;
     let lk = p.faults.links;
     let base = p.graph.row_ptr[first] as usize;
+    let mut cands = Vec::new();
     for (k, (s, d)) in states.iter_mut().zip(dw.iter_mut()).enumerate() {
         let i = first + k;
         let err = &p.errs[i];
@@ -124,6 +129,18 @@ pub fn control<V: Vehicle>(
             Some(cmds) => cmds[i],
             None => law(p.law, g, err, &c, e1, z),
         };
+        // The safety filter: the law's command where no barrier is threatened.
+        let (u_cmd, filtered) = match p.filter {
+            Some((params, sense, grid)) => {
+                let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
+                let f = cbf(i, u, sense, grid, failed_j, params, &mut cands);
+                if f.h_min.is_finite() {
+                    part.barrier_min = Some(part.barrier_min.map_or(f.h_min, |b| b.min(f.h_min)));
+                }
+                (f.u, f.acted)
+            }
+            None => (u, false),
+        };
         let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
         let m = err.edot + g.ki * z - p.shift.s;
         if p.judged {
@@ -140,11 +157,11 @@ pub fn control<V: Vehicle>(
         part.h_round += 4.0 * p.eps * (grad.length() * h.length() + m.length() * hdot.length());
         // Input map, then the integrator: its rate held over the period (z continuous,
         // piecewise linear), and held still (conditional integration, no wind-up) while the
-        // command saturates or the drone rests on the ground.
+        // command saturates or is filtered, or the drone rests on the ground.
         let grounded = p.vehicle.on_ground(s, p.ground_z);
-        let cmd = p.vehicle.input_map(s, &pre, u);
+        let cmd = p.vehicle.input_map(s, &pre, u_cmd);
         if g.ki > 0.0 {
-            d.integ.rate = if grounded || cmd.saturated {
+            d.integ.rate = if grounded || cmd.saturated || filtered {
                 DVec3::ZERO
             } else {
                 g.ki * grad
@@ -165,7 +182,8 @@ pub fn control<V: Vehicle>(
         let rate = cmd.change / p.dt;
         part.cmd_rate_sum += rate;
         part.cmd_rate_sq_sum += rate * rate;
-        part.saturated += (cmd.saturated || clamped) as u32;
+        part.saturated += (cmd.saturated || clamped || filtered) as u32;
+        part.filtered += filtered as u32;
         if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
             part.nonfinite = Some(i);
         }

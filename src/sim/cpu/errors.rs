@@ -2,6 +2,7 @@
 //! tracking errors at one control instant. Mirrors `shaders/errors.wgsl` (same names, same
 //! order).
 
+use crate::control::cbf::Sensed;
 use crate::control::DroneError;
 use crate::model::Vehicle;
 use crate::reference::{reference, Frame, Reference};
@@ -22,8 +23,9 @@ pub struct ErrorsWorld<'a> {
 }
 
 /// Fills `errs[k]` (and the prepared quantities `pres[k]` the control pass reuses, and the
-/// drone's wind and position error in `dw[k]`) for the drones `first + k` whose states are
-/// `states[k]`.
+/// drone's wind and position error in `dw[k]`, and what the safety filter senses in
+/// `sense[k]` when it is on: `sense` is empty otherwise) for the drones `first + k` whose
+/// states are `states[k]`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub fn errors<V: Vehicle>(
@@ -36,6 +38,7 @@ pub fn errors<V: Vehicle>(
     errs: &mut [DroneError],
     pres: &mut [V::Pre],
     dw: &mut [DroneWorld],
+    sense: &mut [Sensed],
 ) {
     let w = wd.world;
     for (k, (((err, pre), s), d)) in errs
@@ -58,6 +61,14 @@ pub fn errors<V: Vehicle>(
         if let Some(pe) = &w.position {
             d.noise = pe.next(wd.noise_ab, d.noise, w.seed, i as u32, wd.ws.step);
             est = d.noise + wd.ws.common;
+        }
+        // What the safety filter broadcasts: the position estimate (the common part cancels
+        // in differences) and the velocity.
+        if let Some(out) = sense.get_mut(k) {
+            *out = Sensed {
+                p: p + d.noise,
+                v: vehicle.velocity(s, pre, d.wind),
+            };
         }
         let (h, mut hdot) = vehicle.control_point(s, pre);
         if V::WIND_IN_VELOCITY {

@@ -10,6 +10,7 @@ pub use control::{control, ControlParams};
 pub use errors::{errors, ErrorsWorld};
 
 use super::{Backend, StepPartial, StepRecord, Swarm};
+use crate::control::cbf::{CellGrid, Sensed};
 use crate::control::dmpc::{Dmpc, DmpcStats};
 use crate::control::DroneError;
 use crate::error::{Error, Result};
@@ -32,6 +33,7 @@ fn control_params<'a, V: Vehicle>(
     pres: &'a [V::Pre],
     step: u64,
     commands: Option<&'a [DVec3]>,
+    sensed: (&'a [Sensed], &'a CellGrid),
 ) -> ControlParams<'a, V> {
     ControlParams {
         vehicle: &sw.vehicle,
@@ -49,6 +51,7 @@ fn control_params<'a, V: Vehicle>(
         step: step.min(u32::MAX as u64) as u32,
         shift: sw.shift(),
         ground_z: sw.ground_z,
+        filter: sw.filter.as_ref().map(|f| (f, sensed.0, sensed.1)),
     }
 }
 
@@ -97,6 +100,10 @@ pub struct CpuBackend<V: Vehicle> {
     h_prev: f64,
     /// The DMPC planners, when the law is DMPC.
     dmpc: Option<Dmpc>,
+    /// What each drone senses for the safety filter (empty when it is off).
+    sense: Vec<Sensed>,
+    /// Their grid.
+    grid: CellGrid,
 }
 
 impl<V: Vehicle> CpuBackend<V> {
@@ -113,6 +120,8 @@ impl<V: Vehicle> CpuBackend<V> {
         };
         Self {
             dmpc,
+            sense: vec![Sensed::default(); if swarm.filter.is_some() { n } else { 0 }],
+            grid: CellGrid::default(),
             dw: vec![DroneWorld::default(); n],
             links,
             common: CommonTrack::default(),
@@ -193,6 +202,9 @@ impl<V: Vehicle> CpuBackend<V> {
         let dw = team::Shared::new(&mut self.dw);
         let links = team::Shared::new(&mut self.links);
         let links_on = !self.links.is_empty();
+        let filter_on = !self.sense.is_empty();
+        let sense = team::Shared::new(&mut self.sense);
+        let grid = team::Shared::new(std::slice::from_mut(&mut self.grid));
         let mut h_prev = self.h_prev;
         let mut result: Result<()> = Ok(());
         let mut done = 0u64;
@@ -217,14 +229,28 @@ impl<V: Vehicle> CpuBackend<V> {
                         errs.part(d0..d1),
                         pres.part(d0..d1),
                         dw.part(d0..d1),
+                        if filter_on {
+                            sense.part(d0..d1)
+                        } else {
+                            sense.part(0..0)
+                        },
                     );
                 }
                 barrier.wait();
                 if stop.load(std::sync::atomic::Ordering::Acquire) {
                     return;
                 }
+                if filter_on {
+                    // The filter's grid, by thread 0 while the others wait.
+                    if t == 0 {
+                        let cell = sw.filter.as_ref().map_or(1.0, |f| f.radius);
+                        unsafe { grid.part(0..1)[0].build(sense.all(), cell) };
+                    }
+                    barrier.wait();
+                }
                 unsafe {
-                    let params = control_params(sw, errs.all(), pres.all(), step, None);
+                    let sensed = (sense.all(), &grid.all()[0]);
+                    let params = control_params(sw, errs.all(), pres.all(), step, None, sensed);
                     let my_parts = parts.part(c0..c1);
                     for (c, part) in (c0..c1).zip(my_parts.iter_mut()) {
                         let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
@@ -273,6 +299,7 @@ impl<V: Vehicle> CpuBackend<V> {
         let sw = &self.swarm;
         let frame = sw.reference.frame(self.time());
         let wd = errors_world(sw, sw.world.at_step(&mut self.common, self.step, sw.dt));
+        let n = self.states.len();
         for (c, (((e, p), s), d)) in self
             .errs
             .chunks_mut(CHUNK)
@@ -281,6 +308,11 @@ impl<V: Vehicle> CpuBackend<V> {
             .zip(self.dw.chunks_mut(CHUNK))
             .enumerate()
         {
+            let sense = if self.sense.is_empty() {
+                &mut self.sense[0..0]
+            } else {
+                &mut self.sense[c * CHUNK..((c + 1) * CHUNK).min(n)]
+            };
             errors(
                 &sw.vehicle,
                 &frame,
@@ -291,7 +323,11 @@ impl<V: Vehicle> CpuBackend<V> {
                 e,
                 p,
                 d,
+                sense,
             );
+        }
+        if let Some(f) = &sw.filter {
+            self.grid.build(&self.sense, f.radius);
         }
         if let Some(d) = self.dmpc.as_mut() {
             let t = self.step as f64 * sw.dt;
@@ -306,8 +342,14 @@ impl<V: Vehicle> CpuBackend<V> {
             })?;
         }
         let commands = self.dmpc.as_ref().map(|d| d.commands());
-        let params = control_params(sw, &self.errs, &self.pres, self.step, commands);
-        let n = self.states.len();
+        let params = control_params(
+            sw,
+            &self.errs,
+            &self.pres,
+            self.step,
+            commands,
+            (&self.sense, &self.grid),
+        );
         let links_on = !self.links.is_empty();
         let mut links: &mut [bool] = &mut self.links;
         let mut parts = Vec::with_capacity(n.div_ceil(CHUNK));

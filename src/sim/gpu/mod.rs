@@ -484,6 +484,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 nonfinite: None,
                 dropped: r.dropped,
                 healthy: r.healthy,
+                filtered: 0,
+                barrier_min: None,
             };
             let judged = self.step + k as u64 > 0;
             let rec = part.record(t, sw.dt, self.h_prev, judged, EPS_F32);

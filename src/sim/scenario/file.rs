@@ -156,4 +156,5 @@ pub(crate) struct File {
     pub(crate) wind: Option<crate::world::config::FileWind>,
     pub(crate) position_error: Option<crate::world::config::FilePositionError>,
     pub(crate) faults: Option<crate::world::config::FileFaults>,
+    pub(crate) safety: Option<super::filter::FileSafety>,
 }

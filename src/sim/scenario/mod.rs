@@ -19,6 +19,7 @@ use std::path::{Path, PathBuf};
 
 pub(crate) mod check;
 pub(crate) mod file;
+pub mod filter;
 pub(crate) mod look;
 
 /// Most drones a scenario may hold (memory of the CPU backend stays under a few GiB).
@@ -96,6 +97,8 @@ pub struct Scenario {
     pub world: std::sync::Arc<crate::world::World>,
     /// Height of the ground, m (world z; failed drones stop there).
     pub ground_z: f64,
+    /// The in-flight CBF safety filter (`[safety] filter`, default none for scenarios).
+    pub filter: Option<crate::control::cbf::CbfParams>,
     /// Things worth telling the user that do not stop the run.
     pub warnings: Vec<String>,
 }
@@ -542,10 +545,27 @@ impl Scenario {
                 multirotor: !fixed_wing,
             },
         )?;
-        if law == Law::Dmpc && !world.is_calm() {
+        let filter = filter::filter(
+            &ck,
+            &file.safety,
+            &filter::FilterFacts {
+                default_on: false,
+                min_distance_m: ck.positive(
+                    "safety.min_distance_m",
+                    file.safety.as_ref().and_then(|s| s.min_distance_m),
+                    3.0,
+                )?,
+                a_max: match vehicle {
+                    VehicleSpec::Multirotor(m) => Some(m.a_max),
+                    VehicleSpec::FixedWing(_) => None,
+                },
+                position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
+            },
+        )?;
+        if law == Law::Dmpc && (!world.is_calm() || filter.is_some()) {
             return Err(ck.fail(
                 "controller.kind",
-                "= \"dmpc\" flies in calm air only ([wind], [position_error] and [faults] are for ph and cb)",
+                "= \"dmpc\" flies in calm air without the safety filter only ([wind], [position_error], [faults] and [safety] filter are for ph and cb)",
             ));
         }
         let name = file.name.clone().unwrap_or_else(|| {
@@ -579,6 +599,7 @@ impl Scenario {
             dmpc,
             world: std::sync::Arc::new(world),
             ground_z: 0.0,
+            filter,
             warnings,
         })
     }
@@ -601,6 +622,7 @@ impl Scenario {
             dmpc: self.dmpc,
             world: self.world.clone(),
             ground_z: self.ground_z,
+            filter: self.filter,
         }
     }
 

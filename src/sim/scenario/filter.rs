@@ -1,0 +1,80 @@
+//! The `[safety]` section of scenarios and shows: the in-flight CBF filter
+//! (`src/control/cbf.rs`) and its distances, checked with file, line and key.
+
+use super::check::Check;
+use crate::control::cbf::CbfParams;
+use crate::error::Result;
+use serde::Deserialize;
+
+/// `[safety]` as written.
+#[derive(Deserialize, Default, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct FileSafety {
+    filter: Option<String>,
+    sensing_radius_m: Option<f64>,
+    margin_m: Option<f64>,
+    gamma_per_s: Option<f64>,
+    /// Scenarios only (shows use `limits.min_distance_m`).
+    pub(crate) min_distance_m: Option<f64>,
+}
+
+/// What the filter must know of the flight.
+pub struct FilterFacts {
+    /// `cbf` unless the file says otherwise (shows) or `none` (scenarios).
+    pub default_on: bool,
+    /// The minimum distance it keeps, m.
+    pub min_distance_m: f64,
+    /// The vehicle's acceleration limit, m/s² (None: the vehicle cannot be filtered).
+    pub a_max: Option<f64>,
+    /// Per-drone position error's standard deviation per axis, m (0 without one).
+    pub position_sigma_m: f64,
+}
+
+/// Standard deviations of the difference of two drones' position errors along their line
+/// that the safety distance adds (3σ of `n_i - n_j`, whose σ is √2 σ).
+pub const POSITION_SIGMAS: f64 = 3.0;
+
+/// The filter of `file` (None when off): `D_s = min distance + margin + 3 √2 σ`, the
+/// braking acceleration the vehicle's acceleration limit.
+pub(crate) fn filter(
+    ck: &Check,
+    file: &Option<FileSafety>,
+    f: &FilterFacts,
+) -> Result<Option<CbfParams>> {
+    let d = FileSafety::default();
+    let s = file.as_ref().unwrap_or(&d);
+    let kind = s
+        .filter
+        .as_deref()
+        .unwrap_or(if f.default_on { "cbf" } else { "none" });
+    ck.kind("safety.filter", kind, &["none", "cbf"])?;
+    let margin = ck.non_negative("safety.margin_m", s.margin_m, 0.5)?;
+    let radius = ck.positive("safety.sensing_radius_m", s.sensing_radius_m, 12.0)?;
+    let gamma = ck.positive("safety.gamma_per_s", s.gamma_per_s, 1.0)?;
+    if kind == "none" {
+        return Ok(None);
+    }
+    let Some(a_max) = f.a_max else {
+        return Err(ck.fail(
+            "safety.filter",
+            "= \"cbf\" needs vehicle.kind = \"multirotor\" (a fixed-wing cannot brake to a stop); use \"none\"",
+        ));
+    };
+    let d_s = f.min_distance_m + margin + POSITION_SIGMAS * 2f64.sqrt() * f.position_sigma_m;
+    if radius <= d_s {
+        return Err(ck.fail(
+            "safety.sensing_radius_m",
+            format!(
+                "= {radius}: must exceed the safety distance {d_s:.2} m (minimum distance {} + margin {margin} + position error allowance {:.2})",
+                f.min_distance_m,
+                d_s - f.min_distance_m - margin
+            ),
+        ));
+    }
+    Ok(Some(CbfParams {
+        d_s,
+        radius,
+        a_s: a_max,
+        gamma,
+    }))
+}
