@@ -14,6 +14,7 @@ const WORLD_POSITION: u32 = 2u;
 const WORLD_FAILURES: u32 = 4u;
 const WORLD_LINKS: u32 = 8u;
 const WORLD_BURSTS: u32 = 16u;
+const WORLD_FILTER: u32 = 32u;
 // Fault words (src/world/faults.rs).
 const STEP_MASK: u32 = 0x3fffffffu;
 const MODE_HOVER: u32 = 0u;
@@ -39,7 +40,9 @@ struct Params {
     turb_dx_uv: f32, turb_dx_w: f32, ground_z: f32, fall_drag: f32,
     shift_e_x: f32, shift_e_y: f32, shift_e_z: f32, shift_s_x: f32,
     shift_s_y: f32, shift_s_z: f32, shift_z_x: f32, shift_z_y: f32,
-    shift_z_z: f32, turb_every: u32, _pad1: f32, _pad2: f32,
+    shift_z_z: f32, turb_every: u32, cbf_d: f32, cbf_r: f32,
+    cbf_a: f32, cbf_gamma: f32, grid_mask: u32, _pad1: f32,
+    _pad2: f32, _pad3: f32, _pad4: f32, _pad5: f32,
 }
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
@@ -85,6 +88,16 @@ fn gauss3(seed: u32, drone: u32, step: u32, stream: u32) -> vec3<f32> {
     return out;
 }
 
+// The safety filter's grid cell of p and its table slot (src/control/cbf.rs `cell_of`,
+// `slot_of`).
+fn cbf_cell(p: vec3<f32>) -> vec3<i32> {
+    return vec3<i32>(floor(p / P.cbf_r));
+}
+
+fn cbf_slot(c: vec3<i32>) -> u32 {
+    return hash4(u32(c.x), u32(c.y), u32(c.z), 0x5eedu) & P.grid_mask;
+}
+
 // Whether fault word f has failed at step (src/world/faults.rs `failed`).
 fn has_failed(f: u32, step: u32) -> bool {
     return f != NONE && step >= (f & STEP_MASK);
@@ -112,17 +125,21 @@ struct Partial {
     h_d: f32, edot_delta: f32, e_max_sq: f32, e_sq_sum: f32,
     cohesion_sq: f32, cmd_rate_sum: f32, cmd_rate_sq_sum: f32, h_round: f32,
     saturated: u32, nonfinite: u32, dropped: u32, healthy: u32,
+    filtered: u32, barrier_min: f32, _pad0: u32, _pad1: u32,
 }
 
+const NO_BARRIER: f32 = 3.4028235e38;
+
 fn empty_partial() -> Partial {
-    return Partial(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0u, NONE, 0u, 0u);
+    return Partial(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0u, NONE, 0u, 0u, 0u, NO_BARRIER, 0u, 0u);
 }
 
 fn combine(a: Partial, b: Partial) -> Partial {
     return Partial(a.h_d + b.h_d, a.edot_delta + b.edot_delta, max(a.e_max_sq, b.e_max_sq),
         a.e_sq_sum + b.e_sq_sum, max(a.cohesion_sq, b.cohesion_sq), a.cmd_rate_sum + b.cmd_rate_sum,
         a.cmd_rate_sq_sum + b.cmd_rate_sq_sum, a.h_round + b.h_round, a.saturated + b.saturated,
-        min(a.nonfinite, b.nonfinite), a.dropped + b.dropped, a.healthy + b.healthy);
+        min(a.nonfinite, b.nonfinite), a.dropped + b.dropped, a.healthy + b.healthy,
+        a.filtered + b.filtered, min(a.barrier_min, b.barrier_min), 0u, 0u);
 }
 
 struct RefState { p: vec3<f32>, v: vec3<f32>, a: vec3<f32>, j: vec3<f32> }

@@ -15,6 +15,16 @@
 @group(0) @binding(9) var<storage, read_write> world: array<WorldState>;
 @group(0) @binding(10) var<storage, read> faults: array<u32>;
 @group(0) @binding(11) var<storage, read_write> links: array<u32>;
+// The safety filter: what each drone senses, the grid (counts, then starts), the drones
+// slot by slot.
+@group(0) @binding(12) var<storage, read> sense: array<vec4<f32>>;
+@group(0) @binding(13) var<storage, read> grid: array<u32>;
+@group(0) @binding(14) var<storage, read> sorted: array<vec4<f32>>;
+
+// src/control/cbf.rs CBF_MAX_CONSTRAINTS, CBF_SWEEPS, CBF_SLACK.
+const CBF_K: u32 = 16u;
+const CBF_SWEEPS: u32 = 10u;
+const CBF_SLACK: f32 = 4.0;
 
 var<workgroup> wg: array<Partial, 256>;
 
@@ -229,6 +239,135 @@ fn failed_step(s0: State, mode: u32, wind: vec3<f32>, trig: vec2<f32>) -> State 
     return s;
 }
 
+struct Pair { n: vec3<f32>, c: f32, h: f32 }
+
+// The half-space n . a_i >= c neighbour j imposes and the signed barrier value
+// (src/control/cbf.rs `cbf_pair`; the caller has checked 0 < |dp| < radius).
+fn cbf_pair(dp: vec3<f32>, r: f32, dv: vec3<f32>, other_failed: bool) -> Pair {
+    let n = dp / r;
+    let rdot = dot(n, dv);
+    let x = max(r - P.cbf_d, 1e-3);
+    let sq = sqrt(2.0 * P.cbf_a * x);
+    let h = sq + rdot;
+    let b = -P.cbf_gamma * h - P.cbf_a * rdot / sq - (dot(dv, dv) - rdot * rdot) / r;
+    let gap = r - P.cbf_d;
+    let h_signed = sign(gap) * sqrt(2.0 * P.cbf_a * abs(gap)) + rdot;
+    return Pair(n, select(0.5 * b, b, other_failed), h_signed);
+}
+
+struct Filtered { u: vec3<f32>, acted: bool, h_min: f32 }
+
+// Drone i's filtered command (src/control/cbf.rs `cbf` and `project`): the CBF_K most
+// violated half-spaces of the neighbours in the 27 cells around it (ties by index), in
+// neighbour order, Hildreth sweeps with the acceleration ball.
+fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
+    let un = length(u_in);
+    var u_nom = u_in;
+    if (un > P.cbf_a) {
+        u_nom = u_in * (P.cbf_a / un);
+    }
+    u_nom = u_nom + dist; // the acceleration: command + the measured disturbance
+    let me_p = sense[2u * i].xyz;
+    let me_v = sense[2u * i + 1u].xyz;
+    let c = cbf_cell(me_p);
+    let t = P.grid_mask + 1u;
+    var h_min = NO_BARRIER;
+    var kn: array<vec4<f32>, 16>; // (n, c)
+    var kj: array<u32, 16>;
+    var kv: array<f32, 16>;        // violation c - n . u_nom
+    var m = 0u;
+    var seen: array<u32, 27>;
+    var ns = 0u;
+    for (var d = 0; d < 27; d = d + 1) {
+        let s = cbf_slot(c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1));
+        var dup = false;
+        for (var q = 0u; q < ns; q = q + 1u) {
+            dup = dup || seen[q] == s;
+        }
+        if (dup) {
+            continue;
+        }
+        seen[ns] = s;
+        ns = ns + 1u;
+        let st = grid[t + s];
+        let end = st + grid[s];
+        for (var k = st; k < end; k = k + 1u) {
+            let e0 = sorted[2u * k];
+            let j = bitcast<u32>(e0.w);
+            if (j == i) {
+                continue;
+            }
+            let dp = me_p - e0.xyz;
+            let r = length(dp);
+            if (r >= P.cbf_r || r <= 0.0) {
+                continue;
+            }
+            let e1 = sorted[2u * k + 1u];
+            let pr = cbf_pair(dp, r, me_v - e1.xyz, e1.w != 0.0);
+            h_min = min(h_min, pr.h);
+            let v = pr.c - dot(pr.n, u_nom);
+            if (v <= -CBF_SLACK) {
+                continue;
+            }
+            // Keep the CBF_K most violated, sorted (violation down, index up).
+            var at = m;
+            for (var q = 0u; q < m; q = q + 1u) {
+                if (at == m && (v > kv[q] || (v == kv[q] && j < kj[q]))) {
+                    at = q;
+                }
+            }
+            if (at >= CBF_K) {
+                continue;
+            }
+            var q = min(m, CBF_K - 1u);
+            while (q > at) {
+                kn[q] = kn[q - 1u];
+                kj[q] = kj[q - 1u];
+                kv[q] = kv[q - 1u];
+                q = q - 1u;
+            }
+            kn[at] = vec4<f32>(pr.n, pr.c);
+            kj[at] = j;
+            kv[at] = v;
+            m = min(m + 1u, CBF_K);
+        }
+    }
+    // Neighbour order (insertion sort by index).
+    for (var a = 1u; a < m; a = a + 1u) {
+        let n0 = kn[a];
+        let j0 = kj[a];
+        var b = a;
+        while (b > 0u && kj[b - 1u] > j0) {
+            kn[b] = kn[b - 1u];
+            kj[b] = kj[b - 1u];
+            b = b - 1u;
+        }
+        kn[b] = n0;
+        kj[b] = j0;
+    }
+    var u = u_nom;
+    var lambda: array<f32, 16>;
+    for (var q = 0u; q < CBF_K; q = q + 1u) {
+        lambda[q] = 0.0;
+    }
+    for (var sweep = 0u; sweep < CBF_SWEEPS; sweep = sweep + 1u) {
+        for (var q = 0u; q < m; q = q + 1u) {
+            let next = max(lambda[q] + kn[q].w - dot(kn[q].xyz, u), 0.0);
+            u = u + (next - lambda[q]) * kn[q].xyz;
+            lambda[q] = next;
+        }
+        let l = length(u - dist);
+        if (l > P.cbf_a) {
+            u = dist + (u - dist) * (P.cbf_a / l);
+        }
+    }
+    var acted = false;
+    for (var q = 0u; q < m; q = q + 1u) {
+        acted = acted || lambda[q] > 0.0;
+    }
+    return Filtered(u - dist, acted, h_min);
+}
+
 fn control(i: u32) -> Partial {
     var part = empty_partial();
     let err = errs[i];
@@ -287,14 +426,23 @@ fn control(i: u32) -> Partial {
     // from it (the ZOH mismatch, see src/control/integral.rs).
     let e1 = along(trig);
     let z = ws.z.xyz;
-    let u = law(err, de, dedot, e1, z);
+    var u = law(err, de, dedot, e1, z);
+    // The safety filter: the law's command where no barrier is threatened.
+    var filtered = false;
+    let u_law = u;
+    if ((P.world & WORLD_FILTER) != 0u) {
+        let f = cbf(i, u, P.mr_drag * ws.wind.xyz);
+        u = f.u;
+        filtered = f.acted;
+        part.barrier_min = f.h_min;
+    }
     let shift_e = vec3<f32>(P.shift_e_x, P.shift_e_y, P.shift_e_z);
     let shift_s = vec3<f32>(P.shift_s_x, P.shift_s_y, P.shift_s_z);
     let shift_z = vec3<f32>(P.shift_z_x, P.shift_z_y, P.shift_z_z);
     let grad = kp() * (err.e.xyz - shift_e) + kc() * de;
     let m = err.edot.xyz + P.ki * z - shift_s;
     if (step > 0u) {
-        let delta = held_accel(s, trig) - u;
+        let delta = held_accel(s, trig) - u_law;
         part.edot_delta = sqrt(dot(m, m) * dot(delta, delta));
         if (P.ki > 0.0) {
             let dz = ws.z_rate.xyz - P.ki * grad;
@@ -311,7 +459,7 @@ fn control(i: u32) -> Partial {
     let grounded = P.vehicle == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
     let cmd = input_map(s, trig, u);
     if (P.ki > 0.0) {
-        let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated);
+        let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated || filtered);
         ws.z = vec4<f32>(z + P.dt * rate, ws.z.w);
         ws.z_rate = vec4<f32>(rate, 0.0);
         world[i] = ws;
@@ -338,7 +486,8 @@ fn control(i: u32) -> Partial {
     let rate = cmd.change / P.dt;
     part.cmd_rate_sum = rate;
     part.cmd_rate_sq_sum = rate * rate;
-    part.saturated = select(0u, 1u, cmd.saturated || next.clamped);
+    part.saturated = select(0u, 1u, cmd.saturated || next.clamped || filtered);
+    part.filtered = select(0u, 1u, filtered);
     if (state_not_finite(next.s)) {
         part.nonfinite = i;
     }

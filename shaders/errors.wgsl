@@ -9,6 +9,9 @@
 @group(0) @binding(5) var<storage, read_write> errs: array<DroneError>;
 @group(0) @binding(6) var<storage, read_write> world: array<WorldState>;
 @group(0) @binding(7) var<storage, read> turb: array<f32>;
+// What the safety filter senses (p + own position error, v), and the grid's slot counts.
+@group(0) @binding(8) var<storage, read_write> sense: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> grid: array<atomic<u32>>;
 
 fn wrap(v: f32) -> i32 {
     return ((i32(v) % GRID) + GRID) % GRID;
@@ -103,6 +106,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         est = noise + f.common_error.xyz;
     }
     world[i] = ws;
+    if ((P.world & WORLD_FILTER) != 0u) {
+        var own = vec3<f32>(0.0);
+        if ((P.world & WORLD_POSITION) != 0u) {
+            own = ws.noise.xyz;
+        }
+        let ps = s.a.xyz + s.lo.xyz + own;
+        sense[2u * i] = vec4<f32>(ps, 0.0);
+        sense[2u * i + 1u] = vec4<f32>(s.b.xyz, 0.0);
+        atomicAdd(&grid[cbf_slot(cbf_cell(ps))], 1u);
+    }
     var hp = control_point(P, p, s, trig);
     if (P.vehicle == VEHICLE_FIXED_WING) {
         hp[1] = hp[1] + wind;

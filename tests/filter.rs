@@ -109,3 +109,37 @@ fn swapping_walls_pass_at_the_minimum_distance_with_the_filter() {
     assert!(m.filter_periods > 0 && m.filter_drone_periods >= m.filter_periods);
     assert!(o_off.metrics.filter_periods == 0);
 }
+
+/// The calm demo with 8 m/s wind, light turbulence and RTK float added, flown on the CPU
+/// with the flight monitor: (flight min distance, filter periods).
+fn windy_demo(filter: &str) -> (f64, u64) {
+    let base = std::fs::read_to_string(asset("shows/demo_100.toml")).unwrap();
+    let text = base.replace(
+        "[sim]",
+        &format!(
+            "[wind]\nmean_mps = [8.0, 0.0, 0.0]\nturbulence = \"light\"\n\n[position_error]\nkind = \"rtk_float\"\n\n[safety]\nfilter = \"{filter}\"\n\n[sim]"
+        ),
+    );
+    let sh = Show::from_toml(&text, &asset("shows/test.toml")).unwrap();
+    let p = swarmlight::show::plan::plan(&sh).unwrap();
+    let sc = fly::scenario(&sh, &p).unwrap();
+    let mut be = sc.cpu_backend(Some(true));
+    let mut mon = FlightMonitor::new(sh.limits);
+    let opts = RunOptions {
+        kinematics: true,
+        ..Default::default()
+    };
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, k| mon.sample(t, k, |_| true))
+        .unwrap();
+    (mon.report().items[0].worst, out.metrics.filter_periods)
+}
+
+#[test]
+fn the_demo_in_8_mps_wind_and_rtk_float_keeps_its_distance_with_the_filter() {
+    let (d_on, acted) = windy_demo("cbf");
+    let (d_off, none) = windy_demo("none");
+    eprintln!("windy demo: min distance {d_on:.3} m with the filter ({acted} periods acted), {d_off:.3} m without");
+    assert!(d_on >= 3.0, "{d_on}");
+    assert!(acted > 0 && none == 0);
+    assert!(d_off < d_on);
+}

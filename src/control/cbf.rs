@@ -11,7 +11,9 @@
 //!
 //! so the pair needs `nᵀ(a_i - a_j) >= b = -γ h - a_s ṙ / sqrt(2 a_s x) - (|dv|² - ṙ²)/|dp|`.
 //! Each healthy drone takes half (`nᵀ a_i >= b / 2`); next to a failed drone (assumed
-//! still) it takes all of `b`. Each drone then solves `min |a - a_nom|²` over its half-spaces
+//! still) it takes all of `b`. The acceleration is the command plus the disturbance the
+//! drone measures (its accelerometer less its command: the wind's force `c_d w`), so a
+//! steady wind, which pushes neighbours alike, splits no pair unevenly. Each drone then solves `min |a - a_nom|²` over its half-spaces
 //! by Hildreth's dual coordinate ascent: the [`CBF_MAX_CONSTRAINTS`] most threatened ones
 //! (ties by neighbour index), in neighbour order, [`CBF_SWEEPS`] sweeps — exact with one
 //! active constraint (the closed form), a fixed loop for the GPU otherwise.
@@ -161,42 +163,45 @@ pub struct Filtered {
 /// neighbours' half-spaces `cands` (`(neighbour, n, c)`, any order): the
 /// [`CBF_MAX_CONSTRAINTS`] most violated by `u_nom` (ties by index) within [`CBF_SLACK`],
 /// projected in neighbour order by Hildreth's method.
-pub fn project(u_nom: DVec3, a_max: f64, cands: &mut Vec<(u32, DVec3, f64)>) -> (DVec3, bool) {
-    // The law's command as the vehicle would clip it.
+pub fn project(
+    u_nom: DVec3,
+    dist: DVec3,
+    a_max: f64,
+    cands: &mut Vec<(u32, DVec3, f64)>,
+) -> (DVec3, bool) {
+    // The law's command as the vehicle would clip it, plus the disturbance.
     let un = u_nom.length();
-    let u_nom = if un > a_max {
-        u_nom * (a_max / un)
-    } else {
-        u_nom
-    };
-    let viol = |c: &(u32, DVec3, f64)| c.2 - c.1.dot(u_nom);
+    let a_nom = dist + if un > a_max { u_nom * (a_max / un) } else { u_nom };
+    let viol = |c: &(u32, DVec3, f64)| c.2 - c.1.dot(a_nom);
     cands.retain(|c| viol(c) > -CBF_SLACK);
     cands.sort_by(|a, b| viol(b).total_cmp(&viol(a)).then(a.0.cmp(&b.0)));
     cands.truncate(CBF_MAX_CONSTRAINTS);
     cands.sort_by_key(|c| c.0);
-    let mut u = u_nom;
+    let mut a = a_nom;
     let mut lambda = [0.0f64; CBF_MAX_CONSTRAINTS];
     for _ in 0..CBF_SWEEPS {
         for (k, (_, n, c)) in cands.iter().enumerate() {
-            let next = (lambda[k] + c - n.dot(u)).max(0.0);
-            u += (next - lambda[k]) * *n;
+            let next = (lambda[k] + c - n.dot(a)).max(0.0);
+            a += (next - lambda[k]) * *n;
             lambda[k] = next;
         }
-        // Then onto the acceleration ball (alternating projections: a point of the
-        // intersection when there is one).
-        let l = u.length();
+        // Then the command onto the acceleration ball (alternating projections: a point
+        // of the intersection when there is one).
+        let l = (a - dist).length();
         if l > a_max {
-            u *= a_max / l;
+            a = dist + (a - dist) * (a_max / l);
         }
     }
-    (u, lambda.iter().any(|&l| l > 0.0))
+    (a - dist, lambda.iter().any(|&l| l > 0.0))
 }
 
-/// Drone `i`'s filtered command: neighbours from the 27 cells around it. Named like the
-/// shader's `cbf`.
+/// Drone `i`'s filtered command under its measured disturbance `dist` (m/s²): neighbours
+/// from the 27 cells around it. Named like the shader's `cbf`.
+#[allow(clippy::too_many_arguments)]
 pub fn cbf(
     i: usize,
     u_nom: DVec3,
+    dist: DVec3,
     sense: &[Sensed],
     grid: &CellGrid,
     failed: impl Fn(usize) -> bool,
@@ -233,7 +238,7 @@ pub fn cbf(
             }
         }
     }
-    let (u, acted) = project(u_nom, k.a_s, cands);
+    let (u, acted) = project(u_nom, dist, k.a_s, cands);
     Filtered { u, acted, h_min }
 }
 
@@ -265,7 +270,7 @@ mod tests {
         assert!(h.abs() < 1e-12 && (n + DVec3::X).length() < 1e-12);
         assert!((c - 0.5 * K.a_s).abs() < 1e-12, "{c}");
         // The nominal command (none) is projected onto n·a >= c: braking -2 m/s² in x.
-        let (u, acted) = project(DVec3::ZERO, 4.0, &mut vec![(1, n, c)]);
+        let (u, acted) = project(DVec3::ZERO, DVec3::ZERO, 4.0, &mut vec![(1, n, c)]);
         assert!(
             acted && (u - DVec3::new(-2.0, 0.0, 0.0)).length() < 1e-12,
             "{u}"
@@ -285,7 +290,7 @@ mod tests {
             &K,
         )
         .unwrap();
-        assert!(!project(DVec3::ZERO, 4.0, &mut vec![(1, n, c)]).1);
+        assert!(!project(DVec3::ZERO, DVec3::ZERO, 4.0, &mut vec![(1, n, c)]).1);
     }
 
     /// Hildreth with two active half-spaces reaches the QP's optimum (their corner).
@@ -295,6 +300,7 @@ mod tests {
         let n2 = DVec3::new(0.0, 1.0, 0.0);
         let (u, acted) = project(
             DVec3::new(-1.0, -1.0, 0.5),
+            DVec3::ZERO,
             4.0,
             &mut vec![(3, n1, 0.5), (1, n2, 0.25)],
         );
@@ -322,7 +328,7 @@ mod tests {
         g.build(&sense, K.radius);
         let mut cands = Vec::new();
         for i in (0..2000).step_by(37) {
-            cbf(i, DVec3::ZERO, &sense, &g, |_| false, &K, &mut cands);
+            cbf(i, DVec3::ZERO, DVec3::ZERO, &sense, &g, |_| false, &K, &mut cands);
             let _ = &cands;
             let mut found = 0;
             let c = cell_of(sense[i].p, g.cell);

@@ -133,7 +133,8 @@ pub fn control<V: Vehicle>(
         let (u_cmd, filtered) = match p.filter {
             Some((params, sense, grid)) => {
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
-                let f = cbf(i, u, sense, grid, failed_j, params, &mut cands);
+                let dist = p.vehicle.disturbance(d.wind);
+                let f = cbf(i, u, dist, sense, grid, failed_j, params, &mut cands);
                 if f.h_min.is_finite() {
                     part.barrier_min = Some(part.barrier_min.map_or(f.h_min, |b| b.min(f.h_min)));
                 }

@@ -115,8 +115,18 @@ pub struct GpuParams {
     pub shift_z_z: f32,
     /// Control steps between turbulence samples.
     pub turb_every: u32,
+    /// CBF safety distance `D_s`, m.
+    pub cbf_d: f32,
+    /// CBF sensing radius and grid cell, m.
+    pub cbf_r: f32,
+    /// CBF relative braking acceleration `a_s`, m/s².
+    pub cbf_a: f32,
+    /// CBF class-K gain, 1/s.
+    pub cbf_gamma: f32,
+    /// Grid table size - 1.
+    pub grid_mask: u32,
     /// Padding to 16 bytes.
-    pub _pad: [f32; 2],
+    pub _pad: [f32; 5],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
@@ -244,14 +254,20 @@ pub struct GpuPartial {
     pub dropped: u32,
     /// Drones that had not failed.
     pub healthy: u32,
+    /// Drones whose command the safety filter changed.
+    pub filtered: u32,
+    /// Smallest barrier value, m/s (f32::MAX: none seen).
+    pub barrier_min: f32,
+    /// Padding to 16 bytes.
+    pub _pad: [u32; 2],
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<GpuParams>() == 224);
+    assert!(std::mem::size_of::<GpuParams>() == 256);
     assert!(std::mem::size_of::<GpuFrame>() == 192 + 16 * (crate::reference::STAGGER_LEVELS - 1));
     assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);
     assert!(std::mem::size_of::<GpuState>() == 64);
     assert!(std::mem::size_of::<GpuDroneError>() == 64);
-    assert!(std::mem::size_of::<GpuPartial>() == 48);
+    assert!(std::mem::size_of::<GpuPartial>() == 64);
 };

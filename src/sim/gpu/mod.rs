@@ -39,10 +39,13 @@ pub struct GpuBackend<V: GpuVehicle> {
     world: wgpu::Buffer,
     world_read: wgpu::Buffer,
     common: crate::world::position::CommonTrack,
-    pipelines: [wgpu::ComputePipeline; 3],
+    pipelines: [wgpu::ComputePipeline; 6],
     /// errors[cur], control[cur], reduce.
     groups: [[wgpu::BindGroup; 2]; 2],
     reduce_group: wgpu::BindGroup,
+    /// The safety filter's grid kernels' groups (clear, scan, scatter) and workgroups of
+    /// the clear, when the filter is on.
+    grid_groups: Option<([wgpu::BindGroup; 3], u32)>,
     cur: usize,
     step: u64,
     h_prev: f64,
@@ -237,13 +240,27 @@ impl<V: GpuVehicle> GpuBackend<V> {
             bytemuck::cast_slice(&w32),
             wgpu::BufferUsages::empty(),
         );
+        // The safety filter's buffers (16 bytes when it is off).
+        let filter_on = swarm.filter.is_some();
+        let table = crate::control::cbf::table_size(n);
+        let sense = zeros("sense", if filter_on { 32 * n } else { 0 }, st);
+        let grid = zeros("grid", if filter_on { 8 * table } else { 0 }, st);
+        let sorted = zeros("sorted", if filter_on { 32 * n } else { 0 }, st);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Backend(format!(
                 "{}: allocating {n} drones failed: {e}",
                 ctx.adapter
             )));
         }
-        let pipelines = ["errors", "control", "reduce"].map(|k| kernels::pipeline(dev, k));
+        let pipelines = [
+            "errors",
+            "control",
+            "reduce",
+            "grid_clear",
+            "grid_scan",
+            "grid_scatter",
+        ]
+        .map(|k| kernels::pipeline(dev, k));
         let bind = |p: &wgpu::ComputePipeline, label: &str, bufs: &[&wgpu::Buffer]| {
             let entries: Vec<wgpu::BindGroupEntry> = bufs
                 .iter()
@@ -267,6 +284,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     "errors",
                     &[
                         &params, &counter, &frames, &offsets, &states[c], &errs, &world, &turb,
+                        &sense, &grid,
                     ],
                 )
             }),
@@ -277,7 +295,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     "control",
                     &[
                         &params, &counter, &errs, &row_ptr, &col, &weight, src, dst, &partials,
-                        &world, &faults, &links,
+                        &world, &faults, &links, &sense, &grid, &sorted,
                     ],
                 )
             }),
@@ -287,10 +305,25 @@ impl<V: GpuVehicle> GpuBackend<V> {
             "reduce",
             &[&params, &counter, &partials, &records],
         );
+        let grid_groups = filter_on.then(|| {
+            (
+                [
+                    bind(&pipelines[3], "grid_clear", &[&params, &grid]),
+                    bind(&pipelines[4], "grid_scan", &[&params, &grid]),
+                    bind(
+                        &pipelines[5],
+                        "grid_scatter",
+                        &[&params, &counter, &sense, &grid, &sorted, &faults],
+                    ),
+                ],
+                (table as u32).div_ceil(WORKGROUP),
+            )
+        });
         if let Some(e) = ctx.take_error() {
             return Err(Error::Backend(format!("{}: {e}", ctx.adapter)));
         }
         Ok(Self {
+            grid_groups,
             swarm,
             origin,
             ctx,
@@ -447,9 +480,22 @@ impl<V: GpuVehicle> GpuBackend<V> {
             });
             let mut cur = self.cur;
             for _ in 0..steps {
+                if let Some((g, clear_groups)) = &self.grid_groups {
+                    pass.set_pipeline(&self.pipelines[3]);
+                    pass.set_bind_group(0, &g[0], &[]);
+                    pass.dispatch_workgroups(*clear_groups, 1, 1);
+                }
                 pass.set_pipeline(&self.pipelines[0]);
                 pass.set_bind_group(0, &self.groups[0][cur], &[]);
                 pass.dispatch_workgroups(self.n_groups, 1, 1);
+                if let Some((g, _)) = &self.grid_groups {
+                    pass.set_pipeline(&self.pipelines[4]);
+                    pass.set_bind_group(0, &g[1], &[]);
+                    pass.dispatch_workgroups(1, 1, 1);
+                    pass.set_pipeline(&self.pipelines[5]);
+                    pass.set_bind_group(0, &g[2], &[]);
+                    pass.dispatch_workgroups(self.n_groups, 1, 1);
+                }
                 pass.set_pipeline(&self.pipelines[1]);
                 pass.set_bind_group(0, &self.groups[1][cur], &[]);
                 pass.dispatch_workgroups(self.n_groups, 1, 1);
@@ -484,8 +530,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 nonfinite: None,
                 dropped: r.dropped,
                 healthy: r.healthy,
-                filtered: 0,
-                barrier_min: None,
+                filtered: r.filtered,
+                barrier_min: (r.barrier_min < f32::MAX).then_some(r.barrier_min as f64),
             };
             let judged = self.step + k as u64 > 0;
             let rec = part.record(t, sw.dt, self.h_prev, judged, EPS_F32);
@@ -512,6 +558,8 @@ pub mod world_bits {
     pub const LINKS: u32 = 8;
     /// In Gilbert-Elliott bursts.
     pub const BURSTS: u32 = 16;
+    /// The CBF safety filter is on.
+    pub const FILTER: u32 = 32;
 }
 
 /// The world's and the integral action's parameters (`origin`: the positions' origin).
@@ -540,6 +588,14 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
         if l.bursty {
             bits |= world_bits::BURSTS;
         }
+    }
+    if let Some(f) = &sw.filter {
+        bits |= world_bits::FILTER;
+        p.cbf_d = f.d_s as f32;
+        p.cbf_r = f.radius as f32;
+        p.cbf_a = f.a_s as f32;
+        p.cbf_gamma = f.gamma as f32;
+        p.grid_mask = crate::control::cbf::table_size(sw.len()) as u32 - 1;
     }
     p.world = bits;
     p.seed = w.seed;

@@ -14,6 +14,7 @@ pub struct FileSafety {
     sensing_radius_m: Option<f64>,
     margin_m: Option<f64>,
     gamma_per_s: Option<f64>,
+    position_sigmas: Option<f64>,
     /// Scenarios only (shows use `limits.min_distance_m`).
     pub(crate) min_distance_m: Option<f64>,
 }
@@ -30,11 +31,15 @@ pub struct FilterFacts {
     pub position_sigma_m: f64,
 }
 
-/// Standard deviations of the difference of two drones' position errors along their line
-/// that the safety distance adds (3σ of `n_i - n_j`, whose σ is √2 σ).
+/// Default standard deviations of the difference of two drones' position errors along their
+/// line (`√2 σ`) that the safety distance adds (`safety.position_sigmas`): 3, so a pair the
+/// filter holds at `D_s` by their estimates is at the minimum distance or more in truth
+/// but for 0.13 % of the time. Measured on the windy demo (RTK float, σ = 0.3 m): with 1,
+/// `D_s` = 3.92 m and the flight came within 2.52 m; with 2, 2.83 m; with 3 (4.77 m), it
+/// stays above 3 m, at the cost of formation error where the show's spacing is below `D_s`.
 pub const POSITION_SIGMAS: f64 = 3.0;
 
-/// The filter of `file` (None when off): `D_s = min distance + margin + 3 √2 σ`, the
+/// The filter of `file` (None when off): `D_s = min distance + margin + k √2 σ`, the
 /// braking acceleration the vehicle's acceleration limit.
 pub(crate) fn filter(
     ck: &Check,
@@ -51,6 +56,7 @@ pub(crate) fn filter(
     let margin = ck.non_negative("safety.margin_m", s.margin_m, 0.5)?;
     let radius = ck.positive("safety.sensing_radius_m", s.sensing_radius_m, 12.0)?;
     let gamma = ck.positive("safety.gamma_per_s", s.gamma_per_s, 1.0)?;
+    let sigmas = ck.non_negative("safety.position_sigmas", s.position_sigmas, POSITION_SIGMAS)?;
     if kind == "none" {
         return Ok(None);
     }
@@ -60,7 +66,7 @@ pub(crate) fn filter(
             "= \"cbf\" needs vehicle.kind = \"multirotor\" (a fixed-wing cannot brake to a stop); use \"none\"",
         ));
     };
-    let d_s = f.min_distance_m + margin + POSITION_SIGMAS * 2f64.sqrt() * f.position_sigma_m;
+    let d_s = f.min_distance_m + margin + sigmas * 2f64.sqrt() * f.position_sigma_m;
     if radius <= d_s {
         return Err(ck.fail(
             "safety.sensing_radius_m",
