@@ -143,3 +143,22 @@ fn the_demo_in_8_mps_wind_and_rtk_float_keeps_its_distance_with_the_filter() {
     assert!(acted > 0 && none == 0);
     assert!(d_off < d_on);
 }
+
+/// Drone 212 of the west wall fails in hover 8 s into the swap, in the path of the east
+/// wall: every healthy drone passes it at the minimum distance or more (the failed drone
+/// takes no share of the barrier: its neighbours brake for both), checked every step.
+#[test]
+fn a_drone_failed_in_hover_is_passed_at_the_minimum_distance() {
+    let p = swap_plan();
+    let sh = show_text("[faults]\ndrones = [{ id = 212, at_s = 10.0, mode = \"hover\" }]");
+    let mut sc = fly::scenario(&sh, &p).unwrap();
+    let (out, d) = fly_every_step(&mut sc);
+    let m = &out.metrics;
+    let closest = m.closest_to_failed_m.unwrap();
+    eprintln!(
+        "hover failure: closest healthy drone {closest:.3} m, min distance {d:.3} m, final error {:.3} m",
+        m.final_max_error_m
+    );
+    assert_eq!(m.failed_drones.len(), 1);
+    assert!(closest >= 3.0, "{closest}");
+}

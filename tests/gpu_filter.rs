@@ -1,0 +1,154 @@
+//! The safety filter on the GPU against the CPU: the same decisions (drones filtered, step
+//! by step) on a hand-made 7-drone case, and the 500-500 wall swap's closest approach within
+//! tolerance. A planted sign error in the barrier on either side fails these.
+
+mod common;
+use common::asset;
+use glam::DVec3;
+use swarmlight::reference::Segment;
+use swarmlight::show::file::Show;
+use swarmlight::show::fly;
+use swarmlight::show::plan::Plan;
+use swarmlight::sim::gpu::GpuBackend;
+use swarmlight::sim::{Backend, StepRecord, VehicleSpec};
+
+/// Seven drones: six on a 7 m hexagon (slightly irregular, so no symmetry is left for
+/// rounding to break) crossing to the opposite vertex through the centre in 10 s, where the
+/// seventh holds.
+fn seven() -> (Show, Plan) {
+    let text = "name = \"seven\"\n[drones]\ncount = 7\n[[scene]]\nformation = { kind = \"grid\", spacing_m = 8.0 }\ncenter = [0.0, 0.0, 30.0]\n";
+    let sh = Show::from_toml(text, &asset("shows/test.toml")).unwrap();
+    let mut a = vec![DVec3::new(0.0, 0.0, 30.0)];
+    for k in 0..6 {
+        let th = k as f64 * std::f64::consts::PI / 3.0 + 0.05 * k as f64;
+        a.push(DVec3::new(7.0 * th.cos(), 7.0 * th.sin(), 30.0 + 0.3 * k as f64));
+    }
+    let mut b = vec![a[0]];
+    for k in 0..6 {
+        b.push(a[1 + (k + 3) % 6] + DVec3::new(0.0, 0.0, 0.1));
+    }
+    let mut keyframes = a;
+    keyframes.extend(b);
+    let plan = Plan {
+        n: 7,
+        keyframes,
+        colors: vec![[1.0; 3]; 14],
+        segments: vec![Segment {
+            t0: 1.0,
+            t1: 11.0,
+            from: 0,
+            to: 1,
+            ..Default::default()
+        }],
+        levels: vec![0; 14],
+        scenes: vec![],
+        duration_s: 30.0,
+        seconds: 0.0,
+    };
+    (sh, plan)
+}
+
+fn both(sh: &Show, p: &Plan, steps: usize) -> Option<(Vec<StepRecord>, Vec<StepRecord>, f64)> {
+    let ctx = common::gpu("gpu filter")?;
+    let sc = fly::scenario(sh, p).unwrap();
+    let VehicleSpec::Multirotor(m) = sc.vehicle else {
+        unreachable!()
+    };
+    let mut cpu = sc.cpu_backend(Some(false));
+    let mut gpu = GpuBackend::new(sc.swarm(m), ctx).unwrap();
+    let (mut rc, mut rg) = (Vec::new(), Vec::new());
+    let mut worst: f64 = 0.0;
+    for chunk in (0..steps).step_by(100) {
+        let k = 100.min(steps - chunk);
+        cpu.advance(k, &mut rc).unwrap();
+        gpu.advance(k, &mut rg).unwrap();
+        let (a, b) = (cpu.positions().unwrap(), gpu.positions().unwrap());
+        for (x, y) in a.iter().zip(&b) {
+            worst = worst.max(x.distance(*y));
+        }
+    }
+    Some((rc, rg, worst))
+}
+
+/// The same drones filtered at every step of the 7-drone crossing (30 s, 1500 steps), the
+/// worst barrier within 1e-3 m/s at every step (f32 against f64 on values of a few m/s)
+/// and positions within 1 mm.
+#[test]
+fn seven_drones_get_the_same_filter_decisions() {
+    let (sh, p) = seven();
+    let Some((rc, rg, worst)) = both(&sh, &p, 1500) else {
+        return;
+    };
+    let acted: u32 = rc.iter().map(|r| r.filtered).sum();
+    let mut worst_h: f64 = 0.0;
+    for (k, (a, b)) in rc.iter().zip(&rg).enumerate() {
+        assert_eq!(a.filtered, b.filtered, "step {k}: filtered cpu {} gpu {}", a.filtered, b.filtered);
+        if a.barrier_min.is_finite() || b.barrier_min.is_finite() {
+            worst_h = worst_h.max((a.barrier_min - b.barrier_min).abs());
+        }
+    }
+    eprintln!("seven: {acted} drone-periods filtered; worst barrier gap {worst_h:.2e} m/s, position gap {worst:.2e} m");
+    assert!(acted > 50, "the case must exercise the filter: {acted}");
+    assert!(worst_h < 1e-3, "{worst_h}");
+    assert!(worst < 1e-3, "{worst}");
+}
+
+/// The 500-500 wall swap of tests/filter.rs on both backends, the distance checked at every
+/// control step: the closest approaches agree within 5 cm (the filter holds pairs at
+/// `D_s` = 3.5 m; f32 rounding shifts when each pair's constraint engages by a step or so,
+/// about 1 cm at these closing speeds), and both stay above the 3 m minimum.
+#[test]
+fn the_wall_swap_keeps_its_distance_on_the_gpu_like_the_cpu() {
+    let Some(ctx) = common::gpu("wall swap on the gpu") else {
+        return;
+    };
+    let (nx, nz, s) = (25usize, 20usize, 8.0);
+    let mut a = Vec::new();
+    for iz in 0..nz {
+        for iy in 0..nx {
+            a.push(DVec3::new(-30.0, (iy as f64 - 12.0) * s, 20.0 + iz as f64 * s));
+        }
+    }
+    let b: Vec<DVec3> = a.iter().map(|p| DVec3::new(30.0, p.y + 0.5, p.z + 0.5)).collect();
+    let n = 2 * a.len();
+    let mut keyframes: Vec<DVec3> = a.iter().chain(&b).copied().collect();
+    keyframes.extend(b.iter().chain(&a).copied());
+    let p = Plan {
+        n,
+        keyframes,
+        colors: vec![[1.0; 3]; 2 * n],
+        segments: vec![Segment {
+            t0: 2.0,
+            t1: 42.0,
+            from: 0,
+            to: 1,
+            ..Default::default()
+        }],
+        levels: vec![0; 2 * n],
+        scenes: vec![],
+        duration_s: 50.0,
+        seconds: 0.0,
+    };
+    let text = format!("name = \"swap\"\n[drones]\ncount = {n}\n[[scene]]\nformation = {{ kind = \"grid\", spacing_m = 8.0 }}\ncenter = [0.0, 0.0, 50.0]\n");
+    let sh = Show::from_toml(&text, &asset("shows/test.toml")).unwrap();
+    let mut sc = fly::scenario(&sh, &p).unwrap();
+    sc.telemetry_every = 1;
+    let VehicleSpec::Multirotor(m) = sc.vehicle else {
+        unreachable!()
+    };
+    let closest = |be: &mut dyn Backend| {
+        let mut d = f64::INFINITY;
+        swarmlight::sim::run_monitored(&sc, be, &Default::default(), &mut |_, k| {
+            if let Some((x, _, _)) = swarmlight::spatial::min_separation(&k.pos) {
+                d = d.min(x);
+            }
+        })
+        .unwrap();
+        d
+    };
+    let d_cpu = closest(sc.cpu_backend(Some(true)).as_mut());
+    let d_gpu = closest(&mut GpuBackend::new(sc.swarm(m), ctx).unwrap());
+    eprintln!("wall swap: closest {d_cpu:.4} m on the CPU, {d_gpu:.4} m on the GPU");
+    assert!(d_cpu >= 3.0 && d_gpu >= 3.0);
+    assert!((d_cpu - d_gpu).abs() < 0.05, "{d_cpu} {d_gpu}");
+}
