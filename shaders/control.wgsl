@@ -251,7 +251,10 @@ fn cbf_pair(dp: vec3<f32>, r: f32, dv: vec3<f32>, other_failed: bool) -> Pair {
     let h = sq + rdot;
     let b = -P.cbf_gamma * h - P.cbf_a * rdot / sq - (dot(dv, dv) - rdot * rdot) / r;
     let gap = r - P.cbf_d;
-    let h_signed = sign(gap) * sqrt(2.0 * P.cbf_a * abs(gap)) + rdot;
+    var h_signed = h;
+    if (gap < 1e-3) {
+        h_signed = sign(gap) * sqrt(2.0 * P.cbf_a * abs(gap)) + rdot;
+    }
     return Pair(n, select(0.5 * b, b, other_failed), h_signed);
 }
 
@@ -276,6 +279,14 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     var kj: array<u32, 16>;
     var kv: array<f32, 16>;        // violation c - n . u_nom
     var m = 0u;
+    // Round 0: the worst barrier and violation only; round 1 (only when some half-space is
+    // violated: otherwise the projection returns the command as it is) keeps the CBF_K
+    // most violated.
+    var worst = -NO_BARRIER;
+    for (var round = 0u; round < 2u; round = round + 1u) {
+    if (round == 1u && worst <= 0.0) {
+        break;
+    }
     var seen: array<u32, 27>;
     var ns = 0u;
     for (var d = 0; d < 27; d = d + 1) {
@@ -298,14 +309,18 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
                 continue;
             }
             let dp = me_p - e0.xyz;
-            let r = length(dp);
-            if (r >= P.cbf_r || r <= 0.0) {
+            let r2 = dot(dp, dp);
+            if (r2 >= P.cbf_r * P.cbf_r || r2 <= 0.0) {
                 continue;
             }
             let e1 = sorted[2u * k + 1u];
-            let pr = cbf_pair(dp, r, me_v - e1.xyz, e1.w != 0.0);
-            h_min = min(h_min, pr.h);
+            let pr = cbf_pair(dp, sqrt(r2), me_v - e1.xyz, e1.w != 0.0);
             let v = pr.c - dot(pr.n, u_nom);
+            if (round == 0u) {
+                h_min = min(h_min, pr.h);
+                worst = max(worst, v);
+                continue;
+            }
             if (v <= -CBF_SLACK) {
                 continue;
             }
@@ -331,6 +346,10 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
             kv[at] = v;
             m = min(m + 1u, CBF_K);
         }
+    }
+    }
+    if (worst <= 0.0) {
+        return Filtered(u_nom - dist, false, h_min);
     }
     // Neighbour order (insertion sort by index).
     for (var a = 1u; a < m; a = a + 1u) {

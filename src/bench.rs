@@ -1,5 +1,6 @@
 //! `swarmlight bench`: drone-steps per second of a backend on the fixed-wing PH step
-//! (hexagonal lattice, 6-nearest graph), serial and parallel. A command, never a test.
+//! (hexagonal lattice, 6-nearest graph), serial and parallel; with `--filter`, the
+//! multirotor show step without and with the CBF safety filter. A command, never a test.
 
 use crate::error::Result;
 use crate::sim::{Backend, BackendChoice, Scenario};
@@ -66,6 +67,72 @@ heading_error_rad = 0.1
         text.push_str(w);
     }
     Scenario::from_toml(&text, Path::new("<bench>"))
+}
+
+/// The filter benchmark at `n` drones: multirotors holding a horizontal hexagonal lattice
+/// 5 m apart (a show's density: about 20 neighbours within the 12 m sensing radius), 1 m
+/// initial position error, without or with the CBF filter.
+pub fn filter_scenario(n: usize, cbf: bool) -> Result<Scenario> {
+    let text = format!(
+        r#"
+name = "bench_filter_{n}"
+[sim]
+duration_s = 1.0
+seed = 7
+[vehicle]
+kind = "multirotor"
+[controller]
+kind = "ph"
+[graph]
+kind = "k_nearest"
+k = 6
+lambda2 = false
+[leader]
+kind = "hold"
+position = [0.0, 0.0, 60.0]
+[formation]
+kind = "hex_lattice"
+count = {n}
+spacing_m = 5.0
+plane = "horizontal"
+[initial]
+position_error_m = 1.0
+[safety]
+filter = "{}"
+"#,
+        if cbf { "cbf" } else { "none" }
+    );
+    Scenario::from_toml(&text, Path::new("<bench-filter>"))
+}
+
+/// Measures the filter's cost: each size on each backend without (`BACKEND`) and with the
+/// filter (`BACKEND+cbf`), like [`run`].
+pub fn run_filter(
+    backends: &[BackendChoice],
+    drones: &[usize],
+    target_drone_steps: f64,
+    min_steps: usize,
+    reps: usize,
+) -> Result<Vec<BenchRow>> {
+    let mut rows = Vec::new();
+    for &n in drones {
+        let steps = ((target_drone_steps / n as f64).ceil() as usize).max(min_steps);
+        for cbf in [false, true] {
+            let sc = filter_scenario(n, cbf)?;
+            for &b in backends {
+                let (mut backend, _) = sc.backend(b)?;
+                let med = time_backend(backend.as_mut(), steps, reps)?;
+                rows.push(BenchRow {
+                    backend: format!("{}{}", backend.name(), if cbf { "+cbf" } else { "" }),
+                    drones: n,
+                    steps,
+                    drone_steps_per_s: (n * steps) as f64 / med,
+                    step_us: med / steps as f64 * 1e6,
+                });
+            }
+        }
+    }
+    Ok(rows)
 }
 
 /// Times `reps` repetitions of `steps` control steps on `backend` (after a warm-up) and

@@ -174,6 +174,10 @@ enum Cmd {
         /// Instead, time the exact show assignment (takeoff grid → sphere) at --drones.
         #[arg(long)]
         assign: bool,
+        /// Instead, the multirotor show step without and with the CBF safety filter (rows
+        /// BACKEND and BACKEND+cbf).
+        #[arg(long)]
+        filter: bool,
     },
 }
 
@@ -524,6 +528,7 @@ fn real_main() -> swarmlight::Result<()> {
             size,
             frames,
             assign,
+            filter,
         } => {
             if assign {
                 println!(
@@ -575,6 +580,18 @@ fn real_main() -> swarmlight::Result<()> {
                 }
             }
             let choices: Vec<BackendChoice> = backend.iter().map(|b| b.choice()).collect();
+            if filter {
+                println!("(the rows below: the multirotor show step, 5 m hexagonal lattice, without and with the CBF filter)");
+                let rows = bench::run_filter(&choices, &drones, work, min_steps, reps.max(1))?;
+                print!("{}", bench::table(&rows));
+                if let Some(p) = json {
+                    swarmlight::io::write_atomic(
+                        &p,
+                        serde_json::to_string_pretty(&rows)?.as_bytes(),
+                    )?;
+                }
+                return Ok(());
+            }
             let rows = bench::run(
                 &choices,
                 &drones,

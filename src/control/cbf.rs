@@ -82,6 +82,11 @@ pub struct CellGrid {
     pub count: Vec<u32>,
     /// Drone indices, slot by slot.
     pub sorted: Vec<u32>,
+    /// What they sense, in the same order (the filter's gathers read it contiguously, as
+    /// the GPU's `sorted` buffer).
+    pub packed: Vec<Sensed>,
+    /// Whether they have failed, in the same order.
+    pub failed: Vec<bool>,
 }
 
 /// The table size for `n` drones: the power of two >= 2n (at least 64).
@@ -90,8 +95,9 @@ pub fn table_size(n: usize) -> usize {
 }
 
 impl CellGrid {
-    /// Builds the grid of `sense` (counting sort by slot).
-    pub fn build(&mut self, sense: &[Sensed], cell: f64) {
+    /// Builds the grid of `sense` (counting sort by slot); `failed(i)`: whether drone `i`
+    /// has failed.
+    pub fn build(&mut self, sense: &[Sensed], cell: f64, failed: impl Fn(usize) -> bool) {
         let size = table_size(sense.len());
         self.mask = size as u32 - 1;
         self.cell = cell;
@@ -117,6 +123,11 @@ impl CellGrid {
             fill[s as usize] += 1;
             self.sorted[k as usize] = i as u32;
         }
+        self.packed.clear();
+        self.packed.extend(self.sorted.iter().map(|&j| sense[j as usize]));
+        self.failed.clear();
+        self.failed
+            .extend(self.sorted.iter().map(|&j| failed(j as usize)));
     }
 }
 
@@ -131,10 +142,11 @@ pub fn cbf_pair(
     k: &CbfParams,
 ) -> Option<(DVec3, f64, f64)> {
     let dp = me.p - other.p;
-    let r = dp.length();
-    if r >= k.radius || r <= 0.0 {
+    let r2 = dp.length_squared();
+    if r2 >= k.radius * k.radius || r2 <= 0.0 {
         return None;
     }
+    let r = r2.sqrt();
     let n = dp / r;
     let dv = me.v - other.v;
     let rdot = n.dot(dv);
@@ -144,7 +156,11 @@ pub fn cbf_pair(
     let b = -k.gamma * h - k.a_s * rdot / sq - (dv.length_squared() - rdot * rdot) / r;
     let share = if other_failed { b } else { 0.5 * b };
     let gap = r - k.d_s;
-    let h_signed = gap.signum() * (2.0 * k.a_s * gap.abs()).sqrt() + rdot;
+    let h_signed = if gap >= 1e-3 {
+        h
+    } else {
+        gap.signum() * (2.0 * k.a_s * gap.abs()).sqrt() + rdot
+    };
     Some((n, share, h_signed))
 }
 
@@ -204,13 +220,18 @@ pub fn cbf(
     dist: DVec3,
     sense: &[Sensed],
     grid: &CellGrid,
-    failed: impl Fn(usize) -> bool,
     k: &CbfParams,
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Filtered {
     let me = &sense[i];
     let c = cell_of(me.p, grid.cell);
     let mut h_min = f64::INFINITY;
+    let un = u_nom.length();
+    let u_clip = if un > k.a_s { u_nom * (k.a_s / un) } else { u_nom };
+    let a_nom = u_clip + dist;
+    // Only half-spaces within CBF_SLACK of binding are kept; with none violated the
+    // projection would return the command as it is (exact early exit).
+    let mut worst = f64::NEG_INFINITY;
     cands.clear();
     let mut seen = [u32::MAX; 27];
     let mut m = 0;
@@ -225,18 +246,29 @@ pub fn cbf(
                 seen[m] = s;
                 m += 1;
                 let st = grid.start[s as usize] as usize;
-                for &j in &grid.sorted[st..st + grid.count[s as usize] as usize] {
-                    let j = j as usize;
+                for q in st..st + grid.count[s as usize] as usize {
+                    let j = grid.sorted[q] as usize;
                     if j == i {
                         continue;
                     }
-                    if let Some((n, share, h)) = cbf_pair(me, &sense[j], failed(j), k) {
+                    if let Some((n, share, h)) = cbf_pair(me, &grid.packed[q], grid.failed[q], k) {
                         h_min = h_min.min(h);
-                        cands.push((j as u32, n, share));
+                        let v = share - n.dot(a_nom);
+                        worst = worst.max(v);
+                        if v > -CBF_SLACK {
+                            cands.push((j as u32, n, share));
+                        }
                     }
                 }
             }
         }
+    }
+    if worst <= 0.0 {
+        return Filtered {
+            u: u_clip,
+            acted: false,
+            h_min,
+        };
     }
     let (u, acted) = project(u_nom, dist, k.a_s, cands);
     Filtered { u, acted, h_min }
@@ -325,10 +357,10 @@ mod tests {
             })
             .collect();
         let mut g = CellGrid::default();
-        g.build(&sense, K.radius);
+        g.build(&sense, K.radius, |_| false);
         let mut cands = Vec::new();
         for i in (0..2000).step_by(37) {
-            cbf(i, DVec3::ZERO, DVec3::ZERO, &sense, &g, |_| false, &K, &mut cands);
+            cbf(i, DVec3::ZERO, DVec3::ZERO, &sense, &g, &K, &mut cands);
             let _ = &cands;
             let mut found = 0;
             let c = cell_of(sense[i].p, g.cell);

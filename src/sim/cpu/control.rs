@@ -132,9 +132,8 @@ pub fn control<V: Vehicle>(
         // The safety filter: the law's command where no barrier is threatened.
         let (u_cmd, filtered) = match p.filter {
             Some((params, sense, grid)) => {
-                let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
                 let dist = p.vehicle.disturbance(d.wind);
-                let f = cbf(i, u, dist, sense, grid, failed_j, params, &mut cands);
+                let f = cbf(i, u, dist, sense, grid, params, &mut cands);
                 if f.h_min.is_finite() {
                     part.barrier_min = Some(part.barrier_min.map_or(f.h_min, |b| b.min(f.h_min)));
                 }

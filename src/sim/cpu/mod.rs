@@ -244,7 +244,11 @@ impl<V: Vehicle> CpuBackend<V> {
                     // The filter's grid, by thread 0 while the others wait.
                     if t == 0 {
                         let cell = sw.filter.as_ref().map_or(1.0, |f| f.radius);
-                        unsafe { grid.part(0..1)[0].build(sense.all(), cell) };
+                        let failed = |i: usize| {
+                            crate::world::faults::failed(sw.world.faults.word(i), step as u32)
+                                .is_some()
+                        };
+                        unsafe { grid.part(0..1)[0].build(sense.all(), cell, failed) };
                     }
                     barrier.wait();
                 }
@@ -327,7 +331,10 @@ impl<V: Vehicle> CpuBackend<V> {
             );
         }
         if let Some(f) = &sw.filter {
-            self.grid.build(&self.sense, f.radius);
+            let step = self.step.min(u32::MAX as u64) as u32;
+            let failed =
+                |i: usize| crate::world::faults::failed(sw.world.faults.word(i), step).is_some();
+            self.grid.build(&self.sense, f.radius, failed);
         }
         if let Some(d) = self.dmpc.as_mut() {
             let t = self.step as f64 * sw.dt;
