@@ -129,8 +129,10 @@ fn windy_demo(filter: &str) -> (f64, u64) {
         kinematics: true,
         ..Default::default()
     };
-    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, k| mon.sample(t, k, |_| true))
-        .unwrap();
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, k| {
+        mon.sample(t, k, |_| true)
+    })
+    .unwrap();
     (mon.report().items[0].worst, out.metrics.filter_periods)
 }
 

@@ -21,7 +21,11 @@ fn seven() -> (Show, Plan) {
     let mut a = vec![DVec3::new(0.0, 0.0, 30.0)];
     for k in 0..6 {
         let th = k as f64 * std::f64::consts::PI / 3.0 + 0.05 * k as f64;
-        a.push(DVec3::new(7.0 * th.cos(), 7.0 * th.sin(), 30.0 + 0.3 * k as f64));
+        a.push(DVec3::new(
+            7.0 * th.cos(),
+            7.0 * th.sin(),
+            30.0 + 0.3 * k as f64,
+        ));
     }
     let mut b = vec![a[0]];
     for k in 0..6 {
@@ -82,7 +86,11 @@ fn seven_drones_get_the_same_filter_decisions() {
     let acted: u32 = rc.iter().map(|r| r.filtered).sum();
     let mut worst_h: f64 = 0.0;
     for (k, (a, b)) in rc.iter().zip(&rg).enumerate() {
-        assert_eq!(a.filtered, b.filtered, "step {k}: filtered cpu {} gpu {}", a.filtered, b.filtered);
+        assert_eq!(
+            a.filtered, b.filtered,
+            "step {k}: filtered cpu {} gpu {}",
+            a.filtered, b.filtered
+        );
         if a.barrier_min.is_finite() || b.barrier_min.is_finite() {
             worst_h = worst_h.max((a.barrier_min - b.barrier_min).abs());
         }
@@ -106,10 +114,17 @@ fn the_wall_swap_keeps_its_distance_on_the_gpu_like_the_cpu() {
     let mut a = Vec::new();
     for iz in 0..nz {
         for iy in 0..nx {
-            a.push(DVec3::new(-30.0, (iy as f64 - 12.0) * s, 20.0 + iz as f64 * s));
+            a.push(DVec3::new(
+                -30.0,
+                (iy as f64 - 12.0) * s,
+                20.0 + iz as f64 * s,
+            ));
         }
     }
-    let b: Vec<DVec3> = a.iter().map(|p| DVec3::new(30.0, p.y + 0.5, p.z + 0.5)).collect();
+    let b: Vec<DVec3> = a
+        .iter()
+        .map(|p| DVec3::new(30.0, p.y + 0.5, p.z + 0.5))
+        .collect();
     let n = 2 * a.len();
     let mut keyframes: Vec<DVec3> = a.iter().chain(&b).copied().collect();
     keyframes.extend(b.iter().chain(&a).copied());

@@ -75,12 +75,17 @@ fn a_windy_noisy_faulty_run_agrees() {
 }
 
 /// The windy demo (show timeline, ground contact, a falling drone at 40 s) for its first
-/// 60 s: the same per-step counts, E within 1 mm (measured 1.6e-5 m).
+/// 60 s, the safety filter off (it holds drones against the formation here, and where it
+/// switches on a step earlier or later the f32 and f64 flights part by millimetres; its
+/// own equivalence is tests/gpu_filter.rs): the same per-step counts, E within 1 mm
+/// (measured 1.6e-5 m).
 #[test]
 fn the_windy_demo_show_flies_alike() {
     use swarmlight::show::{file::Show, fly, plan};
     let Some(ctx) = gpu("windy show") else { return };
-    let sh = Show::from_file(common::asset("shows/demo_100_windy.toml")).unwrap();
+    let path = common::asset("shows/demo_100_windy.toml");
+    let text = std::fs::read_to_string(&path).unwrap() + "\n[safety]\nfilter = \"none\"\n";
+    let sh = Show::from_toml(&text, &path).unwrap();
     let p = plan::plan(&sh).unwrap();
     let sc = fly::scenario(&sh, &p).unwrap();
     let VehicleSpec::Multirotor(m) = sc.vehicle else {

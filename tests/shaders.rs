@@ -128,7 +128,12 @@ fn shared_structs_match_naga_layouts() {
             shift_z_x,
             shift_z_y,
             shift_z_z,
-            turb_every
+            turb_every,
+            cbf_d,
+            cbf_r,
+            cbf_a,
+            cbf_gamma,
+            grid_mask
         ]
     );
     check!(
@@ -179,7 +184,9 @@ fn shared_structs_match_naga_layouts() {
             saturated,
             nonfinite,
             dropped,
-            healthy
+            healthy,
+            filtered,
+            barrier_min
         ]
     );
 }

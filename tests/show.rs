@@ -19,6 +19,15 @@ fn demo() -> Show {
     Show::from_file(asset("shows/demo_100.toml")).unwrap()
 }
 
+/// The demo with the safety filter off: the PH tracking of the plan alone (the filter,
+/// on by default, holds pairs at min distance + 0.5 m where the plan comes closer, which
+/// costs tracking: tests/filter.rs judges it).
+fn demo_unfiltered() -> Show {
+    let text = std::fs::read_to_string(asset("shows/demo_100.toml")).unwrap()
+        + "\n[safety]\nfilter = \"none\"\n";
+    show_text(&text).unwrap()
+}
+
 /// A text show file beside the shipped ones (so `../images/logo.png` resolves).
 pub fn show_text(text: &str) -> swarmlight::Result<Show> {
     Show::from_toml(text, &asset("shows/test.toml"))
@@ -46,7 +55,7 @@ fn fly_checked(
 
 #[test]
 fn demo_plans_green_and_flies_within_every_limit() {
-    let sh = demo();
+    let sh = demo_unfiltered();
     let p = plan(&sh).unwrap();
     assert_eq!(p.scenes.len(), 3, "ring, logo, land");
     assert!(p
@@ -55,9 +64,15 @@ fn demo_plans_green_and_flies_within_every_limit() {
         .all(|s| s.capt.guaranteed && s.capt.pairs_at_risk == 0));
     let rep = check_plan(&p, &sh.limits);
     assert!(rep.ok(), "{}", rep.table());
-    // The planned peaks sit on the limits that bound the auto timings (within 0.1 s rounding).
+    // The planned peaks sit on the S-curves' share of the limits that bound the auto
+    // timings (within 0.1 s rounding).
     let climb = &rep.items[2];
-    assert!(climb.worst > 0.99 * sh.limits.v_up, "{}", rep.table());
+    let share = swarmlight::show::plan::SCURVE_HEADROOM;
+    assert!(
+        climb.worst > 0.99 * share * sh.limits.v_up,
+        "{}",
+        rep.table()
+    );
     let (out, flight) = fly_checked(&sh, &p);
     assert!(flight.ok(), "{}", flight.table());
     // Takeoff and landing touch the ground: those periods are counted like saturations,
@@ -67,9 +82,10 @@ fn demo_plans_green_and_flies_within_every_limit() {
         "{} violations",
         out.metrics.hamiltonian_violations
     );
-    // PH tracks the quintic references: the drones are never more than 5 cm off.
+    // PH tracks the S-curve references: the drones are never a decimetre off (measured
+    // 0.084 m; quintics, smoother at the start, under 0.05 m).
     let worst = out.records.iter().map(|r| r.e_max).fold(0.0, f64::max);
-    assert!(worst < 0.05, "worst tracking error {worst} m");
+    assert!(worst < 0.1, "worst tracking error {worst} m");
     // Where the drones are at each arrival is the planned keyframe.
     let dir = tempfile::tempdir().unwrap();
     assert_eq!(export::write_csv(&p, dir.path(), 0.25).unwrap(), 100);
@@ -266,25 +282,29 @@ fn cli_show_writes_everything_and_exits_zero() {
         std::fs::read_dir(out.join("trajectories")).unwrap().count(),
         100
     );
+    // 168.6 s of show at 0.5 fps.
     let frames = std::fs::read_dir(out.join("frames")).unwrap().count();
-    assert!(frames > 100, "{frames} frames");
+    assert!(frames > 80, "{frames} frames");
     assert!(out.join("preview.gif").is_file() && out.join("metrics.json").is_file());
 }
 
-/// `[planning] profile = "scurve"`: the demo's transitions cruise at 90 % of the limits
-/// instead of peaking at them, so the show gets much shorter, and it still plans and flies
-/// within every limit, tracking to centimetres with H_d monotone.
+/// `[planning] profile = "scurve"` (the default): the demo's transitions cruise at 90 % of
+/// the limits instead of peaking at them as `"quintic"` does, so the show gets much
+/// shorter, and it still plans and flies within every limit, tracking to centimetres with
+/// H_d monotone.
 #[test]
 fn s_curve_transitions_shorten_the_demo_and_stay_within_the_limits() {
     let text = std::fs::read_to_string(common::asset("shows/demo_100.toml")).unwrap();
-    let text = text.replacen(
+    let quintic_text = text.replacen(
         "[[scene]]",
-        "[planning]\nprofile = \"scurve\"\n\n[[scene]]",
+        "[planning]\nprofile = \"quintic\"\n\n[[scene]]",
         1,
     );
-    let path = common::asset("shows/demo_100_scurve.toml"); // resolves the logo's relative path
-    let sc_show = swarmlight::show::file::Show::from_toml(&text, &path).unwrap();
-    let quintic = plan(&demo()).unwrap();
+    let path = common::asset("shows/demo_100_quintic.toml"); // resolves the logo's relative path
+    let q_show = swarmlight::show::file::Show::from_toml(&quintic_text, &path).unwrap();
+    let sc_show = demo_unfiltered();
+    assert!(sc_show.scurve, "S-curves are the default");
+    let quintic = plan(&q_show).unwrap();
     let p = plan(&sc_show).unwrap();
     println!(
         "demo: {:.1} s of show with quintics, {:.1} s with S-curves",

@@ -186,3 +186,50 @@ fn planning_refuses_unknown_profiles_and_bad_jerk() {
         }
     }
 }
+
+/// `[safety]`: an unknown filter, a negative margin, a sensing radius not beyond the safety
+/// distance, the filter on a fixed-wing, `min_distance_m` in a show: file, line and key.
+#[test]
+fn safety_section_refuses_bad_values_with_file_line_and_key() {
+    invalid(
+        "[safety]\nfilter = \"qp\"",
+        "safety.filter",
+        "filter",
+        "allowed: none, cbf",
+    );
+    invalid(
+        "[safety]\nfilter = \"cbf\"\nmargin_m = -0.5",
+        "safety.margin_m",
+        "margin_m",
+        ">= 0",
+    );
+    invalid(
+        "[safety]\nfilter = \"cbf\"\nsensing_radius_m = 2.5",
+        "safety.sensing_radius_m",
+        "sensing_radius_m",
+        "must exceed the safety distance 3.50 m",
+    );
+    // RTK float widens the safety distance: 3 + 0.5 + 3 √2 0.3 = 4.77 m.
+    invalid(
+        "[position_error]\nkind = \"rtk_float\"\n[safety]\nfilter = \"cbf\"\nsensing_radius_m = 4.5",
+        "safety.sensing_radius_m",
+        "sensing_radius_m",
+        "4.77 m",
+    );
+    let fw = swarmlight::bench::scenario(20, Some("[safety]\nfilter = \"cbf\"\n"));
+    match fw {
+        Err(Error::Invalid { key, message, .. }) => {
+            assert_eq!(key, "safety.filter");
+            assert!(message.contains("multirotor"), "{message}");
+        }
+        other => panic!("fixed-wing with the filter: {:?}", other.map(|_| ())),
+    }
+    let show = "name = \"p\"\n[drones]\ncount = 10\n[safety]\nmin_distance_m = 4.0\n[[scene]]\nformation = { kind = \"ring\", radius_m = 20.0 }\ncenter = [0.0, 0.0, 30.0]\n";
+    common::assert_invalid_at(
+        swarmlight::show::file::Show::from_toml(show, std::path::Path::new("p.toml")),
+        show,
+        "safety.min_distance_m",
+        "min_distance_m",
+        "limits.min_distance_m",
+    );
+}

@@ -124,7 +124,8 @@ impl CellGrid {
             self.sorted[k as usize] = i as u32;
         }
         self.packed.clear();
-        self.packed.extend(self.sorted.iter().map(|&j| sense[j as usize]));
+        self.packed
+            .extend(self.sorted.iter().map(|&j| sense[j as usize]));
         self.failed.clear();
         self.failed
             .extend(self.sorted.iter().map(|&j| failed(j as usize)));
@@ -187,7 +188,12 @@ pub fn project(
 ) -> (DVec3, bool) {
     // The law's command as the vehicle would clip it, plus the disturbance.
     let un = u_nom.length();
-    let a_nom = dist + if un > a_max { u_nom * (a_max / un) } else { u_nom };
+    let a_nom = dist
+        + if un > a_max {
+            u_nom * (a_max / un)
+        } else {
+            u_nom
+        };
     let viol = |c: &(u32, DVec3, f64)| c.2 - c.1.dot(a_nom);
     cands.retain(|c| viol(c) > -CBF_SLACK);
     cands.sort_by(|a, b| viol(b).total_cmp(&viol(a)).then(a.0.cmp(&b.0)));
@@ -227,7 +233,11 @@ pub fn cbf(
     let c = cell_of(me.p, grid.cell);
     let mut h_min = f64::INFINITY;
     let un = u_nom.length();
-    let u_clip = if un > k.a_s { u_nom * (k.a_s / un) } else { u_nom };
+    let u_clip = if un > k.a_s {
+        u_nom * (k.a_s / un)
+    } else {
+        u_nom
+    };
     let a_nom = u_clip + dist;
     // Only half-spaces within CBF_SLACK of binding are kept; with none violated the
     // projection would return the command as it is (exact early exit).

@@ -177,7 +177,7 @@ pub struct Show {
     /// The file's text (for messages about the world sections).
     pub text: String,
     /// Transitions as jerk-limited S-curves that cruise at the limits (`[planning] profile =
-    /// "scurve"`), or quintics (`"quintic"`, default for now).
+    /// "scurve"`, the default), or quintics (`"quintic"`).
     pub scurve: bool,
     /// The S-curve's jerk limit, m/s³ (default 4).
     pub jerk_mps3: f64,
@@ -317,7 +317,7 @@ impl Show {
             text: text.to_string(),
             scurve: ck.kind(
                 "planning.profile",
-                file.planning.profile.as_deref().unwrap_or("quintic"),
+                file.planning.profile.as_deref().unwrap_or("scurve"),
                 &["quintic", "scurve"],
             )? == "scurve",
             jerk_mps3: ck.positive("planning.jerk_mps3", file.planning.jerk_mps3, 4.0)?,

@@ -9,9 +9,15 @@ pub const KERNELS: [(&str, &str); 6] = [
     ("errors", include_str!("../../../shaders/errors.wgsl")),
     ("control", include_str!("../../../shaders/control.wgsl")),
     ("reduce", include_str!("../../../shaders/reduce.wgsl")),
-    ("grid_clear", include_str!("../../../shaders/grid_clear.wgsl")),
+    (
+        "grid_clear",
+        include_str!("../../../shaders/grid_clear.wgsl"),
+    ),
     ("grid_scan", include_str!("../../../shaders/grid_scan.wgsl")),
-    ("grid_scatter", include_str!("../../../shaders/grid_scatter.wgsl")),
+    (
+        "grid_scatter",
+        include_str!("../../../shaders/grid_scatter.wgsl"),
+    ),
 ];
 
 /// The full WGSL source of kernel `name` (common part first).
