@@ -95,7 +95,7 @@ fn cbf_cell(p: vec3<f32>) -> vec3<i32> {
 }
 
 fn cbf_slot(c: vec3<i32>) -> u32 {
-    return hash4(u32(c.x), u32(c.y), u32(c.z), 0x5eedu) & P.grid_mask;
+    return ((u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u)) & P.grid_mask;
 }
 
 // Whether fault word f has failed at step (src/world/faults.rs `failed`).

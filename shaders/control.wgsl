@@ -289,15 +289,20 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     }
     var seen: array<u32, 27>;
     var ns = 0u;
+    var bits = 0u;
     for (var d = 0; d < 27; d = d + 1) {
         let s = cbf_slot(c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1));
+        let bit = 1u << (s & 31u);
         var dup = false;
-        for (var q = 0u; q < ns; q = q + 1u) {
-            dup = dup || seen[q] == s;
+        if ((bits & bit) != 0u) {
+            for (var q = 0u; q < ns; q = q + 1u) {
+                dup = dup || seen[q] == s;
+            }
         }
         if (dup) {
             continue;
         }
+        bits = bits | bit;
         seen[ns] = s;
         ns = ns + 1u;
         let st = grid[t + s];

@@ -21,7 +21,6 @@
 //! power-of-two table ([`CellGrid`]; the GPU builds the same one each step).
 //! Mirrored by `cbf` in `shaders/control.wgsl` and `shaders/grid.wgsl`.
 
-use crate::world::hash::hash4;
 use glam::DVec3;
 
 /// Most half-spaces one drone's filter keeps.
@@ -62,10 +61,15 @@ pub fn cell_of(p: DVec3, cell: f64) -> [i32; 3] {
     [c.x as i32, c.y as i32, c.z as i32]
 }
 
-/// The table slot of cell `c` (`mask` = table size - 1), the same bits as the shader's.
+/// The table slot of cell `c` (`mask` = table size - 1), the same bits as the shader's:
+/// the classic spatial hash of Teschner et al. (2003), three multiplications (the
+/// counter-based `hash4` cost a fifth of the filter's time).
 #[inline(always)]
 pub fn slot_of(c: [i32; 3], mask: u32) -> u32 {
-    hash4(c[0] as u32, c[1] as u32, c[2] as u32, 0x5eed) & mask
+    ((c[0] as u32).wrapping_mul(73_856_093)
+        ^ (c[1] as u32).wrapping_mul(19_349_663)
+        ^ (c[2] as u32).wrapping_mul(83_492_791))
+        & mask
 }
 
 /// Drones sorted by the table slot of their cell: `start[s]..start[s] + count[s]` index
@@ -245,14 +249,18 @@ pub fn cbf(
     cands.clear();
     let mut seen = [u32::MAX; 27];
     let mut m = 0;
+    let mut bits = 0u32;
     for dz in -1..=1 {
         for dy in -1..=1 {
             for dx in -1..=1 {
                 let s = slot_of([c[0] + dx, c[1] + dy, c[2] + dz], grid.mask);
-                // Two neighbouring cells may share a slot: visit each slot once.
-                if seen[..m].contains(&s) {
+                // Two neighbouring cells may share a slot: visit each slot once (the
+                // list is searched only when the slot's bit of a 32-bit mask is taken).
+                let bit = 1u32 << (s & 31);
+                if bits & bit != 0 && seen[..m].contains(&s) {
                     continue;
                 }
+                bits |= bit;
                 seen[m] = s;
                 m += 1;
                 let st = grid.start[s as usize] as usize;
