@@ -198,14 +198,19 @@ pub fn stagger(
     let orders = [by_travel, rev];
     for frac in [1.0 / 16.0, 0.125, 0.25, 0.5] {
         let delay = (dur * frac * 10.0).ceil() / 10.0;
-        for order in &orders {
+        // Two priority orders, then the precedence layering.
+        for order_or_layers in orders.iter().map(Some).chain([None]) {
             let seg = Segment {
                 t1: core.t1 + (STAGGER_LEVELS - 1) as f64 * delay,
                 stagger_s: delay,
                 levels: STAGGER_LEVELS,
                 ..*core
             };
-            match prioritised(lines, &seg, &nbrs, order, d_min) {
+            let found = match order_or_layers {
+                Some(order) => prioritised(lines, &seg, &nbrs, order, d_min),
+                None => layered(lines, &seg, risky, d_min),
+            };
+            match found {
                 Ok(levels) => {
                     let used = levels.iter().map(|&l| l as usize + 1).max().unwrap_or(1);
                     let extra = (used - 1) as f64 * delay;
@@ -225,6 +230,80 @@ pub fn stagger(
         }
     }
     best.ok_or_else(|| worst_fail.unwrap_or(NoStagger { pairs: vec![] }))
+}
+
+/// Precedence layering: for each pair that conflicts, which of the two must start later
+/// (and by how many levels) is found by trying both; the levels are the longest paths of
+/// those precedences (`level[after] >= level[before] + gap`); pairs that then conflict at
+/// their new level gap get a precedence of their own, and so on, at most 32 rounds. Fails
+/// on a cycle of precedences, more than [`STAGGER_LEVELS`] levels, or a pair no gap of up
+/// to 3 levels in either order separates.
+fn layered(
+    lines: &Lines,
+    seg: &Segment,
+    risky: &[(usize, usize)],
+    d_min: f64,
+) -> Result<Vec<u8>, NoStagger> {
+    let n = lines.a.len();
+    let mut level = vec![0usize; n];
+    let mut edges: Vec<(usize, usize, usize)> = Vec::new();
+    let safe = |i: usize, li: usize, j: usize, lj: usize| {
+        closest_timed(lines, seg, (i, li), (j, lj), Some(d_min)).0 >= d_min
+    };
+    for _ in 0..32 {
+        let mut conflicts = Vec::new();
+        for &(i, j) in risky {
+            if !safe(i, level[i], j, level[j]) {
+                conflicts.push((i, j));
+            }
+        }
+        if conflicts.is_empty() {
+            return Ok(level.iter().map(|&l| l as u8).collect());
+        }
+        for (i, j) in conflicts {
+            // The smallest gap, either drone later, that keeps them apart.
+            let fix = (1..=3).find_map(|g| {
+                let (a, b) = (safe(i, g, j, 0), safe(i, 0, j, g));
+                match (a, b) {
+                    (true, false) => Some((j, i, g)),
+                    (false, true) => Some((i, j, g)),
+                    (true, true) => Some(if i < j { (j, i, g) } else { (i, j, g) }),
+                    (false, false) => None,
+                }
+            });
+            match fix {
+                Some(e) => edges.push(e),
+                None => {
+                    let (d, t) = closest_timed(lines, seg, (i, level[i]), (j, level[j]), None);
+                    return Err(NoStagger {
+                        pairs: vec![(i.min(j), i.max(j), d, t)],
+                    });
+                }
+            }
+        }
+        // Longest paths by relaxation; still relaxing after n rounds: a cycle.
+        level.iter_mut().for_each(|l| *l = 0);
+        let mut changed = true;
+        let mut rounds = 0;
+        while changed {
+            changed = false;
+            for &(before, after, gap) in &edges {
+                if level[after] < level[before] + gap {
+                    level[after] = level[before] + gap;
+                    changed = true;
+                }
+            }
+            rounds += 1;
+            if rounds > n || level.iter().any(|&l| l >= STAGGER_LEVELS) {
+                let &(b, a, _) = edges.last().unwrap_or(&(0, 0, 0));
+                let (d, t) = closest_timed(lines, seg, (b, 0), (a, 0), None);
+                return Err(NoStagger {
+                    pairs: vec![(a.min(b), a.max(b), d, t)],
+                });
+            }
+        }
+    }
+    Err(NoStagger { pairs: vec![] })
 }
 
 /// [`greedy`] with priorities that learn: a drone that found no level moves to the front
