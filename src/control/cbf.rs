@@ -292,6 +292,136 @@ pub fn cbf(
     Filtered { u, acted, h_min }
 }
 
+/// Verlet neighbour lists for the CPU backend: for each drone, the drones within
+/// `radius + skin` when the lists were built, from the grid; valid while no drone has moved
+/// more than `skin / 2` since (then every pair within `radius` is listed). The filter's
+/// decisions do not depend on how its neighbours were found, so these lists give exactly
+/// the grid scan's results (the GPU scans its grid every step).
+#[derive(Clone, Debug, Default)]
+pub struct Neighbours {
+    /// Skin, m (default [`VERLET_SKIN_M`]).
+    pub skin: f64,
+    /// Positions at the last build.
+    at: Vec<DVec3>,
+    /// `list[start[i]..start[i + 1]]`: drone `i`'s listed neighbours.
+    pub start: Vec<u32>,
+    /// The lists.
+    pub list: Vec<u32>,
+    /// The grid they were built from.
+    grid: CellGrid,
+    /// Builds so far.
+    pub builds: u64,
+}
+
+/// Skin of the Verlet lists, m: rebuilt when a drone has moved 1 m (at 8 m/s, every 6
+/// control steps at 50 Hz; a hold, far less often).
+pub const VERLET_SKIN_M: f64 = 2.0;
+
+impl Neighbours {
+    /// Rebuilds the lists when a drone has moved more than half the skin since the last
+    /// build; returns whether it rebuilt.
+    pub fn update(&mut self, sense: &[Sensed], radius: f64) -> bool {
+        if self.skin <= 0.0 {
+            self.skin = VERLET_SKIN_M;
+        }
+        let half2 = 0.25 * self.skin * self.skin;
+        if self.at.len() == sense.len()
+            && sense
+                .iter()
+                .zip(&self.at)
+                .all(|(s, a)| s.p.distance_squared(*a) <= half2)
+        {
+            return false;
+        }
+        let reach = radius + self.skin;
+        self.grid.build(sense, reach, |_| false);
+        self.start.clear();
+        self.list.clear();
+        self.start.push(0);
+        for (i, me) in sense.iter().enumerate() {
+            let c = cell_of(me.p, reach);
+            let mut seen = [u32::MAX; 27];
+            let mut m = 0;
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let s = slot_of([c[0] + dx, c[1] + dy, c[2] + dz], self.grid.mask);
+                        if seen[..m].contains(&s) {
+                            continue;
+                        }
+                        seen[m] = s;
+                        m += 1;
+                        let st = self.grid.start[s as usize] as usize;
+                        for q in st..st + self.grid.count[s as usize] as usize {
+                            let j = self.grid.sorted[q];
+                            if j as usize != i
+                                && self.grid.packed[q].p.distance_squared(me.p) < reach * reach
+                            {
+                                self.list.push(j);
+                            }
+                        }
+                    }
+                }
+            }
+            self.start.push(self.list.len() as u32);
+        }
+        self.at.clear();
+        self.at.extend(sense.iter().map(|s| s.p));
+        self.builds += 1;
+        true
+    }
+
+    /// Drone `i`'s listed neighbours.
+    pub fn of(&self, i: usize) -> &[u32] {
+        &self.list[self.start[i] as usize..self.start[i + 1] as usize]
+    }
+}
+
+/// [`cbf`] over drone `i`'s Verlet list `nbrs` (the CPU backend's path: the same decisions).
+#[allow(clippy::too_many_arguments)]
+pub fn cbf_listed(
+    i: usize,
+    u_nom: DVec3,
+    dist: DVec3,
+    sense: &[Sensed],
+    nbrs: &[u32],
+    failed: impl Fn(usize) -> bool,
+    k: &CbfParams,
+    cands: &mut Vec<(u32, DVec3, f64)>,
+) -> Filtered {
+    let me = &sense[i];
+    let mut h_min = f64::INFINITY;
+    let un = u_nom.length();
+    let u_clip = if un > k.a_s {
+        u_nom * (k.a_s / un)
+    } else {
+        u_nom
+    };
+    let a_nom = u_clip + dist;
+    let mut worst = f64::NEG_INFINITY;
+    cands.clear();
+    for &j in nbrs {
+        let j = j as usize;
+        if let Some((n, share, h)) = cbf_pair(me, &sense[j], failed(j), k) {
+            h_min = h_min.min(h);
+            let v = share - n.dot(a_nom);
+            worst = worst.max(v);
+            if v > -CBF_SLACK {
+                cands.push((j as u32, n, share));
+            }
+        }
+    }
+    if worst <= 0.0 {
+        return Filtered {
+            u: u_clip,
+            acted: false,
+            h_min,
+        };
+    }
+    let (u, acted) = project(u_nom, dist, k.a_s, cands);
+    Filtered { u, acted, h_min }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -402,10 +532,18 @@ mod tests {
                     }
                 }
             }
+            let mut nb = Neighbours::default();
+            nb.update(&sense, K.radius);
+            let listed = nb
+                .of(i)
+                .iter()
+                .filter(|&&j| sense[j as usize].p.distance(sense[i].p) < K.radius)
+                .count();
             let brute = (0..2000)
                 .filter(|&j| j != i && sense[j].p.distance(sense[i].p) < K.radius)
                 .count();
             assert_eq!(found, brute, "drone {i}");
+            assert_eq!(listed, brute, "drone {i}'s Verlet list");
         }
     }
 }

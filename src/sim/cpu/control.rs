@@ -4,7 +4,7 @@
 //! filter between the law and the input map when it is on.
 //! Mirrors `shaders/control.wgsl` (same names, same order).
 
-use crate::control::cbf::{cbf, CbfParams, CellGrid, Sensed};
+use crate::control::cbf::{cbf_listed, CbfParams, Neighbours, Sensed};
 use crate::control::integral::Shift;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
@@ -47,8 +47,8 @@ pub struct ControlParams<'a, V: Vehicle> {
     pub shift: Shift,
     /// Height of the ground, m.
     pub ground_z: f64,
-    /// The safety filter, what every drone senses and their grid (None: off).
-    pub filter: Option<(&'a CbfParams, &'a [Sensed], &'a CellGrid)>,
+    /// The safety filter, what every drone senses and their neighbour lists (None: off).
+    pub filter: Option<(&'a CbfParams, &'a [Sensed], &'a Neighbours)>,
 }
 
 /// Drone `i`'s coupling sums alone (what [`control`] gathers beside its metric terms).
@@ -131,9 +131,10 @@ pub fn control<V: Vehicle>(
         };
         // The safety filter: the law's command where no barrier is threatened.
         let (u_cmd, filtered) = match p.filter {
-            Some((params, sense, grid)) => {
+            Some((params, sense, nbrs)) => {
                 let dist = p.vehicle.disturbance(d.wind);
-                let f = cbf(i, u, dist, sense, grid, params, &mut cands);
+                let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
+                let f = cbf_listed(i, u, dist, sense, nbrs.of(i), failed_j, params, &mut cands);
                 if f.h_min.is_finite() {
                     part.barrier_min = Some(part.barrier_min.map_or(f.h_min, |b| b.min(f.h_min)));
                 }

@@ -10,7 +10,7 @@ pub use control::{control, ControlParams};
 pub use errors::{errors, ErrorsWorld};
 
 use super::{Backend, StepPartial, StepRecord, Swarm};
-use crate::control::cbf::{CellGrid, Sensed};
+use crate::control::cbf::{Neighbours, Sensed};
 use crate::control::dmpc::{Dmpc, DmpcStats};
 use crate::control::DroneError;
 use crate::error::{Error, Result};
@@ -33,7 +33,7 @@ fn control_params<'a, V: Vehicle>(
     pres: &'a [V::Pre],
     step: u64,
     commands: Option<&'a [DVec3]>,
-    sensed: (&'a [Sensed], &'a CellGrid),
+    sensed: (&'a [Sensed], &'a Neighbours),
 ) -> ControlParams<'a, V> {
     ControlParams {
         vehicle: &sw.vehicle,
@@ -102,8 +102,8 @@ pub struct CpuBackend<V: Vehicle> {
     dmpc: Option<Dmpc>,
     /// What each drone senses for the safety filter (empty when it is off).
     sense: Vec<Sensed>,
-    /// Their grid.
-    grid: CellGrid,
+    /// Their Verlet neighbour lists.
+    nbrs: Neighbours,
 }
 
 impl<V: Vehicle> CpuBackend<V> {
@@ -121,7 +121,7 @@ impl<V: Vehicle> CpuBackend<V> {
         Self {
             dmpc,
             sense: vec![Sensed::default(); if swarm.filter.is_some() { n } else { 0 }],
-            grid: CellGrid::default(),
+            nbrs: Neighbours::default(),
             dw: vec![DroneWorld::default(); n],
             links,
             common: CommonTrack::default(),
@@ -204,7 +204,7 @@ impl<V: Vehicle> CpuBackend<V> {
         let links_on = !self.links.is_empty();
         let filter_on = !self.sense.is_empty();
         let sense = team::Shared::new(&mut self.sense);
-        let grid = team::Shared::new(std::slice::from_mut(&mut self.grid));
+        let nbrs = team::Shared::new(std::slice::from_mut(&mut self.nbrs));
         let mut h_prev = self.h_prev;
         let mut result: Result<()> = Ok(());
         let mut done = 0u64;
@@ -241,19 +241,15 @@ impl<V: Vehicle> CpuBackend<V> {
                     return;
                 }
                 if filter_on {
-                    // The filter's grid, by thread 0 while the others wait.
+                    // The filter's neighbour lists, by thread 0 while the others wait.
                     if t == 0 {
-                        let cell = sw.filter.as_ref().map_or(1.0, |f| f.radius);
-                        let failed = |i: usize| {
-                            crate::world::faults::failed(sw.world.faults.word(i), step as u32)
-                                .is_some()
-                        };
-                        unsafe { grid.part(0..1)[0].build(sense.all(), cell, failed) };
+                        let radius = sw.filter.as_ref().map_or(1.0, |f| f.radius);
+                        unsafe { nbrs.part(0..1)[0].update(sense.all(), radius) };
                     }
                     barrier.wait();
                 }
                 unsafe {
-                    let sensed = (sense.all(), &grid.all()[0]);
+                    let sensed = (sense.all(), &nbrs.all()[0]);
                     let params = control_params(sw, errs.all(), pres.all(), step, None, sensed);
                     let my_parts = parts.part(c0..c1);
                     for (c, part) in (c0..c1).zip(my_parts.iter_mut()) {
@@ -331,10 +327,7 @@ impl<V: Vehicle> CpuBackend<V> {
             );
         }
         if let Some(f) = &sw.filter {
-            let step = self.step.min(u32::MAX as u64) as u32;
-            let failed =
-                |i: usize| crate::world::faults::failed(sw.world.faults.word(i), step).is_some();
-            self.grid.build(&self.sense, f.radius, failed);
+            self.nbrs.update(&self.sense, f.radius);
         }
         if let Some(d) = self.dmpc.as_mut() {
             let t = self.step as f64 * sw.dt;
@@ -355,7 +348,7 @@ impl<V: Vehicle> CpuBackend<V> {
             &self.pres,
             self.step,
             commands,
-            (&self.sense, &self.grid),
+            (&self.sense, &self.nbrs),
         );
         let links_on = !self.links.is_empty();
         let mut links: &mut [bool] = &mut self.links;
