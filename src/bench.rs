@@ -119,17 +119,14 @@ pub fn run_filter(
         let steps = ((target_drone_steps / n as f64).ceil() as usize).max(min_steps);
         for cbf in [false, true] {
             let sc = filter_scenario(n, cbf)?;
-            for &b in backends {
-                let (mut backend, _) = sc.backend(b)?;
-                let med = time_backend(backend.as_mut(), steps, reps)?;
-                rows.push(BenchRow {
-                    backend: format!("{}{}", backend.name(), if cbf { "+cbf" } else { "" }),
-                    drones: n,
-                    steps,
-                    drone_steps_per_s: (n * steps) as f64 / med,
-                    step_us: med / steps as f64 * 1e6,
-                });
-            }
+            measure(
+                &mut rows,
+                &sc,
+                backends,
+                if cbf { "+cbf" } else { "" },
+                steps,
+                reps,
+            )?;
         }
     }
     Ok(rows)
@@ -152,6 +149,30 @@ fn time_backend(backend: &mut dyn Backend, steps: usize, reps: usize) -> Result<
     Ok(times[times.len() / 2])
 }
 
+/// Times `sc` on each of `backends` and appends a row each (`BACKEND{suffix}`).
+fn measure(
+    rows: &mut Vec<BenchRow>,
+    sc: &Scenario,
+    backends: &[BackendChoice],
+    suffix: &str,
+    steps: usize,
+    reps: usize,
+) -> Result<()> {
+    let n = sc.drones();
+    for &b in backends {
+        let (mut backend, _) = sc.backend(b)?;
+        let med = time_backend(backend.as_mut(), steps, reps)?;
+        rows.push(BenchRow {
+            backend: format!("{}{suffix}", backend.name()),
+            drones: n,
+            steps,
+            drone_steps_per_s: (n * steps) as f64 / med,
+            step_us: med / steps as f64 * 1e6,
+        });
+    }
+    Ok(())
+}
+
 /// Measures each size on each backend (`cpu-serial`, `cpu`, `gpu`), `reps` repetitions of
 /// about `target_drone_steps` drone-steps each (at least `min_steps` steps), reporting medians;
 /// with `world` (TOML sections such as [`BENCH_WORLD`]), each backend also in that world
@@ -170,18 +191,14 @@ pub fn run(
         let calm = scenario(n, None)?;
         let windy = world.map(|t| scenario(n, Some(t))).transpose()?;
         for (w, sc) in [(false, calm)].into_iter().chain(windy.map(|s| (true, s))) {
-            for &b in backends {
-                let (mut backend, _) = sc.backend(b)?;
-                let med = time_backend(backend.as_mut(), steps, reps)?;
-                let suffix = if w { "+world" } else { "" };
-                rows.push(BenchRow {
-                    backend: format!("{}{suffix}", backend.name()),
-                    drones: n,
-                    steps,
-                    drone_steps_per_s: (n * steps) as f64 / med,
-                    step_us: med / steps as f64 * 1e6,
-                });
-            }
+            measure(
+                &mut rows,
+                &sc,
+                backends,
+                if w { "+world" } else { "" },
+                steps,
+                reps,
+            )?;
         }
     }
     Ok(rows)

@@ -60,17 +60,7 @@ fn both(sh: &Show, p: &Plan, steps: usize) -> Option<(Vec<StepRecord>, Vec<StepR
     };
     let mut cpu = sc.cpu_backend(Some(false));
     let mut gpu = GpuBackend::new(sc.swarm(m), ctx).unwrap();
-    let (mut rc, mut rg) = (Vec::new(), Vec::new());
-    let mut worst: f64 = 0.0;
-    for chunk in (0..steps).step_by(100) {
-        let k = 100.min(steps - chunk);
-        cpu.advance(k, &mut rc).unwrap();
-        gpu.advance(k, &mut rg).unwrap();
-        let (a, b) = (cpu.positions().unwrap(), gpu.positions().unwrap());
-        for (x, y) in a.iter().zip(&b) {
-            worst = worst.max(x.distance(*y));
-        }
-    }
+    let (rc, rg, worst) = common::lockstep(cpu.as_mut(), &mut gpu, steps, 100);
     Some((rc, rg, worst))
 }
 

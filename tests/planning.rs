@@ -11,7 +11,7 @@ use swarmlight::show::plan::plan;
 use swarmlight::show::safety::check_plan;
 use swarmlight::sim::cpu::CpuBackend;
 use swarmlight::sim::gpu::GpuBackend;
-use swarmlight::sim::{Backend, VehicleSpec};
+use swarmlight::sim::VehicleSpec;
 
 /// 200 drones: a 4.5 m takeoff grid, a disc (CAPT holds), a helix 3.78 m dense (CAPT
 /// does not hold: 0.7 m below the limit in the landing when synchronised), landing.
@@ -113,17 +113,7 @@ fn staggered_references_fly_alike_on_both_backends() {
     let mut cpu = CpuBackend::new(sc.swarm(m), false);
     let mut gpu = GpuBackend::new(sc.swarm(m), ctx).unwrap();
     let steps = (sc.duration * sc.control_rate).round() as usize;
-    let (mut rc, mut rg) = (Vec::new(), Vec::new());
-    let mut worst: f64 = 0.0;
-    for chunk in (0..steps).step_by(500) {
-        let k = 500.min(steps - chunk);
-        cpu.advance(k, &mut rc).unwrap();
-        gpu.advance(k, &mut rg).unwrap();
-        let (a, b) = (cpu.positions().unwrap(), gpu.positions().unwrap());
-        for (x, y) in a.iter().zip(&b) {
-            worst = worst.max(x.distance(*y));
-        }
-    }
+    let (_, _, worst) = common::lockstep(&mut cpu, &mut gpu, steps, 500);
     eprintln!("staggered show: worst CPU-GPU position gap {worst:.3e} m");
     assert!(worst < 1e-4, "{worst}");
 }

@@ -13,7 +13,7 @@ use swarmlight::show::safety::{check_plan, FlightMonitor};
 use swarmlight::show::{export, fly};
 use swarmlight::sim::cpu::CpuBackend;
 use swarmlight::sim::gpu::GpuBackend;
-use swarmlight::sim::{run_monitored, Backend, RunOptions, VehicleSpec};
+use swarmlight::sim::{run_monitored, RunOptions, VehicleSpec};
 
 fn demo() -> Show {
     Show::from_file(asset("shows/demo_100.toml")).unwrap()
@@ -227,17 +227,7 @@ fn gpu_flies_a_show_like_the_cpu() {
     let mut cpu = CpuBackend::new(sc.swarm(m), false);
     let mut gpu = GpuBackend::new(sc.swarm(m), ctx).unwrap();
     let steps = (sc.duration * sc.control_rate).round() as usize;
-    let (mut rc, mut rg) = (Vec::new(), Vec::new());
-    let mut worst_pos: f64 = 0.0;
-    for chunk in (0..steps).step_by(500) {
-        let k = 500.min(steps - chunk);
-        cpu.advance(k, &mut rc).unwrap();
-        gpu.advance(k, &mut rg).unwrap();
-        let (a, b) = (cpu.positions().unwrap(), gpu.positions().unwrap());
-        for (x, y) in a.iter().zip(&b) {
-            worst_pos = worst_pos.max(x.distance(*y));
-        }
-    }
+    let (rc, rg, worst_pos) = common::lockstep(&mut cpu, &mut gpu, steps, 500);
     let worst_e = rc
         .iter()
         .zip(&rg)

@@ -17,9 +17,10 @@
 //! by Hildreth's dual coordinate ascent: the [`CBF_MAX_CONSTRAINTS`] most threatened ones
 //! (ties by neighbour index), in neighbour order, [`CBF_SWEEPS`] sweeps — exact with one
 //! active constraint (the closed form), a fixed loop for the GPU otherwise.
-//! Neighbours come from a uniform grid of cells as wide as the sensing radius, hashed into a
-//! power-of-two table ([`CellGrid`]; the GPU builds the same one each step).
-//! Mirrored by `cbf` in `shaders/control.wgsl` and `shaders/grid.wgsl`.
+//! Neighbours come from a uniform grid of cells, hashed into a power-of-two table
+//! ([`CellGrid`]): the GPU builds one as wide as the sensing radius each step and scans it;
+//! the CPU keeps Verlet lists ([`Neighbours`]) built from one as wide as radius + skin.
+//! Mirrored by `cbf` in `shaders/control.wgsl` and `shaders/grid_*.wgsl`.
 
 use glam::DVec3;
 
@@ -86,11 +87,9 @@ pub struct CellGrid {
     pub count: Vec<u32>,
     /// Drone indices, slot by slot.
     pub sorted: Vec<u32>,
-    /// What they sense, in the same order (the filter's gathers read it contiguously, as
-    /// the GPU's `sorted` buffer).
+    /// What they sense, in the same order (read contiguously, as the GPU's `sorted`
+    /// buffer).
     pub packed: Vec<Sensed>,
-    /// Whether they have failed, in the same order.
-    pub failed: Vec<bool>,
 }
 
 /// The table size for `n` drones: the power of two >= 2n (at least 64).
@@ -99,9 +98,8 @@ pub fn table_size(n: usize) -> usize {
 }
 
 impl CellGrid {
-    /// Builds the grid of `sense` (counting sort by slot); `failed(i)`: whether drone `i`
-    /// has failed.
-    pub fn build(&mut self, sense: &[Sensed], cell: f64, failed: impl Fn(usize) -> bool) {
+    /// Builds the grid of `sense` (counting sort by slot).
+    pub fn build(&mut self, sense: &[Sensed], cell: f64) {
         let size = table_size(sense.len());
         self.mask = size as u32 - 1;
         self.cell = cell;
@@ -130,9 +128,33 @@ impl CellGrid {
         self.packed.clear();
         self.packed
             .extend(self.sorted.iter().map(|&j| sense[j as usize]));
-        self.failed.clear();
-        self.failed
-            .extend(self.sorted.iter().map(|&j| failed(j as usize)));
+    }
+
+    /// Calls `f(q)` for every entry `q` of `sorted` in the 27 cells around `p`, each slot
+    /// once (two neighbouring cells may share a slot; the list of visited slots is searched
+    /// only when the slot's bit of a 32-bit mask is taken).
+    #[inline(always)]
+    pub fn near(&self, p: DVec3, mut f: impl FnMut(usize)) {
+        let c = cell_of(p, self.cell);
+        let mut seen = [u32::MAX; 27];
+        let mut m = 0;
+        let mut bits = 0u32;
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let s = slot_of([c[0] + dx, c[1] + dy, c[2] + dz], self.mask);
+                    let bit = 1u32 << (s & 31);
+                    if bits & bit != 0 && seen[..m].contains(&s) {
+                        continue;
+                    }
+                    bits |= bit;
+                    seen[m] = s;
+                    m += 1;
+                    let st = self.start[s as usize] as usize;
+                    (st..st + self.count[s as usize] as usize).for_each(&mut f);
+                }
+            }
+        }
     }
 }
 
@@ -221,75 +243,77 @@ pub fn project(
     (a - dist, lambda.iter().any(|&l| l > 0.0))
 }
 
-/// Drone `i`'s filtered command under its measured disturbance `dist` (m/s²): neighbours
-/// from the 27 cells around it. Named like the shader's `cbf`.
-#[allow(clippy::too_many_arguments)]
-pub fn cbf(
-    i: usize,
-    u_nom: DVec3,
-    dist: DVec3,
-    sense: &[Sensed],
-    grid: &CellGrid,
-    k: &CbfParams,
-    cands: &mut Vec<(u32, DVec3, f64)>,
-) -> Filtered {
-    let me = &sense[i];
-    let c = cell_of(me.p, grid.cell);
-    let mut h_min = f64::INFINITY;
-    let un = u_nom.length();
-    let u_clip = if un > k.a_s {
-        u_nom * (k.a_s / un)
-    } else {
-        u_nom
-    };
-    let a_nom = u_clip + dist;
-    // Only half-spaces within CBF_SLACK of binding are kept; with none violated the
-    // projection would return the command as it is (exact early exit).
-    let mut worst = f64::NEG_INFINITY;
-    cands.clear();
-    let mut seen = [u32::MAX; 27];
-    let mut m = 0;
-    let mut bits = 0u32;
-    for dz in -1..=1 {
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let s = slot_of([c[0] + dx, c[1] + dy, c[2] + dz], grid.mask);
-                // Two neighbouring cells may share a slot: visit each slot once (the
-                // list is searched only when the slot's bit of a 32-bit mask is taken).
-                let bit = 1u32 << (s & 31);
-                if bits & bit != 0 && seen[..m].contains(&s) {
-                    continue;
-                }
-                bits |= bit;
-                seen[m] = s;
-                m += 1;
-                let st = grid.start[s as usize] as usize;
-                for q in st..st + grid.count[s as usize] as usize {
-                    let j = grid.sorted[q] as usize;
-                    if j == i {
-                        continue;
-                    }
-                    if let Some((n, share, h)) = cbf_pair(me, &grid.packed[q], grid.failed[q], k) {
-                        h_min = h_min.min(h);
-                        let v = share - n.dot(a_nom);
-                        worst = worst.max(v);
-                        if v > -CBF_SLACK {
-                            cands.push((j as u32, n, share));
-                        }
-                    }
-                }
+/// What [`cbf`] gathers over a drone's neighbours: the worst barrier and violation, and the
+/// half-spaces within [`CBF_SLACK`] of binding (in `cands`).
+struct Gather {
+    u_clip: DVec3,
+    a_nom: DVec3,
+    h_min: f64,
+    worst: f64,
+}
+
+impl Gather {
+    /// Starts on the law's command as the vehicle would clip it, plus the disturbance.
+    fn new(u_nom: DVec3, dist: DVec3, k: &CbfParams, cands: &mut Vec<(u32, DVec3, f64)>) -> Self {
+        cands.clear();
+        let un = u_nom.length();
+        let u_clip = if un > k.a_s {
+            u_nom * (k.a_s / un)
+        } else {
+            u_nom
+        };
+        Gather {
+            u_clip,
+            a_nom: u_clip + dist,
+            h_min: f64::INFINITY,
+            worst: f64::NEG_INFINITY,
+        }
+    }
+
+    /// Neighbour `j`.
+    #[inline(always)]
+    fn add(
+        &mut self,
+        me: &Sensed,
+        j: u32,
+        other: &Sensed,
+        other_failed: bool,
+        k: &CbfParams,
+        cands: &mut Vec<(u32, DVec3, f64)>,
+    ) {
+        if let Some((n, share, h)) = cbf_pair(me, other, other_failed, k) {
+            self.h_min = self.h_min.min(h);
+            let v = share - n.dot(self.a_nom);
+            self.worst = self.worst.max(v);
+            if v > -CBF_SLACK {
+                cands.push((j, n, share));
             }
         }
     }
-    if worst <= 0.0 {
-        return Filtered {
-            u: u_clip,
-            acted: false,
-            h_min,
-        };
+
+    /// The filtered command: with no half-space violated the projection would return the
+    /// command as it is (exact early exit).
+    fn finish(
+        self,
+        u_nom: DVec3,
+        dist: DVec3,
+        k: &CbfParams,
+        cands: &mut Vec<(u32, DVec3, f64)>,
+    ) -> Filtered {
+        if self.worst <= 0.0 {
+            return Filtered {
+                u: self.u_clip,
+                acted: false,
+                h_min: self.h_min,
+            };
+        }
+        let (u, acted) = project(u_nom, dist, k.a_s, cands);
+        Filtered {
+            u,
+            acted,
+            h_min: self.h_min,
+        }
     }
-    let (u, acted) = project(u_nom, dist, k.a_s, cands);
-    Filtered { u, acted, h_min }
 }
 
 /// Verlet neighbour lists for the CPU backend: for each drone, the drones within
@@ -334,35 +358,18 @@ impl Neighbours {
             return false;
         }
         let reach = radius + self.skin;
-        self.grid.build(sense, reach, |_| false);
+        self.grid.build(sense, reach);
         self.start.clear();
         self.list.clear();
         self.start.push(0);
         for (i, me) in sense.iter().enumerate() {
-            let c = cell_of(me.p, reach);
-            let mut seen = [u32::MAX; 27];
-            let mut m = 0;
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let s = slot_of([c[0] + dx, c[1] + dy, c[2] + dz], self.grid.mask);
-                        if seen[..m].contains(&s) {
-                            continue;
-                        }
-                        seen[m] = s;
-                        m += 1;
-                        let st = self.grid.start[s as usize] as usize;
-                        for q in st..st + self.grid.count[s as usize] as usize {
-                            let j = self.grid.sorted[q];
-                            if j as usize != i
-                                && self.grid.packed[q].p.distance_squared(me.p) < reach * reach
-                            {
-                                self.list.push(j);
-                            }
-                        }
-                    }
+            let (grid, list) = (&self.grid, &mut self.list);
+            grid.near(me.p, |q| {
+                let j = grid.sorted[q];
+                if j as usize != i && grid.packed[q].p.distance_squared(me.p) < reach * reach {
+                    list.push(j);
                 }
-            }
+            });
             self.start.push(self.list.len() as u32);
         }
         self.at.clear();
@@ -377,9 +384,11 @@ impl Neighbours {
     }
 }
 
-/// [`cbf`] over drone `i`'s Verlet list `nbrs` (the CPU backend's path: the same decisions).
+/// Drone `i`'s filtered command under its measured disturbance `dist` (m/s²), over its
+/// Verlet list `nbrs`. Named like the shader's `cbf`, which scans its grid's 27 cells each
+/// step instead: the same neighbours within the radius, so the same decisions.
 #[allow(clippy::too_many_arguments)]
-pub fn cbf_listed(
+pub fn cbf(
     i: usize,
     u_nom: DVec3,
     dist: DVec3,
@@ -390,36 +399,11 @@ pub fn cbf_listed(
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Filtered {
     let me = &sense[i];
-    let mut h_min = f64::INFINITY;
-    let un = u_nom.length();
-    let u_clip = if un > k.a_s {
-        u_nom * (k.a_s / un)
-    } else {
-        u_nom
-    };
-    let a_nom = u_clip + dist;
-    let mut worst = f64::NEG_INFINITY;
-    cands.clear();
+    let mut g = Gather::new(u_nom, dist, k, cands);
     for &j in nbrs {
-        let j = j as usize;
-        if let Some((n, share, h)) = cbf_pair(me, &sense[j], failed(j), k) {
-            h_min = h_min.min(h);
-            let v = share - n.dot(a_nom);
-            worst = worst.max(v);
-            if v > -CBF_SLACK {
-                cands.push((j as u32, n, share));
-            }
-        }
+        g.add(me, j, &sense[j as usize], failed(j as usize), k, cands);
     }
-    if worst <= 0.0 {
-        return Filtered {
-            u: u_clip,
-            acted: false,
-            h_min,
-        };
-    }
-    let (u, acted) = project(u_nom, dist, k.a_s, cands);
-    Filtered { u, acted, h_min }
+    g.finish(u_nom, dist, k, cands)
 }
 
 #[cfg(test)]
@@ -505,35 +489,15 @@ mod tests {
             })
             .collect();
         let mut g = CellGrid::default();
-        g.build(&sense, K.radius, |_| false);
-        let mut cands = Vec::new();
+        g.build(&sense, K.radius);
+        let mut nb = Neighbours::default();
+        nb.update(&sense, K.radius);
         for i in (0..2000).step_by(37) {
-            cbf(i, DVec3::ZERO, DVec3::ZERO, &sense, &g, &K, &mut cands);
-            let _ = &cands;
             let mut found = 0;
-            let c = cell_of(sense[i].p, g.cell);
-            let mut seen = vec![];
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let s = slot_of([c[0] + dx, c[1] + dy, c[2] + dz], g.mask);
-                        if seen.contains(&s) {
-                            continue;
-                        }
-                        seen.push(s);
-                        let st = g.start[s as usize] as usize;
-                        found += g.sorted[st..st + g.count[s as usize] as usize]
-                            .iter()
-                            .filter(|&&j| {
-                                j as usize != i
-                                    && sense[j as usize].p.distance(sense[i].p) < K.radius
-                            })
-                            .count();
-                    }
-                }
-            }
-            let mut nb = Neighbours::default();
-            nb.update(&sense, K.radius);
+            g.near(sense[i].p, |q| {
+                let j = g.sorted[q] as usize;
+                found += (j != i && sense[j].p.distance(sense[i].p) < K.radius) as usize;
+            });
             let listed = nb
                 .of(i)
                 .iter()

@@ -135,3 +135,29 @@ pub fn assert_invalid_at<T>(
         Ok(_) => panic!("{key}: accepted"),
     }
 }
+
+/// Advances `cpu` and `gpu` by `steps` control steps in chunks of `chunk`: both backends'
+/// step records, and the largest distance between their drones at the chunk ends, m.
+pub fn lockstep(
+    cpu: &mut dyn swarmlight::sim::Backend,
+    gpu: &mut dyn swarmlight::sim::Backend,
+    steps: usize,
+    chunk: usize,
+) -> (
+    Vec<swarmlight::sim::StepRecord>,
+    Vec<swarmlight::sim::StepRecord>,
+    f64,
+) {
+    let (mut rc, mut rg) = (Vec::new(), Vec::new());
+    let mut worst: f64 = 0.0;
+    for done in (0..steps).step_by(chunk) {
+        let k = chunk.min(steps - done);
+        cpu.advance(k, &mut rc).unwrap();
+        gpu.advance(k, &mut rg).unwrap();
+        let (a, b) = (cpu.positions().unwrap(), gpu.positions().unwrap());
+        for (x, y) in a.iter().zip(&b) {
+            worst = worst.max(x.distance(*y));
+        }
+    }
+    (rc, rg, worst)
+}

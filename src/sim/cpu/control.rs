@@ -4,7 +4,7 @@
 //! filter between the law and the input map when it is on.
 //! Mirrors `shaders/control.wgsl` (same names, same order).
 
-use crate::control::cbf::{cbf_listed, CbfParams, Neighbours, Sensed};
+use crate::control::cbf::{cbf, CbfParams, Neighbours, Sensed};
 use crate::control::integral::Shift;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
@@ -134,7 +134,7 @@ pub fn control<V: Vehicle>(
             Some((params, sense, nbrs)) => {
                 let dist = p.vehicle.disturbance(d.wind);
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
-                let f = cbf_listed(i, u, dist, sense, nbrs.of(i), failed_j, params, &mut cands);
+                let f = cbf(i, u, dist, sense, nbrs.of(i), failed_j, params, &mut cands);
                 if f.h_min.is_finite() {
                     part.barrier_min = Some(part.barrier_min.map_or(f.h_min, |b| b.min(f.h_min)));
                 }
