@@ -321,6 +321,9 @@ fn real_main() -> swarmlight::Result<()> {
             let plan = show::plan::plan(&sh)?;
             // The world sections depend on the plan's duration: check them too.
             let sc = show::fly::scenario(&sh, &plan)?;
+            for w in &sc.warnings {
+                eprintln!("warning: {}: {w}", path.display());
+            }
             if !sc.world.is_calm() || sh.ki > 0.0 {
                 println!("world: {}", sc.world.summary());
             }
@@ -353,6 +356,9 @@ fn real_main() -> swarmlight::Result<()> {
             print!("{}", show::describe(&plan));
             print!("{}", plan_rep.table());
             let sc = show::fly::scenario(&sh, &plan)?;
+            for w in &sc.warnings {
+                eprintln!("warning: {}: {w}", path.display());
+            }
             let mut be = open_backend(&sc, backend, BackendChoice::Auto)?;
             let frames = frames_for(&sc, &out, &look, false)?;
             let mut monitor = show::safety::FlightMonitor::new(sh.limits);

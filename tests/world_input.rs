@@ -233,3 +233,20 @@ fn safety_section_refuses_bad_values_with_file_line_and_key() {
         "limits.min_distance_m",
     );
 }
+
+/// A formation closer than the filter's safety distance is flown, with a warning that says
+/// so and what to change.
+#[test]
+fn a_formation_inside_the_safety_distance_is_warned_about() {
+    let text = "[vehicle]\nkind = \"multirotor\"\n[controller]\nkind = \"ph\"\n[graph]\nkind = \"ring\"\n[leader]\nkind = \"hold\"\nposition = [0.0, 0.0, 50.0]\n[formation]\nkind = \"ring\"\ncount = 24\nradius_m = 12.0\n";
+    let calm = parse(text).unwrap();
+    assert!(calm.warnings.is_empty(), "{:?}", calm.warnings);
+    let sc = parse(&format!("{text}[safety]\nfilter = \"cbf\"\n")).unwrap();
+    assert!(
+        sc.warnings
+            .iter()
+            .any(|w| w.contains("3.13 m apart") && w.contains("D_s = 3.50 m")),
+        "{:?}",
+        sc.warnings
+    );
+}

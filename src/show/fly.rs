@@ -111,6 +111,16 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         dmpc: None,
         world: std::sync::Arc::new(world),
         ground_z: 0.0,
-        warnings: vec![],
+        warnings: plan
+            .scenes
+            .iter()
+            .filter_map(|sc| {
+                crate::sim::scenario::filter::spacing_warning(
+                    &filter,
+                    Some(sc.formation_spacing_m),
+                    &format!("scene {:?}", sc.name),
+                )
+            })
+            .collect(),
     })
 }

@@ -39,6 +39,23 @@ pub struct FilterFacts {
 /// stays above 3 m, at the cost of formation error where the show's spacing is below `D_s`.
 pub const POSITION_SIGMAS: f64 = 3.0;
 
+/// A warning when the formation's own closest pair (`spacing_m`, from `what`) is inside
+/// the filter's safety distance: the filter then holds drones off their places (it forbids
+/// them to approach inside `D_s`).
+pub fn spacing_warning(
+    f: &Option<CbfParams>,
+    spacing_m: Option<f64>,
+    what: &str,
+) -> Option<String> {
+    let (k, d) = (f.as_ref()?, spacing_m?);
+    (d < k.d_s).then(|| {
+        format!(
+            "{what} has drones {d:.2} m apart, inside the safety filter's distance D_s = {:.2} m: the filter will hold them off their places (space the formation wider, lower safety.margin_m or safety.position_sigmas, or set safety.filter = \"none\")",
+            k.d_s
+        )
+    })
+}
+
 /// The filter of `file` (None when off): `D_s = min distance + margin + k √2 σ`, the
 /// braking acceleration the vehicle's acceleration limit.
 pub(crate) fn filter(

@@ -562,6 +562,12 @@ impl Scenario {
                 position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
             },
         )?;
+        let f0 = reference.frame(0.0);
+        let refs: Vec<DVec3> = (0..reference.offsets.len())
+            .map(|i| reference.eval(&f0, i).p)
+            .collect();
+        let spacing = crate::spatial::min_separation(&refs).map(|m| m.0);
+        warnings.extend(filter::spacing_warning(&filter, spacing, "the formation"));
         if law == Law::Dmpc && (!world.is_calm() || filter.is_some()) {
             return Err(ck.fail(
                 "controller.kind",
