@@ -44,6 +44,7 @@ struct FilePlanning {
     profile: Option<String>,
     jerk_mps3: Option<f64>,
     collision_free: Option<bool>,
+    method: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -109,6 +110,17 @@ pub struct Limits {
     pub ceiling_m: f64,
     /// Altitude floor, m (default 0: the ground the drones take off from).
     pub floor_m: f64,
+}
+
+/// How the planner keeps drones apart where synchronised straight lines do not.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Both, and the one that adds less show time (`"least_time"`, the default).
+    LeastTime,
+    /// Only per-drone start delays (`"start_delays"`, `stagger.rs`).
+    StartDelays,
+    /// Only spread waypoints (`"spread"`, `spread.rs`).
+    Spread,
 }
 
 /// A scene's lights.
@@ -184,9 +196,12 @@ pub struct Show {
     /// `[safety]` as written (the filter is resolved with the world when flown; default
     /// `cbf`).
     pub safety: Option<crate::sim::scenario::filter::FileSafety>,
-    /// Start delays where synchronised straight lines break the minimum distance
-    /// (`[planning] collision_free`, default true).
+    /// Start delays or spread waypoints where synchronised straight lines break the minimum
+    /// distance (`[planning] collision_free`, default true).
     pub collision_free: bool,
+    /// Which of the two the planner may use (`[planning] method`, default both, keeping the
+    /// one that adds less show time).
+    pub method: Method,
     /// Takeoff grid spacing, m (default: max(min distance × 1.5, 4)).
     pub takeoff_spacing_m: f64,
     /// Takeoff grid centre on the ground, m.
@@ -322,6 +337,15 @@ impl Show {
             )? == "scurve",
             jerk_mps3: ck.positive("planning.jerk_mps3", file.planning.jerk_mps3, 4.0)?,
             collision_free: file.planning.collision_free.unwrap_or(true),
+            method: match ck.kind(
+                "planning.method",
+                file.planning.method.as_deref().unwrap_or("least_time"),
+                &["least_time", "start_delays", "spread"],
+            )? {
+                "start_delays" => Method::StartDelays,
+                "spread" => Method::Spread,
+                _ => Method::LeastTime,
+            },
             safety: match file.safety {
                 Some(s) if s.min_distance_m.is_some() => {
                     return Err(ck.fail(

@@ -11,6 +11,7 @@ pub mod plan;
 mod points;
 pub mod safety;
 mod scene;
+pub mod spread;
 pub mod stagger;
 
 use crate::error::Result;

@@ -2,12 +2,14 @@
 //! spacing, drones assigned to it optimally (sum of squared distances), transitions timed
 //! (quintic, the shortest that meets the limits, or as given and checked), and the CAPT
 //! separation condition checked, with the pairs at risk named where it fails. Where CAPT
-//! does not keep the drones apart, start delays do (`stagger.rs`, `[planning]
-//! collision_free`, default on).
+//! does not keep the drones apart (`[planning] collision_free`, default on), per-drone start
+//! delays (`stagger.rs`) or spread waypoints (`spread.rs`) do, whichever adds less show time
+//! (`[planning] method`).
 
 use super::assign::assign;
-use super::file::{SceneLights, Show, Timing};
+use super::file::{Method, SceneLights, Show, Timing};
 use super::formation::{build, Formation};
+use super::spread::{bound_factors, horizontal_radius, lifted, smallest_factor, spread};
 use super::stagger::{closest_timed, path_pairs, stagger, Lines};
 use crate::error::{Error, Result};
 use crate::reference::profile::{Profile, SCurve};
@@ -79,6 +81,9 @@ pub struct PlannedScene {
     pub collision_free: Option<String>,
     /// Start-delay levels used (1: synchronised) and the delay between them, s.
     pub stagger: (usize, f64),
+    /// Spread factors of the waypoints through which the transition passes: the start's and
+    /// the goal's (1: none; `spread.rs`).
+    pub spread: [f64; 2],
 }
 
 /// A planned show: keyframes (0 = the takeoff grid), colours, segments.
@@ -210,6 +215,47 @@ fn closest(r0: DVec3, dr: DVec3) -> (f64, f64) {
     ((r0 + s * dr).length(), s)
 }
 
+/// The pairs that may come within `d` on the synchronised straight lines `a` → `b`, sample
+/// by sample (`visit` returns whether to go on): the common path parameter is sampled so no
+/// drone moves more than `d` between samples, so a pair within `d` at some `s` is within
+/// `d + d/2 + d/2 = 2d` at the nearest sample.
+fn sync_candidates(
+    a: &[DVec3],
+    b: &[DVec3],
+    d: f64,
+    mut visit: impl FnMut(&[(usize, usize)]) -> bool,
+) {
+    let travel = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| p.distance(*q))
+        .fold(0.0, f64::max);
+    let samples = (travel / d).ceil().max(1.0) as usize;
+    let mut pos = vec![DVec3::ZERO; a.len()];
+    for k in 0..=samples {
+        let s = k as f64 / samples as f64;
+        for (i, p) in pos.iter_mut().enumerate() {
+            *p = a[i] + s * (b[i] - a[i]);
+        }
+        if !visit(&pairs_within(&pos, 2.0 * d)) {
+            return;
+        }
+    }
+}
+
+/// Whether the synchronised straight lines `a` → `b` keep every pair at least `d` apart
+/// (exact; stops at the first pair that comes closer).
+pub fn sync_safe(a: &[DVec3], b: &[DVec3], d: f64) -> bool {
+    let mut safe = true;
+    sync_candidates(a, b, d, |pairs| {
+        safe = pairs
+            .iter()
+            .all(|&(i, j)| closest(a[i] - a[j], (b[i] - a[i]) - (b[j] - a[j])).0 >= d);
+        safe
+    });
+    safe
+}
+
 /// The CAPT check of the synchronised straight-line transition `a` → `b` over `[t0, t1]`
 /// with the quintic time scaling.
 pub fn capt(a: &[DVec3], b: &[DVec3], d_min: f64, t0: f64, t1: f64) -> Capt {
@@ -227,28 +273,15 @@ pub fn capt_timed(
 ) -> Capt {
     let start = min_separation(a).map_or(f64::INFINITY, |m| m.0);
     let goal = min_separation(b).map_or(f64::INFINITY, |m| m.0);
-    // Sample the common path parameter so no drone moves more than d between samples: a
-    // pair within d at some s is then within d + d/2 + d/2 = 2d at the nearest sample.
-    let travel = a
-        .iter()
-        .zip(b)
-        .map(|(p, q)| p.distance(*q))
-        .fold(0.0, f64::max);
-    let step = d_min;
-    let samples = (travel / step).ceil().max(1.0) as usize;
     let mut cand = Vec::new();
-    let mut pos = vec![DVec3::ZERO; a.len()];
-    for k in 0..=samples {
-        let s = k as f64 / samples as f64;
-        for (i, p) in pos.iter_mut().enumerate() {
-            *p = a[i] + s * (b[i] - a[i]);
-        }
-        cand.extend(pairs_within(&pos, d_min + step));
+    sync_candidates(a, b, d_min, |pairs| {
+        cand.extend_from_slice(pairs);
         if cand.len() > 8 * a.len() {
             cand.sort_unstable();
             cand.dedup();
         }
-    }
+        true
+    });
     cand.sort_unstable();
     cand.dedup();
     let seg = Segment {
@@ -303,16 +336,14 @@ pub fn capt_timed(
 
 /// Start delays for a transition whose synchronised lines break `d_min` (`sync`): on
 /// success `seg` becomes staggered and the check is the planned curves' exact closest
-/// approach; otherwise `seg` stays synchronised and the note says which pairs no delay
-/// separates. Returns the check, the note and each drone's level.
-fn collision_free(
+/// approach. Returns the check, the note and each drone's level, or why no delay works.
+fn start_delays(
     a: &[DVec3],
     b: &[DVec3],
     seg: &mut Segment,
     d_min: f64,
-    sync: Capt,
-) -> (Capt, Option<String>, Vec<u8>) {
-    let n = a.len();
+    sync: &Capt,
+) -> std::result::Result<(Capt, String, Vec<u8>), String> {
     let lines = Lines::new(a, b);
     // Pairs whose paths come within 1.5 d_min: the report's minimum is exact below that.
     let near = path_pairs(&lines, 1.5 * d_min);
@@ -354,8 +385,8 @@ fn collision_free(
             }
             let moved = st.levels.iter().filter(|&&l| l > 0).count();
             let note = format!(
-                "{} pairs closer than {d_min} m when synchronised: {moved} drones start late, {} levels {:.1} s apart (+{extra:.1} s)",
-                sync.pairs_at_risk, st.used, st.delay_s
+                "{moved} drones start late, {} levels {:.1} s apart (+{extra:.1} s)",
+                st.used, st.delay_s
             );
             let pairs_at_risk = risk.len();
             risk.truncate(20);
@@ -365,25 +396,146 @@ fn collision_free(
                 at_s: best.2,
                 at_risk: risk,
                 pairs_at_risk,
-                ..sync
+                ..sync.clone()
             };
-            (capt, Some(note), st.levels)
+            Ok((capt, note, st.levels))
         }
-        Err(e) => {
-            let why = match e.pairs.first() {
-                Some(&(i, j, d, t)) => format!(
-                    "no start delay of up to {} levels separates drones {i} and {j} ({d:.2} m at t = {t:.1} s): their straight paths pass {:.2} m apart; change the formations or their placement",
-                    crate::reference::STAGGER_LEVELS,
-                    super::stagger::segment_distance(a[i], lines.d[i], a[j], lines.d[j]),
+        Err(e) => Err(match e.pairs.first() {
+            Some(&(i, j, d, t)) => format!(
+                "no start delay of up to {} levels separates drones {i} and {j} ({d:.2} m at t = {t:.1} s): their straight paths pass {:.2} m apart",
+                crate::reference::STAGGER_LEVELS,
+                super::stagger::segment_distance(a[i], lines.d[i], a[j], lines.d[j]),
+            ),
+            None => "no staggering found".into(),
+        }),
+    }
+}
+
+/// One leg of a transition: the keyframe it reaches and the lights there, its timing (`from`
+/// and `to` set when it joins the timeline), and each drone's start-delay level.
+struct Leg {
+    to: Vec<DVec3>,
+    colors: Vec<[f32; 3]>,
+    seg: Segment,
+    levels: Vec<u8>,
+}
+
+/// The synchronised leg `a` → `b` from `t0`, its duration the shortest within the limits
+/// times `slow` (≥ 1: a given `transition_s` slows every leg alike), rounded up to 0.1 s.
+fn leg(show: &Show, a: &[DVec3], b: &[DVec3], colors: &[[f32; 3]], t0: f64, slow: f64) -> Leg {
+    let (req, _, _, profile) = required(show, a, b);
+    let dur = ((req * slow * 10.0 - 1e-9).ceil() / 10.0).max(0.1);
+    Leg {
+        to: b.to_vec(),
+        colors: colors.to_vec(),
+        seg: Segment {
+            t0,
+            t1: t0 + dur,
+            from: 0,
+            to: 1, // a moving leg (from ≠ to); the timeline renumbers it
+            profile,
+            ..Default::default()
+        },
+        levels: vec![0; a.len()],
+    }
+}
+
+/// The transition `a` → `b` through spread waypoints (`spread.rs`): of the choices of side
+/// (start, goal, both) that pass the exact check, the shortest. A side on the ground (`ground`:
+/// the takeoff grid) spreads in its plane and lifts by what it can climb (or descend) in the
+/// time it spreads at full horizontal speed, at most to the other side's lowest point.
+/// Returns its legs, their joint check, the factors `(start, goal)`, or `None` when no spread
+/// fits within the limits.
+#[allow(clippy::too_many_arguments)]
+fn spread_legs(
+    show: &Show,
+    (a, ca): (&[DVec3], &[[f32; 3]]),
+    (b, cb): (&[DVec3], &[[f32; 3]]),
+    t0: f64,
+    slow: f64,
+    ground: (bool, bool),
+    sync: &Capt,
+) -> Option<(Vec<Leg>, Capt, (f64, f64))> {
+    let (d, l) = (show.limits.min_distance_m, &show.limits);
+    let (p, q) = (sync.start_spacing_m, sync.goal_spacing_m);
+    let mut best: Option<(Vec<Leg>, Capt, (f64, f64))> = None;
+    for (s_start, s_goal) in [(false, true), (true, false), (true, true)] {
+        // The bound with 1 % to spare: at the bound itself the worst pair sits exactly at d.
+        let Some((fa, fb)) = bound_factors(p, q, 1.01 * d, s_start, s_goal) else {
+            continue;
+        };
+        let factors = |x: f64| {
+            (
+                if s_start { x } else { 1.0 },
+                if s_goal { x } else { 1.0 },
+            )
+        };
+        // A ground side's copy: spread and lifted towards the other side's copy.
+        let on_ground = |g: &[DVec3], x: f64, other: &[DVec3], v_z: f64| {
+            let floor = other.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
+            let climb = v_z * (x - 1.0) * horizontal_radius(g) / l.v_max_h;
+            let base = g.first().map_or(0.0, |p| p.z);
+            lifted(g, x, climb.min(floor - base).max(0.0))
+        };
+        let copies = |x: f64| {
+            let (xa, xb) = factors(x);
+            Some(match ground {
+                (true, _) => {
+                    let wb = spread(b, xb, l.floor_m, l.ceiling_m)?;
+                    (on_ground(a, xa, &wb, l.v_up), wb)
+                }
+                (_, true) => {
+                    let wa = spread(a, xa, l.floor_m, l.ceiling_m)?;
+                    (wa.clone(), on_ground(b, xb, &wa, l.v_down))
+                }
+                _ => (
+                    spread(a, xa, l.floor_m, l.ceiling_m)?,
+                    spread(b, xb, l.floor_m, l.ceiling_m)?,
                 ),
-                None => "no staggering found".into(),
-            };
-            let mut capt = sync;
-            capt.at_risk = e.pairs;
-            capt.at_risk.truncate(20);
-            (capt, Some(why), vec![0; n])
+            })
+        };
+        let safe = |x: f64| {
+            copies(x).is_some_and(|(wa, wb)| sync_safe(&wa, &wb, d))
+        };
+        let Some(x) = smallest_factor(fa.max(fb), safe) else {
+            continue;
+        };
+        let (wa, wb) = copies(x)?;
+        let mut legs = Vec::new();
+        let mut t = t0;
+        let mut from = a;
+        for (to, c) in [(&wa, ca), (&wb, cb), (&b.to_vec(), cb)] {
+            if to.as_slice() != from {
+                legs.push(leg(show, from, to, c, t, slow));
+                t = legs.last().unwrap().seg.t1;
+                from = to;
+            }
+        }
+        // The joint check: every leg's exact closest approach (synchronised lines).
+        let mut joint: Option<Capt> = None;
+        let mut from = a;
+        for lg in &legs {
+            let c = capt_timed(from, &lg.to, d, lg.seg.t0, lg.seg.t1, lg.seg.profile);
+            joint = Some(match joint {
+                Some(j) if j.min_distance_m <= c.min_distance_m => j,
+                _ => c,
+            });
+            from = &lg.to;
+        }
+        let joint = Capt {
+            start_spacing_m: p,
+            goal_spacing_m: q,
+            guaranteed: false,
+            ..joint?
+        };
+        if joint.pairs_at_risk > 0 {
+            continue;
+        }
+        if best.as_ref().is_none_or(|(bl, _, _)| bl.last().unwrap().seg.t1 > t) {
+            best = Some((legs, joint, factors(x)));
         }
     }
+    best
 }
 
 fn scene_colors(lights: &SceneLights, f: &Formation) -> Vec<[f32; 3]> {
@@ -483,6 +635,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             "sim.land".into(),
         ));
     }
+    let n_steps = steps.len();
     for (k, (name, f, c, timing, hold, line, key)) in steps.into_iter().enumerate() {
         let a = assign(&current, &f.points);
         let goal: Vec<DVec3> = a.target_of.iter().map(|&j| f.points[j]).collect();
@@ -502,23 +655,115 @@ pub fn plan(show: &Show) -> Result<Plan> {
             }
         };
         let sync = capt_timed(&current, &goal, d_min, t, t + dur, profile);
-        let kf = keyframes.len() / n - 1;
-        let mut seg = Segment {
-            t0: t,
-            t1: t + dur,
-            from: kf,
-            to: kf + 1,
-            profile,
-            ..Default::default()
+        let direct = Leg {
+            to: goal.clone(),
+            colors: col.clone(),
+            seg: Segment {
+                t0: t,
+                t1: t + dur,
+                from: 0,
+                to: 1,
+                profile,
+                ..Default::default()
+            },
+            levels: vec![0; n],
         };
-        let (capt, note, lv) = if show.collision_free && sync.pairs_at_risk > 0 {
-            collision_free(&current, &goal, &mut seg, d_min, sync)
+        let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
+            // Both methods, and the one that adds less show time.
+            let mut delayed = direct.seg;
+            let delays = if show.method == Method::Spread {
+                Err("start delays not tried ([planning] method = \"spread\")".to_string())
+            } else {
+                start_delays(&current, &goal, &mut delayed, d_min, &sync)
+            };
+            let ground = (k == 0, show.land && k == n_steps - 1);
+            let spread = (show.method != Method::StartDelays).then(|| spread_legs(
+                show,
+                (&current, &colors[colors.len() - n..]),
+                (&goal, &col),
+                t,
+                if auto { 1.0 } else { dur / req.max(1e-9) },
+                ground,
+                &sync,
+            )).flatten();
+            let head = format!(
+                "{} pairs closer than {d_min} m when synchronised: ",
+                sync.pairs_at_risk
+            );
+            let spread_end = |sp: &Option<(Vec<Leg>, Capt, (f64, f64))>| {
+                sp.as_ref()
+                    .map_or(f64::INFINITY, |(legs, _, _)| legs.last().unwrap().seg.t1)
+            };
+            let take_delays = delays.is_ok() && spread_end(&spread) >= delayed.t1;
+            match (delays, spread) {
+                (Ok((c, why, lv)), sp) if take_delays => {
+                    let alt = sp.map_or(String::new(), |(legs, _, _)| {
+                        format!(
+                            "; spread waypoints would add {:.1} s",
+                            legs.last().unwrap().seg.t1 - t - dur
+                        )
+                    });
+                    let leg = Leg {
+                        seg: delayed,
+                        levels: lv,
+                        ..direct
+                    };
+                    (vec![leg], c, Some(head + &why + &alt), [1.0, 1.0])
+                }
+                (delays, Some((legs, c, (fa, fb)))) => {
+                    let side = |f: f64, on_ground: bool, what: &str| {
+                        if on_ground {
+                            format!("the takeoff grid spread ×{f:.3} aloft")
+                        } else {
+                            format!("the {what} spread ×{f:.3}")
+                        }
+                    };
+                    let which = match (fa > 1.0, fb > 1.0) {
+                        (true, true) => format!(
+                            "{} and {}",
+                            side(fa, ground.0, "start"),
+                            side(fb, ground.1, "goal")
+                        ),
+                        (true, false) => side(fa, ground.0, "start"),
+                        _ => side(fb, ground.1, "goal"),
+                    };
+                    let alt = match delays {
+                        Ok(_) => format!("start delays would add {:.1} s", delayed.t1 - t - dur),
+                        Err(why) => why,
+                    };
+                    let note = format!(
+                        "{head}through {which} (+{:.1} s; {alt})",
+                        legs.last().unwrap().seg.t1 - t - dur
+                    );
+                    (legs, c, Some(note), [fa, fb])
+                }
+                (Err(why), _) => {
+                    let no_spread = if show.method == Method::StartDelays {
+                        "spread waypoints not tried ([planning] method = \"start_delays\")"
+                    } else {
+                        "no spread waypoint fits within the altitude limits"
+                    };
+                    let note = format!("{head}{why}; {no_spread}; change the formations or their placement");
+                    (vec![direct], sync, Some(note), [1.0, 1.0])
+                }
+                (Ok(_), None) => unreachable!("start delays are taken when no spread fits"),
+            }
         } else {
-            (sync, None, vec![0; n])
+            (vec![direct], sync, None, [1.0, 1.0])
         };
-        let dur = seg.t1 - seg.t0;
-        segments.push(seg);
-        let arrive = kf + 1;
+        let stagger = (legs[0].seg.levels.max(1), legs[0].seg.stagger_s);
+        let t_arrive = legs.last().map_or(t + dur, |l| l.seg.t1);
+        for mut lg in legs {
+            let kf = keyframes.len() / n - 1;
+            lg.seg.from = kf;
+            lg.seg.to = kf + 1;
+            segments.push(lg.seg);
+            levels.extend(lg.levels);
+            keyframes.extend(lg.to);
+            colors.extend(lg.colors);
+        }
+        let dur = t_arrive - t;
+        let arrive = keyframes.len() / n - 1;
         segments.push(Segment {
             t0: t + dur,
             t1: t + dur + hold,
@@ -541,12 +786,10 @@ pub fn plan(show: &Show) -> Result<Plan> {
             formation_spacing_m: min_separation(&goal).map_or(f64::INFINITY, |m| m.0),
             capt,
             collision_free: note,
-            stagger: (seg.levels.max(1), seg.stagger_s),
+            stagger,
+            spread,
         });
         t += dur + hold;
-        levels.extend(lv);
-        keyframes.extend(goal.iter().copied());
-        colors.extend(col);
         current = goal;
     }
     Ok(Plan {

@@ -306,8 +306,12 @@ fn layered(
     Err(NoStagger { pairs: vec![] })
 }
 
+/// Restarts of the prioritised search (each a greedy pass over the drones at risk).
+pub const STAGGER_RESTARTS: usize = 48;
+
 /// [`greedy`] with priorities that learn: a drone that found no level moves to the front
-/// of the order and the search starts again (at most `2 len + 8` restarts: it never loops).
+/// of the order and the search starts again (at most [`STAGGER_RESTARTS`]: it never loops,
+/// and a transition that needs more is better served by spread waypoints).
 fn prioritised(
     lines: &Lines,
     seg: &Segment,
@@ -317,7 +321,7 @@ fn prioritised(
 ) -> Result<Vec<u8>, NoStagger> {
     let mut order = order.to_vec();
     let mut last = None;
-    for _ in 0..2 * order.len() + 8 {
+    for _ in 0..STAGGER_RESTARTS.min(2 * order.len() + 8) {
         match greedy(lines, seg, nbrs, &order, d_min) {
             Ok(l) => return Ok(l),
             Err((i, e)) => {
