@@ -1,7 +1,8 @@
 //! Collision-free planning: where synchronised straight lines break the minimum distance,
-//! start delays keep every pair apart (the plan's closest approach computed exactly), the
-//! staggered references fly alike on both backends, and a transition no delay can save is
-//! named with its pair (exit 3), in bounded time.
+//! start delays or spread waypoints keep every pair apart (the plan's closest approach
+//! computed exactly), the staggered references fly alike on both backends, the issue's dense
+//! 500-drone show turns green, and a transition nothing can save is named with its pair
+//! (exit 3), in bounded time.
 
 mod common;
 use common::asset;
@@ -49,7 +50,10 @@ fn min_distance(rep: &swarmlight::show::safety::Report) -> f64 {
 
 #[test]
 fn start_delays_turn_a_red_plan_green() {
-    let (sync, free) = (show("collision_free = false"), show(""));
+    let (sync, free) = (
+        show("collision_free = false"),
+        show("method = \"start_delays\""),
+    );
     let (ps, pf) = (plan(&sync).unwrap(), plan(&free).unwrap());
     let (rs, rf) = (check_plan(&ps, &sync.limits), check_plan(&pf, &free.limits));
     eprintln!(
@@ -92,7 +96,7 @@ fn start_delays_turn_a_red_plan_green() {
 /// the bound of the demo's CPU-vs-GPU test in tests/show.rs).
 #[test]
 fn staggered_references_fly_alike_on_both_backends() {
-    let sh = show("");
+    let sh = show("method = \"start_delays\"");
     let p = plan(&sh).unwrap();
     let sc = fly::scenario(&sh, &p).unwrap();
     let land = p.scenes.last().unwrap();
@@ -118,16 +122,104 @@ fn staggered_references_fly_alike_on_both_backends() {
     assert!(worst < 1e-4, "{worst}");
 }
 
-/// A takeoff into a dense disc (4 m grid, 3.3 m disc): no start delay saves it; `validate`
-/// names the pair and why, exits 3, and returns promptly.
+/// The issue's show (`assets/shows/dense_500.toml`: a 4 m takeoff grid into the logo 240 m
+/// wide, a sphere, a dense helix, the landing): red with synchronised lines in all four
+/// transitions, green with the planner's defaults, the takeoff and the logo → sphere through
+/// spread waypoints (no start delay saves them). Each spread leg's reported closest approach
+/// agrees with a dense sampling of the planned curves, and the backends' reference evaluation
+/// is the plan's.
 #[test]
-fn a_transition_no_delay_saves_is_named() {
-    let text = STAGGERED
-        .replace("COLLISION", "")
-        .replace("spacing_m = 4.5", "spacing_m = 4.0")
-        .replace("radius_m = 42.0", "radius_m = 30.0");
+fn spread_waypoints_turn_the_dense_show_green() {
+    let path = asset("shows/dense_500.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let sync = Show::from_toml(
+        &text.replace("[drones]", "[planning]\ncollision_free = false\n[drones]"),
+        &path,
+    )
+    .unwrap();
+    let free = Show::from_toml(&text, &path).unwrap();
+    let (ps, pf) = (plan(&sync).unwrap(), plan(&free).unwrap());
+    let (rs, rf) = (check_plan(&ps, &sync.limits), check_plan(&pf, &free.limits));
+    eprintln!(
+        "synchronised: {:.3} m in {:.1} s; collision-free: {:.3} m in {:.1} s (planned in {:.2} s)",
+        min_distance(&rs),
+        ps.duration_s,
+        min_distance(&rf),
+        pf.duration_s,
+        pf.seconds
+    );
+    assert!(
+        ps.scenes.iter().all(|sc| sc.capt.pairs_at_risk > 0),
+        "every synchronised transition breaks 3 m"
+    );
+    assert!(!rs.ok() && min_distance(&rs) < 2.6, "{}", rs.table());
+    assert!(rf.ok(), "{}", rf.table());
+    for name in ["logo", "sphere"] {
+        let sc = pf.scenes.iter().find(|s| s.name == name).unwrap();
+        assert!(
+            sc.spread.iter().any(|&f| f > 1.0),
+            "{name}: {:?}",
+            sc.collision_free
+        );
+        assert!(sc.capt.min_distance_m >= 3.0 && sc.capt.pairs_at_risk == 0);
+        // Sampled at 2 ms: never below the computed closest approach, within 1 mm of it.
+        let [i, j] = sc.capt.pair;
+        let mut sampled = f64::INFINITY;
+        let mut t = sc.t_start;
+        while t <= sc.t_arrive {
+            sampled = sampled.min(pf.position(i, t).0.distance(pf.position(j, t).0));
+            t += 0.002;
+        }
+        let exact = sc.capt.min_distance_m;
+        assert!(
+            sampled >= exact - 1e-6 && sampled - exact < 1e-3,
+            "{name}: {exact} {sampled}"
+        );
+    }
+    // The whole takeoff, sampled for every pair at 0.05 s: no pair below 3 m (1 mm slack:
+    // the sampling's own resolution does not matter, it can only miss the minimum).
+    let logo = &pf.scenes[0];
+    let mut t = logo.t_start;
+    while t <= logo.t_arrive {
+        let pos: Vec<_> = (0..pf.n).map(|i| pf.position(i, t).0).collect();
+        let (d, _, _) = swarmlight::spatial::min_separation(&pos).unwrap();
+        assert!(d >= 3.0 - 1e-9, "t = {t}: {d}");
+        t += 0.05;
+    }
+    let sc = fly::scenario(&free, &pf).unwrap();
+    for k in 0..=60 {
+        let t = pf.duration_s * k as f64 / 60.0;
+        let f = sc.reference.frame(t);
+        for i in (0..pf.n).step_by(7) {
+            let d = sc.reference.eval(&f, i).p.distance(pf.position(i, t).0);
+            assert!(d < 1e-9, "drone {i} at {t}: {d}");
+        }
+    }
+}
+
+/// A 3 m takeoff grid into a helix 3.01 m dense whose 60 m of height fill the altitude band
+/// (ceiling 62 m): no start delay and no spread waypoint separates it (the grid sits at the
+/// minimum distance, the helix barely above it and cannot grow). `validate` names the pair
+/// and why, exits 3, and returns promptly.
+#[test]
+fn a_transition_nothing_saves_is_named() {
+    let text = r#"
+name = "impossible"
+[drones]
+count = 200
+[takeoff]
+spacing_m = 3.0
+[limits]
+ceiling_m = 62.0
+[[scene]]
+name = "helix"
+formation = { kind = "helix", radius_m = 15.9, height_m = 60.0, turns = 6.0 }
+center = [0.0, 0.0, 31.0]
+transition_s = "auto"
+hold_s = 3.0
+"#;
     // No relative paths in this show: it may live anywhere.
-    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("dense_takeoff.toml");
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("impossible.toml");
     std::fs::write(&path, text).unwrap();
     let start = std::time::Instant::now();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
@@ -138,7 +230,9 @@ fn a_transition_no_delay_saves_is_named() {
         String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{text}");
     assert!(
-        text.contains("no start delay") && text.contains("separates drones"),
+        text.contains("no start delay")
+            && text.contains("separates drones")
+            && text.contains("no spread waypoint fits"),
         "{text}"
     );
     assert!(start.elapsed().as_secs_f64() < 60.0);

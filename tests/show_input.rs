@@ -166,3 +166,21 @@ fn point_files_of_every_type_read_right() {
     let e = read_points(&w("a.stl", "solid\n")).unwrap_err();
     assert!(e.contains("allowed: csv, obj, ply"), "{e}");
 }
+
+/// An unknown planning method or profile names the key, its line and what is allowed.
+#[test]
+fn unknown_planning_method_and_profile() {
+    let b = base();
+    let start = b.find("[[scene]]").unwrap();
+    for (key, line, allowed) in [
+        (
+            "planning.method",
+            "method = \"detour\"",
+            "least_time, start_delays, spread",
+        ),
+        ("planning.profile", "profile = \"cubic\"", "quintic, scurve"),
+    ] {
+        let t = format!("{}[planning]\n{line}\n\n{}", &b[..start], &b[start..]);
+        fails(&t, key, line, allowed);
+    }
+}

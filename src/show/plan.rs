@@ -464,12 +464,7 @@ fn spread_legs(
         let Some((fa, fb)) = bound_factors(p, q, 1.01 * d, s_start, s_goal) else {
             continue;
         };
-        let factors = |x: f64| {
-            (
-                if s_start { x } else { 1.0 },
-                if s_goal { x } else { 1.0 },
-            )
-        };
+        let factors = |x: f64| (if s_start { x } else { 1.0 }, if s_goal { x } else { 1.0 });
         // A ground side's copy: spread and lifted towards the other side's copy.
         let on_ground = |g: &[DVec3], x: f64, other: &[DVec3], v_z: f64| {
             let floor = other.iter().map(|p| p.z).fold(f64::INFINITY, f64::min);
@@ -494,9 +489,7 @@ fn spread_legs(
                 ),
             })
         };
-        let safe = |x: f64| {
-            copies(x).is_some_and(|(wa, wb)| sync_safe(&wa, &wb, d))
-        };
+        let safe = |x: f64| copies(x).is_some_and(|(wa, wb)| sync_safe(&wa, &wb, d));
         let Some(x) = smallest_factor(fa.max(fb), safe) else {
             continue;
         };
@@ -531,7 +524,10 @@ fn spread_legs(
         if joint.pairs_at_risk > 0 {
             continue;
         }
-        if best.as_ref().is_none_or(|(bl, _, _)| bl.last().unwrap().seg.t1 > t) {
+        if best
+            .as_ref()
+            .is_none_or(|(bl, _, _)| bl.last().unwrap().seg.t1 > t)
+        {
             best = Some((legs, joint, factors(x)));
         }
     }
@@ -677,15 +673,19 @@ pub fn plan(show: &Show) -> Result<Plan> {
                 start_delays(&current, &goal, &mut delayed, d_min, &sync)
             };
             let ground = (k == 0, show.land && k == n_steps - 1);
-            let spread = (show.method != Method::StartDelays).then(|| spread_legs(
-                show,
-                (&current, &colors[colors.len() - n..]),
-                (&goal, &col),
-                t,
-                if auto { 1.0 } else { dur / req.max(1e-9) },
-                ground,
-                &sync,
-            )).flatten();
+            let spread = (show.method != Method::StartDelays)
+                .then(|| {
+                    spread_legs(
+                        show,
+                        (&current, &colors[colors.len() - n..]),
+                        (&goal, &col),
+                        t,
+                        if auto { 1.0 } else { dur / req.max(1e-9) },
+                        ground,
+                        &sync,
+                    )
+                })
+                .flatten();
             let head = format!(
                 "{} pairs closer than {d_min} m when synchronised: ",
                 sync.pairs_at_risk
@@ -743,7 +743,9 @@ pub fn plan(show: &Show) -> Result<Plan> {
                     } else {
                         "no spread waypoint fits within the altitude limits"
                     };
-                    let note = format!("{head}{why}; {no_spread}; change the formations or their placement");
+                    let note = format!(
+                        "{head}{why}; {no_spread}; change the formations or their placement"
+                    );
                     (vec![direct], sync, Some(note), [1.0, 1.0])
                 }
                 (Ok(_), None) => unreachable!("start delays are taken when no spread fits"),

@@ -132,7 +132,10 @@ mod tests {
         let p = vec![DVec3::new(0.0, 0.0, 20.0), DVec3::new(10.0, 0.0, 120.0)];
         let s = spread(&p, 1.3, 0.0, 150.0).unwrap();
         assert!((s[0].distance(s[1]) - 1.3 * p[0].distance(p[1])).abs() < 1e-9);
-        assert!(s.iter().all(|q| q.z >= -1e-9 && q.z <= 150.0 + 1e-9), "{s:?}");
+        assert!(
+            s.iter().all(|q| q.z >= -1e-9 && q.z <= 150.0 + 1e-9),
+            "{s:?}"
+        );
         assert!(spread(&p, 1.6, 0.0, 150.0).is_none());
     }
 }
