@@ -173,23 +173,14 @@ pub fn cbf_pair(
     if r2 >= k.radius * k.radius || r2 <= 0.0 {
         return None;
     }
-    Some(pair_at(dp, r2, me.v - other.v, other_failed, k))
-}
-
-/// [`cbf_pair`] of a pair at offset `dp` (`r2 = |dp|²`, within the radius), relative
-/// velocity `dv`.
-#[inline(always)]
-fn pair_at(dp: DVec3, r2: f64, dv: DVec3, other_failed: bool, k: &CbfParams) -> (DVec3, f64, f64) {
     let r = r2.sqrt();
+    let n = dp / r;
+    let dv = me.v - other.v;
+    let rdot = n.dot(dv);
     let x = (r - k.d_s).max(1e-3);
     let sq = (2.0 * k.a_s * x).sqrt();
-    // One division for both 1/r and 1/sq (divisions and roots bound the filter's cost).
-    let inv = 1.0 / (r * sq);
-    let n = dp * (sq * inv);
-    let rdot = n.dot(dv);
     let h = sq + rdot;
-    let b =
-        -k.gamma * h - k.a_s * rdot * (r * inv) - (dv.length_squared() - rdot * rdot) * (sq * inv);
+    let b = -k.gamma * h - k.a_s * rdot / sq - (dv.length_squared() - rdot * rdot) / r;
     let share = if other_failed { b } else { 0.5 * b };
     let gap = r - k.d_s;
     let h_signed = if gap >= 1e-3 {
@@ -197,7 +188,7 @@ fn pair_at(dp: DVec3, r2: f64, dv: DVec3, other_failed: bool, k: &CbfParams) -> 
     } else {
         gap.signum() * (2.0 * k.a_s * gap.abs()).sqrt() + rdot
     };
-    (n, share, h_signed)
+    Some((n, share, h_signed))
 }
 
 /// What the filter did for one drone.
@@ -279,17 +270,7 @@ impl Gather {
         }
     }
 
-    /// Round 0 (like the shader's) one neighbour at a time: `other`'s barrier and violation
-    /// only. The reference for [`scan_lanes`], which the filter runs.
-    #[cfg(test)]
-    fn scan(&mut self, me: &Sensed, other: &Sensed, other_failed: bool, k: &CbfParams) {
-        if let Some((n, share, h)) = cbf_pair(me, other, other_failed, k) {
-            self.h_min = self.h_min.min(h);
-            self.worst = self.worst.max(share - n.dot(self.a_nom));
-        }
-    }
-
-    /// Round 1: neighbour `j`, kept as a candidate half-space when within [`CBF_SLACK`].
+    /// Neighbour `j`.
     #[inline(always)]
     fn add(
         &mut self,
@@ -333,115 +314,6 @@ impl Gather {
             h_min: self.h_min,
         }
     }
-}
-
-/// Lanes of the round-0 scan: neighbours evaluated side by side (the compiler turns the
-/// lane loops into vector instructions: 2 lanes of f64 per instruction with SSE2, 4 with
-/// AVX; AVX-512 runs 8).
-const LANES: usize = 4;
-
-/// Round 0 over a whole list: the smallest barrier and the worst violation, exactly
-/// [`Gather::scan`]'s values (the same operations in the same order, lane by lane; min and
-/// max do not depend on the grouping), [`LANES`] neighbours at a time.
-#[inline(always)]
-fn scan_lanes<const LANES: usize>(
-    me: &Sensed,
-    a_nom: DVec3,
-    sense: &[Sensed],
-    nbrs: &[u32],
-    failed: &impl Fn(usize) -> bool,
-    k: &CbfParams,
-) -> (f64, f64) {
-    let rr = k.radius * k.radius;
-    let (mut h_min, mut worst) = ([f64::INFINITY; LANES], [f64::NEG_INFINITY; LANES]);
-    for chunk in nbrs.chunks(LANES) {
-        // Gather; empty lanes sit outside the radius.
-        let (mut px, mut py, mut pz) = ([k.radius; LANES], [0.0; LANES], [0.0; LANES]);
-        let (mut vx, mut vy, mut vz) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
-        let mut part = [0.5; LANES];
-        for (l, &j) in chunk.iter().enumerate() {
-            let o = &sense[j as usize];
-            (px[l], py[l], pz[l]) = (me.p.x - o.p.x, me.p.y - o.p.y, me.p.z - o.p.z);
-            (vx[l], vy[l], vz[l]) = (me.v.x - o.v.x, me.v.y - o.v.y, me.v.z - o.v.z);
-            if failed(j as usize) {
-                part[l] = 1.0;
-            }
-        }
-        let mut close = false;
-        for l in 0..LANES {
-            let r2 = px[l] * px[l] + py[l] * py[l] + pz[l] * pz[l];
-            let inside = r2 < rr && r2 > 0.0;
-            let (x0, y0, z0, r2) = if inside {
-                (px[l], py[l], pz[l], r2)
-            } else {
-                (k.radius, 0.0, 0.0, rr)
-            };
-            // pair_at, lane-wise.
-            let r = r2.sqrt();
-            let x = (r - k.d_s).max(1e-3);
-            let sq = (2.0 * k.a_s * x).sqrt();
-            let inv = 1.0 / (r * sq);
-            let f = sq * inv;
-            let (nx, ny, nz) = (x0 * f, y0 * f, z0 * f);
-            let rdot = nx * vx[l] + ny * vy[l] + nz * vz[l];
-            let h = sq + rdot;
-            let dv2 = vx[l] * vx[l] + vy[l] * vy[l] + vz[l] * vz[l];
-            let b = -k.gamma * h - k.a_s * rdot * (r * inv) - (dv2 - rdot * rdot) * f;
-            let share = if part[l] == 1.0 { b } else { part[l] * b };
-            let v = share - (nx * a_nom.x + ny * a_nom.y + nz * a_nom.z);
-            close |= inside && r - k.d_s < 1e-3;
-            let (h, v) = if inside {
-                (h, v)
-            } else {
-                (f64::INFINITY, f64::NEG_INFINITY)
-            };
-            h_min[l] = if h < h_min[l] { h } else { h_min[l] };
-            worst[l] = if v > worst[l] { v } else { worst[l] };
-        }
-        if close {
-            // Inside D_s the barrier is the signed root (rare): those pairs one by one.
-            for &j in chunk {
-                if let Some((_, _, h)) = cbf_pair(me, &sense[j as usize], false, k) {
-                    h_min[0] = h_min[0].min(h);
-                }
-            }
-        }
-    }
-    let h = h_min.iter().fold(f64::INFINITY, |a, &b| a.min(b));
-    let w = worst.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b));
-    (h, w)
-}
-
-/// [`scan_lanes`] compiled for AVX (4 lanes of f64 per instruction), where the CPU has it:
-/// the same IEEE operations, so the same bits.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-fn scan_lanes_avx(
-    me: &Sensed,
-    a_nom: DVec3,
-    sense: &[Sensed],
-    nbrs: &[u32],
-    failed: &impl Fn(usize) -> bool,
-    k: &CbfParams,
-) -> (f64, f64) {
-    scan_lanes::<{ 2 * LANES }>(me, a_nom, sense, nbrs, failed, k)
-}
-
-/// Round 0 on the widest lanes this CPU has.
-fn scan_list(
-    me: &Sensed,
-    a_nom: DVec3,
-    sense: &[Sensed],
-    nbrs: &[u32],
-    failed: &impl Fn(usize) -> bool,
-    k: &CbfParams,
-) -> (f64, f64) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx") {
-        // SAFETY: the CPU supports AVX (checked just above).
-        return unsafe { scan_lanes_avx(me, a_nom, sense, nbrs, failed, k) };
-    }
-    scan_lanes::<LANES>(me, a_nom, sense, nbrs, failed, k)
 }
 
 /// Verlet neighbour lists for the CPU backend: for each drone, the drones within
@@ -528,17 +400,9 @@ pub fn cbf(
 ) -> Filtered {
     let me = &sense[i];
     let mut g = Gather::new(u_nom, dist, k, cands);
-    (g.h_min, g.worst) = scan_list(me, g.a_nom, sense, nbrs, &failed, k);
-    if g.worst <= 0.0 {
-        return g.finish(u_nom, dist, k, cands);
-    }
-    // Round 1, only when some half-space is violated.
-    let h_min = g.h_min;
-    let mut g = Gather::new(u_nom, dist, k, cands);
     for &j in nbrs {
         g.add(me, j, &sense[j as usize], failed(j as usize), k, cands);
     }
-    debug_assert_eq!(g.h_min.to_bits(), h_min.to_bits());
     g.finish(u_nom, dist, k, cands)
 }
 
@@ -608,48 +472,6 @@ mod tests {
             acted && (u - DVec3::new(0.5, 0.25, 0.5)).length() < 1e-9,
             "{u}"
         );
-    }
-
-    /// The lane scan gives the one-by-one scan's smallest barrier and worst violation to the
-    /// bit, on both the SSE2 and the AVX build, across pairs outside the radius, inside D_s,
-    /// at D_s within 1 mm, next to failed drones, and at zero distance (dropped).
-    #[test]
-    fn lane_scan_is_the_scalar_scan_bit_for_bit() {
-        let mut rng = crate::rng::SplitMix64::new(11);
-        let mut sym = |s: f64| s * rng.symmetric();
-        for case in 0..400 {
-            let n = 1 + case % 23;
-            let mut sense: Vec<Sensed> = (0..n)
-                .map(|_| Sensed {
-                    p: DVec3::new(sym(9.0), sym(9.0), sym(4.0)),
-                    v: DVec3::new(sym(3.0), sym(3.0), sym(1.0)),
-                })
-                .collect();
-            // Special pairs: exactly at D_s + 0.5 mm, and on top of drone 0.
-            if n > 2 {
-                sense[1].p = sense[0].p + DVec3::new(K.d_s + 5e-4, 0.0, 0.0);
-                sense[2].p = sense[0].p;
-            }
-            let me = Sensed {
-                p: sense[0].p,
-                v: sense[0].v,
-            };
-            let a_nom = DVec3::new(sym(4.0), sym(4.0), sym(2.0));
-            let failed = |j: usize| j % 5 == 3;
-            let nbrs: Vec<u32> = (1..n as u32).collect();
-            let mut cands = Vec::new();
-            let mut g = Gather::new(DVec3::ZERO, DVec3::ZERO, &K, &mut cands);
-            g.a_nom = a_nom;
-            for &j in &nbrs {
-                g.scan(&me, &sense[j as usize], failed(j as usize), &K);
-            }
-            let sse = scan_lanes::<LANES>(&me, a_nom, &sense, &nbrs, &failed, &K);
-            let best = scan_list(&me, a_nom, &sense, &nbrs, &failed, &K);
-            for (h, w) in [sse, best] {
-                assert_eq!(h.to_bits(), g.h_min.to_bits(), "case {case}");
-                assert_eq!(w.to_bits(), g.worst.to_bits(), "case {case}");
-            }
-        }
     }
 
     /// The grid finds every pair within the radius (against brute force).
