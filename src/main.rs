@@ -383,6 +383,15 @@ fn real_main() -> swarmlight::Result<()> {
             )?;
             let flight_rep = monitor.report();
             print!("{}", flight_rep.table());
+            let (planned, flown) = (&plan_rep.items[0], &flight_rep.items[0]);
+            if sc.filter.is_some() && !flown.ok && planned.ok {
+                eprintln!(
+                    "warning: {}: the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: in a dense crowd the filter can push drones together (README, \"Known defect\"); fly it with [safety] filter = \"none\" to compare",
+                    path.display(),
+                    planned.worst,
+                    flown.worst
+                );
+            }
             report::write_outputs(&out, &output)?;
             println!("{}", report::summary(&output.metrics));
             show::write_reports(&out, &sh, &plan, &[&plan_rep, &flight_rep])?;
