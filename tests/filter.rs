@@ -1,7 +1,8 @@
 //! The in-flight CBF safety filter: two groups of 500 drones swapping places through each
 //! other on straight references come within 1 m without it and never below the minimum
 //! distance with it (checked at every control step), and still arrive; a drone failing in
-//! hover in their path is passed at the minimum distance; the CPU and GPU filters agree.
+//! hover in their path is passed at the minimum distance; a dense planar arrival through a
+//! spread waypoint is not crushed by the filter; the CPU and GPU filters agree.
 
 mod common;
 use common::asset;
@@ -163,4 +164,60 @@ fn a_drone_failed_in_hover_is_passed_at_the_minimum_distance() {
     );
     assert_eq!(m.failed_drones.len(), 1);
     assert!(closest >= 3.0, "{closest}");
+}
+
+/// A show designed without tuning (4 m grid → "2026" upright → a horizontal disc 3.09 m
+/// dense → a helix 3.09 m → land; every transition through a spread waypoint): the filter
+/// must not make the flight worse than the plan. With γ = 1 and D_s = 3.5 m above the disc's
+/// spacing it braked the whole crowd's arrival and two drones came to 0.145 m (3.000 m
+/// without the filter); `show` keeps the minimum distance, exits 0, warns that D_s was
+/// fitted.
+#[test]
+fn a_dense_arrival_through_a_spread_is_not_crushed_by_the_filter() {
+    let text = r#"
+name = "own_400"
+[drones]
+count = 400
+[takeoff]
+spacing_m = 4.0
+[[scene]]
+name = "year"
+formation = { kind = "text", text = "2026", height_m = 70.0 }
+center = [0.0, 0.0, 75.0]
+transition_s = "auto"
+hold_s = 4.0
+[[scene]]
+name = "disc"
+formation = { kind = "disc", radius_m = 40.0 }
+center = [10.0, 5.0, 40.0]
+plane = "horizontal"
+transition_s = "auto"
+hold_s = 4.0
+[[scene]]
+name = "helix"
+formation = { kind = "helix", radius_m = 28.0, height_m = 90.0, turns = 7.0 }
+center = [0.0, 0.0, 60.0]
+transition_s = "auto"
+hold_s = 4.0
+"#;
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("own_400");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("own_400.toml");
+    std::fs::write(&path, text).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
+        .args(["show", path.to_str().unwrap(), "--backend", "cpu", "--out"])
+        .arg(dir.join("out"))
+        .args(["--export-dt", "0"])
+        .output()
+        .unwrap();
+    let said =
+        String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    let safety: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("out/safety.json")).unwrap())
+            .unwrap();
+    let flight = safety[1]["items"][0]["worst"].as_f64().unwrap();
+    eprintln!("own_400: closest in flight with the filter {flight:.3} m");
+    assert!(flight >= 3.0, "{flight}\n{said}");
+    assert_eq!(out.status.code(), Some(0), "{said}");
+    assert!(said.contains("the filter keeps D_s = 3.04 m"), "{said}");
 }

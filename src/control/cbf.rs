@@ -42,7 +42,7 @@ pub struct CbfParams {
     /// Relative braking acceleration `a_s`, m/s² (the vehicle's acceleration limit: each
     /// drone of a healthy pair spends half).
     pub a_s: f64,
-    /// Class-K gain `γ`, 1/s (default 1).
+    /// Class-K gain `γ`, 1/s (default 3: γ = 1 braked planned arrivals into a crush, see the README).
     pub gamma: f64,
 }
 

@@ -39,7 +39,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             multirotor: true,
         },
     )?;
-    let filter = crate::sim::scenario::filter::filter(
+    let mut filter = crate::sim::scenario::filter::filter(
         &ck,
         &show.safety,
         &crate::sim::scenario::filter::FilterFacts {
@@ -49,6 +49,33 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
         },
     )?;
+    // The closest formation held: the filter's margin fitted below it when the margin is
+    // all D_s adds (no position error); a position-error allowance is physics, kept whole.
+    let closest = plan
+        .scenes
+        .iter()
+        .min_by(|a, b| a.formation_spacing_m.total_cmp(&b.formation_spacing_m));
+    let sigma = world.position.as_ref().map_or(0.0, |p| p.sigma_m);
+    let warnings: Vec<String> = closest
+        .and_then(|sc| {
+            let what = format!("scene {:?}", sc.name);
+            if sigma > 0.0 {
+                crate::sim::scenario::filter::spacing_warning(
+                    &filter,
+                    Some(sc.formation_spacing_m),
+                    &what,
+                )
+            } else {
+                crate::sim::scenario::filter::fit_to_spacing(
+                    &mut filter,
+                    sc.formation_spacing_m,
+                    l.min_distance_m,
+                    &what,
+                )
+            }
+        })
+        .into_iter()
+        .collect();
     Ok(Scenario {
         filter,
         name: show.name.clone(),
@@ -111,16 +138,6 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         dmpc: None,
         world: std::sync::Arc::new(world),
         ground_z: 0.0,
-        warnings: plan
-            .scenes
-            .iter()
-            .filter_map(|sc| {
-                crate::sim::scenario::filter::spacing_warning(
-                    &filter,
-                    Some(sc.formation_spacing_m),
-                    &format!("scene {:?}", sc.name),
-                )
-            })
-            .collect(),
+        warnings,
     })
 }

@@ -56,6 +56,35 @@ pub fn spacing_warning(
     })
 }
 
+/// Headroom a show's filter keeps below its closest formation's spacing, m.
+pub const SPACING_HEADROOM_M: f64 = 0.05;
+
+/// A show's filter fitted to its formations (when `D_s` adds only the margin, no
+/// position-error allowance): a safety distance above the closest
+/// formation's spacing would fight every arrival there (measured on a 400-drone show, a
+/// 3.09 m disc under D_s = 3.5 m: the filter braked the whole crowd's arrival, the law then
+/// rushed it in, and two drones came to 0.145 m, against 3.000 m without the filter). `D_s`
+/// drops to that spacing less [`SPACING_HEADROOM_M`], never below the minimum distance;
+/// the message says so.
+pub fn fit_to_spacing(
+    f: &mut Option<CbfParams>,
+    spacing_m: f64,
+    min_distance_m: f64,
+    what: &str,
+) -> Option<String> {
+    let k = f.as_mut()?;
+    if spacing_m >= k.d_s {
+        return None;
+    }
+    let was = k.d_s;
+    k.d_s = (spacing_m - SPACING_HEADROOM_M).max(min_distance_m);
+    Some(format!(
+        "{what} has drones {spacing_m:.2} m apart, inside the safety filter's distance D_s = {was:.2} m: the filter keeps D_s = {:.2} m in this show, so its margin over the {min_distance_m} m minimum shrinks to {:.2} m (space the formation wider to keep it)",
+        k.d_s,
+        k.d_s - min_distance_m
+    ))
+}
+
 /// The filter of `file` (None when off): `D_s = min distance + margin + k √2 σ`, the
 /// braking acceleration the vehicle's acceleration limit.
 pub(crate) fn filter(
@@ -72,7 +101,7 @@ pub(crate) fn filter(
     ck.kind("safety.filter", kind, &["none", "cbf"])?;
     let margin = ck.non_negative("safety.margin_m", s.margin_m, 0.5)?;
     let radius = ck.positive("safety.sensing_radius_m", s.sensing_radius_m, 12.0)?;
-    let gamma = ck.positive("safety.gamma_per_s", s.gamma_per_s, 1.0)?;
+    let gamma = ck.positive("safety.gamma_per_s", s.gamma_per_s, 3.0)?;
     let sigmas = ck.non_negative("safety.position_sigmas", s.position_sigmas, POSITION_SIGMAS)?;
     if kind == "none" {
         return Ok(None);
