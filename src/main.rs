@@ -386,7 +386,7 @@ fn real_main() -> swarmlight::Result<()> {
             let (planned, flown) = (&plan_rep.items[0], &flight_rep.items[0]);
             if sc.filter.is_some() && !flown.ok && planned.ok {
                 eprintln!(
-                    "warning: {}: the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: in a dense crowd the filter can push drones together (README, \"Known defect\"); fly it with [safety] filter = \"none\" to compare",
+                    "warning: {}: the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: the filter pushed drones together (README, \"The filter against the plan\"); fly it with [safety] filter = \"none\" to compare",
                     path.display(),
                     planned.worst,
                     flown.worst
