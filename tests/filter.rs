@@ -204,20 +204,22 @@ hold_s = 4.0
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("own_400.toml");
     std::fs::write(&path, text).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
-        .args(["show", path.to_str().unwrap(), "--backend", "cpu", "--out"])
-        .arg(dir.join("out"))
-        .args(["--export-dt", "0"])
-        .output()
-        .unwrap();
+    // Exits 0 (the flight keeps the minimum distance, else `show` exits 3).
+    let out = common::cli_ok([
+        "show".as_ref(),
+        path.as_os_str(),
+        "--backend".as_ref(),
+        "cpu".as_ref(),
+        "--export-dt".as_ref(),
+        "0".as_ref(),
+        "--out".as_ref(),
+        dir.join("out").as_os_str(),
+    ]);
     let said =
         String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
-    let safety: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("out/safety.json")).unwrap())
-            .unwrap();
+    let safety = common::json(dir.join("out/safety.json"));
     let flight = safety[1]["items"][0]["worst"].as_f64().unwrap();
     eprintln!("own_400: closest in flight with the filter {flight:.3} m");
     assert!(flight >= 3.0, "{flight}\n{said}");
-    assert_eq!(out.status.code(), Some(0), "{said}");
     assert!(said.contains("the filter keeps D_s = 3.04 m"), "{said}");
 }

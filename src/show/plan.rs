@@ -420,24 +420,36 @@ struct Leg {
     levels: Vec<u8>,
 }
 
+impl Leg {
+    /// The synchronised move to `to` over `[t0, t0 + dur]` with the time scaling `profile`.
+    fn moving(to: &[DVec3], colors: &[[f32; 3]], t0: f64, dur: f64, profile: Profile) -> Self {
+        Leg {
+            to: to.to_vec(),
+            colors: colors.to_vec(),
+            seg: Segment {
+                t0,
+                t1: t0 + dur,
+                from: 0,
+                to: 1, // a moving leg (from ≠ to); the timeline renumbers it
+                profile,
+                ..Default::default()
+            },
+            levels: vec![0; to.len()],
+        }
+    }
+}
+
+/// When the last of `legs` arrives, s.
+fn arrival(legs: &[Leg]) -> f64 {
+    legs.last().map_or(f64::NEG_INFINITY, |l| l.seg.t1)
+}
+
 /// The synchronised leg `a` → `b` from `t0`, its duration the shortest within the limits
 /// times `slow` (≥ 1: a given `transition_s` slows every leg alike), rounded up to 0.1 s.
 fn leg(show: &Show, a: &[DVec3], b: &[DVec3], colors: &[[f32; 3]], t0: f64, slow: f64) -> Leg {
     let (req, _, _, profile) = required(show, a, b);
     let dur = ((req * slow * 10.0 - 1e-9).ceil() / 10.0).max(0.1);
-    Leg {
-        to: b.to_vec(),
-        colors: colors.to_vec(),
-        seg: Segment {
-            t0,
-            t1: t0 + dur,
-            from: 0,
-            to: 1, // a moving leg (from ≠ to); the timeline renumbers it
-            profile,
-            ..Default::default()
-        },
-        levels: vec![0; a.len()],
-    }
+    Leg::moving(b, colors, t0, dur, profile)
 }
 
 /// The transition `a` → `b` through spread waypoints (`spread.rs`): of the choices of side
@@ -500,7 +512,7 @@ fn spread_legs(
         for (to, c) in [(&wa, ca), (&wb, cb), (&b.to_vec(), cb)] {
             if to.as_slice() != from {
                 legs.push(leg(show, from, to, c, t, slow));
-                t = legs.last().unwrap().seg.t1;
+                t = arrival(&legs);
                 from = to;
             }
         }
@@ -524,14 +536,110 @@ fn spread_legs(
         if joint.pairs_at_risk > 0 {
             continue;
         }
-        if best
-            .as_ref()
-            .is_none_or(|(bl, _, _)| bl.last().unwrap().seg.t1 > t)
-        {
+        if best.as_ref().is_none_or(|(bl, _, _)| arrival(bl) > t) {
             best = Some((legs, joint, factors(x)));
         }
     }
     best
+}
+
+/// What [`keep_apart`] planned: the legs, their check, the note, the spread factors.
+type KeptApart = (Vec<Leg>, Capt, Option<String>, [f64; 2]);
+
+/// A transition whose synchronised lines `direct` (from `a`, checked by `sync`) break the
+/// minimum distance: start delays and spread waypoints (`slow` and `ground` as for
+/// [`spread_legs`]) as `[planning] method` allows, and the one that adds less show time; the
+/// note says which, and what the other would have cost or why it failed.
+fn keep_apart(
+    show: &Show,
+    (a, ca): (&[DVec3], &[[f32; 3]]),
+    direct: Leg,
+    sync: Capt,
+    slow: f64,
+    ground: (bool, bool),
+) -> KeptApart {
+    let d_min = show.limits.min_distance_m;
+    let (t, dur) = (direct.seg.t0, direct.seg.t1 - direct.seg.t0);
+    let mut delayed = direct.seg;
+    let delays = if show.method == Method::Spread {
+        Err("start delays not tried ([planning] method = \"spread\")".to_string())
+    } else {
+        start_delays(a, &direct.to, &mut delayed, d_min, &sync)
+    };
+    let spread = (show.method != Method::StartDelays)
+        .then(|| {
+            spread_legs(
+                show,
+                (a, ca),
+                (&direct.to, &direct.colors),
+                t,
+                slow,
+                ground,
+                &sync,
+            )
+        })
+        .flatten();
+    let head = format!(
+        "{} pairs closer than {d_min} m when synchronised: ",
+        sync.pairs_at_risk
+    );
+    let spread_end = spread
+        .as_ref()
+        .map_or(f64::INFINITY, |(l, _, _)| arrival(l));
+    match (delays, spread) {
+        (Ok((c, why, lv)), sp) if spread_end >= delayed.t1 => {
+            let alt = sp.map_or(String::new(), |(legs, _, _)| {
+                format!(
+                    "; spread waypoints would add {:.1} s",
+                    arrival(&legs) - t - dur
+                )
+            });
+            let leg = Leg {
+                seg: delayed,
+                levels: lv,
+                ..direct
+            };
+            (vec![leg], c, Some(head + &why + &alt), [1.0, 1.0])
+        }
+        (delays, Some((legs, c, (fa, fb)))) => {
+            let side = |f: f64, on_ground: bool, what: &str| {
+                if on_ground {
+                    format!("the takeoff grid spread ×{f:.3} aloft")
+                } else {
+                    format!("the {what} spread ×{f:.3}")
+                }
+            };
+            let which = match (fa > 1.0, fb > 1.0) {
+                (true, true) => format!(
+                    "{} and {}",
+                    side(fa, ground.0, "start"),
+                    side(fb, ground.1, "goal")
+                ),
+                (true, false) => side(fa, ground.0, "start"),
+                _ => side(fb, ground.1, "goal"),
+            };
+            let alt = match delays {
+                Ok(_) => format!("start delays would add {:.1} s", delayed.t1 - t - dur),
+                Err(why) => why,
+            };
+            let note = format!(
+                "{head}through {which} (+{:.1} s; {alt})",
+                arrival(&legs) - t - dur
+            );
+            (legs, c, Some(note), [fa, fb])
+        }
+        (Err(why), _) => {
+            let no_spread = if show.method == Method::StartDelays {
+                "spread waypoints not tried ([planning] method = \"start_delays\")"
+            } else {
+                "no spread waypoint fits within the altitude limits"
+            };
+            let note =
+                format!("{head}{why}; {no_spread}; change the formations or their placement");
+            (vec![direct], sync, Some(note), [1.0, 1.0])
+        }
+        (Ok(_), None) => unreachable!("start delays are taken when no spread fits"),
+    }
 }
 
 fn scene_colors(lights: &SceneLights, f: &Formation) -> Vec<[f32; 3]> {
@@ -651,105 +759,12 @@ pub fn plan(show: &Show) -> Result<Plan> {
             }
         };
         let sync = capt_timed(&current, &goal, d_min, t, t + dur, profile);
-        let direct = Leg {
-            to: goal.clone(),
-            colors: col.clone(),
-            seg: Segment {
-                t0: t,
-                t1: t + dur,
-                from: 0,
-                to: 1,
-                profile,
-                ..Default::default()
-            },
-            levels: vec![0; n],
-        };
+        let direct = Leg::moving(&goal, &col, t, dur, profile);
         let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
-            // Both methods, and the one that adds less show time.
-            let mut delayed = direct.seg;
-            let delays = if show.method == Method::Spread {
-                Err("start delays not tried ([planning] method = \"spread\")".to_string())
-            } else {
-                start_delays(&current, &goal, &mut delayed, d_min, &sync)
-            };
             let ground = (k == 0, show.land && k == n_steps - 1);
-            let spread = (show.method != Method::StartDelays)
-                .then(|| {
-                    spread_legs(
-                        show,
-                        (&current, &colors[colors.len() - n..]),
-                        (&goal, &col),
-                        t,
-                        if auto { 1.0 } else { dur / req.max(1e-9) },
-                        ground,
-                        &sync,
-                    )
-                })
-                .flatten();
-            let head = format!(
-                "{} pairs closer than {d_min} m when synchronised: ",
-                sync.pairs_at_risk
-            );
-            let spread_end = |sp: &Option<(Vec<Leg>, Capt, (f64, f64))>| {
-                sp.as_ref()
-                    .map_or(f64::INFINITY, |(legs, _, _)| legs.last().unwrap().seg.t1)
-            };
-            let take_delays = delays.is_ok() && spread_end(&spread) >= delayed.t1;
-            match (delays, spread) {
-                (Ok((c, why, lv)), sp) if take_delays => {
-                    let alt = sp.map_or(String::new(), |(legs, _, _)| {
-                        format!(
-                            "; spread waypoints would add {:.1} s",
-                            legs.last().unwrap().seg.t1 - t - dur
-                        )
-                    });
-                    let leg = Leg {
-                        seg: delayed,
-                        levels: lv,
-                        ..direct
-                    };
-                    (vec![leg], c, Some(head + &why + &alt), [1.0, 1.0])
-                }
-                (delays, Some((legs, c, (fa, fb)))) => {
-                    let side = |f: f64, on_ground: bool, what: &str| {
-                        if on_ground {
-                            format!("the takeoff grid spread ×{f:.3} aloft")
-                        } else {
-                            format!("the {what} spread ×{f:.3}")
-                        }
-                    };
-                    let which = match (fa > 1.0, fb > 1.0) {
-                        (true, true) => format!(
-                            "{} and {}",
-                            side(fa, ground.0, "start"),
-                            side(fb, ground.1, "goal")
-                        ),
-                        (true, false) => side(fa, ground.0, "start"),
-                        _ => side(fb, ground.1, "goal"),
-                    };
-                    let alt = match delays {
-                        Ok(_) => format!("start delays would add {:.1} s", delayed.t1 - t - dur),
-                        Err(why) => why,
-                    };
-                    let note = format!(
-                        "{head}through {which} (+{:.1} s; {alt})",
-                        legs.last().unwrap().seg.t1 - t - dur
-                    );
-                    (legs, c, Some(note), [fa, fb])
-                }
-                (Err(why), _) => {
-                    let no_spread = if show.method == Method::StartDelays {
-                        "spread waypoints not tried ([planning] method = \"start_delays\")"
-                    } else {
-                        "no spread waypoint fits within the altitude limits"
-                    };
-                    let note = format!(
-                        "{head}{why}; {no_spread}; change the formations or their placement"
-                    );
-                    (vec![direct], sync, Some(note), [1.0, 1.0])
-                }
-                (Ok(_), None) => unreachable!("start delays are taken when no spread fits"),
-            }
+            let slow = if auto { 1.0 } else { dur / req.max(1e-9) };
+            let start_colors = &colors[colors.len() - n..];
+            keep_apart(show, (&current, start_colors), direct, sync, slow, ground)
         } else {
             (vec![direct], sync, None, [1.0, 1.0])
         };
