@@ -154,6 +154,11 @@ fn spread_waypoints_turn_the_dense_show_green() {
     );
     assert!(!rs.ok() && min_distance(&rs) < 2.6, "{}", rs.table());
     assert!(rf.ok(), "{}", rf.table());
+    // Where both work, the shorter: start delays into the helix (+2.0 s against a spread's
+    // +4.0 s), a spread grid for the landing (+3.2 s against delays' +4.3 s).
+    let scene = |name: &str| pf.scenes.iter().find(|s| s.name == name).unwrap();
+    assert!(scene("helix").stagger.0 >= 2 && scene("helix").spread == [1.0, 1.0]);
+    assert!(scene("land").stagger.0 == 1 && scene("land").spread[1] > 1.0);
     for name in ["logo", "sphere"] {
         let sc = pf.scenes.iter().find(|s| s.name == name).unwrap();
         assert!(
