@@ -10,6 +10,18 @@ pub struct Grid {
     origin: DVec3,
     /// (cell key, point index), sorted by key then index.
     entries: Vec<(u64, u32)>,
+    /// Open-addressing table of the occupied cells: (key, first entry, end entry), a
+    /// power of two at least twice the number of cells (`EMPTY` key: free slot).
+    table: Vec<(u64, u32, u32)>,
+}
+
+/// Key of a free slot in the cell table (no cell has it: coordinates use 63 bits).
+const EMPTY: u64 = u64::MAX;
+
+/// Slot of `key` in a table of `mask + 1` slots (Fibonacci hashing).
+#[inline(always)]
+fn slot(key: u64, mask: usize) -> usize {
+    (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 32) as usize & mask
 }
 
 const AXIS_BITS: u32 = 21;
@@ -35,6 +47,7 @@ impl Grid {
             cell,
             origin: lo,
             entries: Vec::with_capacity(points.len()),
+            table: Vec::new(),
         };
         grid.entries = points
             .iter()
@@ -42,6 +55,19 @@ impl Grid {
             .map(|(i, p)| (grid.key(grid.coords(*p)), i as u32))
             .collect();
         grid.entries.sort_unstable();
+        let cells = grid.entries.chunk_by(|a, b| a.0 == b.0).count();
+        let size = (2 * cells).next_power_of_two().max(2);
+        grid.table = vec![(EMPTY, 0, 0); size];
+        let mut start = 0;
+        for run in grid.entries.chunk_by(|a, b| a.0 == b.0) {
+            let end = start + run.len();
+            let mut k = slot(run[0].0, size - 1);
+            while grid.table[k].0 != EMPTY {
+                k = (k + 1) & (size - 1);
+            }
+            grid.table[k] = (run[0].0, start as u32, end as u32);
+            start = end;
+        }
         grid
     }
 
@@ -58,14 +84,23 @@ impl Grid {
     /// Indices of the points in cell `c` (empty for coordinates outside the grid).
     pub fn cell_points(&self, c: [i64; 3]) -> impl Iterator<Item = usize> + '_ {
         let inside = c.iter().all(|v| (0..=AXIS_MAX).contains(v));
-        let (start, end) = if inside {
-            let k = self.key(c);
-            let s = self.entries.partition_point(|e| e.0 < k);
-            let e = s + self.entries[s..].partition_point(|e| e.0 == k);
-            (s, e)
-        } else {
-            (0, 0)
-        };
+        let (mut start, mut end) = (0, 0);
+        if inside && !self.table.is_empty() {
+            let key = self.key(c);
+            let mask = self.table.len() - 1;
+            let mut k = slot(key, mask);
+            loop {
+                let (kk, s, e) = self.table[k];
+                if kk == key {
+                    (start, end) = (s as usize, e as usize);
+                    break;
+                }
+                if kk == EMPTY {
+                    break;
+                }
+                k = (k + 1) & mask;
+            }
+        }
         self.entries[start..end].iter().map(|e| e.1 as usize)
     }
 

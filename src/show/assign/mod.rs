@@ -19,6 +19,8 @@
 //! the comparison is exact); with the f64 sums, the optimum is within N/2 quanta
 //! (N × 5e-7 m²) of the true one. `SWARMLIGHT_TRACE_ASSIGN=1` prints each pricing round.
 
+mod scan;
+
 use crate::rng::SplitMix64;
 use crate::spatial::Grid;
 use glam::DVec3;
@@ -182,17 +184,23 @@ fn nearest_one(grid: &Grid, pts: &[DVec3], q: DVec3) -> usize {
 
 /// Each drone's `K_ROW` targets of least `c_ij - v_j`, over all N² pairs (both cores).
 fn candidates(from: &[DVec3], to: &[DVec3], v: &[i64]) -> Vec<Vec<(u32, i64)>> {
+    let targets = scan::Targets::new(to, v);
     par_rows(from.len(), |i| {
         let mut best: Vec<(i64, u32, i64)> = Vec::with_capacity(K_ROW + 1);
-        for (j, b) in to.iter().enumerate() {
-            let c = cost(from[i], *b);
+        targets.scan(from[i], f64::INFINITY, |j| {
+            let c = cost(from[i], to[j]);
             let r = c - v[j];
             if best.len() < K_ROW || r < best[best.len() - 1].0 {
                 let at = best.partition_point(|e| e.0 <= r);
                 best.insert(at, (r, j as u32, c));
                 best.truncate(K_ROW);
             }
-        }
+            if best.len() < K_ROW {
+                f64::INFINITY
+            } else {
+                best[K_ROW - 1].0 as f64 + 1.0
+            }
+        });
         best.into_iter().map(|e| (e.1, e.2)).collect()
     })
 }
@@ -426,19 +434,28 @@ impl Solver<'_> {
 
     /// Every row's most violating pairs over all N² (empty: the assignment is optimal).
     fn pricing(&self) -> Vec<(usize, Vec<(u32, i64)>)> {
+        let targets = scan::Targets::new(self.to, &self.v);
         let rows = par_rows(self.from.len(), |i| {
             let ji = self.x[i] as usize;
             let ui = cost(self.from[i], self.to[ji]) - self.v[ji];
-            let mut worst: Vec<(i64, u32, i64)> = Vec::new();
-            for (j, b) in self.to.iter().enumerate() {
-                let c = cost(self.from[i], *b);
+            // The ADD_PER_ROW most violating pairs, kept sorted as the scan goes (the same
+            // pairs a full sort of every violation would keep: ties by target index).
+            let mut worst: Vec<(i64, u32, i64)> = Vec::with_capacity(ADD_PER_ROW + 1);
+            targets.scan(self.from[i], ui as f64 + 1.0, |j| {
+                let c = cost(self.from[i], self.to[j]);
                 let r = c - self.v[j] - ui;
-                if r < 0 {
-                    worst.push((r, j as u32, c));
+                if r < 0 && (worst.len() < ADD_PER_ROW || r < worst[worst.len() - 1].0) {
+                    let at = worst.partition_point(|e| e.0 <= r);
+                    worst.insert(at, (r, j as u32, c));
+                    worst.truncate(ADD_PER_ROW);
                 }
-            }
-            worst.sort_unstable();
-            worst.truncate(ADD_PER_ROW);
+                let bar = if worst.len() < ADD_PER_ROW {
+                    0
+                } else {
+                    worst[ADD_PER_ROW - 1].0
+                };
+                (bar + ui) as f64 + 1.0
+            });
             worst.into_iter().map(|w| (w.1, w.2)).collect::<Vec<_>>()
         });
         rows.into_iter()
