@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 use swarmlight::render::Lights;
 use swarmlight::sim::record::FrameOptions;
 use swarmlight::sim::{run, BackendChoice, RunOptions, Scenario};
@@ -317,6 +318,7 @@ fn real_main() -> swarmlight::Result<()> {
     use swarmlight::show;
     match Cli::parse().cmd {
         Cmd::Validate { show: path, out } => {
+            let start = Instant::now();
             let sh = show::file::Show::from_file(&path)?;
             let plan = show::plan::plan(&sh)?;
             // The world sections depend on the plan's duration: check them too.
@@ -327,13 +329,22 @@ fn real_main() -> swarmlight::Result<()> {
             if !sc.world.is_calm() || sh.ki > 0.0 {
                 println!("world: {}", sc.world.summary());
             }
+            let t0 = Instant::now();
             let rep = show::safety::check_plan(&plan, &sh.limits);
+            let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
             print!("{}", show::describe(&plan));
             print!("{}", rep.table());
             if let Some(dir) = out {
                 show::write_reports(&dir, &sh, &plan, &[&rep])?;
-                println!("wrote {0}/plan.json and {0}/safety.json", dir.display());
+                phases.total_s = start.elapsed().as_secs_f64();
+                phases.write(&dir)?;
+                println!(
+                    "wrote {0}/plan.json, {0}/safety.json and {0}/phases.json",
+                    dir.display()
+                );
             }
+            phases.total_s = start.elapsed().as_secs_f64();
+            println!("{}", phases.line());
             safety_verdict(&[&rep])
         }
         Cmd::Show {
@@ -350,11 +361,15 @@ fn real_main() -> swarmlight::Result<()> {
                     format!("= {export_dt}: must be a number of seconds >= 0"),
                 ));
             }
+            let start = Instant::now();
             let sh = show::file::Show::from_file(&path)?;
             let plan = show::plan::plan(&sh)?;
+            let t0 = Instant::now();
             let plan_rep = show::safety::check_plan(&plan, &sh.limits);
+            let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
             print!("{}", show::describe(&plan));
             print!("{}", plan_rep.table());
+            let t0 = Instant::now();
             let sc = show::fly::scenario(&sh, &plan)?;
             for w in &sc.warnings {
                 eprintln!("warning: {}: {w}", path.display());
@@ -362,8 +377,8 @@ fn real_main() -> swarmlight::Result<()> {
             let mut be = open_backend(&sc, backend, BackendChoice::Auto)?;
             let frames = frames_for(&sc, &out, &look, false)?;
             let mut monitor = show::safety::FlightMonitor::new(sh.limits);
-            let faults = &sc.world.faults;
-            let dt = 1.0 / sc.control_rate;
+            phases.setup_s = Some(t0.elapsed().as_secs_f64());
+            let t0 = Instant::now();
             let output = swarmlight::sim::run_monitored(
                 &sc,
                 be.as_mut(),
@@ -373,14 +388,10 @@ fn real_main() -> swarmlight::Result<()> {
                     frames,
                     kinematics: true,
                 },
-                &mut |t, k| {
-                    let step = (t / dt).round() as u32;
-                    let healthy = |i: usize| {
-                        swarmlight::world::faults::failed(faults.word(i), step).is_none()
-                    };
-                    monitor.sample(t, k, healthy)
-                },
+                &mut |s| monitor.sample(s),
             )?;
+            phases.flight_s = Some(t0.elapsed().as_secs_f64());
+            let t0 = Instant::now();
             let flight_rep = monitor.report();
             print!("{}", flight_rep.table());
             let (planned, flown) = (&plan_rep.items[0], &flight_rep.items[0]);
@@ -402,6 +413,10 @@ fn real_main() -> swarmlight::Result<()> {
             if output.frames > 0 {
                 println!("wrote {} frames to {}/frames", output.frames, out.display());
             }
+            phases.export_s = Some(t0.elapsed().as_secs_f64());
+            phases.total_s = start.elapsed().as_secs_f64();
+            phases.write(&out)?;
+            println!("{}", phases.line());
             safety_verdict(&[&plan_rep, &flight_rep])
         }
         Cmd::Compare {

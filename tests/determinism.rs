@@ -47,3 +47,42 @@ fn same_seed_same_metrics_other_seed_other_metrics() {
         "the seed drives the initial deviations"
     );
 }
+
+#[test]
+fn the_backends_sample_equals_the_serial_and_the_brute_force_reduction() {
+    // 2,500 multirotors (5 chunks, so the team splits them), drone 7 falls at 2 s: by 4 s it
+    // is far below the lattice, so an altitude floor that counted it would say so.
+    let text = multirotor_lattice(2500, 4.0).replace(
+        "[initial]",
+        "[faults]\ndrones = [{ id = 7, at_s = 2.0, mode = \"fall\" }]\n[initial]",
+    );
+    let sc = parse(&text).unwrap();
+    let mut par = sc.cpu_backend(Some(true));
+    let mut ser = sc.cpu_backend(Some(false));
+    let mut recs = Vec::new();
+    for be in [&mut par, &mut ser] {
+        be.advance(200, &mut recs).unwrap();
+    }
+    let a = par.sample(true).unwrap();
+    let b = ser.sample(true).unwrap();
+    assert_eq!(a, b, "parallel and serial samples differ");
+    let pos = par.positions().unwrap();
+    let brute = swarmlight::spatial::min_separation_brute(&pos).unwrap();
+    assert_eq!(a.closest.unwrap().0, brute.0, "closest pair");
+    let live = || pos.iter().enumerate().filter(|(i, _)| *i != 7);
+    let bottom = live().map(|(_, p)| p.z).fold(f64::INFINITY, f64::min);
+    let top = live().map(|(_, p)| p.z).fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        pos[7].z < bottom - 5.0,
+        "drone 7 fell: {} vs {bottom}",
+        pos[7].z
+    );
+    assert_eq!(
+        a.extremes.bottom.value, bottom,
+        "the fallen drone is left out"
+    );
+    assert_eq!(a.extremes.top.value, top);
+    assert!(a.extremes.speed_h.value > 0.0 && a.extremes.accel.value > 0.0);
+    // A second sample (bounded by the first's pair) finds the same pair again.
+    assert_eq!(par.sample(true).unwrap().closest, a.closest);
+}

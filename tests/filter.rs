@@ -80,8 +80,8 @@ fn fly_every_step(sc: &mut Scenario) -> (RunOutput, f64) {
     let sh = show_text("");
     let mut mon = FlightMonitor::new(sh.limits);
     let mut be = sc.cpu_backend(Some(true));
-    let out = run_monitored(sc, be.as_mut(), &RunOptions::default(), &mut |t, k| {
-        mon.sample(t, k, |_| true)
+    let out = run_monitored(sc, be.as_mut(), &RunOptions::default(), &mut |s| {
+        mon.sample(s)
     })
     .unwrap();
     (out, mon.report().items[0].worst)
@@ -130,10 +130,7 @@ fn windy_demo(filter: &str) -> (f64, u64) {
         kinematics: true,
         ..Default::default()
     };
-    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, k| {
-        mon.sample(t, k, |_| true)
-    })
-    .unwrap();
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s)).unwrap();
     (mon.report().items[0].worst, out.metrics.filter_periods)
 }
 

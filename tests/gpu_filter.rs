@@ -147,8 +147,8 @@ fn the_wall_swap_keeps_its_distance_on_the_gpu_like_the_cpu() {
     };
     let closest = |be: &mut dyn Backend| {
         let mut d = f64::INFINITY;
-        swarmlight::sim::run_monitored(&sc, be, &Default::default(), &mut |_, k| {
-            if let Some((x, _, _)) = swarmlight::spatial::min_separation(&k.pos) {
+        swarmlight::sim::run_monitored(&sc, be, &Default::default(), &mut |s| {
+            if let Some((x, _, _)) = s.closest {
                 d = d.min(x);
             }
         })

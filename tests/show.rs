@@ -46,10 +46,7 @@ fn fly_checked(
         kinematics: true,
         ..Default::default()
     };
-    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |t, x| {
-        mon.sample(t, x, |_| true)
-    })
-    .unwrap();
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s)).unwrap();
     (out, mon.report())
 }
 

@@ -7,6 +7,7 @@ pub mod file;
 pub mod fly;
 pub mod font;
 pub mod formation;
+pub mod phases;
 pub mod plan;
 mod points;
 pub mod safety;

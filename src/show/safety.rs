@@ -247,23 +247,27 @@ impl FlightMonitor {
         }
     }
 
-    /// One sample at time `t` (s); `healthy(i)` says whether drone i still flies (a failed
+    /// One sample of the flight (its extremes are over the drones still flying: a failed
     /// drone's fall is the failure's report, not a limit broken by the show).
-    pub fn sample(&mut self, t: f64, k: &crate::sim::Kinematics, healthy: impl Fn(usize) -> bool) {
+    pub fn sample(&mut self, s: &crate::sim::Sample) {
         let w = &mut self.worst;
-        if let Some((d, i, j)) = min_separation(&k.pos) {
-            w.distance(d, [i, j], t);
+        if let Some((d, i, j)) = s.closest {
+            w.distance(d, [i, j], s.t);
         }
-        let live: Vec<DVec3> = (0..k.pos.len())
-            .filter(|&i| healthy(i))
-            .map(|i| k.pos[i])
-            .collect();
-        w.altitudes(&live, t);
-        for (i, (v, a)) in k.vel.iter().zip(&k.acc).enumerate() {
-            if healthy(i) {
-                w.velocity(i, *v, t);
-                w.accel(i, a.length(), t);
+        let e = &s.extremes;
+        for (worst, x) in [
+            (&mut w.vh, e.speed_h),
+            (&mut w.up, e.climb),
+            (&mut w.down, e.descent),
+            (&mut w.acc, e.accel),
+            (&mut w.top, e.top),
+        ] {
+            if let Some(i) = x.drone.filter(|_| x.value > worst.0) {
+                *worst = (x.value, vec![i], s.t);
             }
+        }
+        if let Some(i) = e.bottom.drone.filter(|_| e.bottom.value < w.bottom.0) {
+            w.bottom = (e.bottom.value, vec![i], s.t);
         }
     }
 

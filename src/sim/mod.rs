@@ -7,12 +7,14 @@ pub mod live;
 pub mod metrics;
 pub mod record;
 pub mod run;
+pub mod sample;
 pub mod scenario;
 pub mod select;
 pub mod telemetry;
 
 pub use metrics::Metrics;
 pub use run::{run, run_monitored, RunOptions, RunOutput};
+pub use sample::{Extreme, Extremes, Sample};
 pub use scenario::{Scenario, VehicleSpec};
 pub use select::BackendChoice;
 
@@ -239,8 +241,10 @@ pub trait Backend {
     fn positions(&mut self) -> Result<Vec<DVec3>>;
     /// Simulation time now, s.
     fn time(&self) -> f64;
-    /// Positions, velocities and accelerations now, from the state.
-    fn kinematics(&mut self) -> Result<Kinematics>;
+    /// The sample of the state now, reduced where the state lives: the closest pair, and
+    /// over the drones still flying the altitude extremes and, with `kinematics`, the speed
+    /// and acceleration maxima.
+    fn sample(&mut self, kinematics: bool) -> Result<sample::Sample>;
     /// Which CSR entries' links are down now (None when links never drop).
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok(None)

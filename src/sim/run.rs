@@ -6,7 +6,6 @@ use super::record::{FrameOptions, Recorder};
 use super::telemetry::Row;
 use super::{Backend, Scenario, StepRecord};
 use crate::error::Result;
-use crate::spatial::min_separation;
 use std::time::{Duration, Instant};
 
 /// How to fly a scenario.
@@ -193,16 +192,18 @@ impl Live {
 
 /// Flies `sc` on `backend` from its current state (t = 0).
 pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
-    run_monitored(sc, backend, opts, &mut |_, _| {})
+    run_monitored(sc, backend, opts, &mut |_| {})
 }
 
 /// [`run`], handing every sample (every `telemetry_every` steps, and the last instant) to
-/// `monitor(t, kinematics)` (velocities and accelerations only with `opts.kinematics`).
+/// `monitor` (speed and acceleration maxima only with `opts.kinematics`). The samples are
+/// reduced on the backend; positions leave it only for frames and the live-graph monitor of
+/// a run with failures.
 pub fn run_monitored(
     sc: &Scenario,
     backend: &mut dyn Backend,
     opts: &RunOptions,
-    monitor: &mut dyn FnMut(f64, &super::Kinematics),
+    monitor: &mut dyn FnMut(&super::Sample),
 ) -> Result<RunOutput> {
     let duration = opts.duration.unwrap_or(sc.duration);
     let dt = 1.0 / sc.control_rate;
@@ -212,28 +213,19 @@ pub fn run_monitored(
     let mut telemetry = Vec::with_capacity(steps / every + 2);
     let mut sep_min = (f64::INFINITY, [0usize, 0usize], 0.0);
     let mut live = Live::new(sc, steps, every);
-    let mut end_positions = Vec::new();
     let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
-        let kin = if opts.kinematics {
-            backend.kinematics()?
-        } else {
-            super::Kinematics {
-                pos: backend.positions()?,
-                ..Default::default()
-            }
-        };
-        let t = backend.time();
-        monitor(t, &kin);
-        let pos = kin.pos;
-        live.sample(sc, backend, &pos)?;
-        let d = min_separation(&pos).map_or(f64::INFINITY, |(d, i, j)| {
+        let s = backend.sample(opts.kinematics)?;
+        monitor(&s);
+        if live.on {
+            let pos = backend.positions()?;
+            live.sample(sc, backend, &pos)?;
+        }
+        Ok(s.closest.map_or(f64::INFINITY, |(d, i, j)| {
             if d < sep_min.0 {
-                sep_min = (d, [i, j], t);
+                sep_min = (d, [i, j], s.t);
             }
             d
-        });
-        end_positions = pos;
-        Ok(d)
+        }))
     };
     // Frame k shows time k / fps: the control instant nearest to it.
     let fps = opts.frames.as_ref().map(|f| f.fps);
@@ -308,6 +300,11 @@ pub fn run_monitored(
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    let end_positions = if live.on {
+        backend.positions()?
+    } else {
+        Vec::new()
+    };
     let mut m = Metrics {
         min_separation_m: sep_min.0.is_finite().then_some(sep_min.0),
         min_separation_pair: sep_min.1,

@@ -147,15 +147,8 @@ fn coarse_prices(from: &[DVec3], to: &[DVec3]) -> Vec<i64> {
 
 /// Grid cell for about two points per cell over the occupied extent of `p`.
 fn cell_for(p: &[DVec3]) -> f64 {
-    let (lo, hi) = crate::spatial::bounds(p);
-    let ext = hi - lo;
-    let big = ext.max_element().max(1e-9);
-    let axes: Vec<f64> = [ext.x, ext.y, ext.z]
-        .into_iter()
-        .filter(|e| *e > 1e-6 * big)
-        .collect();
-    let measure: f64 = axes.iter().product();
-    (2.0 * measure.max(1e-300) / p.len().max(1) as f64).powf(1.0 / axes.len().max(1) as f64)
+    let (measure, dims) = crate::spatial::occupied(p);
+    (2.0 * measure / p.len().max(1) as f64).powf(1.0 / dims as f64)
 }
 
 /// Index of the point of `pts` (bucketed in `grid`) nearest to `q`.

@@ -9,12 +9,15 @@ mod team;
 pub use control::{control, ControlParams};
 pub use errors::{errors, ErrorsWorld};
 
+use super::sample::{Extremes, Sample};
 use super::{Backend, StepPartial, StepRecord, Swarm};
 use crate::control::cbf::{Neighbours, Sensed};
 use crate::control::dmpc::{Dmpc, DmpcStats};
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
+use crate::spatial::{closest::least, ClosestSearch};
+use crate::world::faults::failed;
 use crate::world::position::{CommonTrack, PositionError};
 use crate::world::step::{DroneWorld, WorldStep};
 use glam::DVec3;
@@ -104,6 +107,12 @@ pub struct CpuBackend<V: Vehicle> {
     sense: Vec<Sensed>,
     /// Their Verlet neighbour lists.
     nbrs: Neighbours,
+    /// The thread team, started at the first parallel call and kept for the backend's life.
+    pool: Option<team::Pool>,
+    /// Body positions at the last sample (reused buffer), m.
+    pos: Vec<DVec3>,
+    /// The closest pair at the last sample (the next search's bound).
+    last_pair: Option<[usize; 2]>,
 }
 
 impl<V: Vehicle> CpuBackend<V> {
@@ -132,7 +141,22 @@ impl<V: Vehicle> CpuBackend<V> {
             step: 0,
             parallel,
             h_prev: 0.0,
+            pool: None,
+            pos: Vec::new(),
+            last_pair: None,
         }
+    }
+
+    /// The thread team (one thread for the serial backend), started on first use.
+    fn pool(&mut self) -> &team::Pool {
+        let chunks = self.states.len().div_ceil(CHUNK).max(1);
+        let threads = if self.parallel {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            1
+        };
+        self.pool
+            .get_or_insert_with(|| team::Pool::new(threads.min(chunks)))
     }
 
     /// The current states (for tests and the renderer's upload).
@@ -179,12 +203,10 @@ impl<V: Vehicle> CpuBackend<V> {
     /// `steps` control steps on a team of `threads` threads, each owning a contiguous range
     /// of chunks; thread 0 also folds the chunk partials in chunk order, exactly as
     /// `one_step` does, so the results are bit-identical to the serial path.
-    fn advance_team(
-        &mut self,
-        steps: usize,
-        out: &mut Vec<StepRecord>,
-        threads: usize,
-    ) -> Result<()> {
+    fn advance_team(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
+        self.pool();
+        let pool = self.pool.as_ref().expect("started above");
+        let threads = pool.threads();
         let n = self.states.len();
         let chunks = n.div_ceil(CHUNK);
         let barrier = team::SpinBarrier::new(threads);
@@ -268,11 +290,8 @@ impl<V: Vehicle> CpuBackend<V> {
                 }
             }
         };
-        std::thread::scope(|scope| {
-            for t in 1..threads {
-                let work = &work;
-                scope.spawn(move || work(t, &mut |_| true));
-            }
+        let worker = |t: usize| work(t, &mut |_| true);
+        pool.scope(&worker, || {
             work(0, &mut |step| {
                 // SAFETY: the other threads write `parts` only after the next barrier.
                 match reduce_step(unsafe { parts.all() }, sw.dt, h_prev, step) {
@@ -386,11 +405,9 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
     }
 
     fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let chunks = self.states.len().div_ceil(CHUNK);
         // DMPC plans serially (its cost per drone is part of what it reports).
-        if self.parallel && threads > 1 && chunks > 1 && steps > 1 && self.dmpc.is_none() {
-            return self.advance_team(steps, out, threads.min(chunks));
+        if self.parallel && self.pool().threads() > 1 && steps > 1 && self.dmpc.is_none() {
+            return self.advance_team(steps, out);
         }
         for _ in 0..steps {
             out.push(self.one_step()?);
@@ -410,13 +427,64 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
         CpuBackend::time(self)
     }
 
-    fn kinematics(&mut self) -> Result<super::Kinematics> {
-        let winds: Vec<DVec3> = self.dw.iter().map(|d| d.wind).collect();
-        Ok(super::kinematics_of(
-            &self.swarm.vehicle,
-            &self.states,
-            &winds,
-        ))
+    fn sample(&mut self, kinematics: bool) -> Result<Sample> {
+        let n = self.states.len();
+        let chunks = n.div_ceil(CHUNK);
+        self.pool();
+        let pool = self.pool.as_ref().expect("started above");
+        let threads = pool.threads();
+        self.pos.resize(n, DVec3::ZERO);
+        let mut parts_v = vec![Extremes::default(); chunks];
+        let (sw, states, dw) = (&self.swarm, &self.states, &self.dw);
+        let step = self.step.min(u32::MAX as u64) as u32;
+        let pos = team::Shared::new(&mut self.pos);
+        let parts = team::Shared::new(&mut parts_v);
+        // Positions and, over the drones still flying, the extremes: chunk by chunk.
+        let extremes = |t: usize| {
+            for c in chunks * t / threads..chunks * (t + 1) / threads {
+                let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
+                // SAFETY: thread t alone writes its chunks' positions and partials.
+                let (p, part) = unsafe { (pos.part(a..b), &mut parts.part(c..c + 1)[0]) };
+                for (k, s) in states[a..b].iter().enumerate() {
+                    let i = a + k;
+                    p[k] = sw.vehicle.body(s);
+                    if failed(sw.world.faults.word(i), step).is_none() {
+                        let kin = kinematics.then(|| {
+                            let pre = sw.vehicle.prepare(s);
+                            let w = dw[i].wind;
+                            let v = sw.vehicle.velocity(s, &pre, w);
+                            (v, sw.vehicle.acceleration(s, &pre, w))
+                        });
+                        part.add(i, p[k], kin);
+                    }
+                }
+            }
+        };
+        pool.scope(&extremes, || extremes(0));
+        let extremes = parts_v.iter().fold(Extremes::default(), |a, b| a.then(b));
+        // The closest pair: the grid built here, its cells searched by the team in parts
+        // fixed by the cell count (any split gives the same pair).
+        let closest = match ClosestSearch::new(&self.pos, self.last_pair) {
+            None => None,
+            Some(search) => {
+                let cells = search.cells();
+                let mut best_v = vec![search.part(0..0); threads];
+                let best = team::Shared::new(&mut best_v);
+                let find = |t: usize| {
+                    let r = cells * t / threads..cells * (t + 1) / threads;
+                    // SAFETY: thread t alone writes element t.
+                    unsafe { best.part(t..t + 1)[0] = search.part(r) };
+                };
+                pool.scope(&find, || find(0));
+                Some(best_v.into_iter().fold(search.part(0..0), least))
+            }
+        };
+        self.last_pair = closest.map(|(_, i, j)| [i, j]);
+        Ok(Sample {
+            t: self.time(),
+            closest,
+            extremes,
+        })
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {

@@ -89,3 +89,149 @@ impl<T> Shared<T> {
 
 /// Set by the reducing thread when the run must stop (a non-finite state).
 pub type StopFlag = AtomicBool;
+
+/// A job handed to the pool's workers: `f(t)` on worker `t` (1..threads).
+#[derive(Clone, Copy)]
+struct Job(*const (dyn Fn(usize) + Sync + 'static));
+
+// SAFETY: the closure is Sync, and `Pool::scope` keeps it alive until every worker is done.
+unsafe impl Send for Job {}
+
+/// What the workers and the caller share.
+struct Slot {
+    generation: u64,
+    job: Option<Job>,
+    running: usize,
+    panicked: bool,
+    quit: bool,
+}
+
+struct PoolState {
+    slot: std::sync::Mutex<Slot>,
+    start: std::sync::Condvar,
+    finished: std::sync::Condvar,
+}
+
+/// Threads that live as long as the backend (a whole run, not one batch): `scope` hands
+/// them a job and runs the caller's share as thread 0. Between jobs they sleep on a
+/// condition variable; within a job they meet at [`SpinBarrier`]s.
+pub struct Pool {
+    threads: usize,
+    state: std::sync::Arc<PoolState>,
+    handles: Vec<std::thread::JoinHandle<()>>,
+}
+
+impl Pool {
+    /// A pool of `threads` threads in all (the caller and `threads - 1` workers).
+    pub fn new(threads: usize) -> Self {
+        let state = std::sync::Arc::new(PoolState {
+            slot: std::sync::Mutex::new(Slot {
+                generation: 0,
+                job: None,
+                running: 0,
+                panicked: false,
+                quit: false,
+            }),
+            start: std::sync::Condvar::new(),
+            finished: std::sync::Condvar::new(),
+        });
+        let handles = (1..threads.max(1))
+            .map(|t| {
+                let state = state.clone();
+                std::thread::Builder::new()
+                    .name(format!("swarmlight-cpu-{t}"))
+                    .spawn(move || worker(&state, t))
+                    .expect("spawning a CPU backend thread")
+            })
+            .collect();
+        Self {
+            threads: threads.max(1),
+            state,
+            handles,
+        }
+    }
+
+    /// Threads in all, the caller included.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Runs `work(t)` on workers `t = 1..threads` while the caller runs `main` (thread 0's
+    /// share, which may hold mutable state); returns when all are done.
+    pub fn scope<R>(&self, work: &(dyn Fn(usize) + Sync), main: impl FnOnce() -> R) -> R {
+        if self.threads == 1 {
+            return main();
+        }
+        // SAFETY: the lifetime is erased only while `Wait` below holds the caller here until
+        // every worker has finished with the closure (also when `main` unwinds).
+        let job = Job(unsafe {
+            std::mem::transmute::<
+                *const (dyn Fn(usize) + Sync + '_),
+                *const (dyn Fn(usize) + Sync + 'static),
+            >(work as *const _)
+        });
+        {
+            let mut s = lock(&self.state.slot);
+            s.generation += 1;
+            s.job = Some(job);
+            s.running = self.threads - 1;
+            self.state.start.notify_all();
+        }
+        struct Wait<'a>(&'a PoolState);
+        impl Drop for Wait<'_> {
+            fn drop(&mut self) {
+                let mut s = lock(&self.0.slot);
+                while s.running > 0 {
+                    s = self.0.finished.wait(s).unwrap_or_else(|e| e.into_inner());
+                }
+                s.job = None;
+            }
+        }
+        let wait = Wait(&self.state);
+        let r = main();
+        drop(wait);
+        let panicked = std::mem::take(&mut lock(&self.state.slot).panicked);
+        assert!(!panicked, "a CPU backend thread panicked");
+        r
+    }
+}
+
+fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+fn worker(state: &PoolState, t: usize) {
+    let mut seen = 0u64;
+    loop {
+        let job = {
+            let mut s = lock(&state.slot);
+            while s.generation == seen && !s.quit {
+                s = state.start.wait(s).unwrap_or_else(|e| e.into_inner());
+            }
+            if s.quit {
+                return;
+            }
+            seen = s.generation;
+            s.job
+        };
+        let ok = job.is_none_or(|j| {
+            // SAFETY: `scope` keeps the closure alive until `running` drops to zero.
+            let f = unsafe { &*j.0 };
+            std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(t))).is_ok()
+        });
+        let mut s = lock(&state.slot);
+        s.running -= 1;
+        s.panicked |= !ok;
+        state.finished.notify_all();
+    }
+}
+
+impl Drop for Pool {
+    fn drop(&mut self) {
+        lock(&self.state.slot).quit = true;
+        self.state.start.notify_all();
+        for h in self.handles.drain(..) {
+            let _ = h.join();
+        }
+    }
+}

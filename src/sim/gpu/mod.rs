@@ -50,6 +50,8 @@ pub struct GpuBackend<V: GpuVehicle> {
     step: u64,
     h_prev: f64,
     n_groups: u32,
+    /// The closest pair at the last sample (the next search's bound).
+    last_pair: Option<[usize; 2]>,
 }
 
 fn storage(
@@ -323,6 +325,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             return Err(Error::Backend(format!("{}: {e}", ctx.adapter)));
         }
         Ok(Self {
+            last_pair: None,
             grid_groups,
             swarm,
             origin,
@@ -639,18 +642,21 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         Some(GpuBackend::adapter(self))
     }
 
-    fn kinematics(&mut self) -> Result<super::Kinematics> {
-        let states = self.states()?;
-        let size = (self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
-        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(&self.world, 0, &self.world_read, 0, size.max(16));
-        self.ctx.queue.submit([enc.finish()]);
-        let w: Vec<GpuWorld> = self.read(&self.world_read, size)?;
-        let winds: Vec<DVec3> = w
-            .iter()
-            .map(|g| DVec3::new(g.wind[0] as f64, g.wind[1] as f64, g.wind[2] as f64))
-            .collect();
-        Ok(super::kinematics_of(&self.swarm.vehicle, &states, &winds))
+    fn sample(&mut self, kinematics: bool) -> Result<super::Sample> {
+        let k = if kinematics {
+            self.kinematics()?
+        } else {
+            super::Kinematics {
+                pos: self.positions()?,
+                ..Default::default()
+            }
+        };
+        let step = self.step.min(u32::MAX as u64) as u32;
+        let faults = &self.swarm.world.faults;
+        let healthy = |i: usize| crate::world::faults::failed(faults.word(i), step).is_none();
+        let s = super::Sample::of_kinematics(self.time(), &k, healthy, self.last_pair);
+        self.last_pair = s.closest.map(|(_, i, j)| [i, j]);
+        Ok(s)
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
@@ -676,5 +682,22 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         colors: &[[f32; 4]],
     ) -> Result<Vec<u8>> {
         renderer.render(self.render_source(), camera, colors)
+    }
+}
+
+impl<V: GpuVehicle> GpuBackend<V> {
+    /// Positions, velocities and accelerations now, read back from the state.
+    pub fn kinematics(&mut self) -> Result<super::Kinematics> {
+        let states = self.states()?;
+        let size = (self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&self.world, 0, &self.world_read, 0, size.max(16));
+        self.ctx.queue.submit([enc.finish()]);
+        let w: Vec<GpuWorld> = self.read(&self.world_read, size)?;
+        let winds: Vec<DVec3> = w
+            .iter()
+            .map(|g| DVec3::new(g.wind[0] as f64, g.wind[1] as f64, g.wind[2] as f64))
+            .collect();
+        Ok(super::kinematics_of(&self.swarm.vehicle, &states, &winds))
     }
 }

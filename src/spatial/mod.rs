@@ -1,6 +1,10 @@
 //! Uniform spatial hashing grid: neighbour queries and the minimum pairwise distance in
 //! O(N) expected time, never O(N²).
 
+pub mod closest;
+
+pub use closest::{closest_pair, ClosestSearch};
+
 use glam::DVec3;
 
 /// Points bucketed into cubic cells of side `cell` (m), sorted by cell key.
@@ -9,10 +13,12 @@ pub struct Grid {
     pub cell: f64,
     origin: DVec3,
     /// (cell key, point index), sorted by key then index.
-    entries: Vec<(u64, u32)>,
+    pub(crate) entries: Vec<(u64, u32)>,
     /// Open-addressing table of the occupied cells: (key, first entry, end entry), a
     /// power of two at least twice the number of cells (`EMPTY` key: free slot).
     table: Vec<(u64, u32, u32)>,
+    /// The occupied cells in key order: (key, first entry, end entry).
+    runs: Vec<(u64, u32, u32)>,
 }
 
 /// Key of a free slot in the cell table (no cell has it: coordinates use 63 bits).
@@ -37,6 +43,19 @@ pub fn bounds(points: &[DVec3]) -> (DVec3, DVec3) {
     })
 }
 
+/// The measure (length, area or volume) of the box `points` occupy and its dimension: axes
+/// thinner than 1e-6 of the largest are left out.
+pub fn occupied(points: &[DVec3]) -> (f64, usize) {
+    let (lo, hi) = bounds(points);
+    let ext = hi - lo;
+    let big = ext.max_element().max(1e-9);
+    let axes: Vec<f64> = [ext.x, ext.y, ext.z]
+        .into_iter()
+        .filter(|e| *e > 1e-6 * big)
+        .collect();
+    (axes.iter().product::<f64>().max(1e-300), axes.len().max(1))
+}
+
 impl Grid {
     /// Builds a grid of cell side `cell` (clamped so that no axis needs more than 2^21 cells).
     pub fn new(points: &[DVec3], cell: f64) -> Self {
@@ -48,6 +67,7 @@ impl Grid {
             origin: lo,
             entries: Vec::with_capacity(points.len()),
             table: Vec::new(),
+            runs: Vec::new(),
         };
         grid.entries = points
             .iter()
@@ -66,6 +86,7 @@ impl Grid {
                 k = (k + 1) & (size - 1);
             }
             grid.table[k] = (run[0].0, start as u32, end as u32);
+            grid.runs.push(grid.table[k]);
             start = end;
         }
         grid
@@ -79,6 +100,27 @@ impl Grid {
 
     fn key(&self, c: [i64; 3]) -> u64 {
         ((c[0] as u64) << (2 * AXIS_BITS)) | ((c[1] as u64) << AXIS_BITS) | c[2] as u64
+    }
+
+    /// The occupied cells in key order: (key, first entry, end entry).
+    pub fn runs(&self) -> &[(u64, u32, u32)] {
+        &self.runs
+    }
+
+    /// Point indices of the entries `range` (a run of [`Grid::runs`]).
+    pub fn entry_points(&self, range: std::ops::Range<usize>) -> impl Iterator<Item = usize> + '_ {
+        self.entries[range].iter().map(|e| e.1 as usize)
+    }
+
+    /// Cell coordinates of a key.
+    pub fn key_coords(key: u64) -> [i64; 3] {
+        let m = AXIS_MAX as u64;
+        [
+            (key >> (2 * AXIS_BITS)) & m,
+            (key >> AXIS_BITS) & m,
+            key & m,
+        ]
+        .map(|v| v as i64)
     }
 
     /// Indices of the points in cell `c` (empty for coordinates outside the grid).
@@ -124,45 +166,7 @@ impl Grid {
 /// Minimum distance between any two distinct points, with the pair `(d, i, j)`, `i < j`.
 /// `None` for fewer than two points. Exact: equals the brute-force minimum.
 pub fn min_separation(points: &[DVec3]) -> Option<(f64, usize, usize)> {
-    let n = points.len();
-    if n < 2 {
-        return None;
-    }
-    // Upper bound from an actual pair: neighbours in a coarse grid's sorted order.
-    let (lo, hi) = bounds(points);
-    let coarse = Grid::new(points, ((hi - lo).length() / (n as f64).cbrt()).max(1e-6));
-    let mut best = (f64::INFINITY, 0usize, 1usize);
-    for w in coarse.entries.windows(2) {
-        let (i, j) = (w[0].1 as usize, w[1].1 as usize);
-        let d = points[i].distance(points[j]);
-        if d < best.0 {
-            best = (d, i.min(j), i.max(j));
-        }
-    }
-    if best.0 == 0.0 {
-        return Some(best);
-    }
-    // Every pair closer than the bound lies in adjacent cells of a grid of that side.
-    let grid = Grid::new(points, best.0);
-    for (i, p) in points.iter().enumerate() {
-        let c = grid.coords(*p);
-        for dx in -1..=1 {
-            for dy in -1..=1 {
-                for dz in -1..=1 {
-                    for j in grid.cell_points([c[0] + dx, c[1] + dy, c[2] + dz]) {
-                        if j <= i {
-                            continue;
-                        }
-                        let d = p.distance(points[j]);
-                        if d < best.0 || (d == best.0 && (i, j) < (best.1, best.2)) {
-                            best = (d, i, j);
-                        }
-                    }
-                }
-            }
-        }
-    }
-    Some(best)
+    closest_pair(points, None)
 }
 
 /// Every pair `(i, j)`, `i < j`, of points closer than `r` (m), through a grid of side `r`.
