@@ -31,6 +31,63 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// Writes the files `name(k), bytes(k)` for `k < count` as the folder `dir`, atomically as
+/// a whole: they go to a temporary sibling folder (on every core, without a sync per file:
+/// thousands of drones' trajectories would spend seconds in fsync), which is synced once and
+/// renamed over `dir`; an interrupted export leaves the previous folder whole.
+pub fn write_dir_atomic<F>(dir: &Path, count: usize, file: F) -> Result<()>
+where
+    F: Fn(usize) -> (String, Vec<u8>) + Sync,
+{
+    let parent = dir
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let pid = std::process::id();
+    let tmp = parent.join(format!(".{name}.tmp-{pid}"));
+    let old = parent.join(format!(".{name}.old-{pid}"));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let failed = std::sync::Mutex::new(None);
+    std::thread::scope(|sc| {
+        for t in 0..threads {
+            let (file, tmp, failed) = (&file, &tmp, &failed);
+            sc.spawn(move || {
+                for k in (t..count).step_by(threads) {
+                    let (n, bytes) = file(k);
+                    let p = tmp.join(n);
+                    if let Err(e) = std::fs::write(&p, bytes) {
+                        *failed.lock().unwrap_or_else(|e| e.into_inner()) = Some((p, e));
+                        return;
+                    }
+                }
+            });
+        }
+    });
+    let done = match failed.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        Some((p, e)) => Err(Error::io(&p, e)),
+        None => (|| {
+            std::fs::File::open(&tmp)?.sync_all()?;
+            if dir.exists() {
+                std::fs::rename(dir, &old)?;
+            }
+            std::fs::rename(&tmp, dir)
+        })()
+        .map_err(|e| Error::io(dir, e)),
+    };
+    let _ = std::fs::remove_dir_all(&old);
+    if done.is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    done
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -44,5 +101,26 @@ mod tests {
         assert_eq!(std::fs::read(&p).unwrap(), b"{\"a\": 2}");
         let names: Vec<_> = std::fs::read_dir(p.parent().unwrap()).unwrap().collect();
         assert_eq!(names.len(), 1, "temporary file left behind");
+    }
+
+    #[test]
+    fn a_folder_is_replaced_whole() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("tr");
+        let files = |n: usize| move |k: usize| (format!("f{k}"), vec![n as u8; k + 1]);
+        write_dir_atomic(&dir, 5, files(1)).unwrap();
+        write_dir_atomic(&dir, 3, files(2)).unwrap();
+        let mut names: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["f0", "f1", "f2"], "the old folder's files are gone");
+        assert_eq!(std::fs::read(dir.join("f2")).unwrap(), [2, 2, 2]);
+        assert_eq!(
+            std::fs::read_dir(root.path()).unwrap().count(),
+            1,
+            "no temporaries left"
+        );
     }
 }

@@ -3,8 +3,8 @@
 //! segment boundary.
 
 use super::plan::Plan;
-use crate::error::{Error, Result};
-use crate::io::write_atomic;
+use crate::error::Result;
+use crate::io::write_dir_atomic;
 use crate::reference::{segment_at, Segment};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -36,29 +36,79 @@ fn times(segments: &[Segment], end: f64, dt: f64) -> Vec<f64> {
     t
 }
 
-/// Writes `dir/drone_00000.csv`, ... for every drone; returns how many files.
-pub fn write_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let n = plan.n;
-    let ts = times(&plan.segments, plan.duration_s, dt);
-    for i in 0..n {
-        let mut s = String::from("t,x,y,z,r,g,b\n");
-        for &t in &ts {
-            let Some(seg) = segment_at(&plan.segments, t) else {
-                continue;
-            };
-            let (p, q) = plan.position(i, t);
-            let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
-            let c: Vec<u8> = (0..3)
-                .map(|k| srgb8(ca[k] + q as f32 * (cb[k] - ca[k])))
-                .collect();
-            let _ = writeln!(
-                s,
-                "{t:.3},{:.3},{:.3},{:.3},{},{},{}",
-                p.x, p.y, p.z, c[0], c[1], c[2]
-            );
-        }
-        write_atomic(&dir.join(format!("drone_{i:05}.csv")), s.as_bytes())?;
+/// Appends `x` with three decimals (what `{:.3}` writes, without its exact-decimal
+/// slow path: the value is rounded to an integer of thousandths first).
+fn push_milli(s: &mut String, x: f64) {
+    let m = (x * 1000.0).round();
+    if !m.is_finite() || m.abs() >= 9e15 {
+        let _ = write!(s, "{x:.3}");
+        return;
     }
-    Ok(n)
+    let m = m as i64;
+    if m < 0 {
+        s.push('-');
+    }
+    let a = m.unsigned_abs();
+    let _ = write!(s, "{}.{:03}", a / 1000, a % 1000);
+}
+
+/// Drone `i`'s CSV at the times `ts`.
+fn drone_csv(plan: &Plan, i: usize, ts: &[f64]) -> String {
+    let n = plan.n;
+    let mut s = String::with_capacity(48 * ts.len() + 16);
+    s.push_str("t,x,y,z,r,g,b\n");
+    for &t in ts {
+        let Some(seg) = segment_at(&plan.segments, t) else {
+            continue;
+        };
+        let (p, q) = plan.position(i, t);
+        let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
+        let c = [0, 1, 2].map(|k| srgb8(ca[k] + q as f32 * (cb[k] - ca[k])));
+        for x in [t, p.x, p.y, p.z] {
+            push_milli(&mut s, x);
+            s.push(',');
+        }
+        let _ = writeln!(s, "{},{},{}", c[0], c[1], c[2]);
+    }
+    s
+}
+
+/// Writes the folder `dir` of `drone_00000.csv`, ... for every drone, replacing it whole;
+/// returns how many files.
+pub fn write_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
+    let ts = times(&plan.segments, plan.duration_s, dt);
+    write_dir_atomic(dir, plan.n, |i| {
+        (
+            format!("drone_{i:05}.csv"),
+            drone_csv(plan, i, &ts).into_bytes(),
+        )
+    })?;
+    Ok(plan.n)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn thousandths_read_as_the_formatter_writes_them() {
+        for x in [
+            0.0,
+            1.0,
+            -1.0,
+            0.0004,
+            -0.0004,
+            12.3456,
+            -987.654321,
+            1e6 + 0.25,
+            150.0,
+        ] {
+            let mut s = String::new();
+            super::push_milli(&mut s, x);
+            let want = format!("{x:.3}");
+            let same = s == want || (s.parse::<f64>().unwrap() - x).abs() <= 5e-4;
+            assert!(same, "{x}: {s} vs {want}");
+        }
+        let mut s = String::new();
+        super::push_milli(&mut s, -0.0004);
+        assert_eq!(s, "0.000", "no negative zero");
+    }
 }
