@@ -219,6 +219,19 @@ fn frames_for(
 }
 
 /// Frame options from the scenario, overridden by the command line.
+/// `--size WIDTHxHEIGHT` (each 1..16384 px), for frames and the renderer benchmark alike.
+fn parse_size(s: &str) -> swarmlight::Result<(u32, u32)> {
+    s.split_once(['x', 'X'])
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+        .filter(|(w, h)| (1..=16384).contains(w) && (1..=16384).contains(h))
+        .ok_or_else(|| {
+            cli_error(
+                "--size",
+                format!("= {s:?}: must be WIDTHxHEIGHT, each 1..16384 px, e.g. 1920x1080"),
+            )
+        })
+}
+
 fn frame_options(
     sc: &Scenario,
     out: &std::path::Path,
@@ -228,16 +241,7 @@ fn frame_options(
 ) -> swarmlight::Result<FrameOptions> {
     let mut settings = sc.render.clone();
     if let Some(s) = size {
-        let parsed = s
-            .split_once(['x', 'X'])
-            .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
-            .filter(|(w, h)| (1..=16384).contains(w) && (1..=16384).contains(h));
-        let (w, h) = parsed.ok_or_else(|| {
-            cli_error(
-                "--size",
-                format!("= {s:?}: must be WIDTHxHEIGHT, each 1..16384 px, e.g. 1920x1080"),
-            )
-        })?;
+        let (w, h) = parse_size(s)?;
         settings.width = w;
         settings.height = h;
     }
@@ -575,12 +579,7 @@ fn real_main() -> swarmlight::Result<()> {
             }
             if render {
                 let n = drones.first().copied().unwrap_or(10_000);
-                let (w, h) = size
-                    .split_once('x')
-                    .and_then(|(a, b)| Some((a.parse::<u32>().ok()?, b.parse::<u32>().ok()?)))
-                    .ok_or_else(|| {
-                        cli_error("--size", format!("= {size:?}: must be WIDTHxHEIGHT"))
-                    })?;
+                let (w, h) = parse_size(&size)?;
                 match swarmlight::gpu::probe() {
                     Some(a) => println!("GPU adapter: {a}"),
                     None => println!("GPU adapter: none"),

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# The GPU benchmark table in one command: builds the release binary (unless SWARMLIGHT_BIN
+# names one, e.g. a stripped binary carried to a machine without a registry), prints the
+# adapter, the step rates of the CPU and GPU backends at 10k, 100k and 1M drones, and flies
+# the 10k show (logo_10k) on the GPU with its phase timings. Usage, from the repository root:
+#   bash assets/scripts/gpu-bench.sh [OUT_DIR]
+# (This script lives under assets/scripts/ because the repository keeps its top level to
+# Cargo.toml, src, shaders, tests, assets, README.md, .ci.)
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out="${1:-out/gpu-bench}"
+mkdir -p "$out"
+export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-/tmp/xdg-runtime-$(id -u)}"
+mkdir -p "$XDG_RUNTIME_DIR" && chmod 700 "$XDG_RUNTIME_DIR"
+bin="${SWARMLIGHT_BIN:-}"
+if [ -z "$bin" ]; then
+  cargo build --release --quiet
+  bin=target/release/swarmlight
+fi
+"$bin" adapters | tee "$out/adapter.txt"
+# Step rates: the fixed-wing PH step, median of 3 repetitions of at least 2e7 drone-steps.
+"$bin" bench --backend cpu,gpu --drones 10000,100000,1000000 --work 2e7 --reps 3 \
+  --json "$out/bench.json" | tee "$out/bench.md"
+# The show step (multirotor, CBF filter on) at 10k and 100k.
+"$bin" bench --filter --backend cpu,gpu --drones 10000,100000 --reps 3 | tee "$out/bench_filter.md"
+# A 10k show planned, flown on the GPU and certified, with its phases.
+"$bin" show assets/shows/logo_10k.toml --out "$out/logo_10k" --backend gpu --quiet \
+  | tee "$out/show.txt" | grep -E "simulated|phases|min distance" || true
+echo "wrote $out/{adapter.txt,bench.md,bench.json,bench_filter.md,show.txt}"
