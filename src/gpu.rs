@@ -21,6 +21,35 @@ impl std::fmt::Display for AdapterSummary {
     }
 }
 
+/// Environment variable: the longest wait for the GPU, seconds (default [`WAIT_DEFAULT_S`]).
+pub const WAIT_ENV: &str = "SWARMLIGHT_GPU_TIMEOUT_S";
+
+/// Default longest wait for one submission, s: a batch of 512 steps at a million drones on
+/// a software adapter takes minutes; a hung device should not hang the run forever.
+pub const WAIT_DEFAULT_S: f64 = 900.0;
+
+/// Waits until the device has finished its work, at most [`WAIT_ENV`] seconds; `what` names
+/// the work for the error.
+pub fn wait_idle(device: &wgpu::Device, what: &str) -> Result<(), String> {
+    let secs = std::env::var(WAIT_ENV)
+        .ok()
+        .and_then(|v| v.trim().parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .unwrap_or(WAIT_DEFAULT_S);
+    device
+        .poll(wgpu::PollType::Wait {
+            submission_index: None,
+            timeout: Some(std::time::Duration::from_secs_f64(secs)),
+        })
+        .map(|_| ())
+        .map_err(|e| match e {
+            wgpu::PollError::Timeout => format!(
+                "{what}: the GPU did not finish within {secs} s (a hung or overloaded device; set {WAIT_ENV} to wait longer)"
+            ),
+            e => format!("{what}: {e} (device lost?)"),
+        })
+}
+
 /// Whether `SWARMLIGHT_REQUIRE_GPU` is set to something other than empty or `0`.
 pub fn gpu_required() -> bool {
     std::env::var(REQUIRE_GPU_ENV).is_ok_and(|v| !v.is_empty() && v != "0")

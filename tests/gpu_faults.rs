@@ -76,4 +76,17 @@ fn non_finite_state_is_reported_with_drone_and_time() {
         }
         other => panic!("expected NonFinite, got {other:?}"),
     }
+    // The backend stays consistent: its clock is where the GPU's state is (the whole batch
+    // ran), so the state read back and the time agree, and it can still be read.
+    assert!(
+        (g.time() - 15.0 * sc.swarm(fw).dt).abs() < 1e-12,
+        "time {}",
+        g.time()
+    );
+    assert_eq!(
+        recs.len(),
+        10,
+        "the records before the failing step are kept"
+    );
+    assert_eq!(g.states().unwrap().len(), sc.drones());
 }

@@ -441,12 +441,7 @@ impl Renderer {
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| Error::Backend(format!("rendering: {e}")))?;
+        crate::gpu::wait_idle(&self.device, "rendering").map_err(Error::Backend)?;
         rx.recv()
             .map_err(|_| Error::Backend("frame map callback never ran".into()))?
             .map_err(|e| Error::Backend(format!("frame readback: {e}")))?;

@@ -396,13 +396,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
     }
 
     fn wait(&self) -> Result<()> {
-        self.ctx
-            .device
-            .poll(wgpu::PollType::Wait {
-                submission_index: None,
-                timeout: None,
-            })
-            .map_err(|e| Error::Backend(format!("{}: {e} (device lost?)", self.ctx.adapter)))?;
+        crate::gpu::wait_idle(&self.ctx.device, &self.ctx.adapter.to_string())
+            .map_err(Error::Backend)?;
         if let Some(e) = self.ctx.take_error() {
             return Err(Error::Backend(format!("{}: {e}", self.ctx.adapter)));
         }
@@ -512,8 +507,15 @@ impl<V: GpuVehicle> GpuBackend<V> {
         enc.copy_buffer_to_buffer(&self.records, 0, &self.records_read, 0, size);
         q.submit([enc.finish()]);
         let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
+        // The GPU ran every step of the batch: the counter and the ping-pong side follow it
+        // whatever the records say (a non-finite step leaves the backend consistent).
+        let first = self.step;
+        self.step += steps as u64;
+        if steps % 2 == 1 {
+            self.cur = 1 - self.cur;
+        }
         for (k, r) in recs.iter().enumerate() {
-            let t = (self.step + k as u64) as f64 * sw.dt;
+            let t = (first + k as u64) as f64 * sw.dt;
             if r.nonfinite != u32::MAX {
                 return Err(Error::NonFinite {
                     drone: r.nonfinite as usize,
@@ -536,14 +538,10 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 filtered: r.filtered,
                 barrier_min: (r.barrier_min < f32::MAX).then_some(r.barrier_min as f64),
             };
-            let judged = self.step + k as u64 > 0;
+            let judged = first + k as u64 > 0;
             let rec = part.record(t, sw.dt, self.h_prev, judged, EPS_F32);
             self.h_prev = rec.h_d;
             out.push(rec);
-        }
-        self.step += steps as u64;
-        if steps % 2 == 1 {
-            self.cur = 1 - self.cur;
         }
         Ok(())
     }
