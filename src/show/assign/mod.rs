@@ -69,9 +69,13 @@ struct Solver<'a> {
     edges: Vec<Vec<(u32, i64)>>,
     v: Vec<i64>,
     x: Vec<u32>,
+    /// `xc[i]`: the cost of row i's matched pair (valid while `x[i]` is set).
+    xc: Vec<i64>,
     y: Vec<u32>,
     dist: Vec<i64>,
     pred: Vec<u32>,
+    /// Cost of the edge that last relaxed each target (the matched cost after a flip).
+    pred_c: Vec<i64>,
     done: Vec<bool>,
     touched: Vec<u32>,
     ready: Vec<u32>,
@@ -225,9 +229,11 @@ fn solve(from: &[DVec3], to: &[DVec3]) -> (Vec<usize>, Vec<i64>, usize, usize) {
         edges: candidates(from, to, &v0),
         v: v0,
         x: vec![NONE; n],
+        xc: vec![0; n],
         y: vec![NONE; n],
         dist: vec![i64::MAX; n],
         pred: vec![NONE; n],
+        pred_c: vec![0; n],
         done: vec![false; n],
         touched: Vec::new(),
         ready: Vec::new(),
@@ -287,12 +293,10 @@ impl Solver<'_> {
         for &(j, c) in &self.edges[f] {
             let d = c - self.v[j as usize];
             relax(
-                &mut self.dist,
-                &mut self.pred,
+                (&mut self.dist, &mut self.pred, &mut self.pred_c),
                 &mut self.touched,
                 &mut self.heap,
-                j,
-                d,
+                (j, d, c),
                 f,
             );
         }
@@ -310,21 +314,15 @@ impl Solver<'_> {
                 break;
             }
             let iu = i as usize;
-            let matched = self.edges[iu]
-                .iter()
-                .find(|e| e.0 == j)
-                .map_or_else(|| cost(self.from[iu], self.to[ju]), |e| e.1);
-            let ui = matched - self.v[ju];
+            let ui = self.xc[iu] - self.v[ju];
             for &(k, c) in &self.edges[iu] {
                 if !self.done[k as usize] {
                     let nd = d + (c - self.v[k as usize]) - ui;
                     relax(
-                        &mut self.dist,
-                        &mut self.pred,
+                        (&mut self.dist, &mut self.pred, &mut self.pred_c),
                         &mut self.touched,
                         &mut self.heap,
-                        k,
-                        nd,
+                        (k, nd, c),
                         iu,
                     );
                 }
@@ -340,6 +338,7 @@ impl Solver<'_> {
                 self.y[j as usize] = i;
                 let prev = self.x[i as usize];
                 self.x[i as usize] = j;
+                self.xc[i as usize] = self.pred_c[j as usize];
                 if i as usize == f {
                     break;
                 }
@@ -373,12 +372,13 @@ impl Solver<'_> {
                 break;
             }
             let (mut u1, mut j1, mut u2, mut j2) = (i64::MAX, NONE, i64::MAX, NONE);
+            let (mut c1, mut c2) = (0i64, 0i64);
             for &(j, c) in &self.edges[i] {
                 let r = c - self.v[j as usize];
                 if r < u1 {
-                    (u2, j2, u1, j1) = (u1, j1, r, j);
+                    (u2, j2, c2, u1, j1, c1) = (u1, j1, c1, r, j, c);
                 } else if r < u2 {
-                    (u2, j2) = (r, j);
+                    (u2, j2, c2) = (r, j, c);
                 }
             }
             if j1 == NONE {
@@ -390,10 +390,11 @@ impl Solver<'_> {
             if strict {
                 self.v[j1 as usize] -= u2 - u1;
             } else if k != NONE && j2 != NONE {
-                j1 = j2;
+                (j1, c1) = (j2, c2);
                 k = self.y[j1 as usize];
             }
             self.x[i] = j1;
+            self.xc[i] = c1;
             self.y[j1 as usize] = i as u32;
             if k != NONE {
                 self.x[k as usize] = NONE;
@@ -460,12 +461,10 @@ impl Solver<'_> {
 
 #[inline(always)]
 fn relax(
-    dist: &mut [i64],
-    pred: &mut [u32],
+    (dist, pred, pred_c): (&mut [i64], &mut [u32], &mut [i64]),
     touched: &mut Vec<u32>,
     heap: &mut BinaryHeap<Reverse<(i64, u32)>>,
-    j: u32,
-    d: i64,
+    (j, d, c): (u32, i64, i64),
     from_row: usize,
 ) {
     let ju = j as usize;
@@ -475,6 +474,7 @@ fn relax(
         }
         dist[ju] = d;
         pred[ju] = from_row as u32;
+        pred_c[ju] = c;
         heap.push(Reverse((d, j)));
     }
 }
