@@ -21,7 +21,7 @@ pub fn least(a: Pair, b: Pair) -> Pair {
 }
 
 /// The forward half of the 26 neighbour offsets (lexicographically above zero).
-const FORWARD: [[i64; 3]; 13] = [
+pub(crate) const FORWARD: [[i64; 3]; 13] = [
     [0, 0, 1],
     [0, 1, -1],
     [0, 1, 0],

@@ -169,18 +169,31 @@ pub fn min_separation(points: &[DVec3]) -> Option<(f64, usize, usize)> {
     closest_pair(points, None)
 }
 
-/// Every pair `(i, j)`, `i < j`, of points closer than `r` (m), through a grid of side `r`.
+/// Every pair `(i, j)`, `i < j`, of points closer than `r` (m), through a grid of side `r`
+/// whose occupied cells are visited with half of their neighbours (each pair of adjacent
+/// cells once); in no particular order.
 pub fn pairs_within(points: &[DVec3], r: f64) -> Vec<(usize, usize)> {
     let grid = Grid::new(points, r.max(1e-9));
     let mut out = Vec::new();
-    for (i, p) in points.iter().enumerate() {
-        let c = grid.coords(*p);
-        for ring in 0..=1 {
-            grid.ring_points(c, ring, |j| {
-                if j > i && p.distance_squared(points[j]) < r * r {
-                    out.push((i, j));
+    let mut offer = |i: usize, j: usize| {
+        if points[i].distance_squared(points[j]) < r * r {
+            out.push((i.min(j), i.max(j)));
+        }
+    };
+    for &(key, s, e) in grid.runs() {
+        let own = s as usize..e as usize;
+        for (a, i) in grid.entry_points(own.clone()).enumerate() {
+            for j in grid.entry_points(own.start + a + 1..own.end) {
+                offer(i, j);
+            }
+        }
+        let c = Grid::key_coords(key);
+        for o in closest::FORWARD {
+            for j in grid.cell_points([c[0] + o[0], c[1] + o[1], c[2] + o[2]]) {
+                for i in grid.entry_points(own.clone()) {
+                    offer(i, j);
                 }
-            });
+            }
         }
     }
     out
@@ -221,6 +234,33 @@ mod tests {
             let a = min_separation(&pts).unwrap();
             let b = min_separation_brute(&pts).unwrap();
             assert_eq!(a.0, b.0, "n = {n}");
+        }
+    }
+
+    #[test]
+    fn pairs_within_are_the_brute_force_pairs() {
+        let mut rng = SplitMix64::new(9);
+        let pts: Vec<DVec3> = (0..700)
+            .map(|_| {
+                DVec3::new(
+                    rng.symmetric() * 40.0,
+                    rng.symmetric() * 30.0,
+                    rng.uniform(),
+                )
+            })
+            .collect();
+        for r in [0.5, 2.0, 7.0] {
+            let mut got = pairs_within(&pts, r);
+            got.sort_unstable();
+            let mut want = Vec::new();
+            for i in 0..pts.len() {
+                for j in i + 1..pts.len() {
+                    if pts[i].distance_squared(pts[j]) < r * r {
+                        want.push((i, j));
+                    }
+                }
+            }
+            assert_eq!(got, want, "r = {r}");
         }
     }
 
