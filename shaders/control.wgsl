@@ -244,12 +244,13 @@ struct Pair { n: vec3<f32>, c: f32, h: f32 }
 // The half-space n . a_i >= c neighbour j imposes and the signed barrier value
 // (src/control/cbf.rs `cbf_pair`; the caller has checked 0 < |dp| < radius).
 fn cbf_pair(dp: vec3<f32>, r: f32, dv: vec3<f32>, other_failed: bool) -> Pair {
-    let n = dp / r;
+    let inv_r = 1.0 / r;
+    let n = dp * inv_r;
     let rdot = dot(n, dv);
     let x = max(r - P.cbf_d, 1e-3);
     let sq = sqrt(2.0 * P.cbf_a * x);
     let h = sq + rdot;
-    let b = -P.cbf_gamma * h - P.cbf_a * rdot / sq - (dot(dv, dv) - rdot * rdot) / r;
+    let b = -P.cbf_gamma * h - P.cbf_a * rdot / sq - (dot(dv, dv) - rdot * rdot) * inv_r;
     let gap = r - P.cbf_d;
     var h_signed = h;
     if (gap < 1e-3) {

@@ -174,13 +174,14 @@ pub fn cbf_pair(
         return None;
     }
     let r = r2.sqrt();
-    let n = dp / r;
+    let inv_r = 1.0 / r;
+    let n = dp * inv_r;
     let dv = me.v - other.v;
     let rdot = n.dot(dv);
     let x = (r - k.d_s).max(1e-3);
     let sq = (2.0 * k.a_s * x).sqrt();
     let h = sq + rdot;
-    let b = -k.gamma * h - k.a_s * rdot / sq - (dv.length_squared() - rdot * rdot) / r;
+    let b = -k.gamma * h - k.a_s * rdot / sq - (dv.length_squared() - rdot * rdot) * inv_r;
     let share = if other_failed { b } else { 0.5 * b };
     let gap = r - k.d_s;
     let h_signed = if gap >= 1e-3 {
