@@ -103,35 +103,22 @@ impl<'a> ClosestSearch<'a> {
         }
     }
 
+    /// The bound: an actual pair, the answer when no closer one is found.
+    pub fn bound(&self) -> Pair {
+        self.bound
+    }
+
     /// The least pair found from the cells `range` (and the bound's pair).
     pub fn part(&self, range: Range<usize>) -> Pair {
         let pts = self.points;
         let mut best = self.bound;
-        let mut offer = |i: usize, j: usize| {
+        let offer = |i: usize, j: usize| {
             let d2 = pts[i].distance_squared(pts[j]);
             if d2 <= best.0 * best.0 {
                 best = least(best, (d2.sqrt(), i.min(j), i.max(j)));
             }
         };
-        for &(key, s, e) in &self.grid.runs()[range] {
-            let own = s as usize..e as usize;
-            for (a, i) in self.grid.entry_points(own.clone()).enumerate() {
-                for j in self.grid.entry_points(own.start + a + 1..own.end) {
-                    offer(i, j);
-                }
-            }
-            let c = Grid::key_coords(key);
-            for o in FORWARD {
-                for j in self
-                    .grid
-                    .cell_points([c[0] + o[0], c[1] + o[1], c[2] + o[2]])
-                {
-                    for i in self.grid.entry_points(own.clone()) {
-                        offer(i, j);
-                    }
-                }
-            }
-        }
+        self.grid.adjacent_pairs(range, offer);
         best
     }
 }
@@ -175,7 +162,7 @@ mod tests {
                 let split = [0, k / 3, k / 2, k]
                     .windows(2)
                     .map(|w| s.part(w[0]..w[1]))
-                    .fold(s.part(0..0), least);
+                    .fold(s.bound(), least);
                 assert_eq!(split, whole, "n {n}: a split changed the pair");
             }
         }

@@ -123,6 +123,28 @@ impl Grid {
         .map(|v| v as i64)
     }
 
+    /// Every pair of points in the same or adjacent cells whose first cell is one of the
+    /// occupied cells `runs` (indices into [`Grid::runs`]): each pair of adjacent cells is
+    /// visited once, from the cell whose neighbour lies in the forward half.
+    pub fn adjacent_pairs(&self, runs: std::ops::Range<usize>, mut f: impl FnMut(usize, usize)) {
+        for &(key, s, e) in &self.runs[runs] {
+            let own = s as usize..e as usize;
+            for (a, i) in self.entry_points(own.clone()).enumerate() {
+                for j in self.entry_points(own.start + a + 1..own.end) {
+                    f(i, j);
+                }
+            }
+            let c = Self::key_coords(key);
+            for o in closest::FORWARD {
+                for j in self.cell_points([c[0] + o[0], c[1] + o[1], c[2] + o[2]]) {
+                    for i in self.entry_points(own.clone()) {
+                        f(i, j);
+                    }
+                }
+            }
+        }
+    }
+
     /// Indices of the points in cell `c` (empty for coordinates outside the grid).
     pub fn cell_points(&self, c: [i64; 3]) -> impl Iterator<Item = usize> + '_ {
         let inside = c.iter().all(|v| (0..=AXIS_MAX).contains(v));
@@ -175,27 +197,11 @@ pub fn min_separation(points: &[DVec3]) -> Option<(f64, usize, usize)> {
 pub fn pairs_within(points: &[DVec3], r: f64) -> Vec<(usize, usize)> {
     let grid = Grid::new(points, r.max(1e-9));
     let mut out = Vec::new();
-    let mut offer = |i: usize, j: usize| {
+    grid.adjacent_pairs(0..grid.runs().len(), |i, j| {
         if points[i].distance_squared(points[j]) < r * r {
             out.push((i.min(j), i.max(j)));
         }
-    };
-    for &(key, s, e) in grid.runs() {
-        let own = s as usize..e as usize;
-        for (a, i) in grid.entry_points(own.clone()).enumerate() {
-            for j in grid.entry_points(own.start + a + 1..own.end) {
-                offer(i, j);
-            }
-        }
-        let c = Grid::key_coords(key);
-        for o in closest::FORWARD {
-            for j in grid.cell_points([c[0] + o[0], c[1] + o[1], c[2] + o[2]]) {
-                for i in grid.entry_points(own.clone()) {
-                    offer(i, j);
-                }
-            }
-        }
-    }
+    });
     out
 }
 

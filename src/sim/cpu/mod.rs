@@ -468,7 +468,7 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
             None => None,
             Some(search) => {
                 let cells = search.cells();
-                let mut best_v = vec![search.part(0..0); threads];
+                let mut best_v = vec![search.bound(); threads];
                 let best = team::Shared::new(&mut best_v);
                 let find = |t: usize| {
                     let r = cells * t / threads..cells * (t + 1) / threads;
@@ -476,7 +476,7 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
                     unsafe { best.part(t..t + 1)[0] = search.part(r) };
                 };
                 pool.scope(&find, || find(0));
-                Some(best_v.into_iter().fold(search.part(0..0), least))
+                Some(best_v.into_iter().fold(search.bound(), least))
             }
         };
         self.last_pair = closest.map(|(_, i, j)| [i, j]);
