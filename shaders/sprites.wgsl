@@ -1,6 +1,5 @@
-// Light-show sprites: one camera-facing quad per drone, its position pulled from the
-// simulation's state buffer (the GPU backend's own, or positions uploaded from the CPU in
-// the same layout), a Gaussian glow added into an HDR target. Mirrors src/render/mod.rs.
+// Light-show sprites: one camera-facing quad per drone, its position pulled from a buffer
+// of records (a simulation's state read in place, or positions uploaded from the host), a Gaussian glow added into an HDR target. Mirrors src/render/mod.rs.
 
 // Keep in sync with src/render/layout.rs.
 struct View {
@@ -9,14 +8,12 @@ struct View {
     size: vec4<f32>,
     // (light radius m, min radius px, max radius px, intensity)
     sprite: vec4<f32>,
-    n: u32, _pad0: u32, _pad1: u32, _pad2: u32,
+    // drones; vec4s per record; the record's vec4 of high parts; of low parts
+    n: u32, stride: u32, hi: u32, lo: u32,
 }
 
-// The simulation's State (shaders/common.wgsl): position = a.xyz + lo.xyz.
-struct State { a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, lo: vec4<f32> }
-
 @group(0) @binding(0) var<uniform> V: View;
-@group(0) @binding(1) var<storage, read> states: array<State>;
+@group(0) @binding(1) var<storage, read> records: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> colors: array<vec4<f32>>;
 
 struct VsOut {
@@ -32,8 +29,8 @@ fn vs_main(@builtin(vertex_index) vi: u32, @builtin(instance_index) ii: u32) -> 
         vec2<f32>(-1.0, -1.0), vec2<f32>(1.0, 1.0), vec2<f32>(-1.0, 1.0),
     );
     let uv = corners[vi];
-    let s = states[ii];
-    let p = s.a.xyz + s.lo.xyz;
+    let base = ii * V.stride;
+    let p = records[base + V.hi].xyz + records[base + V.lo].xyz;
     var clip = V.view_proj * vec4<f32>(p, 1.0);
     var out: VsOut;
     out.uv = uv;

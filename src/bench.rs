@@ -227,6 +227,7 @@ pub fn table(rows: &[BenchRow]) -> String {
 /// the GPU backend, drawn from its state buffer) at `w × h`, rendering alone (including the
 /// read-back) and with PNG encoding on the writer thread. Returns (render fps, with-PNG fps).
 pub fn render(n: usize, w: u32, h: u32, frames: usize) -> Result<(f64, f64)> {
+    use crate::look::record::BackendPositions;
     use crate::render::frames::FrameWriter;
     use crate::render::{Camera, Lights, RenderSettings, Renderer};
     let text = format!(
@@ -236,28 +237,29 @@ pub fn render(n: usize, w: u32, h: u32, frames: usize) -> Result<(f64, f64)> {
     let sc = Scenario::from_toml(&text, Path::new("<bench-render>"))?;
     let (mut backend, _) = sc.backend(BackendChoice::Gpu)?;
     let ctx = backend
-        .gpu_context()
-        .ok_or_else(|| crate::Error::Backend("no GPU backend".into()))?;
+        .state_buffer()
+        .ok_or_else(|| crate::Error::Backend("no GPU backend".into()))?
+        .ctx;
     let settings = RenderSettings {
         width: w,
         height: h,
         ..Default::default()
     };
     let mut renderer = Renderer::new(ctx, settings)?;
-    let (lo, hi) = crate::sim::record::reference_bounds(&sc, 1.0);
+    let (lo, hi) = crate::look::record::reference_bounds(&sc, 1.0);
     let camera = Camera::framing(lo, hi, 50.0, w as f64 / h as f64);
     let colors = Lights::default().colors(n, 0.0, None);
-    backend.draw(&mut renderer, &camera, &colors)?;
+    renderer.render(&mut BackendPositions(backend.as_mut()), &camera, &colors)?;
     let t0 = Instant::now();
     for _ in 0..frames {
-        backend.draw(&mut renderer, &camera, &colors)?;
+        renderer.render(&mut BackendPositions(backend.as_mut()), &camera, &colors)?;
     }
     let alone = frames as f64 / t0.elapsed().as_secs_f64();
     let dir = std::env::temp_dir().join(format!("swarmlight-bench-{}", std::process::id()));
     let mut writer = FrameWriter::start(&dir, w, h, 25.0, frames, false)?;
     let t1 = Instant::now();
     for k in 0..frames {
-        let img = backend.draw(&mut renderer, &camera, &colors)?;
+        let img = renderer.render(&mut BackendPositions(backend.as_mut()), &camera, &colors)?;
         writer.push(k, img)?;
     }
     writer.finish()?;

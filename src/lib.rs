@@ -6,11 +6,13 @@
 
 pub mod bench;
 pub mod compare;
+pub mod config;
 pub mod control;
 pub mod error;
 pub mod gpu;
 pub mod graph;
 pub mod io;
+pub mod look;
 pub mod model;
 pub mod reference;
 pub mod render;

@@ -5,7 +5,8 @@
 mod common;
 use common::{gpu, multirotor_lattice, parse};
 use glam::{DVec3, Vec3};
-use swarmlight::render::{background, Camera, RenderSettings, Renderer, Source};
+use swarmlight::look::record::BackendPositions;
+use swarmlight::render::{background, Camera, RenderSettings, Renderer};
 use swarmlight::sim::gpu::GpuBackend;
 use swarmlight::sim::{Backend, VehicleSpec};
 
@@ -49,7 +50,7 @@ fn lights_land_on_their_projection_with_their_colour_at_an_odd_size() {
     ];
     let pos: Vec<DVec3> = lights.iter().map(|l| l.0).collect();
     let cols: Vec<[f32; 4]> = lights.iter().map(|l| [l.1.x, l.1.y, l.1.z, 1.0]).collect();
-    let img = r.render(Source::Positions(&pos), &cam, &cols).unwrap();
+    let img = r.render(&mut &pos[..], &cam, &cols).unwrap();
     assert_eq!(img.len(), (4 * w * h) as usize);
     for (k, (p, c)) in lights.iter().enumerate() {
         let want = cam.project(*p, w, h).unwrap();
@@ -103,7 +104,7 @@ fn an_empty_sky_is_only_background() {
         let s = settings(w, h);
         let cam = camera();
         let mut r = Renderer::new(&ctx, s.clone()).unwrap();
-        let img = r.render(Source::Positions(&[]), &cam, &[]).unwrap();
+        let img = r.render(&mut &[][..], &cam, &[]).unwrap();
         let mut worst = 0i32;
         for y in 0..h {
             for x in 0..w {
@@ -141,8 +142,15 @@ fn gpu_state_buffer_and_uploaded_positions_draw_the_same_frame() {
     let cam = Camera::framing(lo, hi, 50.0, 400.0 / 300.0);
     let cols = vec![[0.9f32, 0.7, 0.3, 1.0]; pos.len()];
     let mut r = Renderer::new(g.context(), settings(400, 300)).unwrap();
-    let a = r.render(g.render_source(), &cam, &cols).unwrap();
-    let b = r.render(Source::Positions(&pos), &cam, &cols).unwrap();
+    // Drawn in place from the backend's state buffer, and from its positions uploaded.
+    assert!(
+        Backend::state_buffer(&g).is_some(),
+        "the GPU backend draws in place"
+    );
+    let a = r
+        .render(&mut BackendPositions(&mut g), &cam, &cols)
+        .unwrap();
+    let b = r.render(&mut &pos[..], &cam, &cols).unwrap();
     let diff: f64 = a
         .iter()
         .zip(&b)

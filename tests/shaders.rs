@@ -160,8 +160,12 @@ fn shared_structs_match_naga_layouts() {
     check!(&m, "State", GpuState, [a, b, c, lo]);
     check!(&m, "DroneError", GpuDroneError, [e, edot, eb, hddot_d]);
     let sprites = module("sprites");
-    check!(&sprites, "View", ViewUniform, [view_proj, size, sprite, n]);
-    check!(&sprites, "State", GpuState, [a, b, c, lo]);
+    check!(
+        &sprites,
+        "View",
+        ViewUniform,
+        [view_proj, size, sprite, n, stride, hi, lo]
+    );
     check!(
         &module("tonemap"),
         "Post",

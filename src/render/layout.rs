@@ -15,8 +15,12 @@ pub struct ViewUniform {
     pub sprite: [f32; 4],
     /// Drones.
     pub n: u32,
-    /// Padding.
-    pub _pad: [u32; 3],
+    /// `vec4<f32>`s per position record.
+    pub stride: u32,
+    /// The record's vec4 of high parts.
+    pub hi: u32,
+    /// Its vec4 of low parts.
+    pub lo: u32,
 }
 
 /// The tonemap pass's uniform (`Post`).

@@ -1,5 +1,5 @@
-//! The offscreen light-show renderer: instanced camera-facing glow sprites pulled from the
-//! simulation's state buffer into an HDR target, then sky, ground and tonemapping into an
+//! The offscreen light-show renderer: instanced camera-facing glow sprites pulled from a
+//! position source (a device buffer in place, or host positions uploaded) into an HDR target, then sky, ground and tonemapping into an
 //! 8-bit sRGB image read back with 256-byte row padding. No window, no surface, no MSAA
 //! (lavapipe's MSAA has had bugs; Gaussian sprites are smooth by construction).
 
@@ -14,9 +14,9 @@ pub use lights::Lights;
 
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
-use crate::sim::gpu::layout::{split3, GpuState};
 use glam::{DVec3, Vec3};
 use layout::{PostUniform, ViewUniform};
+use std::borrow::Cow;
 
 /// HDR light target format.
 const HDR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
@@ -68,19 +68,57 @@ impl Default for RenderSettings {
     }
 }
 
-/// Where the drones' positions come from.
+/// Drone positions already on the renderer's device, read in place: record `i` of `buffer`
+/// is `stride` `vec4<f32>`s from `i * stride`, and its position relative to `origin` is the
+/// double-float `rec[hi].xyz + rec[lo].xyz` (m). Whoever owns the buffer says its layout.
+#[derive(Clone, Copy, Debug)]
+pub struct DevicePositions<'a> {
+    /// The storage buffer.
+    pub buffer: &'a wgpu::Buffer,
+    /// Drones in it.
+    pub n: usize,
+    /// The origin the positions are relative to, m.
+    pub origin: DVec3,
+    /// `vec4<f32>`s per record.
+    pub stride: u32,
+    /// Which of them holds the high parts of the position.
+    pub hi: u32,
+    /// Which holds the low parts.
+    pub lo: u32,
+}
+
+/// Where one frame's drone positions are.
 pub enum Source<'a> {
-    /// The GPU backend's state buffer (positions relative to `origin`), no CPU copy.
-    States {
-        /// The buffer (`State` layout).
-        buffer: &'a wgpu::Buffer,
-        /// Drones in it.
-        n: usize,
-        /// The simulation origin, m.
-        origin: DVec3,
-    },
-    /// Positions from the CPU backend, uploaded in the same layout.
-    Positions(&'a [DVec3]),
+    /// On the device, read in place (no CPU copy).
+    Device(DevicePositions<'a>),
+    /// On the host, uploaded for the frame, m.
+    Host(Cow<'a, [DVec3]>),
+}
+
+/// Anything that can give the renderer a frame's positions: the renderer owns this trait and
+/// knows nothing of who implements it (a simulation backend, a trajectory, a test).
+pub trait PositionSource {
+    /// The positions now.
+    fn source(&mut self) -> Result<Source<'_>>;
+}
+
+impl PositionSource for &[DVec3] {
+    fn source(&mut self) -> Result<Source<'_>> {
+        Ok(Source::Host(Cow::Borrowed(self)))
+    }
+}
+
+impl PositionSource for DevicePositions<'_> {
+    fn source(&mut self) -> Result<Source<'_>> {
+        Ok(Source::Device(*self))
+    }
+}
+
+/// A position relative to the origin as double-float high and low parts (`vec4`s, w = 0).
+fn split3(v: DVec3) -> ([f32; 4], [f32; 4]) {
+    let hi = v.as_vec3();
+    let lo = (v - hi.as_dvec3()).as_vec3();
+    (hi.extend(0.0).to_array(), lo.extend(0.0).to_array())
 }
 
 /// The renderer, on one device.
@@ -272,14 +310,15 @@ impl Renderer {
     /// `colors` holds one linear RGB(A) colour per drone.
     pub fn render(
         &mut self,
-        source: Source,
+        source: &mut dyn PositionSource,
         camera: &Camera,
         colors: &[[f32; 4]],
     ) -> Result<Vec<u8>> {
+        let source = source.source()?;
         let (w, h) = (self.settings.width, self.settings.height);
         let (n, origin) = match &source {
-            Source::States { n, origin, .. } => (*n, *origin),
-            Source::Positions(p) => (p.len(), p.first().copied().unwrap_or(DVec3::ZERO)),
+            Source::Device(d) => (d.n, d.origin),
+            Source::Host(p) => (p.len(), p.first().copied().unwrap_or(DVec3::ZERO)),
         };
         if colors.len() < n {
             return Err(Error::Backend(format!(
@@ -287,29 +326,30 @@ impl Renderer {
                 colors.len()
             )));
         }
-        if let Source::Positions(p) = &source {
-            let states: Vec<GpuState> = p
+        // Uploaded positions are records of two vec4s: high parts, low parts.
+        let (stride, hi, lo) = match &source {
+            Source::Device(d) => (d.stride, d.hi, d.lo),
+            Source::Host(_) => (2, 0, 1),
+        };
+        if let Source::Host(p) = &source {
+            let recs: Vec<[f32; 4]> = p
                 .iter()
-                .map(|x| {
+                .flat_map(|x| {
                     let (a, lo) = split3(*x - origin);
-                    GpuState {
-                        a,
-                        lo,
-                        ..Default::default()
-                    }
+                    [a, lo]
                 })
                 .collect();
             Self::ensure(
                 &self.device,
                 &mut self.upload,
                 "uploaded positions",
-                states.len() * std::mem::size_of::<GpuState>(),
+                recs.len() * 16,
             );
-            if !states.is_empty() {
+            if !recs.is_empty() {
                 self.queue.write_buffer(
                     &self.upload.as_ref().unwrap().0,
                     0,
-                    bytemuck::cast_slice(&states),
+                    bytemuck::cast_slice(&recs),
                 );
             }
         }
@@ -334,7 +374,9 @@ impl Renderer {
                 s.intensity as f32,
             ],
             n: n as u32,
-            _pad: [0; 3],
+            stride,
+            hi,
+            lo,
         };
         let eye = camera.position - origin;
         let post = PostUniform {
@@ -350,8 +392,8 @@ impl Renderer {
         self.queue
             .write_buffer(&self.post_buf, 0, bytemuck::bytes_of(&post));
         let states = match &source {
-            Source::States { buffer, .. } => *buffer,
-            Source::Positions(_) => &self.upload.as_ref().unwrap().0,
+            Source::Device(d) => d.buffer,
+            Source::Host(_) => &self.upload.as_ref().unwrap().0,
         };
         let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sprites"),

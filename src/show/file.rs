@@ -3,10 +3,10 @@
 //! `[camera]` as in scenario files. Every key is checked; errors name file, line and key.
 
 use super::formation::{Placement, Source};
+use crate::config::{parse_error, Check};
 use crate::error::{Error, Result};
+use crate::look::parse::{FileCamera, FileRender};
 use crate::render::{Camera, RenderSettings};
-use crate::sim::scenario::check::{parse_error, Check};
-use crate::sim::scenario::file::{FileCamera, FileRender};
 use glam::{DVec3, Vec3};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -313,8 +313,7 @@ impl Show {
         for (k, s) in file.scene.iter().enumerate() {
             scenes.push(super::scene::scene(&ck, text, base, k, s)?);
         }
-        let (render, fps, camera, _) =
-            crate::sim::scenario::look::look_of(&ck, &file.render, &file.camera, &None, 1.0, 1.0)?;
+        let look = crate::look::parse::look_of(&ck, &file.render, &file.camera, &None, 1.0, 1.0)?;
         Ok(Show {
             name: file.name,
             description: file.description,
@@ -366,9 +365,9 @@ impl Show {
             backend,
             land: file.sim.land.unwrap_or(true),
             scenes,
-            render,
-            fps,
-            camera,
+            render: look.settings,
+            fps: look.fps,
+            camera: look.camera,
         })
     }
 }

@@ -1,6 +1,7 @@
 //! A planned show as a scenario the simulator flies: multirotors under PH-IDA-PBC tracking
-//! the per-drone piecewise-quintic references (on the CPU or the GPU backend), lights from
-//! the plan, the communication graph of the k nearest drones on the takeoff grid.
+//! the per-drone piecewise-quintic references (on the CPU or the GPU backend), the
+//! communication graph of the k nearest drones on the takeoff grid. The lights are the
+//! look's (`crate::look::Look::of_show`).
 
 use super::file::Show;
 use super::plan::Plan;
@@ -9,7 +10,6 @@ use crate::error::Result;
 use crate::graph::{Csr, Topology};
 use crate::model::{InitialDeviation, Multirotor};
 use crate::reference::{Leader, Motion, Reference};
-use crate::render::Lights;
 use crate::sim::{Scenario, VehicleSpec};
 use glam::DVec3;
 
@@ -21,7 +21,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
     let topology = Topology::KNearest(show.graph_k.min(n.saturating_sub(1)).max(1));
     let graph = Csr::build(&topology, &grid, 1.0)?;
     let (_, components) = graph.components();
-    let ck = crate::sim::scenario::check::Check {
+    let ck = crate::config::Check {
         path: &show.path,
         text: &show.text,
     };
@@ -127,14 +127,6 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             }),
         },
         initial: vec![InitialDeviation::default(); n],
-        render: show.render.clone(),
-        fps: show.fps,
-        camera: show.camera,
-        lights: Lights::Timeline {
-            colors: plan.colors.clone(),
-            segments: plan.segments.clone(),
-            levels: plan.levels.clone(),
-        },
         dmpc: None,
         world: std::sync::Arc::new(world),
         ground_z: 0.0,

@@ -276,3 +276,39 @@ impl FlightMonitor {
         self.worst.report("flight", &self.limits, FLIGHT_RESOLUTION)
     }
 }
+
+/// `Error::Safety` naming every broken limit of `reports`, or Ok.
+pub fn verdict(reports: &[&Report]) -> crate::error::Result<()> {
+    let broken: Vec<String> = reports
+        .iter()
+        .flat_map(|r| {
+            r.items.iter().filter(|i| !i.ok).map(move |i| {
+                format!(
+                    "{} {}: {:.3} (limit {}) by drone(s) {:?} at t = {:.2} s",
+                    r.source, i.name, i.worst, i.limit, i.drones, i.time_s
+                )
+            })
+        })
+        .collect();
+    if broken.is_empty() {
+        Ok(())
+    } else {
+        Err(crate::error::Error::Safety(broken.join("; ")))
+    }
+}
+
+/// The warning when the plan keeps its separation but the flight with the safety filter on
+/// (scenario `sc`) does not: the filter pushed drones together.
+pub fn filter_warning(
+    sc: &crate::sim::Scenario,
+    planned: &Report,
+    flown: &Report,
+) -> Option<String> {
+    let (p, f) = (&planned.items[0], &flown.items[0]);
+    (sc.filter.is_some() && !f.ok && p.ok).then(|| {
+        format!(
+            "the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: the filter pushed drones together (README, \"The filter against the plan\"); fly it with [safety] filter = \"none\" to compare",
+            p.worst, f.worst
+        )
+    })
+}

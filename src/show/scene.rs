@@ -3,9 +3,9 @@
 
 use super::file::{Scene, SceneLights, Timing};
 use super::formation::{Placement, Source};
+use crate::config::Check;
 use crate::error::{Error, Result};
 use crate::reference::shapes::Plane;
-use crate::sim::scenario::check::Check;
 use glam::{DVec3, Vec3};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -258,7 +258,7 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
         }
     };
     let color = |key: &str, v: &Option<Vec<f64>>, def: Vec3| -> Result<Vec3> {
-        crate::sim::scenario::check::rgb(v, def).map_err(|m| at(key, m))
+        crate::config::rgb(v, def).map_err(|m| at(key, m))
     };
     let has_colors = matches!(source, Source::Image { .. } | Source::Points { .. });
     let lights = match &s.lights {

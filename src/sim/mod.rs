@@ -5,7 +5,6 @@ pub mod cpu;
 pub mod gpu;
 pub mod live;
 pub mod metrics;
-pub mod record;
 pub mod run;
 pub mod sample;
 pub mod scenario;
@@ -13,7 +12,7 @@ pub mod select;
 pub mod telemetry;
 
 pub use metrics::Metrics;
-pub use run::{run, run_monitored, RunOptions, RunOutput};
+pub use run::{run, run_monitored, run_recorded, FrameSink, RunOptions, RunOutput};
 pub use sample::{Extreme, Extremes, Sample};
 pub use scenario::{Scenario, VehicleSpec};
 pub use select::BackendChoice;
@@ -257,19 +256,29 @@ pub trait Backend {
     fn adapter(&self) -> Option<String> {
         None
     }
-    /// The GPU context the backend runs on, if any (a renderer must share its device).
-    fn gpu_context(&self) -> Option<&crate::gpu::GpuContext> {
+    /// The state on the device, for readers on the same device (a renderer draws from it in
+    /// place); None for backends whose state lives on the host.
+    fn state_buffer(&self) -> Option<StateBuffer<'_>> {
         None
     }
-    /// Draws the current state (the CPU uploads positions; the GPU backend overrides this
-    /// to draw straight from its state buffer).
-    fn draw(
-        &mut self,
-        renderer: &mut crate::render::Renderer,
-        camera: &crate::render::Camera,
-        colors: &[[f32; 4]],
-    ) -> Result<Vec<u8>> {
-        let pos = self.positions()?;
-        renderer.render(crate::render::Source::Positions(&pos), camera, colors)
-    }
+}
+
+/// A backend's state buffer on its device: record `i` is `stride` `vec4<f32>`s, and the
+/// drone's body position relative to `origin` is the double-float `rec[hi].xyz + rec[lo].xyz`.
+#[derive(Clone, Copy)]
+pub struct StateBuffer<'a> {
+    /// The device the buffer lives on.
+    pub ctx: &'a crate::gpu::GpuContext,
+    /// The buffer.
+    pub buffer: &'a wgpu::Buffer,
+    /// Drones in it.
+    pub n: usize,
+    /// The simulation origin, m.
+    pub origin: DVec3,
+    /// `vec4<f32>`s per record.
+    pub stride: u32,
+    /// The record's vec4 of position high parts.
+    pub hi: u32,
+    /// Its vec4 of low parts.
+    pub lo: u32,
 }

@@ -2,7 +2,6 @@
 //! reduces the metrics, shows a progress bar on long runs.
 
 use super::metrics::{reduce, Metrics};
-use super::record::{FrameOptions, Recorder};
 use super::telemetry::Row;
 use super::{Backend, Scenario, StepRecord};
 use crate::error::Result;
@@ -15,8 +14,6 @@ pub struct RunOptions {
     pub duration: Option<f64>,
     /// Show a progress bar when the run is expected to take more than about two seconds.
     pub progress: bool,
-    /// Record preview frames.
-    pub frames: Option<FrameOptions>,
     /// Hand the monitor velocities and accelerations from the state too (a show's flight
     /// safety report), not only positions.
     pub kinematics: bool,
@@ -31,8 +28,21 @@ pub struct RunOutput {
     pub telemetry: Vec<Row>,
     /// Every step's record.
     pub records: Vec<StepRecord>,
-    /// Preview frames written.
-    pub frames: usize,
+}
+
+/// What the run loop hands preview frames to. The recorder lives above `sim` (in `look`),
+/// so the simulation knows nothing of rendering: it only asks for the frame of show time
+/// `k / fps` at the control instant nearest to it, `k = 0 ..` [`frame_count`].
+pub trait FrameSink {
+    /// Frames per second of show time.
+    fn fps(&self) -> f64;
+    /// Records the frame of show time `t` (s) from `backend`'s state now.
+    fn frame(&mut self, sc: &Scenario, backend: &mut dyn Backend, t: f64) -> Result<()>;
+}
+
+/// Frames a run of `duration` s records at `fps`: one at every `k / fps` up to the end.
+pub fn frame_count(duration: f64, fps: f64) -> usize {
+    (duration * fps).floor() as usize + 1
 }
 
 /// Runs a closure when dropped (timing that survives early returns).
@@ -192,17 +202,29 @@ impl Live {
 
 /// Flies `sc` on `backend` from its current state (t = 0).
 pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
-    run_monitored(sc, backend, opts, &mut |_| {})
+    run_recorded(sc, backend, opts, None, &mut |_| {})
 }
 
-/// [`run`], handing every sample (every `telemetry_every` steps, and the last instant) to
-/// `monitor` (speed and acceleration maxima only with `opts.kinematics`). The samples are
-/// reduced on the backend; positions leave it only for frames and the live-graph monitor of
-/// a run with failures.
+/// [`run_recorded`] without frames.
 pub fn run_monitored(
     sc: &Scenario,
     backend: &mut dyn Backend,
     opts: &RunOptions,
+    monitor: &mut dyn FnMut(&super::Sample),
+) -> Result<RunOutput> {
+    run_recorded(sc, backend, opts, None, monitor)
+}
+
+/// [`run`], handing every sample (every `telemetry_every` steps, and the last instant) to
+/// `monitor` (speed and acceleration maxima only with `opts.kinematics`) and the frames to
+/// `frames`. The samples are reduced on the backend; positions leave it only for frames and
+/// the live-graph monitor of a run with failures. Time spent in `frames` is not counted in
+/// the metrics' wall time.
+pub fn run_recorded(
+    sc: &Scenario,
+    backend: &mut dyn Backend,
+    opts: &RunOptions,
+    mut frames: Option<&mut dyn FrameSink>,
     monitor: &mut dyn FnMut(&super::Sample),
 ) -> Result<RunOutput> {
     let duration = opts.duration.unwrap_or(sc.duration);
@@ -228,20 +250,16 @@ pub fn run_monitored(
         }))
     };
     // Frame k shows time k / fps: the control instant nearest to it.
-    let fps = opts.frames.as_ref().map(|f| f.fps);
+    let fps = frames.as_ref().map(|f| f.fps());
     let frame_step = |k: usize| fps.map(|f| ((k as f64 / f) / dt).round() as usize);
-    let n_frames = fps.map_or(0, |f| (duration * f).floor() as usize + 1);
-    let mut recorder = match &opts.frames {
-        Some(f) => Some(Recorder::new(f.clone(), sc, &*backend, duration, n_frames)?),
-        None => None,
-    };
+    let n_frames = fps.map_or(0, |f| frame_count(duration, f));
     let mut next_frame = 0usize;
     let frame_time = std::cell::Cell::new(Duration::ZERO);
     let mut record_frames =
         |backend: &mut dyn Backend, step: usize, next: &mut usize| -> Result<()> {
             let t0 = Instant::now();
             let _time = Defer(|| frame_time.set(frame_time.get() + t0.elapsed()));
-            if let Some(r) = recorder.as_mut() {
+            if let Some(r) = frames.as_deref_mut() {
                 while *next < n_frames && frame_step(*next) == Some(step) {
                     r.frame(sc, backend, step as f64 * dt)?;
                     *next += 1;
@@ -290,10 +308,6 @@ pub fn run_monitored(
         }
     }
     record_frames(backend, steps, &mut next_frame)?;
-    let frames_written = match recorder {
-        Some(r) => r.finish()?,
-        None => 0,
-    };
     sample(backend)?;
     // The stepping's cost: rendering frames is not part of it.
     let wall = (start.elapsed() - frame_time.get().min(start.elapsed())).as_secs_f64();
@@ -317,6 +331,5 @@ pub fn run_monitored(
         metrics: m,
         telemetry,
         records,
-        frames: frames_written,
     })
 }

@@ -5,8 +5,8 @@ use super::faults::{FaultMode, Faults};
 use super::position::PositionError;
 use super::wind::{Gust, Intensity, Turbulence};
 use super::World;
+use crate::config::Check;
 use crate::error::Result;
-use crate::sim::scenario::check::Check;
 use glam::DVec3;
 use serde::Deserialize;
 

@@ -356,12 +356,17 @@ impl<V: GpuVehicle> GpuBackend<V> {
         &self.ctx
     }
 
-    /// The current state buffer, for the renderer: no CPU copy of positions.
-    pub fn render_source(&self) -> crate::render::Source<'_> {
-        crate::render::Source::States {
+    /// The current state buffer (`GpuState` records: position high parts in `a`, low parts
+    /// in `lo`), for readers on the same device: no CPU copy of positions.
+    pub fn state_buffer(&self) -> super::StateBuffer<'_> {
+        super::StateBuffer {
+            ctx: &self.ctx,
             buffer: &self.states[self.cur],
             n: self.swarm.len(),
             origin: self.origin,
+            stride: (std::mem::size_of::<GpuState>() / 16) as u32,
+            hi: (std::mem::offset_of!(GpuState, a) / 16) as u32,
+            lo: (std::mem::offset_of!(GpuState, lo) / 16) as u32,
         }
     }
 
@@ -669,17 +674,8 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         Ok(Some(v.iter().map(|&d| d != 0).collect()))
     }
 
-    fn gpu_context(&self) -> Option<&GpuContext> {
-        Some(&self.ctx)
-    }
-
-    fn draw(
-        &mut self,
-        renderer: &mut crate::render::Renderer,
-        camera: &crate::render::Camera,
-        colors: &[[f32; 4]],
-    ) -> Result<Vec<u8>> {
-        renderer.render(self.render_source(), camera, colors)
+    fn state_buffer(&self) -> Option<super::StateBuffer<'_>> {
+        Some(GpuBackend::state_buffer(self))
     }
 }
 

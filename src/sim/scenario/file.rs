@@ -102,39 +102,6 @@ pub(crate) struct FileInitial {
     pub(crate) speed_error_mps: Option<f64>,
 }
 
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct FileRender {
-    pub(crate) width: Option<i64>,
-    pub(crate) height: Option<i64>,
-    pub(crate) fps: Option<f64>,
-    pub(crate) light_radius_m: Option<f64>,
-    pub(crate) intensity: Option<f64>,
-    pub(crate) exposure: Option<f64>,
-    pub(crate) ground: Option<bool>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct FileCamera {
-    pub(crate) position: Option<Vec<f64>>,
-    pub(crate) target: Option<Vec<f64>>,
-    pub(crate) up: Option<Vec<f64>>,
-    pub(crate) fov_deg: Option<f64>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct FileLights {
-    pub(crate) kind: String,
-    pub(crate) color: Option<Vec<f64>>,
-    pub(crate) from: Option<Vec<f64>>,
-    pub(crate) to: Option<Vec<f64>>,
-    pub(crate) start_s: Option<f64>,
-    pub(crate) end_s: Option<f64>,
-    pub(crate) max_m: Option<f64>,
-}
-
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct File {
@@ -149,10 +116,14 @@ pub(crate) struct File {
     pub(crate) formation: FileFormation,
     #[serde(default)]
     pub(crate) initial: FileInitial,
-    #[serde(default)]
-    pub(crate) render: FileRender,
-    pub(crate) camera: Option<FileCamera>,
-    pub(crate) lights: Option<FileLights>,
+    /// `[render]`, `[camera]` and `[lights]` belong to the look of frames, parsed by
+    /// `crate::look` from the same text: the simulation accepts them unread.
+    #[serde(rename = "render")]
+    _render: Option<serde::de::IgnoredAny>,
+    #[serde(rename = "camera")]
+    _camera: Option<serde::de::IgnoredAny>,
+    #[serde(rename = "lights")]
+    _lights: Option<serde::de::IgnoredAny>,
     pub(crate) wind: Option<crate::world::config::FileWind>,
     pub(crate) position_error: Option<crate::world::config::FilePositionError>,
     pub(crate) faults: Option<crate::world::config::FileFaults>,

@@ -1,7 +1,7 @@
 //! The `[safety]` section of scenarios and shows: the in-flight CBF filter
 //! (`src/control/cbf.rs`) and its distances, checked with file, line and key.
 
-use super::check::Check;
+use crate::config::Check;
 use crate::control::cbf::CbfParams;
 use crate::error::Result;
 use serde::Deserialize;

@@ -3,6 +3,7 @@
 
 use super::cpu::CpuBackend;
 use super::{Backend, Swarm};
+use crate::config::{parse_error, Check};
 use crate::control::dmpc::DmpcParams;
 use crate::control::{Gains, Law};
 use crate::error::{Error, Result};
@@ -10,17 +11,13 @@ use crate::graph::{lambda2, Csr, Topology};
 use crate::model::{FixedWing, InitialDeviation, Multirotor, Vehicle};
 use crate::reference::shapes::{self, Plane};
 use crate::reference::{Leader, Reference};
-use crate::render::{Camera, Lights, RenderSettings};
 use crate::rng::SplitMix64;
-use check::{parse_error, Check};
 use file::File;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
-pub(crate) mod check;
 pub(crate) mod file;
 pub mod filter;
-pub(crate) mod look;
 
 /// Most drones a scenario may hold (memory of the CPU backend stays under a few GiB).
 pub const MAX_DRONES: usize = 20_000_000;
@@ -83,14 +80,6 @@ pub struct Scenario {
     pub reference: Reference,
     /// Each drone's initial deviation (drawn from `seed`).
     pub initial: Vec<InitialDeviation>,
-    /// Preview frame size and look (`[render]`).
-    pub render: RenderSettings,
-    /// Frames per second of show time for `--frames` (default 25).
-    pub fps: f64,
-    /// The camera (`[camera]`); None frames the swarm's reference bounds.
-    pub camera: Option<Camera>,
-    /// LED colours (`[lights]`).
-    pub lights: Lights,
     /// DMPC horizon and weights (`controller.kind = "dmpc"`).
     pub dmpc: Option<DmpcParams>,
     /// Wind, position error and faults (`[wind]`, `[position_error]`, `[faults]`).
@@ -528,7 +517,6 @@ impl Scenario {
             check_fixed_wing_reference(&ck, &fw, &reference, duration, &mut warnings)?;
         }
 
-        let (render, fps, camera, lights) = look::look(&ck, &file, duration, pos_err)?;
         let world = crate::world::config::world(
             &ck,
             &crate::world::config::FileWorld {
@@ -598,16 +586,34 @@ impl Scenario {
             components,
             reference,
             initial,
-            render,
-            fps,
-            camera,
-            lights,
             dmpc,
             world: std::sync::Arc::new(world),
             ground_z: 0.0,
             filter,
             warnings,
         })
+    }
+
+    /// One paragraph saying what the scenario holds (`swarmlight check`).
+    pub fn describe(&self) -> String {
+        let ki = if self.gains.ki > 0.0 {
+            format!("; integral action ki = {}", self.gains.ki)
+        } else {
+            String::new()
+        };
+        format!(
+            "{}: {} {} drones, controller {}, {} s at {} Hz, graph {} edges / {} component(s), lambda2 {}\nworld: {}{ki}",
+            self.name,
+            self.drones(),
+            self.vehicle.name(),
+            self.law.name(),
+            self.duration,
+            self.control_rate,
+            self.graph.edges(),
+            self.components,
+            self.lambda2.map_or("not computed".into(), |l| format!("{l:.4e}")),
+            self.world.summary()
+        )
     }
 
     /// Number of drones.

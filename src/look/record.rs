@@ -1,13 +1,16 @@
 //! Recording preview frames during a run: a frame at every show time `t = k / fps`,
-//! rendered on the backend's device (or a device of its own for the CPU backend) and
-//! written by the frame writer thread.
+//! rendered on the backend's device straight from its state buffer (or, for the CPU backend,
+//! on a device of its own from uploaded positions) and written by the frame writer thread.
 
-use super::{Backend, Scenario};
+use super::Look;
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use crate::render::frames::FrameWriter;
 use crate::render::lights::body_errors;
-use crate::render::{legend, Camera, Lights, RenderSettings, Renderer};
+use crate::render::{legend, Camera, DevicePositions, Lights, PositionSource, Renderer, Source};
+use crate::sim::run::frame_count;
+use crate::sim::{Backend, FrameSink, Scenario};
+use std::borrow::Cow;
 use std::path::PathBuf;
 
 /// Colour of a failed drone in previews (linear RGBA): a dim red.
@@ -18,14 +21,8 @@ pub const FAILED_COLOR: [f32; 4] = [0.6, 0.04, 0.02, 1.0];
 pub struct FrameOptions {
     /// Output folder (frames go to `dir/frames/`, the preview to `dir/preview.gif`).
     pub dir: PathBuf,
-    /// Frames per second of show time.
-    pub fps: f64,
-    /// Image size and look.
-    pub settings: RenderSettings,
-    /// Camera; None frames the swarm's reference bounds.
-    pub camera: Option<Camera>,
-    /// LED colours.
-    pub lights: Lights,
+    /// Size, frame rate, camera and lights.
+    pub look: Look,
     /// Also write `preview.gif`.
     pub gif: bool,
 }
@@ -61,17 +58,17 @@ pub fn reference_bounds(sc: &Scenario, duration: f64) -> (glam::DVec3, glam::DVe
 }
 
 impl Recorder {
-    /// Prepares recording `expected` frames of `sc` flown by `backend`.
+    /// Prepares recording the frames of `duration` s of `sc` flown by `backend`.
     pub fn new(
         opts: FrameOptions,
         sc: &Scenario,
         backend: &dyn Backend,
         duration: f64,
-        expected: usize,
     ) -> Result<Self> {
+        let expected = frame_count(duration, opts.look.fps);
         let mut own_ctx = None;
-        let ctx = match backend.gpu_context() {
-            Some(c) => c,
+        let ctx = match backend.state_buffer() {
+            Some(b) => b.ctx,
             None => {
                 let c = GpuContext::new()
                     .map_err(Error::Backend)?
@@ -79,13 +76,13 @@ impl Recorder {
                 own_ctx.insert(c)
             }
         };
-        let renderer = Renderer::new(ctx, opts.settings.clone())?;
-        let (w, h) = (opts.settings.width, opts.settings.height);
-        let camera = opts.camera.unwrap_or_else(|| {
+        let renderer = Renderer::new(ctx, opts.look.settings.clone())?;
+        let (w, h) = (opts.look.settings.width, opts.look.settings.height);
+        let camera = opts.look.camera.unwrap_or_else(|| {
             let (lo, hi) = reference_bounds(sc, duration);
             Camera::framing(lo, hi, 50.0, w as f64 / h as f64)
         });
-        let writer = FrameWriter::start(&opts.dir, w, h, opts.fps, expected, opts.gif)?;
+        let writer = FrameWriter::start(&opts.dir, w, h, opts.look.fps, expected, opts.gif)?;
         Ok(Self {
             opts,
             renderer,
@@ -97,10 +94,42 @@ impl Recorder {
         })
     }
 
+    /// Waits for the writer; returns the number of frames written.
+    pub fn finish(mut self) -> Result<usize> {
+        self.writer.finish()
+    }
+}
+
+/// A backend as the renderer's position source: its state buffer in place when it has one,
+/// else its positions uploaded.
+pub struct BackendPositions<'a>(pub &'a mut dyn Backend);
+
+impl PositionSource for BackendPositions<'_> {
+    fn source(&mut self) -> Result<Source<'_>> {
+        if self.0.state_buffer().is_none() {
+            return Ok(Source::Host(Cow::Owned(self.0.positions()?)));
+        }
+        let b = self.0.state_buffer().expect("checked above");
+        Ok(Source::Device(DevicePositions {
+            buffer: b.buffer,
+            n: b.n,
+            origin: b.origin,
+            stride: b.stride,
+            hi: b.hi,
+            lo: b.lo,
+        }))
+    }
+}
+
+impl FrameSink for Recorder {
+    fn fps(&self) -> f64 {
+        self.opts.look.fps
+    }
+
     /// Renders and queues the frame of show time `t`.
-    pub fn frame(&mut self, sc: &Scenario, backend: &mut dyn Backend, t: f64) -> Result<()> {
+    fn frame(&mut self, sc: &Scenario, backend: &mut dyn Backend, t: f64) -> Result<()> {
         let n = sc.drones();
-        let lights = &self.opts.lights;
+        let lights = &self.opts.look.lights;
         let faults = &sc.world.faults;
         let step = (t * sc.control_rate).round() as u32;
         let any_failed = (0..faults.fault.len())
@@ -125,22 +154,19 @@ impl Recorder {
             }
         }
         let colors = self.colors.insert(colors);
-        let mut img = backend.draw(&mut self.renderer, &self.camera, colors)?;
+        let mut img = self
+            .renderer
+            .render(&mut BackendPositions(backend), &self.camera, colors)?;
         if let Lights::Error { max_m } = lights {
             legend::draw(
                 &mut img,
-                self.opts.settings.width,
-                self.opts.settings.height,
+                self.opts.look.settings.width,
+                self.opts.look.settings.height,
                 *max_m,
             );
         }
         self.writer.push(self.frames, img)?;
         self.frames += 1;
         Ok(())
-    }
-
-    /// Waits for the writer; returns the number of frames written.
-    pub fn finish(mut self) -> Result<usize> {
-        self.writer.finish()
     }
 }

@@ -1,4 +1,5 @@
-//! Validation helpers: errors that name the file, the line and the key, and say what is allowed.
+//! Parsing helpers the scenario, show and look files share: errors that name the file, the
+//! line and the key, and say what is allowed.
 
 use crate::error::{Error, Result};
 use glam::DVec3;

@@ -1,26 +1,75 @@
-//! The look of preview frames: `[render]`, `[camera]` and `[lights]`.
+//! The `[render]`, `[camera]` and `[lights]` sections of scenario and show files: their TOML
+//! schema (unknown keys refused) and their checks.
 
-use super::check::Check;
-use super::file::{File, FileCamera, FileLights, FileRender};
+use super::Look;
+use crate::config::{parse_error, Check};
 use crate::error::Result;
 use crate::render::{Camera, Lights, RenderSettings};
 use glam::{DVec3, Vec3};
+use serde::Deserialize;
+use std::path::Path;
 
-/// What `[render]`, `[camera]` and `[lights]` say: settings, frames per second, camera, lights.
-/// `duration` (s) is the default end of a fade; `pos_err` (m) the default heat-map scale.
-pub(crate) fn look(
-    ck: &Check,
-    file: &File,
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct FileRender {
+    pub(crate) width: Option<i64>,
+    pub(crate) height: Option<i64>,
+    pub(crate) fps: Option<f64>,
+    pub(crate) light_radius_m: Option<f64>,
+    pub(crate) intensity: Option<f64>,
+    pub(crate) exposure: Option<f64>,
+    pub(crate) ground: Option<bool>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct FileCamera {
+    pub(crate) position: Option<Vec<f64>>,
+    pub(crate) target: Option<Vec<f64>>,
+    pub(crate) up: Option<Vec<f64>>,
+    pub(crate) fov_deg: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct FileLights {
+    pub(crate) kind: String,
+    pub(crate) color: Option<Vec<f64>>,
+    pub(crate) from: Option<Vec<f64>>,
+    pub(crate) to: Option<Vec<f64>>,
+    pub(crate) start_s: Option<f64>,
+    pub(crate) end_s: Option<f64>,
+    pub(crate) max_m: Option<f64>,
+}
+
+/// The look's sections of a whole file; the rest of the file is another module's.
+#[derive(Deserialize)]
+struct LookFile {
+    #[serde(default)]
+    render: FileRender,
+    camera: Option<FileCamera>,
+    lights: Option<FileLights>,
+    #[serde(flatten)]
+    _rest: toml::Table,
+}
+
+/// The look a scenario file's text gives: `duration` (s) is the default end of a fade,
+/// `error_scale` (m) the default heat-map scale.
+pub(crate) fn look_of_text(
+    text: &str,
+    path: &Path,
     duration: f64,
-    pos_err: f64,
-) -> Result<(RenderSettings, f64, Option<Camera>, Lights)> {
+    error_scale: f64,
+) -> Result<Look> {
+    let file: LookFile = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
+    let ck = Check { path, text };
     look_of(
-        ck,
+        &ck,
         &file.render,
         &file.camera,
         &file.lights,
         duration,
-        pos_err,
+        error_scale,
     )
 }
 
@@ -32,7 +81,7 @@ pub(crate) fn look_of(
     file_lights: &Option<FileLights>,
     duration: f64,
     pos_err: f64,
-) -> Result<(RenderSettings, f64, Option<Camera>, Lights)> {
+) -> Result<Look> {
     let d = RenderSettings::default();
     let side = |key: &str, v: Option<i64>, def: u32| -> Result<u32> {
         match v {
@@ -93,7 +142,7 @@ pub(crate) fn look_of(
         }
     };
     let color = |key: &str, v: &Option<Vec<f64>>, def: Vec3| -> Result<Vec3> {
-        crate::sim::scenario::check::rgb(v, def).map_err(|m| ck.fail(key, m))
+        crate::config::rgb(v, def).map_err(|m| ck.fail(key, m))
     };
     let lights = match file_lights {
         None => Lights::default(),
@@ -144,5 +193,10 @@ pub(crate) fn look_of(
             }
         }
     };
-    Ok((render, fps, camera, lights))
+    Ok(Look {
+        settings: render,
+        fps,
+        camera,
+        lights,
+    })
 }
