@@ -283,6 +283,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         duration: a.duration,
         progress: !a.quiet,
         kinematics: false,
+        sample_every: None,
     };
     let (output, written) = swarmlight::look::fly(&sc, be.as_mut(), &opts, frames, &mut |_| {})?;
     report::write_outputs(&a.out, &output)?;
@@ -379,6 +380,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         duration: None,
         progress: !a.quiet,
         kinematics: true,
+        sample_every: None,
     };
     let (output, written) =
         swarmlight::look::fly(&sc, be.as_mut(), &opts, frames, &mut |s| monitor.sample(s))?;

@@ -16,8 +16,7 @@ use crate::error::{Error, Result};
 use crate::model::FixedWing;
 use crate::sim::cpu::CpuBackend;
 use crate::sim::metrics::Metrics;
-use crate::sim::run::metrics_of;
-use crate::sim::{Backend, Scenario, StepRecord, VehicleSpec};
+use crate::sim::{run, Backend, RunOptions, Scenario, StepRecord, VehicleSpec};
 use std::path::Path;
 use std::time::Instant;
 
@@ -138,34 +137,62 @@ pub struct Flight {
 }
 
 /// Flies a fixed-wing scenario on the serial CPU backend (one core for every controller, so
-/// their times compare), sampling the commands every `sample_every` steps.
+/// their times compare) through the run loop, sampling the commands every `sample_every`
+/// steps.
 pub fn fly(sc: &Scenario, sample_every: usize) -> Result<Flight> {
     let VehicleSpec::FixedWing(fw) = sc.vehicle else {
         return Err(Error::Backend(
             "compare flies fixed-wing scenarios (the seed's vehicle)".into(),
         ));
     };
-    let mut be: CpuBackend<FixedWing> = CpuBackend::new(sc.swarm(fw), false);
-    let dt = 1.0 / sc.control_rate;
-    let steps = (sc.duration / dt).round() as usize;
-    let every = sample_every.max(1);
-    let mut records = Vec::with_capacity(steps);
-    let mut vc = Vec::with_capacity(steps / every + 1);
-    let start = Instant::now();
-    let mut done = 0;
-    while done < steps {
-        vc.push((be.time(), be.states().iter().map(|s| s.v_c).collect()));
-        let batch = every.min(steps - done);
-        be.advance(batch, &mut records)?;
-        done += batch;
-    }
-    let metrics = metrics_of(sc, &be, &records, start.elapsed().as_secs_f64());
+    let mut probe = Commands {
+        be: CpuBackend::new(sc.swarm(fw), false),
+        vc: Vec::new(),
+    };
+    let opts = RunOptions {
+        sample_every: Some(sample_every.max(1)),
+        ..Default::default()
+    };
+    let out = run(sc, &mut probe, &opts)?;
     Ok(Flight {
-        metrics,
-        records,
-        vc,
-        controller_s: be.controller_seconds(),
+        metrics: out.metrics,
+        records: out.records,
+        controller_s: probe.be.controller_seconds(),
+        vc: probe.vc,
     })
+}
+
+/// The serial CPU backend, noting every drone's commanded speed `V_c` at the start of each
+/// batch the run loop advances (its samples).
+struct Commands {
+    be: CpuBackend<FixedWing>,
+    vc: Vec<(f64, Vec<f64>)>,
+}
+
+impl Backend for Commands {
+    fn name(&self) -> String {
+        self.be.name()
+    }
+    fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
+        let vc = self.be.states().iter().map(|s| s.v_c).collect();
+        self.vc.push((self.be.time(), vc));
+        self.be.advance(steps, out)
+    }
+    fn positions(&mut self) -> Result<Vec<glam::DVec3>> {
+        self.be.positions()
+    }
+    fn time(&self) -> f64 {
+        self.be.time()
+    }
+    fn sample(&mut self, kinematics: bool) -> Result<crate::sim::Sample> {
+        self.be.sample(kinematics)
+    }
+    fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
+        self.be.links_down()
+    }
+    fn dmpc_stats(&self) -> Option<crate::control::dmpc::DmpcStats> {
+        self.be.dmpc_stats()
+    }
 }
 
 /// The transient window of the cohesion figure, s: the same for every controller (the

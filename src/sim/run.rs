@@ -17,6 +17,8 @@ pub struct RunOptions {
     /// Hand the monitor velocities and accelerations from the state too (a show's flight
     /// safety report), not only positions.
     pub kinematics: bool,
+    /// Overrides the scenario's `telemetry_every` (control steps between samples).
+    pub sample_every: Option<usize>,
 }
 
 /// Results of one run.
@@ -230,7 +232,7 @@ pub fn run_recorded(
     let duration = opts.duration.unwrap_or(sc.duration);
     let dt = 1.0 / sc.control_rate;
     let steps = (duration / dt).round() as usize;
-    let every = sc.telemetry_every.max(1);
+    let every = opts.sample_every.unwrap_or(sc.telemetry_every).max(1);
     let mut records = Vec::with_capacity(steps);
     let mut telemetry = Vec::with_capacity(steps / every + 2);
     let mut sep_min = (f64::INFINITY, [0usize, 0usize], 0.0);
