@@ -3,6 +3,7 @@
 //! multirotor show step without and with the CBF safety filter. A command, never a test.
 
 use crate::error::Result;
+use crate::sim::gpu::plain;
 use crate::sim::{Backend, BackendChoice, Scenario};
 use glam::DVec3;
 use std::path::Path;
@@ -162,15 +163,36 @@ fn measure(
     for &b in backends {
         let (mut backend, _) = sc.backend(b)?;
         let med = time_backend(backend.as_mut(), steps, reps)?;
-        rows.push(BenchRow {
-            backend: format!("{}{suffix}", backend.name()),
-            drones: n,
-            steps,
-            drone_steps_per_s: (n * steps) as f64 / med,
-            step_us: med / steps as f64 * 1e6,
-        });
+        let gpu = backend.state_buffer().is_some();
+        rows.push(row(format!("{}{suffix}", backend.name()), n, steps, med));
+        drop(backend);
+        // Beside the full GPU step, the plain one on the same drones (`gpu-plain`).
+        let plain = gpu.then(|| plain::PlainStep::new_for(sc)).flatten();
+        if let Some(p) = plain {
+            let mut p = p?;
+            p.advance(steps.min(50))?;
+            let mut times = Vec::with_capacity(reps);
+            for _ in 0..reps {
+                let t0 = Instant::now();
+                p.advance(steps)?;
+                times.push(t0.elapsed().as_secs_f64());
+            }
+            times.sort_by(f64::total_cmp);
+            rows.push(row("gpu-plain".into(), n, steps, times[times.len() / 2]));
+        }
     }
     Ok(())
+}
+
+/// A row of `steps` steps of `n` drones in `med` seconds.
+fn row(backend: String, n: usize, steps: usize, med: f64) -> BenchRow {
+    BenchRow {
+        backend,
+        drones: n,
+        steps,
+        drone_steps_per_s: (n * steps) as f64 / med,
+        step_us: med / steps as f64 * 1e6,
+    }
 }
 
 /// Measures each size on each backend (`cpu-serial`, `cpu`, `gpu`), `reps` repetitions of

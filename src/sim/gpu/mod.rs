@@ -4,6 +4,7 @@
 
 pub mod kernels;
 pub mod layout;
+pub mod plain;
 mod vehicle;
 
 pub use vehicle::GpuVehicle;
