@@ -190,9 +190,6 @@ impl Backend for Commands {
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         self.be.links_down()
     }
-    fn dmpc_stats(&self) -> Option<crate::control::dmpc::DmpcStats> {
-        self.be.dmpc_stats()
-    }
 }
 
 /// The transient window of the cohesion figure, s: the same for every controller (the

@@ -248,10 +248,6 @@ pub trait Backend {
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok(None)
     }
-    /// What the DMPC planners did, when the law is DMPC.
-    fn dmpc_stats(&self) -> Option<crate::control::dmpc::DmpcStats> {
-        None
-    }
     /// The GPU adapter (name and API), for GPU backends.
     fn adapter(&self) -> Option<String> {
         None

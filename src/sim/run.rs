@@ -57,7 +57,7 @@ impl<F: FnMut()> Drop for Defer<F> {
 }
 
 /// The metrics of `records` flown by `backend` in `wall` seconds of stepping (everything but
-/// the separation samples and the adapter, which the caller knows).
+/// the separation samples, the DMPC statistics and the adapter, which the caller knows).
 pub fn metrics_of(
     sc: &Scenario,
     backend: &dyn Backend,
@@ -82,7 +82,6 @@ pub fn metrics_of(
         lambda2: sc.lambda2,
         graph_components: sc.components,
         graph_edges: sc.graph.edges(),
-        dmpc: backend.dmpc_stats(),
         integral_gain: sc.gains.ki,
         filter: sc.filter.map_or("none".into(), |f| {
             format!("cbf (D_s = {:.2} m, sensing radius {} m)", f.d_s, f.radius)
@@ -237,9 +236,11 @@ pub fn run_recorded(
     let mut telemetry = Vec::with_capacity(steps / every + 2);
     let mut sep_min = (f64::INFINITY, [0usize, 0usize], 0.0);
     let mut live = Live::new(sc, steps, every);
+    let mut dmpc = None;
     let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
         let s = backend.sample(opts.kinematics)?;
         monitor(&s);
+        dmpc = s.dmpc;
         if live.on {
             let pos = backend.positions()?;
             live.sample(sc, backend, &pos)?;
@@ -328,6 +329,7 @@ pub fn run_recorded(
         ..metrics_of(sc, &*backend, &records, wall)
     };
     m.adapter = backend.adapter();
+    m.dmpc = dmpc;
     live.finish(sc, &mut m, &end_positions);
     Ok(RunOutput {
         metrics: m,

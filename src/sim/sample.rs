@@ -108,6 +108,9 @@ pub struct Sample {
     pub closest: Option<(f64, usize, usize)>,
     /// Extremes over the drones still flying.
     pub extremes: Extremes,
+    /// What the DMPC planners have done so far, when the law is DMPC (their solves are
+    /// the backend's work like the step's).
+    pub dmpc: Option<crate::control::dmpc::DmpcStats>,
 }
 
 impl Sample {
@@ -130,6 +133,7 @@ impl Sample {
             t,
             closest: crate::spatial::closest_pair(&k.pos, hint),
             extremes,
+            dmpc: None,
         }
     }
 }

@@ -12,7 +12,7 @@ pub use errors::{errors, ErrorsWorld};
 use super::sample::{Extremes, Sample};
 use super::{Backend, StepPartial, StepRecord, Swarm};
 use crate::control::cbf::{Neighbours, Sensed};
-use crate::control::dmpc::{Dmpc, DmpcStats};
+use crate::control::dmpc::Dmpc;
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
@@ -484,14 +484,11 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
             t: self.time(),
             closest,
             extremes,
+            dmpc: self.dmpc.as_ref().map(|d| d.stats()),
         })
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok((!self.links.is_empty()).then(|| self.links.clone()))
-    }
-
-    fn dmpc_stats(&self) -> Option<DmpcStats> {
-        self.dmpc.as_ref().map(|d| d.stats())
     }
 }
