@@ -329,3 +329,36 @@ pub fn assign(sizes: &[usize]) -> Vec<AssignRow> {
         })
         .collect()
 }
+
+/// Device time per kernel of the full GPU step (timestamp queries) and of nothing else: `n`
+/// drones of the bench scenario, `steps` control steps after a short warm-up. Returns the
+/// kernels' times and the wall time of the timed steps, s.
+pub fn kernels(n: usize, steps: usize) -> Result<(Vec<crate::sim::gpu::timing::KernelTime>, f64)> {
+    use crate::sim::gpu::GpuBackend;
+    let sc = scenario(n, None)?;
+    let crate::sim::VehicleSpec::FixedWing(fw) = sc.vehicle else {
+        unreachable!("the bench flies fixed-wings")
+    };
+    let ctx = crate::gpu::GpuContext::new()
+        .map_err(crate::Error::Backend)?
+        .ok_or_else(|| crate::Error::Backend("no GPU adapter".into()))?;
+    let mut be = GpuBackend::new(sc.swarm(fw), ctx)?;
+    let mut recs = Vec::new();
+    be.advance(steps.min(20), &mut recs)?;
+    be.time_kernels()?;
+    recs.clear();
+    let t0 = Instant::now();
+    be.advance(steps, &mut recs)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let mut times = be.kernel_times();
+    drop(be);
+    // The plain step on the same drones, for the comparison.
+    if let Some(p) = plain::PlainStep::new_for(&sc) {
+        let mut p = p?;
+        p.advance(steps.min(20))?;
+        p.time_kernels()?;
+        p.advance(steps)?;
+        times.extend(p.kernel_times());
+    }
+    Ok((times, wall))
+}

@@ -191,6 +191,10 @@ struct BenchArgs {
     /// Frames per measurement for --render.
     #[arg(long, default_value_t = 30)]
     frames: usize,
+    /// Instead, time each kernel of the GPU step on the device (timestamp queries) at each
+    /// --drones.
+    #[arg(long)]
+    kernels: bool,
     /// Instead, time the exact show assignment (takeoff grid → sphere) at --drones.
     #[arg(long)]
     assign: bool,
@@ -468,6 +472,42 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
             println!(
                 "| {} | {:.3} | {} | {} | {:.6e} |",
                 r.drones, r.seconds, r.rounds, r.pairs, r.cost_m2
+            );
+        }
+        return Ok(());
+    }
+    if a.kernels {
+        print_adapter();
+        println!("| drones | kernel | dispatches | device s | µs per step | share |\n|---:|---|---:|---:|---:|---:|");
+        for &n in &a.drones {
+            let steps = ((a.work / n as f64).ceil() as usize).max(a.min_steps);
+            let (times, wall) = bench::kernels(n, steps)?;
+            // The full step's kernels, then the plain step's (`plain_*`), each with its sum.
+            for plain in [false, true] {
+                let part: Vec<_> = times
+                    .iter()
+                    .filter(|t| t.kernel.starts_with("plain_") == plain)
+                    .collect();
+                let total: f64 = part.iter().map(|t| t.seconds).sum();
+                for t in &part {
+                    println!(
+                        "| {n} | {} | {} | {:.4} | {:.1} | {:.1} % |",
+                        t.kernel,
+                        t.dispatches,
+                        t.seconds,
+                        t.seconds / steps as f64 * 1e6,
+                        100.0 * t.seconds / total.max(1e-300)
+                    );
+                }
+                let what = if plain { "gpu-plain" } else { "gpu" };
+                println!(
+                    "| {n} | **{what} step** ({steps} steps) | | {total:.4} | {:.1} | 100 % |",
+                    total / steps as f64 * 1e6
+                );
+            }
+            println!(
+                "(wall of the timed gpu steps at {n}: {:.1} µs/step; a pass per dispatch)",
+                wall / steps as f64 * 1e6
             );
         }
         return Ok(());

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The GPU benchmark table in one command: builds the release binary (unless SWARMLIGHT_BIN
 # names one, e.g. a stripped binary carried to a machine without a registry), prints the
-# adapter, the step rates of the CPU and GPU backends at 10k, 100k and 1M drones, and flies
+# adapter, the step rates of the CPU and GPU backends (and the gpu-plain baseline) at 10k,
+# 100k and 1M drones, the device time of each kernel, and flies
 # the 10k show (logo_10k) on the GPU with its phase timings. Usage, from the repository root:
 #   bash assets/scripts/gpu-bench.sh [OUT_DIR]
 # (This script lives under assets/scripts/ because the repository keeps its top level to
@@ -21,9 +22,11 @@ fi
 # Step rates: the fixed-wing PH step, median of 3 repetitions of at least 2e7 drone-steps.
 "$bin" bench --backend cpu,gpu --drones 10000,100000,1000000 --work 2e7 --reps 3 \
   --json "$out/bench.json" | tee "$out/bench.md"
+# Device time per kernel (timestamp queries), full step and gpu-plain, at 10k and 1M.
+"$bin" bench --kernels --drones 10000,1000000 --work 2e7 | tee "$out/kernels.md" || true
 # The show step (multirotor, CBF filter on) at 10k and 100k.
 "$bin" bench --filter --backend cpu,gpu --drones 10000,100000 --reps 3 | tee "$out/bench_filter.md"
 # A 10k show planned, flown on the GPU and certified, with its phases.
 "$bin" show assets/shows/logo_10k.toml --out "$out/logo_10k" --backend gpu --quiet \
   | tee "$out/show.txt" | grep -E "simulated|phases|min distance" || true
-echo "wrote $out/{adapter.txt,bench.md,bench.json,bench_filter.md,show.txt}"
+echo "wrote $out/{adapter.txt,bench.md,bench.json,kernels.md,bench_filter.md,show.txt}"

@@ -5,6 +5,7 @@
 pub mod kernels;
 pub mod layout;
 pub mod plain;
+pub mod timing;
 mod vehicle;
 
 pub use vehicle::GpuVehicle;
@@ -14,6 +15,7 @@ use crate::control::Law;
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use glam::DVec3;
+use kernels::KERNELS;
 use layout::*;
 use wgpu::util::DeviceExt;
 
@@ -51,6 +53,8 @@ pub struct GpuBackend<V: GpuVehicle> {
     step: u64,
     h_prev: f64,
     n_groups: u32,
+    /// Device time per kernel, while it is on (`time_kernels`).
+    timing: Option<timing::KernelTiming>,
     /// The closest pair at the last sample (the next search's bound).
     last_pair: Option<[usize; 2]>,
 }
@@ -349,6 +353,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             step: 0,
             h_prev: 0.0,
             n_groups,
+            timing: None,
         })
     }
 
@@ -369,6 +374,25 @@ impl<V: GpuVehicle> GpuBackend<V> {
             hi: (std::mem::offset_of!(GpuState, a) / 16) as u32,
             lo: (std::mem::offset_of!(GpuState, lo) / 16) as u32,
         }
+    }
+
+    /// Starts timing every kernel on the device (timestamp queries; each dispatch then runs
+    /// in a pass of its own, so timed batches are slower than untimed ones).
+    pub fn time_kernels(&mut self) -> Result<()> {
+        let adapter = self.ctx.adapter.to_string();
+        let names: Vec<&str> = KERNELS.iter().map(|k| k.0).collect();
+        self.timing = Some(timing::KernelTiming::new(
+            &self.ctx.device,
+            &self.ctx.queue,
+            &adapter,
+            &names,
+        )?);
+        Ok(())
+    }
+
+    /// Device time per kernel since `time_kernels` (empty when not timing).
+    pub fn kernel_times(&self) -> Vec<timing::KernelTime> {
+        self.timing.as_ref().map_or(Vec::new(), |t| t.times())
     }
 
     /// The adapter the backend runs on.
@@ -477,42 +501,56 @@ impl<V: GpuVehicle> GpuBackend<V> {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("steps"),
             });
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                label: Some("steps"),
-                timestamp_writes: None,
-            });
-            let mut cur = self.cur;
-            for _ in 0..steps {
-                if let Some((g, clear_groups)) = &self.grid_groups {
-                    pass.set_pipeline(&self.pipelines[3]);
-                    pass.set_bind_group(0, &g[0], &[]);
-                    pass.dispatch_workgroups(*clear_groups, 1, 1);
+        // Each step's dispatches in order: (kernel, bind group, workgroups).
+        let mut list: Vec<(usize, &wgpu::BindGroup, u32)> = Vec::with_capacity(steps * 6);
+        let mut cur = self.cur;
+        for _ in 0..steps {
+            if let Some((g, clear_groups)) = &self.grid_groups {
+                list.push((3, &g[0], *clear_groups));
+            }
+            list.push((0, &self.groups[0][cur], self.n_groups));
+            if let Some((g, _)) = &self.grid_groups {
+                list.push((4, &g[1], 1));
+                list.push((5, &g[2], self.n_groups));
+            }
+            list.push((1, &self.groups[1][cur], self.n_groups));
+            list.push((2, &self.reduce_group, 1));
+            cur = 1 - cur;
+        }
+        match &self.timing {
+            // Timed: a pass per dispatch, with its timestamps.
+            Some(tm) => {
+                for (k, (kernel, group, n)) in list.iter().enumerate() {
+                    let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some(KERNELS[*kernel].0),
+                        timestamp_writes: Some(tm.writes(k)),
+                    });
+                    pass.set_pipeline(&self.pipelines[*kernel]);
+                    pass.set_bind_group(0, *group, &[]);
+                    pass.dispatch_workgroups(*n, 1, 1);
                 }
-                pass.set_pipeline(&self.pipelines[0]);
-                pass.set_bind_group(0, &self.groups[0][cur], &[]);
-                pass.dispatch_workgroups(self.n_groups, 1, 1);
-                if let Some((g, _)) = &self.grid_groups {
-                    pass.set_pipeline(&self.pipelines[4]);
-                    pass.set_bind_group(0, &g[1], &[]);
-                    pass.dispatch_workgroups(1, 1, 1);
-                    pass.set_pipeline(&self.pipelines[5]);
-                    pass.set_bind_group(0, &g[2], &[]);
-                    pass.dispatch_workgroups(self.n_groups, 1, 1);
+                tm.resolve(&mut enc, list.len());
+            }
+            None => {
+                let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("steps"),
+                    timestamp_writes: None,
+                });
+                for (kernel, group, n) in &list {
+                    pass.set_pipeline(&self.pipelines[*kernel]);
+                    pass.set_bind_group(0, *group, &[]);
+                    pass.dispatch_workgroups(*n, 1, 1);
                 }
-                pass.set_pipeline(&self.pipelines[1]);
-                pass.set_bind_group(0, &self.groups[1][cur], &[]);
-                pass.dispatch_workgroups(self.n_groups, 1, 1);
-                pass.set_pipeline(&self.pipelines[2]);
-                pass.set_bind_group(0, &self.reduce_group, &[]);
-                pass.dispatch_workgroups(1, 1, 1);
-                cur = 1 - cur;
             }
         }
+        let kernels: Vec<usize> = list.iter().map(|d| d.0).collect();
         let size = (steps * std::mem::size_of::<GpuPartial>()) as u64;
         enc.copy_buffer_to_buffer(&self.records, 0, &self.records_read, 0, size);
         q.submit([enc.finish()]);
         let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
+        if let Some(tm) = self.timing.as_mut() {
+            tm.collect(&self.ctx.device, &kernels)?;
+        }
         // The GPU ran every step of the batch: the counter and the ping-pong side follow it
         // whatever the records say (a non-finite step leaves the backend consistent).
         let first = self.step;
@@ -624,9 +662,15 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     }
 
     fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
+        // Timed batches are shorter: two queries per dispatch, at most 6 dispatches a step.
+        let most = if self.timing.is_some() {
+            timing::MAX_TIMED / 6
+        } else {
+            MAX_BATCH
+        };
         let mut left = steps;
         while left > 0 {
-            let b = left.min(MAX_BATCH);
+            let b = left.min(most);
             self.batch(b, out)?;
             left -= b;
         }

@@ -59,6 +59,8 @@ pub struct PlainStep {
     cur: usize,
     step: u64,
     dt: f64,
+    /// Device time per kernel, while it is on.
+    timing: Option<super::timing::KernelTiming>,
 }
 
 fn f4(v: DVec3, w: f64) -> [f32; 4] {
@@ -226,6 +228,7 @@ impl PlainStep {
             cur: 0,
             step: 0,
             dt: swarm.dt,
+            timing: None,
             ctx,
         })
     }
@@ -265,20 +268,43 @@ impl PlainStep {
             }
             self.ctx.queue.write_buffer(&self.uniforms, 0, &blocks);
             let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-            {
-                let mut pass = enc.begin_compute_pass(&Default::default());
-                for j in 0..k {
-                    let off = (j as u64 * STRIDE) as u32;
-                    pass.set_bind_group(0, &self.groups[self.cur], &[off]);
-                    pass.set_pipeline(&self.errors);
-                    pass.dispatch_workgroups(groups, 1, 1);
-                    pass.set_pipeline(&self.control);
-                    pass.dispatch_workgroups(groups, 1, 1);
-                    self.cur = 1 - self.cur;
+            match &self.timing {
+                // Timed: a pass per dispatch, with its timestamps.
+                Some(tm) => {
+                    for j in 0..2 * k {
+                        let off = ((j / 2) as u64 * STRIDE) as u32;
+                        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                            label: None,
+                            timestamp_writes: Some(tm.writes(j)),
+                        });
+                        pass.set_bind_group(0, &self.groups[self.cur], &[off]);
+                        pass.set_pipeline([&self.errors, &self.control][j % 2]);
+                        pass.dispatch_workgroups(groups, 1, 1);
+                        if j % 2 == 1 {
+                            self.cur = 1 - self.cur;
+                        }
+                    }
+                    tm.resolve(&mut enc, 2 * k);
+                }
+                None => {
+                    let mut pass = enc.begin_compute_pass(&Default::default());
+                    for j in 0..k {
+                        let off = (j as u64 * STRIDE) as u32;
+                        pass.set_bind_group(0, &self.groups[self.cur], &[off]);
+                        pass.set_pipeline(&self.errors);
+                        pass.dispatch_workgroups(groups, 1, 1);
+                        pass.set_pipeline(&self.control);
+                        pass.dispatch_workgroups(groups, 1, 1);
+                        self.cur = 1 - self.cur;
+                    }
                 }
             }
             self.ctx.queue.submit([enc.finish()]);
             crate::gpu::wait_idle(&self.ctx.device, "gpu-plain").map_err(Error::Backend)?;
+            if let Some(tm) = self.timing.as_mut() {
+                let kernels: Vec<usize> = (0..2 * k).map(|j| j % 2).collect();
+                tm.collect(&self.ctx.device, &kernels)?;
+            }
             if let Some(e) = self.ctx.take_error() {
                 return Err(Error::Backend(format!("gpu-plain: {e}")));
             }
@@ -286,6 +312,23 @@ impl PlainStep {
             left -= k;
         }
         Ok(())
+    }
+
+    /// Starts timing its two kernels on the device (timestamp queries).
+    pub fn time_kernels(&mut self) -> Result<()> {
+        let adapter = self.ctx.adapter.to_string();
+        self.timing = Some(super::timing::KernelTiming::new(
+            &self.ctx.device,
+            &self.ctx.queue,
+            &adapter,
+            &["plain_errors", "plain_control"],
+        )?);
+        Ok(())
+    }
+
+    /// Device time per kernel since `time_kernels`.
+    pub fn kernel_times(&self) -> Vec<super::timing::KernelTime> {
+        self.timing.as_ref().map_or(Vec::new(), |t| t.times())
     }
 
     /// Body positions now (origin-free f32, widened), m.
