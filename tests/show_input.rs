@@ -184,3 +184,16 @@ fn unknown_planning_method_and_profile() {
         fails(&t, key, line, allowed);
     }
 }
+
+/// A show's control rate has the scenario file's limit (before, any rate was taken and a
+/// long show at a high rate tried to hold more step records than memory).
+#[test]
+fn control_rate_above_the_scenario_limit() {
+    let t = base().replace("control_rate_hz = 50.0", "control_rate_hz = 20000.0");
+    fails(
+        &t,
+        "sim.control_rate_hz",
+        "control_rate_hz = 20000.0",
+        "allowed up to 10000 Hz",
+    );
+}

@@ -360,7 +360,10 @@ impl Show {
             k1: ck.positive("controller.k1", file.controller.k1, 1.0)?,
             r: ck.positive("controller.r", file.controller.r, 2.0)?,
             graph_k,
-            control_rate_hz: ck.positive("sim.control_rate_hz", file.sim.control_rate_hz, 50.0)?,
+            control_rate_hz: crate::sim::scenario::sections::control_rate(
+                &ck,
+                file.sim.control_rate_hz,
+            )?,
             telemetry_every,
             backend,
             land: file.sim.land.unwrap_or(true),

@@ -25,6 +25,13 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         path: &show.path,
         text: &show.text,
     };
+    // The same run-length check as a scenario file's, on the planned duration.
+    crate::sim::scenario::sections::run_length(
+        &ck,
+        "sim.control_rate_hz",
+        plan.duration_s,
+        show.control_rate_hz,
+    )?;
     let dt = 1.0 / show.control_rate_hz;
     let zs: Vec<f64> = plan.keyframes.iter().map(|p| p.z).collect();
     let world = crate::world::config::world(

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 pub(crate) mod file;
 pub mod filter;
-mod sections;
+pub(crate) mod sections;
 
 /// Most drones a scenario may hold (memory of the CPU backend stays under a few GiB).
 pub const MAX_DRONES: usize = 20_000_000;

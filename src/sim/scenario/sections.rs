@@ -32,22 +32,40 @@ pub(super) struct Sim {
     pub parallel: bool,
 }
 
+/// Most control steps one run may take (a step record each stays in memory).
+pub const MAX_STEPS: f64 = 1e8;
+
+/// `sim.control_rate_hz` (default 50, at most 10,000 Hz): scenario and show files alike.
+pub(crate) fn control_rate(ck: &Check, v: Option<f64>) -> Result<f64> {
+    let rate = ck.positive("sim.control_rate_hz", v, 50.0)?;
+    if rate > 10_000.0 {
+        return Err(ck.fail(
+            "sim.control_rate_hz",
+            format!("= {rate}: allowed up to 10000 Hz"),
+        ));
+    }
+    Ok(rate)
+}
+
+/// Refuses a run of `duration` s at `rate` Hz longer than [`MAX_STEPS`], naming `key`.
+pub(crate) fn run_length(ck: &Check, key: &str, duration: f64, rate: f64) -> Result<()> {
+    if duration * rate > MAX_STEPS {
+        return Err(ck.fail(
+            key,
+            format!(
+                "makes {:.3e} control steps ({duration} s at {rate} Hz), more than {MAX_STEPS:e}; shorten the run or lower the rate",
+                duration * rate
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// `[sim]`.
 pub(super) fn sim(ck: &Check, s: &FileSim) -> Result<Sim> {
     let duration = ck.positive("sim.duration_s", s.duration_s, 60.0)?;
-    let control_rate = ck.positive("sim.control_rate_hz", s.control_rate_hz, 50.0)?;
-    if control_rate > 10_000.0 {
-        return Err(ck.fail(
-            "sim.control_rate_hz",
-            format!("= {control_rate}: allowed up to 10000 Hz"),
-        ));
-    }
-    if duration * control_rate > 1e8 {
-        return Err(ck.fail(
-            "sim.duration_s",
-            "is more than 1e8 control steps; shorten the run or lower the rate",
-        ));
-    }
+    let control_rate = control_rate(ck, s.control_rate_hz)?;
+    run_length(ck, "sim.duration_s", duration, control_rate)?;
     let telemetry_every = s.telemetry_every.unwrap_or(5);
     if telemetry_every < 1 {
         return Err(ck.fail(
