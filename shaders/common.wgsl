@@ -25,6 +25,12 @@ const SALT_LINK: u32 = 0x9e3779b9u;
 const GRID: i32 = 64;
 const GRAVITY: f32 = 9.81;
 
+// The vehicle and the law, fixed per pipeline (set as pipeline-overridable constants when
+// the GPU backend builds its pipelines, from the same values as Params.vehicle and
+// Params.law): the branches on them are resolved when the kernels are compiled.
+override VEHICLE: u32 = 0u;
+override LAW: u32 = 0u;
+
 // Everything the kernels read that is the same for every drone (a uniform).
 struct Params {
     n: u32, vehicle: u32, law: u32, n_groups: u32,
@@ -192,7 +198,7 @@ fn fw_control_reference(P: Params, r: RefState) -> ControlRef {
 }
 
 fn control_reference(P: Params, r: RefState) -> ControlRef {
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         return fw_control_reference(P, r);
     }
     return ControlRef(r.p, r.v, r.a);
@@ -200,7 +206,7 @@ fn control_reference(P: Params, r: RefState) -> ControlRef {
 
 // Control point (at body position `p`) and its velocity; `trig` = (sin psi, cos psi).
 fn control_point(P: Params, p: vec3<f32>, s: State, trig: vec2<f32>) -> array<vec3<f32>, 2> {
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         let l = P.fw_hand;
         let sn = trig.x;
         let cs = trig.y;

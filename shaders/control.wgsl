@@ -51,7 +51,7 @@ fn damping(e1: vec2<f32>, edot: vec3<f32>) -> vec3<f32> {
 
 // The desired control-point acceleration (src/control `law`), with the integrator z.
 fn law(err: DroneError, de: vec3<f32>, dedot: vec3<f32>, e1: vec2<f32>, z: vec3<f32>) -> vec3<f32> {
-    if (P.law == LAW_PH) {
+    if (LAW == LAW_PH) {
         let b = 1.0 + P.ki * P.ki;
         return err.hddot_d.xyz - b * (kp() * err.e.xyz) - b * (kc() * de) - damping(e1, err.edot.xyz + P.ki * z);
     }
@@ -59,7 +59,7 @@ fn law(err: DroneError, de: vec3<f32>, dedot: vec3<f32>, e1: vec2<f32>, z: vec3<
 }
 
 fn along(trig: vec2<f32>) -> vec2<f32> {
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         return vec2<f32>(trig.y, trig.x);
     }
     return vec2<f32>(1.0, 0.0);
@@ -72,7 +72,7 @@ fn fw_omega_dot(dpsi: f32, omega: f32, psi_dot_c: f32) -> f32 {
 
 // Control-point acceleration the held commands produce now (`held_accel`).
 fn held_accel(s: State, trig: vec2<f32>) -> vec3<f32> {
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         let sn = trig.x;
         let cs = trig.y;
         let l = P.fw_hand;
@@ -92,7 +92,7 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
     var out = s;
     var saturated = false;
     var change = 0.0;
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         let sn = trig.x;
         let cs = trig.y;
         let l = P.fw_hand;
@@ -145,7 +145,7 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
 struct Y { a: vec4<f32>, b: vec4<f32> }
 
 fn deriv(y: Y, c: vec4<f32>, trig0: vec2<f32>, dpsi: f32, wind: vec3<f32>) -> Y {
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         let trig = sin_cos_near(trig0, dpsi);
         let sn = trig.x;
         let cs = trig.y;
@@ -183,7 +183,7 @@ fn integrate(s: State, trig: vec2<f32>, wind: vec3<f32>) -> Integrated {
     let a = vec4<f32>(px.x, py.x, pz.x, psi.x);
     let lo_new = vec4<f32>(px.y, py.y, pz.y, psi.y);
     var clamped = false;
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         let v = clamp(b.x, P.fw_v_min, P.fw_v_max);
         let w = clamp(b.z, -P.fw_climb_max, P.fw_climb_max);
         clamped = v != b.x || w != b.z;
@@ -428,7 +428,7 @@ fn control(i: u32) -> Partial {
         // Field loads, not the whole struct: each is a gather across the SIMD lanes.
         let d = err.e.xyz - errs[j].e.xyz;
         de = de + a_ij * d;
-        if (P.law == LAW_CB) {
+        if (LAW == LAW_CB) {
             dedot = dedot + a_ij * (err.edot.xyz - errs[j].edot.xyz);
         }
         h_edges = h_edges + 0.25 * a_ij * dot(d, kc() * d);
@@ -481,7 +481,7 @@ fn control(i: u32) -> Partial {
     // Input map, then the integrator: its rate held over the period (z continuous,
     // piecewise linear), and held still (conditional integration, no wind-up) while the
     // command saturates or the drone rests on the ground.
-    let grounded = P.vehicle == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
+    let grounded = VEHICLE == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
     let cmd = input_map(s, trig, u);
     if (P.ki > 0.0) {
         let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated || filtered);
@@ -493,7 +493,7 @@ fn control(i: u32) -> Partial {
     // The plant over one period under the drone's wind.
     var next = integrate(cmd.s, trig, ws.wind.xyz);
     // Ground contact (src/model `ground_contact`): a multirotor rests on the ground.
-    if (P.vehicle == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {
+    if (VEHICLE == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {
         next.s.a.z = P.ground_z;
         next.s.lo.z = 0.0;
         next.s.b = vec4<f32>(0.0);

@@ -117,7 +117,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         atomicAdd(&grid[cbf_slot(cbf_cell(ps))], 1u);
     }
     var hp = control_point(P, p, s, trig);
-    if (P.vehicle == VEHICLE_FIXED_WING) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
         hp[1] = hp[1] + wind;
     }
     errs[i] = DroneError(

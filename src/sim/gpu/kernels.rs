@@ -28,8 +28,15 @@ pub fn source(name: &str) -> Option<String> {
         .map(|(_, body)| format!("{COMMON}\n{body}"))
 }
 
-/// A compute pipeline for kernel `name` with its automatic bind group layout.
-pub fn pipeline(device: &wgpu::Device, name: &str) -> wgpu::ComputePipeline {
+/// A compute pipeline for kernel `name` with its automatic bind group layout, its
+/// pipeline-overridable constants set to `constants` (`VEHICLE`, `LAW`). Workgroup memory
+/// is not zeroed first: every kernel that has some (`control`, `reduce`, `grid_scan`)
+/// writes each invocation's own slot before its first barrier and reads only written slots.
+pub fn pipeline(
+    device: &wgpu::Device,
+    name: &str,
+    constants: &[(&str, f64)],
+) -> wgpu::ComputePipeline {
     let src = source(name).expect("known kernel");
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(name),
@@ -40,7 +47,10 @@ pub fn pipeline(device: &wgpu::Device, name: &str) -> wgpu::ComputePipeline {
         layout: None,
         module: &module,
         entry_point: Some("main"),
-        compilation_options: Default::default(),
+        compilation_options: wgpu::PipelineCompilationOptions {
+            constants,
+            zero_initialize_workgroup_memory: false,
+        },
         cache: None,
     })
 }

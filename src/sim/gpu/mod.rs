@@ -117,13 +117,14 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let dev = &ctx.device;
         let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let g = &swarm.gains;
+        let law = match swarm.law {
+            Law::Ph => 0,
+            Law::Cb | Law::Dmpc => 1,
+        };
         let mut params = GpuParams {
             n: n as u32,
             vehicle: V::KIND,
-            law: match swarm.law {
-                Law::Ph => 0,
-                Law::Cb | Law::Dmpc => 1,
-            },
+            law,
             n_groups,
             dt: swarm.dt as f32,
             kp_h: g.kp.x as f32,
@@ -259,6 +260,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 ctx.adapter
             )));
         }
+        // The vehicle and the law as pipeline constants (the shaders' VEHICLE and LAW).
+        let constants = [("VEHICLE", V::KIND as f64), ("LAW", law as f64)];
         let pipelines = [
             "errors",
             "control",
@@ -267,7 +270,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             "grid_scan",
             "grid_scatter",
         ]
-        .map(|k| kernels::pipeline(dev, k));
+        .map(|k| kernels::pipeline(dev, k, &constants));
         let bind = |p: &wgpu::ComputePipeline, label: &str, bufs: &[&wgpu::Buffer]| {
             let entries: Vec<wgpu::BindGroupEntry> = bufs
                 .iter()
