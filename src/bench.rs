@@ -138,12 +138,24 @@ pub fn run_filter(
 /// records on every backend, so wall time covers the GPU's work too.
 fn time_backend(backend: &mut dyn Backend, steps: usize, reps: usize) -> Result<f64> {
     let mut recs = Vec::with_capacity(steps);
-    backend.advance(steps.min(50), &mut recs)?;
+    median_time(steps, reps, &mut |k| {
+        recs.clear();
+        backend.advance(k, &mut recs)
+    })
+}
+
+/// The median wall time of `reps` calls of `advance(steps)`, after a warm-up of
+/// `advance(min(steps, 50))`.
+fn median_time(
+    steps: usize,
+    reps: usize,
+    advance: &mut dyn FnMut(usize) -> Result<()>,
+) -> Result<f64> {
+    advance(steps.min(50))?;
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
-        recs.clear();
         let t0 = Instant::now();
-        backend.advance(steps, &mut recs)?;
+        advance(steps)?;
         times.push(t0.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);
@@ -170,15 +182,8 @@ fn measure(
         let plain = gpu.then(|| plain::PlainStep::new_for(sc)).flatten();
         if let Some(p) = plain {
             let mut p = p?;
-            p.advance(steps.min(50))?;
-            let mut times = Vec::with_capacity(reps);
-            for _ in 0..reps {
-                let t0 = Instant::now();
-                p.advance(steps)?;
-                times.push(t0.elapsed().as_secs_f64());
-            }
-            times.sort_by(f64::total_cmp);
-            rows.push(row("gpu-plain".into(), n, steps, times[times.len() / 2]));
+            let med = median_time(steps, reps, &mut |k| p.advance(k))?;
+            rows.push(row("gpu-plain".into(), n, steps, med));
         }
     }
     Ok(())

@@ -546,7 +546,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 }
             }
         }
-        let kernels: Vec<usize> = list.iter().map(|d| d.0).collect();
+        // Which kernel each timed dispatch ran (only kept while timing).
+        let kernels: Vec<usize> = match self.timing {
+            Some(_) => list.iter().map(|d| d.0).collect(),
+            None => Vec::new(),
+        };
         let size = (steps * std::mem::size_of::<GpuPartial>()) as u64;
         enc.copy_buffer_to_buffer(&self.records, 0, &self.records_read, 0, size);
         q.submit([enc.finish()]);
