@@ -50,6 +50,28 @@ pub fn wait_idle(device: &wgpu::Device, what: &str) -> Result<(), String> {
         })
 }
 
+/// Gives the process a private `XDG_RUNTIME_DIR` when it has none (or a path that is not a
+/// directory): Mesa's Vulkan drivers look for a Wayland display through it and print two
+/// `error: XDG_RUNTIME_DIR is invalid or not set` lines without one, though a headless run
+/// needs no display. The folder is `$TMPDIR/swarmlight-runtime-UID`, mode 0700, as the XDG
+/// base-directory specification asks. Call it before any thread starts (it sets an
+/// environment variable); a folder that cannot be made leaves the environment as it was.
+pub fn ensure_runtime_dir() {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt, PermissionsExt};
+    const VAR: &str = "XDG_RUNTIME_DIR";
+    if std::env::var_os(VAR).is_some_and(|d| std::path::Path::new(&d).is_dir()) {
+        return;
+    }
+    let uid = std::fs::metadata("/proc/self").map_or(0, |m| m.uid());
+    let dir = std::env::temp_dir().join(format!("swarmlight-runtime-{uid}"));
+    let made = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+    let ours = std::fs::metadata(&dir)
+        .is_ok_and(|m| m.is_dir() && m.uid() == uid && m.permissions().mode() & 0o777 == 0o700);
+    if (made.is_ok() || dir.is_dir()) && ours {
+        std::env::set_var(VAR, &dir);
+    }
+}
+
 /// Whether `SWARMLIGHT_REQUIRE_GPU` is set to something other than empty or `0`.
 pub fn gpu_required() -> bool {
     std::env::var(REQUIRE_GPU_ENV).is_ok_and(|v| !v.is_empty() && v != "0")

@@ -205,6 +205,7 @@ struct BenchArgs {
 }
 
 fn main() -> ExitCode {
+    swarmlight::gpu::ensure_runtime_dir();
     let result = match Cli::parse().cmd {
         Cmd::Run(a) => cmd_run(a),
         Cmd::Check(a) => cmd_check(a),
@@ -396,7 +397,8 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         eprintln!("warning: {}: {w}", a.show.display());
     }
     report::write_outputs(&a.out, &output)?;
-    println!("{}", report::summary(&output.metrics));
+    let during = show::during(&plan, output.metrics.worst_error_time_s);
+    println!("{}", report::summary_at(&output.metrics, Some(&during)));
     show::write_reports(&a.out, &sh, &plan, &[&plan_rep, &flight_rep])?;
     if a.export_dt > 0.0 {
         let k = show::export::write_csv(&plan, &a.out.join("trajectories"), a.export_dt)?;

@@ -22,16 +22,53 @@ pub const SUMMARY_FAILURES: usize = 10;
 
 /// A few lines a person reads after a run.
 pub fn summary(m: &Metrics) -> String {
-    let t5 = m
-        .t5_s
-        .map_or("not reached (E ends above 5 % of E(0))".to_string(), |t| {
-            format!("{t:.2} s")
-        });
-    let drop = if m.hamiltonian_initial > 0.0 {
-        100.0 * (1.0 - m.hamiltonian_final / m.hamiltonian_initial)
+    summary_at(m, None)
+}
+
+/// The error and energy lines: for a run that converges from its start, E(0) -> E, t5 and
+/// the drop of `H_d`; for a show (`during` given: where in the show the worst error fell)
+/// or a run that starts on its reference, the worst tracking error and when, and the peak
+/// of `H_d` with the passivity check — a percentage drop from a zero start means nothing.
+fn error_lines(m: &Metrics, during: Option<&str>, mono: &str) -> String {
+    let checks = format!(
+        "monotone within the ZOH bound: {mono} ({} violations, {} saturated periods)",
+        m.hamiltonian_violations, m.hamiltonian_saturated_steps
+    );
+    if during.is_none() && crate::sim::metrics::converging(m) {
+        let t5 = m
+            .t5_s
+            .map_or("not reached (E ends above 5 % of E(0))".to_string(), |t| {
+                format!("{t:.2} s")
+            });
+        let drop =
+            100.0 * (1.0 - m.hamiltonian_final / m.hamiltonian_initial.max(f64::MIN_POSITIVE));
+        format!(
+            "formation error: {e0:.3} m -> {ef:.4} m; t5 = {t5}; steady state {ss:.4} m (last {win:.0} s)\n\
+             H_d: {h0:.4e} -> {hf:.4e} ({drop:.3} % drop), {checks}",
+            e0 = m.initial_max_error_m,
+            ef = m.final_max_error_m,
+            ss = m.steady_state_error_m,
+            win = m.steady_state_window_s,
+            h0 = m.hamiltonian_initial,
+            hf = m.hamiltonian_final,
+        )
     } else {
-        0.0
-    };
+        let at = during.map_or(String::new(), |d| format!(", {d}"));
+        format!(
+            "tracking error: worst {w:.4} m at t = {t:.2} s{at}; at the end {ef:.4} m (RMS {rms:.4} m)\n\
+             H_d: peak {hmax:.3e}, {checks}",
+            w = m.worst_error_m,
+            t = m.worst_error_time_s,
+            ef = m.final_max_error_m,
+            rms = m.final_rms_error_m,
+            hmax = m.hamiltonian_max,
+        )
+    }
+}
+
+/// [`summary`], with where in the show the worst tracking error happened (`during`, e.g.
+/// `during the transition to "ring"`).
+pub fn summary_at(m: &Metrics, during: Option<&str>) -> String {
     let sep = m
         .min_separation_m
         .map_or("n/a".into(), |d| format!("{d:.3} m"));
@@ -86,8 +123,7 @@ pub fn summary(m: &Metrics) -> String {
     format!(
         "{name}: {n} {veh} drones, {ctl} on {backend}, {sim:.1} s simulated in {wall:.2} s ({rate:.3e} drone-steps/s)\n\
          {world}\n\
-         formation error: {e0:.3} m -> {ef:.4} m; t5 = {t5}; steady state {ss:.4} m (last {win:.0} s)\n\
-         H_d: {h0:.4e} -> {hf:.4e} ({drop:.3} % drop), monotone within the ZOH bound: {mono} ({viol} violations, {sat} saturated periods)\n\
+         {errors}\n\
          cohesion max {coh:.3} m, min separation {sep}, var(Vc-dot) {var:.4e}; graph: {edges} edges, {comp} component(s), lambda2 {l2}",
         name = m.scenario,
         n = m.drones,
@@ -97,14 +133,7 @@ pub fn summary(m: &Metrics) -> String {
         sim = m.sim_time_s,
         wall = m.wall_s,
         rate = m.drone_steps_per_s,
-        e0 = m.initial_max_error_m,
-        ef = m.final_max_error_m,
-        ss = m.steady_state_error_m,
-        win = m.steady_state_window_s,
-        h0 = m.hamiltonian_initial,
-        hf = m.hamiltonian_final,
-        viol = m.hamiltonian_violations,
-        sat = m.hamiltonian_saturated_steps,
+        errors = error_lines(m, during, &mono),
         coh = m.cohesion_max_m,
         var = m.var_vc_dot,
         edges = m.graph_edges,

@@ -333,3 +333,17 @@ fn dmpc_controller_keys() {
         Ok(_) => panic!("the GPU backend accepted DMPC"),
     }
 }
+
+/// A gain of the other vehicle model names the key that chose the model, `vehicle.kind`.
+#[test]
+fn gain_of_the_other_vehicle_names_vehicle_kind() {
+    let text = std::fs::read_to_string(asset("scenarios/lattice_10k.toml"))
+        .unwrap()
+        .replacen("kind = \"ph\"", "kind = \"ph\"\nr_v = 1.0", 1);
+    assert_invalid(
+        &text,
+        "controller.r_v",
+        "r_v = 1.0",
+        "is not used by vehicle.kind = \"multirotor\"",
+    );
+}

@@ -103,6 +103,27 @@ fn compare_writes_both_files_with_every_metric() {
     ] {
         assert!(md.contains(needle), "comparison.md lacks {needle:?}");
     }
+    // The damping sweep: at rV = 1, t5 grows with the cross-track damping rω (the
+    // over-damped cross-track mode holds it), and the note names that mode.
+    let sweep: Vec<(f64, f64, f64)> = json["damping"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["r_v"].as_f64().unwrap(),
+                r["r_omega"].as_f64().unwrap(),
+                r["t5_median_s"].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    let by_omega: Vec<f64> = sweep.iter().filter(|r| r.0 == 1.0).map(|r| r.2).collect();
+    assert_eq!(by_omega.len(), 5, "{sweep:?}");
+    assert!(
+        by_omega.windows(2).all(|w| w[1] > w[0] + 1.0),
+        "t5 over rω = 1, 1.5, 2, 3, 4: {by_omega:?}"
+    );
+    assert!(md.contains("the **cross-track** mode holds t5"), "{md}");
     for png in ["error.png", "vc.png"] {
         let img = image::open(out.join(png)).unwrap();
         assert!(img.width() >= 800 && img.height() >= 400, "{png}");

@@ -248,7 +248,21 @@ fn cli_show_writes_everything_and_exits_zero() {
         args.push(a.into());
     }
     args.push(out.clone().into());
-    common::cli_ok(args);
+    let run = common::cli_ok(args);
+    // What a show designer reads: the worst tracking error, when and in which scene; no
+    // t5 or H_d drop (the swarm starts on its plan, E(0) = 0); no false Mesa errors.
+    let said = String::from_utf8_lossy(&run.stdout);
+    let err = String::from_utf8_lossy(&run.stderr);
+    let m = common::json(out.join("metrics.json"));
+    let worst = m["worst_error_m"].as_f64().unwrap();
+    assert!(worst > 0.0 && worst < 1.0, "{worst}");
+    assert!(
+        said.contains(&format!("tracking error: worst {worst:.4} m at t = ")),
+        "{said}"
+    );
+    assert!(said.contains("during the transition to \"") || said.contains("while holding \""));
+    assert!(!said.contains("t5 =") && !said.contains("% drop"), "{said}");
+    assert!(!err.contains("XDG_RUNTIME_DIR"), "{err}");
     let safety = common::json(out.join("safety.json"));
     let reports = safety.as_array().unwrap();
     assert_eq!(reports.len(), 2, "plan and flight");

@@ -2,11 +2,13 @@
 //! and distributed MPC, flown from the same initial conditions over several seeds, with the
 //! seed's gains and with gains tuned by one grid search applied to all three.
 
+mod damping;
 mod plot;
 mod report;
 mod scaling;
 mod tune;
 
+pub use damping::DampingRow;
 pub use report::{Comparison, ControllerResult, SeedResult, Summary};
 pub use scaling::ScalingRow;
 pub use tune::{GridPoint, Tuning};
@@ -249,7 +251,21 @@ pub fn compare(opts: &Options, out: &Path, log: &mut dyn FnMut(&str)) -> Result<
         "cost growth with N in {:.1} s",
         t0.elapsed().as_secs_f64()
     ));
-    let cmp = Comparison::new(opts, tunings, sets, scaling, start.elapsed().as_secs_f64());
+    let t0 = Instant::now();
+    let damping = damping::sweep(opts)?;
+    log(&format!(
+        "PH damping sweep ({} points) in {:.1} s",
+        damping.len(),
+        t0.elapsed().as_secs_f64()
+    ));
+    let cmp = Comparison::new(
+        opts,
+        tunings,
+        sets,
+        scaling,
+        damping,
+        start.elapsed().as_secs_f64(),
+    );
     report::write(&cmp, out)?;
     plot::write(&traces, out)?;
     Ok(cmp)

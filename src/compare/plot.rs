@@ -22,6 +22,35 @@ fn colour(law: Law) -> RGBColor {
     }
 }
 
+/// An axis label without float noise: three significant digits at most, trailing zeros
+/// dropped, plain between 0.001 and 9999 and `1e-5` style outside (`9.999999999e-5` reads
+/// `1e-4`, `20.0` reads `20`).
+pub fn tidy(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mut e = v.abs().log10().floor() as i32;
+    let mut m = v / 10f64.powi(e);
+    m = (m * 100.0).round() / 100.0;
+    if m.abs() >= 10.0 {
+        m /= 10.0;
+        e += 1;
+    }
+    let trim = |s: String| {
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    };
+    if (-3..=3).contains(&e) {
+        let decimals = (2 - e).max(0) as usize;
+        trim(format!("{:.*}", decimals, m * 10f64.powi(e)))
+    } else {
+        format!("{}e{e}", trim(format!("{m:.2}")))
+    }
+}
+
 fn err(e: impl std::fmt::Display) -> Error {
     Error::Backend(format!("plot: {e}"))
 }
@@ -78,7 +107,9 @@ pub fn write(traces: &[(&str, Law, Flight)], out: &Path) -> Result<()> {
                     .flat_map(|r| r.2.records.iter().map(|x| x.e_max))
                     .filter(|e| *e > 0.0)
                     .fold((f64::INFINITY, 0.0f64), |(a, b), e| (a.min(e), b.max(e)));
-                let lo = (lo * 0.5).max(1e-9).min(hi * 0.1);
+                // Down to the smallest error any curve reaches (none is cut at a floor;
+                // f64 round-off on ~20 m positions sits near 1e-15 m).
+                let lo = (lo * 0.5).max(1e-16).min(hi * 0.1);
                 let mut chart = ChartBuilder::on(&area)
                     .caption(
                         format!("Formation error E(t) = max |p - r|, {set} gains"),
@@ -93,6 +124,8 @@ pub fn write(traces: &[(&str, Law, Flight)], out: &Path) -> Result<()> {
                     .configure_mesh()
                     .x_desc("t (s)")
                     .y_desc("E (m)")
+                    .x_label_formatter(&|x| tidy(*x))
+                    .y_label_formatter(&|y| tidy(*y))
                     .draw()
                     .map_err(err)?;
                 for (_, law, f) in &runs {
@@ -110,9 +143,11 @@ pub fn write(traces: &[(&str, Law, Flight)], out: &Path) -> Result<()> {
                         .label(law.name().to_uppercase())
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
                 }
+                // The errors fall from the upper left: the upper right is free.
                 chart
                     .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.9))
                     .border_style(BLACK)
                     .draw()
                     .map_err(err)?;
@@ -153,6 +188,8 @@ pub fn write(traces: &[(&str, Law, Flight)], out: &Path) -> Result<()> {
                     .configure_mesh()
                     .x_desc("t (s)")
                     .y_desc("Vc (m/s)")
+                    .x_label_formatter(&|x| tidy(*x))
+                    .y_label_formatter(&|y| tidy(*y))
                     .draw()
                     .map_err(err)?;
                 let drones = f.vc.first().map_or(0, |v| v.1.len());
@@ -169,4 +206,28 @@ pub fn write(traces: &[(&str, Law, Flight)], out: &Path) -> Result<()> {
             Ok(())
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tidy;
+
+    /// Labels read as a person would write them.
+    #[test]
+    fn labels_carry_no_float_noise() {
+        for (v, want) in [
+            (9.999_999_999e-5, "1e-4"),
+            (1e-6, "1e-6"),
+            (2.5e-7, "2.5e-7"),
+            (0.001, "0.001"),
+            (0.1, "0.1"),
+            (1.0, "1"),
+            (20.0, "20"),
+            (12.5, "12.5"),
+            (1e5, "1e5"),
+            (0.0, "0"),
+        ] {
+            assert_eq!(tidy(v), want, "{v}");
+        }
+    }
 }

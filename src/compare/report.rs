@@ -1,6 +1,7 @@
 //! The comparison's results: per-seed metrics, their median and spread, and the two files
 //! `comparison.json` (everything) and `comparison.md` (the seed's table beside ours).
 
+use super::damping::{self, DampingRow};
 use super::scaling::ScalingRow;
 use super::tune::{Tuning, MAX_SATURATED_FRACTION, MAX_STEADY_STATE_M};
 use super::{
@@ -125,6 +126,9 @@ pub struct Comparison {
     pub gain_sets: Vec<(String, Vec<ControllerResult>)>,
     /// Cost growth with N.
     pub scaling: Vec<ScalingRow>,
+    /// PH's t5 over the damping sweep (which mode holds t5 at the seed's gains).
+    #[serde(default)]
+    pub damping: Vec<DampingRow>,
     /// Wall time of the whole comparison, s.
     pub wall_s: f64,
     /// Cores available.
@@ -138,6 +142,7 @@ impl Comparison {
         tuning: Vec<Tuning>,
         gain_sets: Vec<(String, Vec<ControllerResult>)>,
         scaling: Vec<ScalingRow>,
+        damping: Vec<DampingRow>,
         wall_s: f64,
     ) -> Self {
         Self {
@@ -149,6 +154,7 @@ impl Comparison {
             tuning,
             gain_sets,
             scaling,
+            damping,
             wall_s,
             cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
         }
@@ -312,15 +318,58 @@ fn table(md: &mut String, results: &[ControllerResult], cmp: &Comparison) {
     let _ = writeln!(md);
 }
 
-/// Time to 5 % of the slower root of `s² + r s + k`, s (the modal estimate of t5).
-fn slow_mode_t5(k: f64, r: f64) -> f64 {
-    let disc = r * r - 4.0 * k;
-    let rate = if disc >= 0.0 {
-        0.5 * (r - disc.sqrt())
-    } else {
-        0.5 * r
+/// Why nobody reaches the seed's ~12 s at its gains, and which mode holds t5: the modes'
+/// own 5 % times and the measured damping sweep.
+fn convergence_note(md: &mut String, cmp: &Comparison) {
+    let k = GainPair::SEED;
+    let (along, cross) = (
+        damping::mode_t5(k.k1, k.r),
+        damping::mode_t5(k.k1, 2.0 * k.r),
+    );
+    let crit = 2.0 * k.k1.sqrt();
+    let _ = write!(md, "- Convergence time. At k1 = {} the along-track mode s² + rV s + k1 (rV = {}) falls to 5 % in {along:.1} s and the cross-track mode s² + rω s + k1 (rω = {}) in {cross:.1} s — if all of E(0) lay in that mode. t5 is shorter than either because E(0) is shared between the modes: it is the time at which the slowest mode's share of E(0) has decayed to 5 % of the whole E(0). No controller with these gains reaches the seed's ~12 s on this scenario; damping near critical (r = 2√k1 = {crit:.3}: {:.1} s for a mode alone) or a larger k1 does, which is what the tuning finds.", k.k1, k.r, 2.0 * k.r, damping::mode_t5(k.k1, crit));
+    if cmp.damping.is_empty() {
+        let _ = writeln!(md);
+        return;
+    }
+    let (holder, by_omega, by_v) = damping::holder(&cmp.damping);
+    let t5 = |r: &DampingRow| {
+        r.t5_median_s
+            .map_or("—".to_string(), |t| format!("{t:.2} s"))
     };
-    20f64.ln() / rate
+    let ratios: Vec<f64> = cmp
+        .damping
+        .iter()
+        .filter(|r| r.r_v == 1.0 && r.r_omega >= 2.0)
+        .filter_map(|r| r.t5_median_s.map(|t| t / r.cross_mode_t5_s))
+        .collect();
+    let (lo, hi) = ratios
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    let share = if ratios.is_empty() {
+        String::new()
+    } else {
+        format!(" From rω = 2 up, t5 grows in proportion to the cross-track mode's own time: t5 / (that time) = {lo:.2}–{hi:.2}.")
+    };
+    let _ = writeln!(md, " Measured (PH, k1 = {}, median over the evaluation seeds): the **{holder}** mode holds t5 at the seed's gains — t5 moves by {by_omega:.1} s over the rω sweep (rV = 1) and by {by_v:.1} s over the rV sweep (rω = 2).{share}\n", k.k1);
+    let _ = writeln!(
+        md,
+        "  | rV (1/s) | rω (1/s) | t5 measured | along-track mode alone | cross-track mode alone |"
+    );
+    let _ = writeln!(md, "  |---:|---:|---:|---:|---:|");
+    for r in &cmp.damping {
+        let _ = writeln!(
+            md,
+            "  | {} | {} | {} | {:.1} s | {:.1} s |",
+            r.r_v,
+            r.r_omega,
+            t5(r),
+            r.along_mode_t5_s,
+            r.cross_mode_t5_s
+        );
+    }
 }
 
 fn markdown(cmp: &Comparison) -> String {
@@ -414,10 +463,8 @@ fn markdown(cmp: &Comparison) -> String {
             r.wall_s
         );
     }
-    let k = GainPair::SEED;
     let _ = writeln!(md, "\n## Where we differ from the seed, and why\n");
-    let _ = writeln!(md, "- Convergence time. With k1 = {} and rV = {}, the along-track error's slowest mode s² + rV s + k1 alone needs {:.1} s to fall to 5 % (cross-track with rω = 2: {:.1} s); no controller with these gains can reach the seed's ~12 s on this scenario. Matching ~12 s needs damping near critical (ζ ≈ 1, r = 2√k1 = {:.3}: {:.1} s for the mode) or a larger k1 — which is what the tuning finds. The seed's rω = 2 over-damps the cross-track mode: with the seed's gains PH's \"steady-state\" window (the last 20 s) still holds the tail of that mode.",
-        k.k1, k.r, slow_mode_t5(k.k1, k.r), slow_mode_t5(k.k1, 2.0 * k.r), 2.0 * k.k1.sqrt(), slow_mode_t5(k.k1, 2.0 * k.k1.sqrt()));
+    convergence_note(&mut md, cmp);
     let _ = writeln!(md, "- The seed gives no initial conditions, seeds, limits per controller or DMPC weights; ours are stated above and every number here is measured on this run. Qualitative rows of the seed (Low / High, Excellent / Poor) are set beside measured values: read the orderings under each table.");
     if let Some((_, seed_set)) = cmp.gain_sets.first() {
         let us = |c: &str| {

@@ -140,10 +140,13 @@ impl Check<'_> {
         }
     }
 
-    /// Keys that only some kinds use: refuse them elsewhere rather than ignore them.
+    /// Keys of `section` that only some kinds use: refuse them elsewhere rather than ignore
+    /// them. `kind_key` names the key that chose `kind` (`vehicle.kind` for the controller's
+    /// per-vehicle gains).
     pub(crate) fn only_for(
         &self,
         section: &str,
+        kind_key: &str,
         kind: &str,
         keys: &[(&str, bool, &str)],
     ) -> Result<()> {
@@ -152,7 +155,7 @@ impl Check<'_> {
                 return Err(self.fail(
                     &format!("{section}.{key}"),
                     format!(
-                        "is not used by {section}.kind = \"{kind}\" (it applies to: {})",
+                        "is not used by {kind_key} = \"{kind}\" (it applies to: {})",
                         kinds.replace('|', ", ")
                     ),
                 ));

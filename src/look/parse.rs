@@ -154,6 +154,7 @@ pub(crate) fn look_of(
             )?;
             ck.only_for(
                 "lights",
+                "lights.kind",
                 lk,
                 &[
                     ("color", l.color.is_some(), "constant"),

@@ -31,6 +31,20 @@ struct PlanJson<'a> {
     scenes: &'a [plan::PlannedScene],
 }
 
+/// Where in the show `t` (s) falls, as a designer reads it: `during the transition to
+/// "ring"`, `while holding "ring"`, or `after the show`.
+pub fn during(p: &plan::Plan, t: f64) -> String {
+    for sc in &p.scenes {
+        if t < sc.t_arrive {
+            return format!("during the transition to \"{}\"", sc.name);
+        }
+        if t <= sc.t_end {
+            return format!("while holding \"{}\"", sc.name);
+        }
+    }
+    "after the show".into()
+}
+
 /// A one-line-per-scene description of a plan.
 pub fn describe(p: &plan::Plan) -> String {
     let mut s = format!(

@@ -48,6 +48,16 @@ pub struct Metrics {
     pub final_max_error_m: f64,
     /// RMS body error at the last control instant, m.
     pub final_rms_error_m: f64,
+    /// Largest E over the whole run (every control instant), m: a show's worst tracking
+    /// error.
+    #[serde(default)]
+    pub worst_error_m: f64,
+    /// When it occurred, s.
+    #[serde(default)]
+    pub worst_error_time_s: f64,
+    /// Largest `H_d` over the run.
+    #[serde(default)]
+    pub hamiltonian_max: f64,
     /// Variance over time and drones of the command rate ("Vc-dot"), (m/s²)².
     pub var_vc_dot: f64,
     /// Largest relative error over the graph's edges during the run, m.
@@ -134,6 +144,12 @@ pub struct FailureEvent {
     pub final_position_m: [f64; 3],
 }
 
+/// Whether the run starts off its reference (E(0) above 1 mm), so that `t5` and the drop
+/// of `H_d` mean something; a swarm that starts on its plan and tracks it (a show) does not.
+pub fn converging(m: &Metrics) -> bool {
+    m.initial_max_error_m > 1e-3
+}
+
 /// Fills the record-derived fields of `m` from the step records of one run.
 pub fn reduce(m: &mut Metrics, recs: &[StepRecord], sim_time: f64) {
     let Some(first) = recs.first() else {
@@ -168,6 +184,11 @@ pub fn reduce(m: &mut Metrics, recs: &[StepRecord], sim_time: f64) {
     let (mut n, mut s, mut s2) = (0u64, 0.0, 0.0);
     let mut dropped = 0u64;
     for r in recs {
+        if r.e_max > m.worst_error_m {
+            m.worst_error_m = r.e_max;
+            m.worst_error_time_s = r.t;
+        }
+        m.hamiltonian_max = m.hamiltonian_max.max(r.h_d);
         dropped += r.dropped as u64;
         n += r.cmd_rate_count;
         s += r.cmd_rate_sum;

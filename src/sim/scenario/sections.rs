@@ -94,6 +94,7 @@ pub(super) fn vehicle(ck: &Check, v: &FileVehicle) -> Result<VehicleSpec> {
     let vk = ck.kind("vehicle.kind", &v.kind, &["fixed_wing", "multirotor"])?;
     ck.only_for(
         "vehicle",
+        "vehicle.kind",
         vk,
         &[
             ("k_psi", v.k_psi.is_some(), "fixed_wing"),
@@ -167,6 +168,7 @@ pub(super) fn controller(
     };
     ck.only_for(
         "controller",
+        "controller.kind",
         ckind,
         &[
             ("kc", c.kc.is_some(), "ph"),
@@ -183,6 +185,7 @@ pub(super) fn controller(
     )?;
     ck.only_for(
         "controller",
+        "vehicle.kind",
         vk,
         &[
             ("r_v", c.r_v.is_some(), "fixed_wing"),
@@ -263,6 +266,7 @@ pub(super) fn formation(ck: &Check, f: &FileFormation) -> Result<(Vec<DVec3>, f6
     )?;
     ck.only_for(
         "formation",
+        "formation.kind",
         fk,
         &[
             ("radius_m", f.radius_m.is_some(), "hexagon|ring|disc|sphere"),
@@ -346,6 +350,7 @@ pub(super) fn leader(ck: &Check, l: &FileLeader) -> Result<Leader> {
     let lk = ck.kind("leader.kind", &l.kind, &["line", "circle", "hold"])?;
     ck.only_for(
         "leader",
+        "leader.kind",
         lk,
         &[
             ("start", l.start.is_some(), "line"),
@@ -419,6 +424,7 @@ pub(super) fn graph(
     )?;
     ck.only_for(
         "graph",
+        "graph.kind",
         gk,
         &[
             ("k", g.k.is_some(), "k_nearest"),
