@@ -49,6 +49,9 @@ pub enum Error {
     /// A backend could not be used (e.g. no GPU adapter).
     #[error("backend: {0}")]
     Backend(String),
+    /// An external program a flag asks for (ffmpeg for `--video`) is missing or failed.
+    #[error("{0}")]
+    Tool(String),
     /// A show breaks a safety limit (the report says which, where and when).
     #[error("safety: {0}")]
     Safety(String),

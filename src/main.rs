@@ -55,6 +55,9 @@ struct FrameArgs {
     /// Frame size WIDTHxHEIGHT in pixels (default: the file's, else 1280x720).
     #[arg(long)]
     size: Option<String>,
+    /// Also encode the frames as DIR/preview.mp4 (H.264, by ffmpeg on PATH; implies --frames).
+    #[arg(long)]
+    video: bool,
 }
 
 #[derive(Subcommand)]
@@ -236,11 +239,28 @@ fn frames_for(
     args: &FrameArgs,
     color_by_error: bool,
 ) -> Result<Option<FrameOptions>> {
-    if !(args.frames || args.fps.is_some() || args.size.is_some() || color_by_error) {
+    if !(args.frames || args.video || args.fps.is_some() || args.size.is_some() || color_by_error) {
         return Ok(None);
+    }
+    if args.video {
+        swarmlight::render::video::check_ffmpeg()?;
     }
     look.frames(sc, out, args.fps, args.size.as_deref(), color_by_error)
         .map(Some)
+}
+
+/// `--video`: encodes the frames written (at `fps`) into `out/preview.mp4`.
+fn write_video(
+    args: &FrameArgs,
+    out: &std::path::Path,
+    fps: Option<f64>,
+    written: usize,
+) -> Result<()> {
+    if let (true, Some(fps), true) = (args.video, fps, written > 0) {
+        let path = swarmlight::render::video::write_mp4(out, fps)?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
 }
 
 /// The backend the command line (else the file, else `default`) asks for, with the `auto`
@@ -284,6 +304,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
     print_warnings(&a.scenario, &sc.warnings);
     let mut be = open_backend(&sc, a.backend, BackendChoice::Cpu)?;
     let frames = frames_for(&sc, &look, &a.out, &a.look, a.color_by_error)?;
+    let fps = frames.as_ref().map(|f| f.look.fps);
     let opts = RunOptions {
         duration: a.duration,
         progress: !a.quiet,
@@ -300,6 +321,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             a.out.join("preview.gif").display()
         );
     }
+    write_video(&a.look, &a.out, fps, written)?;
     println!(
         "wrote {} and {}",
         a.out.join("metrics.json").display(),
@@ -378,6 +400,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     let mut be = open_backend(&sc, a.backend, BackendChoice::Auto)?;
     let look = Look::of_show(&sh, &plan);
     let frames = frames_for(&sc, &look, &a.out, &a.look, false)?;
+    let fps = frames.as_ref().map(|f| f.look.fps);
     let mut monitor = show::safety::FlightMonitor::new(sh.limits);
     phases.setup_s = Some(t0.elapsed().as_secs_f64());
     let t0 = Instant::now();
@@ -407,6 +430,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     if written > 0 {
         println!("wrote {written} frames to {}/frames", a.out.display());
     }
+    write_video(&a.look, &a.out, fps, written)?;
     phases.export_s = Some(t0.elapsed().as_secs_f64());
     phases.total_s = start.elapsed().as_secs_f64();
     phases.write(&a.out)?;

@@ -4,11 +4,12 @@
 
 pub(crate) mod parse;
 pub mod record;
+pub mod rig;
 
 pub use record::{FrameOptions, Recorder};
 
 use crate::error::{Error, Result};
-use crate::render::{Camera, Lights, RenderSettings};
+use crate::render::{CameraMode, Lights, RenderSettings};
 use crate::show::{file::Show, plan::Plan};
 use crate::sim::{run_recorded, Backend, FrameSink, RunOptions, RunOutput, Sample, Scenario};
 use std::path::Path;
@@ -20,8 +21,8 @@ pub struct Look {
     pub settings: RenderSettings,
     /// Frames per second of show time (`render.fps`, default 25).
     pub fps: f64,
-    /// The camera (`[camera]`); None frames the swarm's reference bounds.
-    pub camera: Option<Camera>,
+    /// The camera (`[camera]`); None: the default [`rig::Survey::default_mode`] picks.
+    pub camera: Option<CameraMode>,
     /// LED colours (`[lights]`).
     pub lights: Lights,
 }

@@ -4,7 +4,7 @@
 use super::Look;
 use crate::config::{parse_error, Check};
 use crate::error::Result;
-use crate::render::{Camera, Lights, RenderSettings};
+use crate::render::{Camera, CameraMode, Lights, Orbit, RenderSettings};
 use glam::{DVec3, Vec3};
 use serde::Deserialize;
 use std::path::Path;
@@ -24,6 +24,9 @@ pub(crate) struct FileRender {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct FileCamera {
+    pub(crate) mode: Option<String>,
+    pub(crate) elevation_deg: Option<f64>,
+    pub(crate) azimuth_deg: Option<f64>,
     pub(crate) position: Option<Vec<f64>>,
     pub(crate) target: Option<Vec<f64>>,
     pub(crate) up: Option<Vec<f64>>,
@@ -73,6 +76,105 @@ pub(crate) fn look_of_text(
     )
 }
 
+/// `[camera]`: `mode = "fixed"` (the default when `position` is given) with `position`,
+/// `target`, `up`, `fov_deg`; `"follow"` and `"overhead"` with `fov_deg`, `elevation_deg`,
+/// `azimuth_deg`; `"audience"` with `fov_deg`.
+fn camera_mode(ck: &Check, c: &FileCamera) -> Result<CameraMode> {
+    let given = c.mode.clone().unwrap_or_else(|| {
+        if c.position.is_some() || c.target.is_some() {
+            "fixed".into()
+        } else {
+            "".into()
+        }
+    });
+    if given.is_empty() {
+        return Err(ck.fail(
+            "camera.mode",
+            "is required without camera.position: give mode = \"follow\", \"overhead\" or \"audience\", or position and target for a fixed camera",
+        ));
+    }
+    let mode = ck.kind(
+        "camera.mode",
+        &given,
+        &["fixed", "follow", "overhead", "audience"],
+    )?;
+    ck.only_for(
+        "camera",
+        "camera.mode",
+        mode,
+        &[
+            ("position", c.position.is_some(), "fixed"),
+            ("target", c.target.is_some(), "fixed"),
+            ("up", c.up.is_some(), "fixed"),
+            (
+                "elevation_deg",
+                c.elevation_deg.is_some(),
+                "follow|overhead",
+            ),
+            ("azimuth_deg", c.azimuth_deg.is_some(), "follow|overhead"),
+        ],
+    )?;
+    let fov = ck.positive("camera.fov_deg", c.fov_deg, 50.0)?;
+    if fov >= 179.0 {
+        return Err(ck.fail(
+            "camera.fov_deg",
+            format!("= {fov}: must be below 179 degrees"),
+        ));
+    }
+    let orbit = || -> Result<Orbit> {
+        let d = Orbit::default();
+        let elevation = ck.positive("camera.elevation_deg", c.elevation_deg, d.elevation_deg)?;
+        if elevation > 90.0 {
+            return Err(ck.fail(
+                "camera.elevation_deg",
+                format!("= {elevation}: must be in (0, 90] degrees (90 looks straight down)"),
+            ));
+        }
+        let azimuth = c.azimuth_deg.unwrap_or(d.azimuth_deg);
+        if !azimuth.is_finite() {
+            return Err(ck.fail("camera.azimuth_deg", "must be a finite number of degrees"));
+        }
+        Ok(Orbit {
+            fov_y_deg: fov,
+            elevation_deg: elevation,
+            azimuth_deg: azimuth,
+        })
+    };
+    Ok(match mode {
+        "follow" => CameraMode::Follow(orbit()?),
+        "overhead" => CameraMode::Overhead(orbit()?),
+        "audience" => CameraMode::Audience { fov_y_deg: fov },
+        _ => {
+            let position = ck.vec3("camera.position", &c.position, None)?;
+            let target = ck.vec3("camera.target", &c.target, None)?;
+            let up = ck.vec3("camera.up", &c.up, Some(DVec3::Z))?;
+            if position.distance(target) < 1e-6 {
+                return Err(ck.fail(
+                    "camera.target",
+                    "is the camera position: the camera must look somewhere",
+                ));
+            }
+            if (target - position)
+                .normalize()
+                .cross(up.normalize_or_zero())
+                .length()
+                < 1e-6
+            {
+                return Err(ck.fail(
+                    "camera.up",
+                    "is parallel to the viewing direction (or zero)",
+                ));
+            }
+            CameraMode::Fixed(Camera {
+                position,
+                target,
+                up,
+                fov_y_deg: fov,
+            })
+        }
+    })
+}
+
 /// [`look`] from the three sections themselves (show files have them too).
 pub(crate) fn look_of(
     ck: &Check,
@@ -105,41 +207,7 @@ pub(crate) fn look_of(
     let fps = ck.positive("render.fps", r.fps, 25.0)?;
     let camera = match file_camera {
         None => None,
-        Some(c) => {
-            let position = ck.vec3("camera.position", &c.position, None)?;
-            let target = ck.vec3("camera.target", &c.target, None)?;
-            let up = ck.vec3("camera.up", &c.up, Some(DVec3::Z))?;
-            let fov = ck.positive("camera.fov_deg", c.fov_deg, 50.0)?;
-            if fov >= 179.0 {
-                return Err(ck.fail(
-                    "camera.fov_deg",
-                    format!("= {fov}: must be below 179 degrees"),
-                ));
-            }
-            if position.distance(target) < 1e-6 {
-                return Err(ck.fail(
-                    "camera.target",
-                    "is the camera position: the camera must look somewhere",
-                ));
-            }
-            if (target - position)
-                .normalize()
-                .cross(up.normalize_or_zero())
-                .length()
-                < 1e-6
-            {
-                return Err(ck.fail(
-                    "camera.up",
-                    "is parallel to the viewing direction (or zero)",
-                ));
-            }
-            Some(Camera {
-                position,
-                target,
-                up,
-                fov_y_deg: fov,
-            })
-        }
+        Some(c) => Some(camera_mode(ck, c)?),
     };
     let color = |key: &str, v: &Option<Vec<f64>>, def: Vec3| -> Result<Vec3> {
         crate::config::rgb(v, def).map_err(|m| ck.fail(key, m))

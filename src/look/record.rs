@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use crate::render::frames::FrameWriter;
 use crate::render::lights::body_errors;
-use crate::render::{legend, Camera, DevicePositions, Lights, PositionSource, Renderer, Source};
+use crate::render::{legend, DevicePositions, Lights, PositionSource, Renderer, Source};
 use crate::sim::run::frame_count;
 use crate::sim::{Backend, FrameSink, Scenario};
 use std::borrow::Cow;
@@ -31,7 +31,7 @@ pub struct FrameOptions {
 pub struct Recorder {
     opts: FrameOptions,
     renderer: Renderer,
-    camera: Camera,
+    rig: super::rig::CameraRig,
     writer: FrameWriter,
     colors: Option<Vec<[f32; 4]>>,
     /// Frames recorded so far.
@@ -42,19 +42,8 @@ pub struct Recorder {
 
 /// The box the references fill over the run (sampled at 64 instants).
 pub fn reference_bounds(sc: &Scenario, duration: f64) -> (glam::DVec3, glam::DVec3) {
-    let r = &sc.reference;
-    let mut lo = glam::DVec3::splat(f64::INFINITY);
-    let mut hi = glam::DVec3::splat(f64::NEG_INFINITY);
-    let stride = (r.offsets.len() / 4096).max(1);
-    for k in 0..=64 {
-        let f = r.frame(duration * k as f64 / 64.0);
-        for i in (0..r.offsets.len()).step_by(stride) {
-            let p = r.eval(&f, i).p;
-            lo = lo.min(p);
-            hi = hi.max(p);
-        }
-    }
-    (lo, hi)
+    let s = super::rig::survey(sc, duration);
+    (s.lo, s.hi)
 }
 
 impl Recorder {
@@ -78,15 +67,12 @@ impl Recorder {
         };
         let renderer = Renderer::new(ctx, opts.look.settings.clone())?;
         let (w, h) = (opts.look.settings.width, opts.look.settings.height);
-        let camera = opts.look.camera.unwrap_or_else(|| {
-            let (lo, hi) = reference_bounds(sc, duration);
-            Camera::framing(lo, hi, 50.0, w as f64 / h as f64)
-        });
+        let rig = super::rig::CameraRig::new(opts.look.camera, sc, duration, w as f64 / h as f64);
         let writer = FrameWriter::start(&opts.dir, w, h, opts.look.fps, expected, opts.gif)?;
         Ok(Self {
             opts,
             renderer,
-            camera,
+            rig,
             writer,
             colors: None,
             frames: 0,
@@ -154,9 +140,9 @@ impl FrameSink for Recorder {
             }
         }
         let colors = self.colors.insert(colors);
-        let mut img = self
-            .renderer
-            .render(&mut BackendPositions(backend), &self.camera, colors)?;
+        let mut img =
+            self.renderer
+                .render(&mut BackendPositions(backend), &self.rig.at(sc, t), colors)?;
         if let Lights::Error { max_m } = lights {
             legend::draw(
                 &mut img,

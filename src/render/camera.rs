@@ -1,5 +1,5 @@
-//! The perspective camera: from the scenario, or framing the swarm's reference bounds as an
-//! audience on the ground would see it.
+//! The perspective camera, and its modes: fixed (the file's position and target), an
+//! audience on the ground, a view from above at an angle, or following the formation.
 
 use glam::{DMat4, DVec3, Mat4, Vec2};
 
@@ -19,6 +19,85 @@ pub struct Camera {
 /// Near and far clip distances, m.
 const NEAR: f64 = 0.5;
 const FAR: f64 = 50_000.0;
+
+/// How the camera is placed (`[camera] mode`); the geometry of each is here, the choice of
+/// the default and the following itself are `look::rig`'s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CameraMode {
+    /// `fixed`: the file's `position`, `target`, `up` and field of view.
+    Fixed(Camera),
+    /// `audience`: standing on the ground in front of the widest face of the whole flight.
+    Audience {
+        /// Vertical field of view, degrees (default 50).
+        fov_y_deg: f64,
+    },
+    /// `overhead`: the whole flight seen from above at an angle.
+    Overhead(Orbit),
+    /// `follow`: the formation seen from above at an angle, from behind and to the side of
+    /// its direction of travel, the camera moving with it.
+    Follow(Orbit),
+}
+
+/// Where an overhead or following camera looks from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Orbit {
+    /// Vertical field of view, degrees (default 50).
+    pub fov_y_deg: f64,
+    /// Angle of the line of sight below the horizon, degrees (default 45; 90 looks straight
+    /// down).
+    pub elevation_deg: f64,
+    /// Horizontal angle of the camera from straight behind the direction of travel
+    /// (`follow`) or from the -y side (`overhead`), degrees, counter-clockwise (default 35).
+    pub azimuth_deg: f64,
+}
+
+impl Default for Orbit {
+    fn default() -> Self {
+        Self {
+            fov_y_deg: 50.0,
+            elevation_deg: 45.0,
+            azimuth_deg: 35.0,
+        }
+    }
+}
+
+impl Orbit {
+    /// The unit vector from the target to the eye, `back` the horizontal direction the
+    /// camera stands in at azimuth 0.
+    pub fn direction(&self, back: DVec3) -> DVec3 {
+        let b = DVec3::new(back.x, back.y, 0.0).normalize_or(DVec3::NEG_Y);
+        let (sa, ca) = self.azimuth_deg.to_radians().sin_cos();
+        let h = DVec3::new(b.x * ca - b.y * sa, b.x * sa + b.y * ca, 0.0);
+        let (se, ce) = self.elevation_deg.to_radians().sin_cos();
+        h * ce + DVec3::Z * se
+    }
+
+    /// Looking at `target` from direction `dir` (unit, target to eye), far enough that a
+    /// sphere of `radius` m around the target fits the field of view with a margin.
+    pub fn camera(&self, target: DVec3, dir: DVec3, radius: f64, aspect: f64) -> Camera {
+        let d = fit_distance(radius, self.fov_y_deg, aspect);
+        // Straight down: up is the horizontal direction behind the camera.
+        let up = if dir.z > 0.999 {
+            DVec3::new(-dir.x, -dir.y, 0.0).normalize_or(DVec3::Y)
+        } else {
+            DVec3::Z
+        };
+        Camera {
+            position: target + dir * d,
+            target,
+            up,
+            fov_y_deg: self.fov_y_deg,
+        }
+    }
+}
+
+/// Distance at which a sphere of `radius` m fits a field of view of `fov_y_deg` (vertical)
+/// at `aspect` (width / height), with 15 % to spare.
+pub fn fit_distance(radius: f64, fov_y_deg: f64, aspect: f64) -> f64 {
+    let half_v = fov_y_deg.to_radians() / 2.0;
+    let half = half_v.min((half_v.tan() * aspect).atan()).max(0.05);
+    1.15 * radius.max(1.0) / half.sin()
+}
 
 impl Camera {
     /// Clip-from-world with world positions taken relative to `origin` (what the GPU holds).
@@ -59,9 +138,7 @@ impl Camera {
     pub fn framing(lo: DVec3, hi: DVec3, fov_y_deg: f64, aspect: f64) -> Self {
         let c = (lo + hi) / 2.0;
         let r = ((hi - lo).length() / 2.0).max(1.0);
-        let half = (fov_y_deg.to_radians() / 2.0)
-            .min((fov_y_deg.to_radians() / 2.0 * aspect).atan().max(0.1));
-        let d = 1.15 * r / half.sin();
+        let d = fit_distance(r, fov_y_deg, aspect);
         // Look across the thinner horizontal extent, so the widest face is seen.
         let ext = hi - lo;
         let dir = if ext.x < ext.y { DVec3::X } else { DVec3::Y };

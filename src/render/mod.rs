@@ -8,8 +8,9 @@ pub mod frames;
 pub mod layout;
 pub mod legend;
 pub mod lights;
+pub mod video;
 
-pub use camera::Camera;
+pub use camera::{Camera, CameraMode, Orbit};
 pub use lights::Lights;
 
 use crate::error::{Error, Result};

@@ -6,7 +6,7 @@ use super::formation::{Placement, Source};
 use crate::config::{parse_error, Check};
 use crate::error::{Error, Result};
 use crate::look::parse::{FileCamera, FileRender};
-use crate::render::{Camera, RenderSettings};
+use crate::render::RenderSettings;
 use glam::{DVec3, Vec3};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -229,7 +229,7 @@ pub struct Show {
     /// Frames per second of previews.
     pub fps: f64,
     /// Camera (default: framed on the show).
-    pub camera: Option<Camera>,
+    pub camera: Option<crate::render::CameraMode>,
 }
 
 /// Most drones a show may hold.
