@@ -263,3 +263,64 @@ drones = [{ id = 3, at_s = 2.0, mode = "hover" }]
     assert_eq!(red_pixels(1), 0, "no red light before the failure");
     assert!(red_pixels(3) > 0, "the failed drone is red");
 }
+
+/// `--video` writes an H.264 MP4 of the frames with ffmpeg; without ffmpeg on PATH it says
+/// so before flying anything.
+#[test]
+fn video_is_an_h264_mp4_of_the_frames() {
+    let run = |path_env: Option<&str>, out: &std::path::Path| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"));
+        c.args([
+            "run",
+            common::asset("scenarios/hexagon_line.toml")
+                .to_str()
+                .unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--duration", "4", "--fps", "5", "--size", "321x181"])
+        .args(["--video", "--quiet"]);
+        if let Some(p) = path_env {
+            c.env("PATH", p);
+        }
+        c.output().unwrap()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // No ffmpeg: a clear error, nothing flown.
+    let empty = dir.path().join("empty-path");
+    std::fs::create_dir(&empty).unwrap();
+    let o = run(Some(empty.to_str().unwrap()), &dir.path().join("none"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--video: cannot run ffmpeg"), "{err}");
+    assert!(!dir.path().join("none/metrics.json").exists());
+    if gpu("video").is_none() {
+        return;
+    }
+    let has_ffmpeg = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok();
+    if !has_ffmpeg {
+        assert!(
+            !swarmlight::gpu::gpu_required(),
+            "SWARMLIGHT_REQUIRE_GPU is set (CI) but ffmpeg is not on PATH: apt-get install ffmpeg"
+        );
+        eprintln!("SKIPPED video: ffmpeg is not on PATH");
+        return;
+    }
+    let out = dir.path().join("hex");
+    let o = run(None, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mp4 = std::fs::read(out.join("preview.mp4")).unwrap();
+    assert_eq!(&mp4[4..8], b"ftyp", "an ISO media file");
+    // ffprobe ships with ffmpeg: one H.264 stream of the 21 frames (t = 0 .. 4 s at 5 fps),
+    // padded to even sides for yuv420p.
+    let p = std::process::Command::new("ffprobe")
+        .args(["-v", "error", "-count_frames", "-show_entries"])
+        .args(["stream=codec_name,width,height,nb_read_frames", "-of", "csv=p=0"])
+        .arg(out.join("preview.mp4"))
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&p.stdout);
+    assert_eq!(said.trim(), "h264,322,182,21", "{said}");
+}
