@@ -119,6 +119,9 @@ struct ValidateArgs {
     /// Output folder.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also write the plan as a Skybrush show, DIR/show.skyc (needs --out).
+    #[arg(long)]
+    skyc: bool,
 }
 
 #[derive(clap::Args)]
@@ -136,6 +139,9 @@ struct ShowArgs {
     /// Seconds between CSV trajectory samples (default 0.25; 0 skips the export).
     #[arg(long, default_value_t = 0.25)]
     export_dt: f64,
+    /// Also write the plan as a Skybrush show, DIR/show.skyc.
+    #[arg(long)]
+    skyc: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -247,6 +253,45 @@ fn frames_for(
     }
     look.frames(sc, out, args.fps, args.size.as_deref(), color_by_error)
         .map(Some)
+}
+
+/// `--skyc`: writes the plan as `out/show.skyc` and says what it holds; a plan that breaks
+/// a limit is written all the same (the verdict's exit code 3 follows).
+fn write_skyc(
+    path: &std::path::Path,
+    sh: &show::file::Show,
+    plan: &show::plan::Plan,
+    plan_rep: &show::safety::Report,
+    out: &std::path::Path,
+) -> Result<()> {
+    let file = out.join("show.skyc");
+    let w = show::skyc::write(sh, plan, &file)?;
+    println!(
+        "wrote {}: {} drones, {} Bézier segments (at most {} a drone), within {:.1} mm of the plan, lights within {:.0} level(s), {:.1} MB",
+        file.display(),
+        w.drones,
+        w.segments,
+        w.segments_max,
+        1000.0 * w.fit_error_m,
+        w.light_error,
+        w.bytes as f64 / 1e6
+    );
+    if w.drones > show::skyc::SKYBRUSH_MAX_DRONES {
+        eprintln!(
+            "warning: {}: {} drones in one .skyc; Skybrush's reader takes at most {} a file (written whole: splitting it would hide the pairs across files from minDistance)",
+            path.display(),
+            w.drones,
+            show::skyc::SKYBRUSH_MAX_DRONES
+        );
+    }
+    if !plan_rep.ok() {
+        eprintln!(
+            "warning: {}: the plan breaks a safety limit (see above); {} was written anyway, the exit code is 3",
+            path.display(),
+            file.display()
+        );
+    }
+    Ok(())
 }
 
 /// `--video`: encodes the frames written (at `fps`) into `out/preview.mp4`.
@@ -364,8 +409,17 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
     let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
     print!("{}", show::describe(&plan));
     print!("{}", rep.table());
+    if a.skyc && a.out.is_none() {
+        return Err(cli_error(
+            "--skyc",
+            "needs --out DIR (it writes DIR/show.skyc)".into(),
+        ));
+    }
     if let Some(dir) = &a.out {
         show::write_reports(dir, &sh, &plan, &[&rep])?;
+        if a.skyc {
+            write_skyc(&a.show, &sh, &plan, &rep, dir)?;
+        }
         phases.total_s = start.elapsed().as_secs_f64();
         phases.write(dir)?;
         println!(
@@ -423,6 +477,9 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     let during = show::during(&plan, output.metrics.worst_error_time_s);
     println!("{}", report::summary_at(&output.metrics, Some(&during)));
     show::write_reports(&a.out, &sh, &plan, &[&plan_rep, &flight_rep])?;
+    if a.skyc {
+        write_skyc(&a.show, &sh, &plan, &plan_rep, &a.out)?;
+    }
     if a.export_dt > 0.0 {
         let k = show::export::write_csv(&plan, &a.out.join("trajectories"), a.export_dt)?;
         println!("wrote {k} trajectories to {}/trajectories", a.out.display());

@@ -291,7 +291,10 @@ fn video_is_an_h264_mp4_of_the_frames() {
     std::fs::create_dir(&empty).unwrap();
     let o = run(Some(empty.to_str().unwrap()), &dir.path().join("none"));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("--video: cannot run ffmpeg"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("--video: cannot run ffmpeg"),
+        "{err}"
+    );
     assert!(!dir.path().join("none/metrics.json").exists());
     if gpu("video").is_none() {
         return;
@@ -317,7 +320,11 @@ fn video_is_an_h264_mp4_of_the_frames() {
     // padded to even sides for yuv420p.
     let p = std::process::Command::new("ffprobe")
         .args(["-v", "error", "-count_frames", "-show_entries"])
-        .args(["stream=codec_name,width,height,nb_read_frames", "-of", "csv=p=0"])
+        .args([
+            "stream=codec_name,width,height,nb_read_frames",
+            "-of",
+            "csv=p=0",
+        ])
         .arg(out.join("preview.mp4"))
         .output()
         .unwrap();

@@ -9,7 +9,8 @@ use crate::reference::{segment_at, Segment};
 use std::fmt::Write as _;
 use std::path::Path;
 
-fn srgb8(x: f32) -> u8 {
+/// A linear light level in 0..1 as an 8-bit sRGB value.
+pub fn srgb8(x: f32) -> u8 {
     let x = x.clamp(0.0, 1.0);
     let s = if x <= 0.003_130_8 {
         12.92 * x
@@ -52,18 +53,28 @@ fn push_milli(s: &mut String, x: f64) {
     let _ = write!(s, "{}.{:03}", a / 1000, a % 1000);
 }
 
+/// Drone `i`'s planned light at `t` (s) as 8-bit sRGB: the keyframes' colours blended as
+/// the drone moves between them (what the renderer and every export show).
+pub fn light8(plan: &Plan, i: usize, t: f64) -> [u8; 3] {
+    let n = plan.n;
+    let Some(seg) = segment_at(&plan.segments, t) else {
+        return plan.colors[i].map(srgb8);
+    };
+    let q = plan.position(i, t).1 as f32;
+    let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
+    [0, 1, 2].map(|k| srgb8(ca[k] + q * (cb[k] - ca[k])))
+}
+
 /// Drone `i`'s CSV at the times `ts`.
 fn drone_csv(plan: &Plan, i: usize, ts: &[f64]) -> String {
-    let n = plan.n;
     let mut s = String::with_capacity(48 * ts.len() + 16);
     s.push_str("t,x,y,z,r,g,b\n");
     for &t in ts {
-        let Some(seg) = segment_at(&plan.segments, t) else {
+        if segment_at(&plan.segments, t).is_none() {
             continue;
-        };
-        let (p, q) = plan.position(i, t);
-        let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
-        let c = [0, 1, 2].map(|k| srgb8(ca[k] + q as f32 * (cb[k] - ca[k])));
+        }
+        let p = plan.position(i, t).0;
+        let c = light8(plan, i, t);
         for x in [t, p.x, p.y, p.z] {
             push_milli(&mut s, x);
             s.push(',');

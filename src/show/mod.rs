@@ -12,6 +12,7 @@ pub mod plan;
 mod points;
 pub mod safety;
 mod scene;
+pub mod skyc;
 pub mod spread;
 pub mod stagger;
 

@@ -118,6 +118,31 @@ impl Plan {
         self.levels[seg.to * self.n + i] as usize
     }
 
+    /// Drone `i`'s planned position and velocity (m, m/s) at `t` (s).
+    pub fn motion(&self, i: usize, t: f64) -> (DVec3, DVec3) {
+        let Some(seg) = crate::reference::segment_at(&self.segments, t) else {
+            return (self.keyframes[i], DVec3::ZERO);
+        };
+        let [s, ds, ..] = crate::reference::blend_level(seg, t, self.level(seg, i));
+        let a = self.keyframes[seg.from * self.n + i];
+        let d = self.keyframes[seg.to * self.n + i] - a;
+        (a + s * d, ds * d)
+    }
+
+    /// The times at which drone `i`'s motion may change its nature: every segment's start
+    /// and end and its own start-delayed motion window in it, s, sorted.
+    pub fn knots(&self, i: usize) -> Vec<f64> {
+        let mut t = vec![0.0, self.duration_s];
+        for seg in &self.segments {
+            let m = seg.level(self.level(seg, i));
+            t.extend([seg.t0, seg.t1, m.t0, m.t1]);
+        }
+        t.retain(|x| (0.0..=self.duration_s).contains(x));
+        t.sort_by(f64::total_cmp);
+        t.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+        t
+    }
+
     /// Drone `i`'s planned position and time scaling `s` at `t` (s).
     pub fn position(&self, i: usize, t: f64) -> (DVec3, f64) {
         let Some(seg) = crate::reference::segment_at(&self.segments, t) else {
