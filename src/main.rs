@@ -142,6 +142,10 @@ struct ShowArgs {
     /// Also write the plan as a Skybrush show, DIR/show.skyc.
     #[arg(long)]
     skyc: bool,
+    /// Also write the plan as Skybrush Studio's per-drone CSVs, DIR/skybrush/drone_00000.csv
+    /// ... (Time_msec,x_m,y_m,z_m,Red,Green,Blue every --export-dt s; [timeline] csv reads them).
+    #[arg(long)]
+    skybrush_csv: bool,
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
@@ -479,6 +483,11 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     show::write_reports(&a.out, &sh, &plan, &[&plan_rep, &flight_rep])?;
     if a.skyc {
         write_skyc(&a.show, &sh, &plan, &plan_rep, &a.out)?;
+    }
+    if a.skybrush_csv {
+        let dt = if a.export_dt > 0.0 { a.export_dt } else { 0.25 };
+        let k = show::export::write_skybrush_csv(&plan, &a.out.join("skybrush"), dt)?;
+        println!("wrote {k} Skybrush CSVs to {}/skybrush", a.out.display());
     }
     if a.export_dt > 0.0 {
         let k = show::export::write_csv(&plan, &a.out.join("trajectories"), a.export_dt)?;

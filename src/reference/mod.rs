@@ -127,6 +127,8 @@ impl Segment {
                 let l = (c.duration() / t).min(1.0);
                 (l * c.v, l * l * c.a)
             }
+            // Constant speed; its accelerations are at the joints (`safety::check_plan`).
+            profile::Profile::Linear => (1.0 / t, 0.0),
         }
     }
 }
@@ -174,6 +176,15 @@ pub fn blend_level(seg: &Segment, t: f64, level: usize) -> [f64; 4] {
     let seg = &seg.level(level);
     match seg.profile {
         profile::Profile::Quintic => quintic(seg, t),
+        profile::Profile::Linear => {
+            let dur = seg.t1 - seg.t0;
+            if seg.from == seg.to || dur <= 0.0 {
+                return [if t >= seg.t1 { 1.0 } else { 0.0 }, 0.0, 0.0, 0.0];
+            }
+            let tau = ((t - seg.t0) / dur).clamp(0.0, 1.0);
+            let inside = t >= seg.t0 && t < seg.t1;
+            [tau, if inside { 1.0 / dur } else { 0.0 }, 0.0, 0.0]
+        }
         profile::Profile::SCurve(c) => {
             let dur = seg.t1 - seg.t0;
             if seg.from == seg.to || dur <= 0.0 {

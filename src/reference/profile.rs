@@ -18,6 +18,9 @@ pub enum Profile {
     Quintic,
     /// The fastest S-curve under its limits, stretched in time to the segment's duration.
     SCurve(SCurve),
+    /// `s = τ`: constant speed, not at rest at the ends (an imported animation's samples,
+    /// joined by straight lines as Skybrush's CSV export means them).
+    Linear,
 }
 
 /// A jerk-limited trapezoidal scaling from `s = 0` to `s = 1` at rest.

@@ -97,6 +97,47 @@ pub fn write_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
     Ok(plan.n)
 }
 
+/// Skybrush's per-drone CSV header.
+pub const SKYBRUSH_HEADER: &str = "Time_msec,x_m,y_m,z_m,Red,Green,Blue";
+
+/// Drone `i` in Skybrush's per-drone CSV form at the whole milliseconds `ms`.
+fn drone_skybrush(plan: &Plan, i: usize, ms: &[u64]) -> String {
+    let mut s = String::with_capacity(40 * ms.len() + 48);
+    s.push_str(SKYBRUSH_HEADER);
+    s.push('\n');
+    for &m in ms {
+        let t = m as f64 / 1000.0;
+        let p = plan.position(i, t).0;
+        let c = light8(plan, i, t);
+        let _ = write!(s, "{m}");
+        for x in [p.x, p.y, p.z] {
+            s.push(',');
+            push_milli(&mut s, x);
+        }
+        let _ = writeln!(s, ",{},{},{}", c[0], c[1], c[2]);
+    }
+    s
+}
+
+/// Writes the folder `dir` of `drone_00000.csv`, ... in Skybrush Studio's CSV form
+/// (`Time_msec,x_m,y_m,z_m,Red,Green,Blue`, the same times for every drone: every `dt` s
+/// and every segment boundary, at whole milliseconds), replacing it whole; returns how
+/// many files. `[timeline] csv` reads it back.
+pub fn write_skybrush_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
+    let mut ms: Vec<u64> = times(&plan.segments, plan.duration_s, dt)
+        .into_iter()
+        .map(|t| (t * 1000.0).round().max(0.0) as u64)
+        .collect();
+    ms.dedup();
+    write_dir_atomic(dir, plan.n, |i| {
+        (
+            format!("drone_{i:05}.csv"),
+            drone_skybrush(plan, i, &ms).into_bytes(),
+        )
+    })?;
+    Ok(plan.n)
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -17,6 +17,7 @@ struct ShowToml {
     name: String,
     #[serde(default)]
     description: String,
+    #[serde(default)]
     drones: FileDrones,
     #[serde(default)]
     takeoff: FileTakeoff,
@@ -26,7 +27,9 @@ struct ShowToml {
     controller: FileShowController,
     #[serde(default)]
     sim: FileShowSim,
+    #[serde(default)]
     scene: Vec<super::scene::FileScene>,
+    timeline: Option<FileTimeline>,
     #[serde(default)]
     render: FileRender,
     camera: Option<FileCamera>,
@@ -47,10 +50,18 @@ struct FilePlanning {
     method: Option<String>,
 }
 
+/// `[timeline]`: a show designed elsewhere, flown as it is.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
+struct FileTimeline {
+    /// A folder or zip of per-drone Skybrush CSVs, relative to the show file.
+    csv: String,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 struct FileDrones {
-    count: i64,
+    count: Option<i64>,
     k_v: Option<f64>,
     drag_per_s: Option<f64>,
 }
@@ -222,8 +233,10 @@ pub struct Show {
     pub backend: String,
     /// Land back on the takeoff grid after the last scene (default true).
     pub land: bool,
-    /// The scenes in order.
+    /// The scenes in order (none with a timeline).
     pub scenes: Vec<Scene>,
+    /// `[timeline] csv`: an imported animation flown without planning.
+    pub animation: Option<std::sync::Arc<super::animation::Animation>>,
     /// Render settings.
     pub render: RenderSettings,
     /// Frames per second of previews.
@@ -248,7 +261,31 @@ impl Show {
         let file: ShowToml = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
         let ck = Check { path, text };
         let base = path.parent().unwrap_or(Path::new("."));
-        let count = file.drones.count;
+        let animation = match &file.timeline {
+            None => None,
+            Some(t) => {
+                if !file.scene.is_empty() {
+                    return Err(ck.fail(
+                        "timeline.csv",
+                        "and [[scene]] exclude each other: a timeline is the whole show",
+                    ));
+                }
+                Some(std::sync::Arc::new(super::animation::read(
+                    &base.join(&t.csv),
+                )?))
+            }
+        };
+        let count = match (file.drones.count, &animation) {
+            (Some(c), Some(a)) if c != a.len() as i64 => {
+                return Err(ck.fail(
+                    "drones.count",
+                    format!("= {c}, but the timeline holds {} drones (files)", a.len()),
+                ))
+            }
+            (_, Some(a)) => a.len() as i64,
+            (Some(c), None) => c,
+            (None, None) => return Err(ck.fail("drones.count", "is required")),
+        };
         if !(1..=MAX_SHOW_DRONES as i64).contains(&count) {
             return Err(ck.fail(
                 "drones.count",
@@ -306,8 +343,11 @@ impl Show {
             &backend,
             &["auto", "cpu", "cpu-serial", "gpu"],
         )?;
-        if file.scene.is_empty() {
-            return Err(ck.fail("scene", "a show needs at least one [[scene]]"));
+        if file.scene.is_empty() && animation.is_none() {
+            return Err(ck.fail(
+                "scene",
+                "a show needs at least one [[scene]] (or a [timeline] csv)",
+            ));
         }
         let mut scenes = Vec::new();
         for (k, s) in file.scene.iter().enumerate() {
@@ -368,6 +408,7 @@ impl Show {
             backend,
             land: file.sim.land.unwrap_or(true),
             scenes,
+            animation,
             render: look.settings,
             fps: look.fps,
             camera: look.camera,

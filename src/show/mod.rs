@@ -1,6 +1,7 @@
 //! Light shows: formations from shapes, images and point files, the optimal drone-to-target
 //! assignment, collision-aware transitions, light programs and the safety report.
 
+pub mod animation;
 pub mod assign;
 pub mod export;
 pub mod file;
@@ -15,6 +16,7 @@ mod scene;
 pub mod skyc;
 pub mod spread;
 pub mod stagger;
+pub mod timeline;
 
 use crate::error::Result;
 use crate::io::write_atomic;
@@ -36,6 +38,9 @@ struct PlanJson<'a> {
 /// "ring"`, `while holding "ring"`, or `after the show`.
 pub fn during(p: &plan::Plan, t: f64) -> String {
     for sc in &p.scenes {
+        if sc.name == timeline::SCENE {
+            return "in the imported animation".into();
+        }
         if t < sc.t_arrive {
             return format!("during the transition to \"{}\"", sc.name);
         }
@@ -53,6 +58,20 @@ pub fn describe(p: &plan::Plan) -> String {
         p.n, p.duration_s, p.seconds
     );
     for sc in &p.scenes {
+        if sc.name == timeline::SCENE {
+            let _ = writeln!(
+                s,
+                "  {}: {}; closest approach {:.2} m (drones {} and {} at t = {:.2} s), {} pairs closer than the limit",
+                sc.name,
+                sc.collision_free.as_deref().unwrap_or(""),
+                sc.capt.min_distance_m,
+                sc.capt.pair[0],
+                sc.capt.pair[1],
+                sc.capt.at_s,
+                sc.capt.pairs_at_risk
+            );
+            continue;
+        }
         let _ = writeln!(
             s,
             "  {:<14} t {:>7.2} -> {:>7.2} s: transition {:.1} s ({}; needs {:.2} s, bound by {} of drone {}), hold until {:.1} s; assignment {:.3} s ({} rounds, sum d² {:.4e} m²); CAPT {}: spacing {:.2} / {:.2} m, closest {:.2} m{}",

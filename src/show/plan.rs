@@ -702,6 +702,9 @@ type Step = (String, Formation, Vec<[f32; 3]>, Timing, f64, usize, String);
 
 /// Plans `show`. Errors name the scene (file, line, key) and what to change.
 pub fn plan(show: &Show) -> Result<Plan> {
+    if let Some(a) = &show.animation {
+        return Ok(super::timeline::plan_of(show, a));
+    }
     let start = Instant::now();
     let n = show.drones;
     let d_min = show.limits.min_distance_m;

@@ -1,5 +1,6 @@
 //! Point files of a `points` formation: CSV (`x,y,z[,r,g,b]`, header and `#` comments
-//! allowed, colours 0..1 or 0..255), OBJ (`v x y z [r g b]`) and ASCII PLY (x, y, z and
+//! allowed, colours 0..1 or 0..255; or Skybrush Studio's static formation
+//! `Name,x_m,y_m,z_m,Red,Green,Blue`, header optional, colours 0..255), OBJ (`v x y z [r g b]`) and ASCII PLY (x, y, z and
 //! optional red, green, blue). Every bad row is an error naming the file and line.
 
 use glam::DVec3;
@@ -60,13 +61,24 @@ pub fn read_points(path: &Path) -> Result<PointCloud, String> {
                     continue;
                 }
                 let f: Vec<&str> = l.split([',', ';']).collect();
-                if std::mem::take(&mut first) && f[0].trim().parse::<f64>().is_err() {
+                let number = |j: usize| f.get(j).is_some_and(|x| x.trim().parse::<f64>().is_ok());
+                // Skybrush's rows start with the drone's name; a header has words after it.
+                let named = f.len() == 7 && !number(0);
+                if std::mem::take(&mut first) && !number(0) && !(named && number(1)) {
                     continue; // a header row
+                }
+                if named {
+                    let v = nums(k + 1, &f[1..])?;
+                    push(k + 1, &v, 255.0)?;
+                    continue;
                 }
                 if f.len() != 3 && f.len() != 6 {
                     return Err(at(
                         k + 1,
-                        format!("{} fields; rows are x,y,z or x,y,z,r,g,b", f.len()),
+                        format!(
+                            "{} fields; rows are x,y,z or x,y,z,r,g,b (or Skybrush's Name,x_m,y_m,z_m,Red,Green,Blue)",
+                            f.len()
+                        ),
                     ));
                 }
                 let v = nums(k + 1, &f)?;

@@ -202,7 +202,28 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
         w.distance(c.min_distance_m, c.pair, c.at_s);
     }
     w.altitudes(plan.keyframe(0), 0.0);
+    // Linear segments (an imported animation) change velocity at their joints: the
+    // acceleration there is the change over the mean of the two durations. `joint` holds
+    // each drone's velocity at the end of the previous segment (zero after a hold or a
+    // scaling that ends at rest), `joint_dt` that segment's duration.
+    let mut joint = vec![DVec3::ZERO; plan.n];
+    let mut joint_dt = 0.0;
+    let mut at_joints = |w: &mut Worsts, next: &dyn Fn(usize) -> DVec3, dt: f64, t: f64| {
+        let span = 0.5 * (joint_dt + dt);
+        for (i, v) in joint.iter_mut().enumerate() {
+            let nv = next(i);
+            if span > 0.0 && (*v != DVec3::ZERO || nv != DVec3::ZERO) {
+                w.accel(i, (nv - *v).length() / span, t);
+            }
+            *v = nv;
+        }
+        joint_dt = dt;
+    };
     for seg in &plan.segments {
+        let linear = matches!(seg.profile, Profile::Linear) && seg.from != seg.to;
+        if !linear {
+            at_joints(&mut w, &|_| DVec3::ZERO, 0.0, seg.t0);
+        }
         if seg.from == seg.to {
             // A hold: the formation's own spacing.
             if let Some((d, i, j)) = min_separation(plan.keyframe(seg.to)) {
@@ -214,18 +235,24 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
         let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
         // Peaks of s' (at mid-move for both scalings) and of s'' and when, per level.
         let (speed, accel) = seg.peaks();
+        if linear {
+            let dt = seg.t1 - seg.t0;
+            at_joints(&mut w, &|i| (b[i] - a[i]) / dt, dt, seg.t0);
+        }
         for (i, (p, q)) in a.iter().zip(b).enumerate() {
             let m = seg.level(plan.level(seg, i));
             let t = m.t1 - m.t0;
+            let d = *q - *p;
+            w.velocity(i, d * speed, m.t0 + 0.5 * t);
             let peak_a = match m.profile {
                 Profile::Quintic => m.t0 + t * (3.0 - 3f64.sqrt()) / 6.0,
                 Profile::SCurve(c) => m.t0 + c.peak_accel_time() / (c.duration() / t).min(1.0),
+                Profile::Linear => continue,
             };
-            let d = *q - *p;
-            w.velocity(i, d * speed, m.t0 + 0.5 * t);
             w.accel(i, d.length() * accel, peak_a);
         }
     }
+    at_joints(&mut w, &|_| DVec3::ZERO, 0.0, plan.duration_s);
     w.report("plan", l, 1e-9)
 }
 
