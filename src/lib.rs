@@ -21,6 +21,7 @@ pub mod rng;
 pub mod show;
 pub mod sim;
 pub mod spatial;
+pub mod sweep;
 pub mod world;
 
 pub use error::{Error, Result};

@@ -81,6 +81,10 @@ enum Cmd {
     Compare(CompareArgs),
     /// Drone-steps per second of the backends on the fixed-wing PH step.
     Bench(BenchArgs),
+    /// A sweep: expand SWEEP.toml into DIR/manifest.jsonl and fly its runs (all on every
+    /// core, or one slice with --index / SLURM_ARRAY_TASK_ID / JOB_COMPLETION_INDEX), or
+    /// --collect DIR into summary.csv, summary.md and summary.png.
+    Sweep(SweepArgs),
 }
 
 #[derive(clap::Args)]
@@ -149,6 +153,28 @@ struct ShowArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct SweepArgs {
+    /// Sweep file (TOML): name, base, [parameters].
+    sweep: Option<PathBuf>,
+    /// Output folder (the manifest, runs/00000 ..., and the summary).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Run only slice I (runs I*K .. I*K+K-1); default: $SLURM_ARRAY_TASK_ID or
+    /// $JOB_COMPLETION_INDEX when set, else every run.
+    #[arg(long)]
+    index: Option<usize>,
+    /// Runs per slice K (default 1).
+    #[arg(long, default_value_t = 1)]
+    chunk: usize,
+    /// Runs at a time (default: one per core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Collect DIR's finished runs into DIR/summary.csv, summary.md and summary.png.
+    #[arg(long, value_name = "DIR")]
+    collect: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -227,6 +253,7 @@ fn main() -> ExitCode {
         Cmd::Show(a) => cmd_show(a),
         Cmd::Compare(a) => cmd_compare(a),
         Cmd::Bench(a) => cmd_bench(a),
+        Cmd::Sweep(a) => cmd_sweep(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -502,6 +529,70 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     phases.write(&a.out)?;
     println!("{}", phases.line());
     show::safety::verdict(&[&plan_rep, &flight_rep])
+}
+
+/// `sweep`: expand, fly a slice (or all), or collect.
+fn cmd_sweep(a: SweepArgs) -> Result<()> {
+    if let Some(dir) = &a.collect {
+        let pts = swarmlight::sweep::collect::collect(dir)?;
+        print!(
+            "{}",
+            std::fs::read_to_string(dir.join("summary.md")).unwrap_or_default()
+        );
+        println!(
+            "wrote {0}/summary.csv, {0}/summary.md and {0}/summary.png ({1} points)",
+            dir.display(),
+            pts.len()
+        );
+        return Ok(());
+    }
+    let (Some(file), Some(out)) = (&a.sweep, &a.out) else {
+        return Err(cli_error(
+            "sweep",
+            "needs SWEEP.toml --out DIR (or --collect DIR)".into(),
+        ));
+    };
+    let start = Instant::now();
+    let sw = swarmlight::sweep::Sweep::from_file(file)?;
+    sw.write_manifest(out)?;
+    let runs = sw.runs();
+    let (range, threads) = match swarmlight::sweep::slice(a.index, a.chunk, runs)? {
+        Some((r, what)) => {
+            println!(
+                "{}: runs {}..={} of {runs} ({what})",
+                sw.name,
+                r.start,
+                r.end - 1
+            );
+            (r, a.jobs.unwrap_or(1))
+        }
+        None => {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            println!(
+                "{}: {runs} runs, {} at a time",
+                sw.name,
+                a.jobs.unwrap_or(cores)
+            );
+            (0..runs, a.jobs.unwrap_or(cores))
+        }
+    };
+    let rep = swarmlight::sweep::run::run_slice(&sw, out, range, threads, &|l| println!("{l}"))?;
+    println!(
+        "ran {}, skipped {} already done, {} failed in {:.1} s; wrote {}/manifest.jsonl and runs/ (collect with: swarmlight sweep --collect {})",
+        rep.ran,
+        rep.skipped,
+        rep.failed.len(),
+        start.elapsed().as_secs_f64(),
+        out.display(),
+        out.display()
+    );
+    if let Some((i, why)) = rep.failed.first() {
+        return Err(Error::Backend(format!(
+            "{} run(s) failed, the first ({i}): {why}",
+            rep.failed.len()
+        )));
+    }
+    Ok(())
 }
 
 /// `compare`: PH vs consensus vs DMPC.

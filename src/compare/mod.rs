@@ -3,7 +3,7 @@
 //! seed's gains and with gains tuned by one grid search applied to all three.
 
 mod damping;
-mod plot;
+pub(crate) mod plot;
 mod report;
 mod scaling;
 mod tune;

@@ -51,12 +51,12 @@ pub fn tidy(v: f64) -> String {
     }
 }
 
-fn err(e: impl std::fmt::Display) -> Error {
+pub(crate) fn err(e: impl std::fmt::Display) -> Error {
     Error::Backend(format!("plot: {e}"))
 }
 
 /// Draws into an RGB buffer of `w × h` and writes it as PNG at `path`.
-fn png(
+pub(crate) fn png(
     path: &Path,
     w: u32,
     h: u32,
