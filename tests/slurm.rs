@@ -1,0 +1,115 @@
+//! The sweep through a real scheduler: the shipped `assets/deploy/slurm/sweep.sbatch` as a
+//! job array on a single-node Slurm (`assets/scripts/slurm-single-node.sh`, which `.ci/run`
+//! starts), collected, equals the same sweep run locally. Skips with a message when no
+//! Slurm answers, and fails then when `SWARMLIGHT_REQUIRE_SLURM` is set.
+
+mod common;
+use common::asset;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn slurm_up() -> bool {
+    Command::new("sinfo")
+        .args(["-h", "-o", "%T"])
+        .output()
+        .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains("idle"))
+}
+
+#[test]
+fn a_slurm_job_array_runs_the_sweep_like_a_local_run() {
+    if !slurm_up() {
+        let required =
+            std::env::var("SWARMLIGHT_REQUIRE_SLURM").is_ok_and(|v| !v.is_empty() && v != "0");
+        assert!(
+            !required,
+            "SWARMLIGHT_REQUIRE_SLURM is set but no Slurm answers (sinfo)"
+        );
+        eprintln!("SKIPPED slurm: no Slurm cluster answers (start one: assets/scripts/slurm-single-node.sh)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = dir.path().join("hex.toml");
+    std::fs::write(
+        &sweep,
+        format!(
+            "name = \"hex\"\nbase = {:?}\n\n[parameters]\nseed = [1, 2, 3]\nwind_mps = [0.0, 3.0]\n\"sim.duration_s\" = 20.0\n",
+            asset("scenarios/hexagon_line.toml")
+        ),
+    )
+    .unwrap();
+    let bin = env!("CARGO_BIN_EXE_swarmlight");
+    let (local, array) = (dir.path().join("local"), dir.path().join("array"));
+    for args in [
+        vec![
+            "sweep".into(),
+            sweep.clone().into_os_string(),
+            "--out".into(),
+            local.clone().into_os_string(),
+        ],
+        vec![
+            "sweep".into(),
+            "--collect".into(),
+            local.clone().into_os_string(),
+        ],
+    ] {
+        let o = Command::new(bin).args(&args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    // Six runs in chunks of two: array tasks 0..=2.
+    let o = Command::new("sbatch")
+        .args(["--parsable", "--array=0-2", "--cpus-per-task=1"])
+        .arg(format!("--chdir={}", dir.path().display()))
+        .arg(format!(
+            "--export=ALL,SWEEP={},OUT={},CHUNK=2,SWARMLIGHT={bin}",
+            sweep.display(),
+            array.display()
+        ))
+        .arg(asset("deploy/slurm/sweep.sbatch"))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "sbatch: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    let start = Instant::now();
+    loop {
+        let q = Command::new("squeue")
+            .args(["-h", "-j", &job])
+            .output()
+            .unwrap();
+        if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
+            break;
+        }
+        if start.elapsed() > Duration::from_secs(300) {
+            let _ = Command::new("scancel").arg(&job).status();
+            panic!("job {job} did not finish within 300 s");
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let logs: Vec<String> = (0..3)
+        .map(|k| {
+            std::fs::read_to_string(dir.path().join(format!("swarmlight-sweep-{job}_{k}.out")))
+                .unwrap_or_default()
+        })
+        .collect();
+    for (k, l) in logs.iter().enumerate() {
+        assert!(
+            l.contains("(SLURM_ARRAY_TASK_ID)") && l.contains("ran 2"),
+            "task {k}: {l}"
+        );
+    }
+    let o = Command::new(bin)
+        .args(["sweep", "--collect"])
+        .arg(&array)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |d: &std::path::Path| std::fs::read_to_string(d.join("summary.csv")).unwrap();
+    assert_eq!(read(&local), read(&array));
+    println!(
+        "slurm job {job}: 3 array tasks, 6 runs, in {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
+}
