@@ -20,7 +20,7 @@ use std::path::Path;
 /// Most drones Skybrush's own reader takes in one file.
 pub const SKYBRUSH_MAX_DRONES: usize = 5000;
 
-/// What [`write`] wrote.
+/// What [`write()`] wrote.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Written {
     /// Drones in the file.
