@@ -1,5 +1,6 @@
-//! Choosing a backend: `cpu`, `cpu-serial`, `gpu` or `auto` (GPU when an adapter exists,
-//! else the CPU with a one-line notice).
+//! Choosing a backend: `cpu`, `cpu-serial`, `gpu` or `auto`, which takes the backend that
+//! flies this swarm faster ([`auto_pick`]: never a software adapter, the CPU for small
+//! swarms) and says why.
 
 use super::gpu::{GpuBackend, GpuVehicle};
 use super::{Backend, Scenario, Swarm, VehicleSpec};
@@ -32,6 +33,41 @@ impl BackendChoice {
     }
 }
 
+/// Smallest swarm `auto` puts on a hardware GPU. Below it a step is a few microseconds of
+/// work on the CPU backend (10k drones: 0.7 ms a step on this machine's two cores) against
+/// the GPU's fixed cost per batch (submit, dispatch chain, record read-back). Not yet
+/// measured on a hardware GPU here (lavapipe is a CPU and never wins, see
+/// [`auto_pick`]); set from that fixed cost, to be replaced by a measured crossover.
+pub const AUTO_GPU_MIN_DRONES: usize = 5_000;
+
+/// What `auto` takes for `drones` drones under `law` with `adapter` (None: no adapter),
+/// and why, in a sentence: the CPU for DMPC, without an adapter, on a software adapter
+/// (`DeviceType::Cpu`: Mesa's lavapipe runs the GPU backend 5–15× slower than the CPU
+/// backend at every size measured), and below [`AUTO_GPU_MIN_DRONES`]; else the GPU.
+pub fn auto_pick(
+    adapter: Option<&crate::gpu::AdapterSummary>,
+    drones: usize,
+    law: crate::control::Law,
+) -> (BackendChoice, String) {
+    let cpu = BackendChoice::Cpu;
+    match adapter {
+        _ if law == crate::control::Law::Dmpc => (cpu, "DMPC plans on the CPU".into()),
+        None => (cpu, "no GPU adapter found".into()),
+        Some(a) if a.device_type == "Cpu" => (
+            cpu,
+            format!("{} is a software adapter (it runs on the CPU): the CPU backend is faster", a.name),
+        ),
+        Some(a) if drones < AUTO_GPU_MIN_DRONES => (
+            cpu,
+            format!(
+                "{drones} drones: below {AUTO_GPU_MIN_DRONES} the CPU backend beats the GPU's per-step overhead ({})",
+                a.name
+            ),
+        ),
+        Some(a) => (BackendChoice::Gpu, format!("{drones} drones on {}", a.name)),
+    }
+}
+
 fn gpu_backend<V: GpuVehicle + 'static>(
     swarm: Swarm<V>,
     ctx: GpuContext,
@@ -47,27 +83,39 @@ fn open_gpu() -> Result<Option<GpuContext>> {
 impl Scenario {
     /// A backend at t = 0. The second value is a notice for the user (the `auto` fallback).
     pub fn backend(&self, choice: BackendChoice) -> Result<(Box<dyn Backend>, Option<String>)> {
-        let choice =
-            match (choice, self.law) {
-                // DMPC plans on the CPU: `auto` picks the CPU for it, `gpu` is refused.
-                (BackendChoice::Auto, crate::control::Law::Dmpc) => BackendChoice::Cpu,
-                (BackendChoice::Gpu, crate::control::Law::Dmpc) => return Err(Error::Backend(
-                    "controller.kind = \"dmpc\" runs on the CPU backend only (use --backend cpu)"
-                        .into(),
-                )),
-                (c, _) => c,
-            };
+        if choice == BackendChoice::Gpu && self.law == crate::control::Law::Dmpc {
+            return Err(Error::Backend(
+                "controller.kind = \"dmpc\" runs on the CPU backend only (use --backend cpu)"
+                    .into(),
+            ));
+        }
         let ctx = match choice {
             BackendChoice::Cpu => return Ok((self.cpu_backend(Some(true)), None)),
             BackendChoice::CpuSerial => return Ok((self.cpu_backend(Some(false)), None)),
-            BackendChoice::Gpu => Some(open_gpu()?.ok_or_else(|| {
+            BackendChoice::Gpu => open_gpu()?.ok_or_else(|| {
                 Error::Backend("no GPU adapter found (on Debian: apt-get install mesa-vulkan-drivers), or use --backend cpu".into())
-            })?),
-            BackendChoice::Auto => open_gpu()?,
-        };
-        let Some(ctx) = ctx else {
-            let note = "no GPU adapter found: running on the CPU backend".to_string();
-            return Ok((self.cpu_backend(None), Some(note)));
+            })?,
+            BackendChoice::Auto => {
+                let probe = crate::gpu::probe();
+                let (pick, why) = auto_pick(probe.as_ref(), self.drones(), self.law);
+                let note = format!("auto: {} backend ({why})", if pick == BackendChoice::Gpu { "GPU" } else { "CPU" });
+                if pick != BackendChoice::Gpu {
+                    return Ok((self.cpu_backend(None), Some(note)));
+                }
+                match open_gpu()? {
+                    Some(ctx) => {
+                        let be = match self.vehicle {
+                            VehicleSpec::FixedWing(fw) => gpu_backend(self.swarm(fw), ctx)?,
+                            VehicleSpec::Multirotor(m) => gpu_backend(self.swarm(m), ctx)?,
+                        };
+                        return Ok((be, Some(note)));
+                    }
+                    None => {
+                        let note = "auto: CPU backend (the GPU adapter could not be opened)".to_string();
+                        return Ok((self.cpu_backend(None), Some(note)));
+                    }
+                }
+            }
         };
         let be = match self.vehicle {
             VehicleSpec::FixedWing(fw) => gpu_backend(self.swarm(fw), ctx)?,
