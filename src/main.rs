@@ -108,6 +108,10 @@ struct RunArgs {
     /// Colour each drone by its formation error (heat map with a legend).
     #[arg(long)]
     color_by_error: bool,
+    /// Print where the time went: reading, graph, lambda_2 (on its own thread), backend,
+    /// flight, peak memory (metrics.json `timings` has them always).
+    #[arg(long)]
+    timings: bool,
 }
 
 #[derive(clap::Args)]
@@ -376,9 +380,13 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             ));
         }
     }
+    let t_read = Instant::now();
     let (sc, look) = swarmlight::look::load_scenario(&a.scenario)?;
+    let read_s = t_read.elapsed().as_secs_f64();
     print_warnings(&a.scenario, &sc.warnings);
+    let t_backend = Instant::now();
     let mut be = open_backend(&sc, a.backend, BackendChoice::Cpu)?;
+    let backend_s = t_backend.elapsed().as_secs_f64();
     let frames = frames_for(&sc, &look, &a.out, &a.look, a.color_by_error)?;
     let fps = frames.as_ref().map(|f| f.look.fps);
     let opts = RunOptions {
@@ -387,9 +395,14 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         kinematics: false,
         sample_every: None,
     };
-    let (output, written) = swarmlight::look::fly(&sc, be.as_mut(), &opts, frames, &mut |_| {})?;
+    let (mut output, written) =
+        swarmlight::look::fly(&sc, be.as_mut(), &opts, frames, &mut |_| {})?;
+    output.metrics.timings.backend_s = backend_s;
     report::write_outputs(&a.out, &output)?;
     println!("{}", report::summary(&output.metrics));
+    if a.timings {
+        println!("{}", report::timings(&output.metrics, read_s));
+    }
     if written > 0 {
         println!(
             "wrote {written} frames to {} and {}",

@@ -25,6 +25,25 @@ pub fn summary(m: &Metrics) -> String {
     summary_at(m, None)
 }
 
+/// Where a run's time went, in one line: reading the file (`read_s`, of which the
+/// reference, graph and initial deviations), `lambda_2` on its own thread and how long the
+/// end waited for it, the backend, the flight, and peak memory (per drone).
+pub fn timings(m: &Metrics, read_s: f64) -> String {
+    let t = &m.timings;
+    format!(
+        "timings: read {read_s:.3} s (reference {:.3} s, graph {:.3} s, initial {:.3} s); lambda2 {:.3} s on its own thread (the end waited {:.3} s); backend {:.3} s; flight {:.3} s; peak memory {:.0} MB ({:.1} KB a drone)",
+        t.reference_s,
+        t.graph_s,
+        t.initial_s,
+        t.lambda2_s,
+        t.lambda2_wait_s,
+        t.backend_s,
+        t.flight_s,
+        t.peak_memory_mb,
+        1024.0 * t.peak_memory_mb / m.drones.max(1) as f64
+    )
+}
+
 /// The error and energy lines: for a run that converges from its start, E(0) -> E, t5 and
 /// the drop of `H_d`; for a show (`during` given: where in the show the worst error fell)
 /// or a run that starts on its reference, the worst tracking error and when, and the peak

@@ -141,7 +141,7 @@ fn graph_errors_and_disconnected_warning() {
     );
     let sc = parse(&split).expect("a disconnected graph is a warning, not an error");
     assert_eq!(sc.components, 3);
-    assert_eq!(sc.lambda2, Some(0.0));
+    assert_eq!(sc.lambda2(), Some(0.0));
     assert!(
         sc.warnings.iter().any(|w| w.contains("3 components")),
         "{:?}",

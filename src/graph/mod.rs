@@ -3,8 +3,10 @@
 //! The graph is undirected with positive weights `a_ij`; it is stored as a symmetric CSR
 //! adjacency (both directions), which is exactly what the coupling kernel walks.
 
+mod job;
 mod spectrum;
 
+pub use job::Lambda2Job;
 pub use spectrum::{lambda2, EXACT_MAX_NODES};
 
 use crate::error::{Error, Result};

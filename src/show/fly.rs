@@ -118,7 +118,8 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         },
         topology,
         graph,
-        lambda2: None,
+        lambda2_job: None,
+        setup: Default::default(),
         components,
         reference: Reference {
             leader: Leader::Hold {

@@ -58,6 +58,9 @@ pub struct Metrics {
     /// Largest `H_d` over the run.
     #[serde(default)]
     pub hamiltonian_max: f64,
+    /// Where the time went before and during the run, s.
+    #[serde(default)]
+    pub timings: Timings,
     /// Variance over time and drones of the command rate ("Vc-dot"), (m/s²)².
     pub var_vc_dot: f64,
     /// Largest relative error over the graph's edges during the run, m.
@@ -129,6 +132,27 @@ pub struct Metrics {
     /// Smallest barrier value `h_ij` it saw, m/s (negative: a pair inside the safety
     /// distance and closing; null when off or nobody came within the sensing radius).
     pub barrier_min: Option<f64>,
+}
+
+/// Set-up and flight times of a run, s, and its peak memory.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Timings {
+    /// Formation offsets and the reference.
+    pub reference_s: f64,
+    /// The communication graph.
+    pub graph_s: f64,
+    /// The initial deviations.
+    pub initial_s: f64,
+    /// `lambda_2`, on its own thread while the run flew (0 when not computed).
+    pub lambda2_s: f64,
+    /// How long the end of the run waited for `lambda_2` (0: it was ready).
+    pub lambda2_wait_s: f64,
+    /// Opening the backend: allocations, uploads, pipelines (set by the caller that opened it).
+    pub backend_s: f64,
+    /// The flight (the run loop, as `wall_s`).
+    pub flight_s: f64,
+    /// Peak resident memory of the process, MB (Linux `VmHWM`; 0 where unknown).
+    pub peak_memory_mb: f64,
 }
 
 /// One drone failure.

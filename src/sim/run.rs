@@ -79,7 +79,7 @@ pub fn metrics_of(
         sim_time_s: steps as f64 * dt,
         wall_s: wall,
         drone_steps_per_s: (n * steps) as f64 / wall.max(1e-12),
-        lambda2: sc.lambda2,
+        lambda2: None,
         graph_components: sc.components,
         graph_edges: sc.graph.edges(),
         integral_gain: sc.gains.ki,
@@ -94,7 +94,38 @@ pub fn metrics_of(
         ..Default::default()
     };
     reduce(&mut m, records, steps as f64 * dt);
+    // lambda_2 flew beside the run on its own thread; wait for it only now.
+    let t0 = std::time::Instant::now();
+    let l2 = sc.lambda2_job.as_ref().map(|j| j.wait());
+    m.lambda2 = l2.map(|x| x.0);
+    m.timings = crate::sim::metrics::Timings {
+        reference_s: sc.setup.reference_s,
+        graph_s: sc.setup.graph_s,
+        initial_s: sc.setup.initial_s,
+        lambda2_s: l2.map_or(0.0, |x| x.1),
+        lambda2_wait_s: if l2.is_some() {
+            t0.elapsed().as_secs_f64()
+        } else {
+            0.0
+        },
+        backend_s: 0.0,
+        flight_s: wall,
+        peak_memory_mb: peak_memory_mb(),
+    };
     m
+}
+
+/// Peak resident memory of this process, MB (`VmHWM` of /proc/self/status; 0 elsewhere).
+pub fn peak_memory_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kb| kb.parse::<f64>().ok())
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
 }
 
 /// Which Hamiltonian the run checks (see `src/control/integral.rs`).

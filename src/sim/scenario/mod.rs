@@ -40,6 +40,18 @@ impl VehicleSpec {
     }
 }
 
+/// What reading a scenario file cost, s (the run adds the backend, `lambda_2` and the
+/// flight: `Metrics::timings`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SetupTimes {
+    /// Formation offsets and the reference.
+    pub reference_s: f64,
+    /// The communication graph (CSR) and its components.
+    pub graph_s: f64,
+    /// The initial deviations.
+    pub initial_s: f64,
+}
+
 /// A validated scenario, ready to fly.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -71,8 +83,11 @@ pub struct Scenario {
     pub topology: Topology,
     /// The graph built from it.
     pub graph: Csr,
-    /// Its algebraic connectivity (None when `graph.lambda2 = false`).
-    pub lambda2: Option<f64>,
+    /// Its algebraic connectivity, computing on a thread of its own from the moment the
+    /// file is read (None when `graph.lambda2 = false`); [`Scenario::lambda2`] waits for it.
+    pub lambda2_job: Option<crate::graph::Lambda2Job>,
+    /// Set-up times measured while reading the file, s.
+    pub setup: SetupTimes,
     /// Its connected components.
     pub components: usize,
     /// Leader and offsets.
@@ -110,6 +125,7 @@ impl Scenario {
         let vehicle = sections::vehicle(&ck, &file.vehicle)?;
         let fixed_wing = matches!(vehicle, VehicleSpec::FixedWing(_));
         let (law, gains, dmpc) = sections::controller(&ck, &file.controller, &vehicle)?;
+        let t0 = std::time::Instant::now();
         let (offsets, spin) = sections::formation(&ck, &file.formation)?;
         let reference = Reference {
             leader: sections::leader(&ck, &file.leader)?,
@@ -117,8 +133,11 @@ impl Scenario {
             spin,
             motion: None,
         };
+        let reference_s = t0.elapsed().as_secs_f64();
         let g = sections::graph(&ck, &file.graph, &reference.offsets, &mut warnings)?;
+        let t0 = std::time::Instant::now();
         let initial = sections::initial(&ck, &file.initial, reference.offsets.len(), seed)?;
+        let initial_s = t0.elapsed().as_secs_f64();
         if let VehicleSpec::FixedWing(fw) = vehicle {
             check_fixed_wing_reference(&ck, &fw, &reference, duration, &mut warnings)?;
         }
@@ -188,7 +207,12 @@ impl Scenario {
             gains,
             topology: g.topology,
             graph: g.graph,
-            lambda2: g.lambda2,
+            lambda2_job: g.lambda2,
+            setup: SetupTimes {
+                reference_s,
+                graph_s: g.build_s,
+                initial_s,
+            },
             components: g.components,
             reference,
             initial,
@@ -217,9 +241,14 @@ impl Scenario {
             self.control_rate,
             self.graph.edges(),
             self.components,
-            self.lambda2.map_or("not computed".into(), |l| format!("{l:.4e}")),
+            self.lambda2().map_or("not computed".into(), |l| format!("{l:.4e}")),
             self.world.summary()
         )
+    }
+
+    /// `lambda_2` of the graph (None when not asked for), waiting for its thread.
+    pub fn lambda2(&self) -> Option<f64> {
+        self.lambda2_job.as_ref().map(|j| j.wait().0)
     }
 
     /// Number of drones.

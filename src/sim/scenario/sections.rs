@@ -9,7 +9,7 @@ use crate::config::Check;
 use crate::control::dmpc::DmpcParams;
 use crate::control::{Gains, Law};
 use crate::error::Result;
-use crate::graph::{lambda2, Csr, Topology};
+use crate::graph::{Csr, Topology};
 use crate::model::{FixedWing, InitialDeviation, Multirotor};
 use crate::reference::shapes::{self, Plane};
 use crate::reference::Leader;
@@ -405,8 +405,10 @@ pub(super) struct Graph {
     pub graph: Csr,
     /// Connected components.
     pub components: usize,
-    /// `lambda_2` (None when `graph.lambda2 = false`).
-    pub lambda2: Option<f64>,
+    /// `lambda_2`, computing on its own thread (None when `graph.lambda2 = false`).
+    pub lambda2: Option<crate::graph::Lambda2Job>,
+    /// Building the graph took this long, s.
+    pub build_s: f64,
 }
 
 /// `[graph]` over `offsets` (m); a disconnected graph adds a warning.
@@ -468,10 +470,18 @@ pub(super) fn graph(
             Topology::Edges(edges)
         }
     };
+    let t0 = std::time::Instant::now();
     let graph =
         Csr::build(&topology, offsets, weight).map_err(|e| ck.fail("graph.kind", e.to_string()))?;
     let components = graph.components().1;
-    let lambda2 = g.lambda2.unwrap_or(true).then(|| lambda2(&graph));
+    let build_s = t0.elapsed().as_secs_f64();
+    let lambda2 = g.lambda2.unwrap_or(true).then(|| {
+        if components > 1 {
+            crate::graph::Lambda2Job::done(0.0, 0.0)
+        } else {
+            crate::graph::Lambda2Job::spawn(graph.clone())
+        }
+    });
     if components > 1 {
         warnings.push(format!(
             "the communication graph is disconnected: {components} components (lambda_2 = 0); drones in different components do not coordinate"
@@ -482,6 +492,7 @@ pub(super) fn graph(
         graph,
         components,
         lambda2,
+        build_s,
     })
 }
 

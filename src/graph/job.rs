@@ -1,0 +1,55 @@
+//! `lambda_2` on a thread of its own: a scenario starts it when it is read and a run flies
+//! meanwhile (it is a diagnostic; no step needs it), waiting for it only to write the
+//! metrics at the end.
+
+use super::Csr;
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::Instant;
+
+/// `(lambda_2, seconds it took)` once known, and the signal that it is.
+type Slot = (Mutex<Option<(f64, f64)>>, Condvar);
+
+/// A `lambda_2` being computed: its value and how long it took (s), once known.
+#[derive(Clone, Debug)]
+pub struct Lambda2Job(Arc<Slot>);
+
+impl Lambda2Job {
+    /// Starts computing `lambda_2` of `g` on a new thread.
+    pub fn spawn(g: Csr) -> Self {
+        let cell = Arc::new((Mutex::new(None), Condvar::new()));
+        let out = cell.clone();
+        std::thread::spawn(move || {
+            let t0 = Instant::now();
+            let l = super::lambda2(&g);
+            let (m, cv) = &*out;
+            *m.lock().unwrap_or_else(|e| e.into_inner()) = Some((l, t0.elapsed().as_secs_f64()));
+            cv.notify_all();
+        });
+        Self(cell)
+    }
+
+    /// A value already known (`seconds` it took).
+    pub fn done(value: f64, seconds: f64) -> Self {
+        Self(Arc::new((
+            Mutex::new(Some((value, seconds))),
+            Condvar::new(),
+        )))
+    }
+
+    /// The value and its computing time (s), waiting for them.
+    pub fn wait(&self) -> (f64, f64) {
+        let (m, cv) = &*self.0;
+        let mut g = m.lock().unwrap_or_else(|e| e.into_inner());
+        loop {
+            if let Some(v) = *g {
+                return v;
+            }
+            g = cv.wait(g).unwrap_or_else(|e| e.into_inner());
+        }
+    }
+
+    /// The value and its computing time, if known yet.
+    pub fn ready(&self) -> Option<(f64, f64)> {
+        *self.0 .0.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
