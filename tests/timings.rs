@@ -16,7 +16,10 @@ fn run_reports_every_set_up_phase_and_lambda2_from_its_thread() {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let said = String::from_utf8_lossy(&o.stdout);
-    assert!(said.contains("timings: read") && said.contains("on its own thread"), "{said}");
+    assert!(
+        said.contains("timings: read") && said.contains("on its own thread"),
+        "{said}"
+    );
     let m = common::json(dir.path().join("metrics.json"));
     let t = &m["timings"];
     for k in ["graph_s", "lambda2_s", "flight_s", "peak_memory_mb"] {
@@ -28,6 +31,9 @@ fn run_reports_every_set_up_phase_and_lambda2_from_its_thread() {
     let sc = common::parse(&text).unwrap();
     let want = swarmlight::graph::lambda2(&sc.graph);
     let got = m["lambda2"].as_f64().unwrap();
-    assert!((got - want).abs() <= 1e-12 * want.abs().max(1e-300), "{got} vs {want}");
+    assert!(
+        (got - want).abs() <= 1e-12 * want.abs().max(1e-300),
+        "{got} vs {want}"
+    );
     assert_eq!(sc.lambda2(), Some(want));
 }
