@@ -1,5 +1,5 @@
 //! The CPU backend's parallel path is bit-identical to its serial path, and the same seed
-//! gives the same metrics.json (timings aside).
+//! gives the same metrics.json (wall times and `timings` aside).
 
 mod common;
 use common::{fly, multirotor_lattice, parse, scenario};
@@ -9,6 +9,7 @@ fn without_timings(mut v: serde_json::Value) -> serde_json::Value {
     o.remove("wall_s");
     o.remove("drone_steps_per_s");
     o.remove("backend");
+    o.remove("timings");
     v
 }
 
