@@ -6,7 +6,7 @@
 mod common;
 use common::asset;
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 fn slurm_up() -> bool {
     Command::new("sinfo")
@@ -55,9 +55,17 @@ fn a_slurm_job_array_runs_the_sweep_like_a_local_run() {
         let o = Command::new(bin).args(&args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    // Six runs in chunks of two: array tasks 0..=2.
+    // Six runs in chunks of two: array tasks 0..=2. `--wait` returns when every task has
+    // ended (its status is the tasks'); `--time=5` has Slurm end a hung task after 5 min.
+    let start = Instant::now();
     let o = Command::new("sbatch")
-        .args(["--parsable", "--array=0-2", "--cpus-per-task=1"])
+        .args([
+            "--parsable",
+            "--wait",
+            "--time=5",
+            "--array=0-2",
+            "--cpus-per-task=1",
+        ])
         .arg(format!("--chdir={}", dir.path().display()))
         .arg(format!(
             "--export=ALL,SWEEP={},OUT={},CHUNK=2,SWARMLIGHT={bin}",
@@ -67,27 +75,12 @@ fn a_slurm_job_array_runs_the_sweep_like_a_local_run() {
         .arg(asset("deploy/slurm/sweep.sbatch"))
         .output()
         .unwrap();
+    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
     assert!(
         o.status.success(),
-        "sbatch: {}",
+        "sbatch job {job}: {}",
         String::from_utf8_lossy(&o.stderr)
     );
-    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
-    let start = Instant::now();
-    loop {
-        let q = Command::new("squeue")
-            .args(["-h", "-j", &job])
-            .output()
-            .unwrap();
-        if String::from_utf8_lossy(&q.stdout).trim().is_empty() {
-            break;
-        }
-        if start.elapsed() > Duration::from_secs(300) {
-            let _ = Command::new("scancel").arg(&job).status();
-            panic!("job {job} did not finish within 300 s");
-        }
-        std::thread::sleep(Duration::from_millis(500));
-    }
     let logs: Vec<String> = (0..3)
         .map(|k| {
             std::fs::read_to_string(dir.path().join(format!("swarmlight-sweep-{job}_{k}.out")))

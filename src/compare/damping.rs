@@ -54,15 +54,8 @@ pub fn sweep(opts: &Options) -> Result<Vec<DampingRow>> {
                 t5.push(t);
             }
         }
-        t5.sort_by(f64::total_cmp);
-        let t5_median_s = (!t5.is_empty()).then(|| {
-            let m = t5.len() / 2;
-            if t5.len() % 2 == 1 {
-                t5[m]
-            } else {
-                0.5 * (t5[m - 1] + t5[m])
-            }
-        });
+        let t5 = super::Summary::of(t5);
+        let t5_median_s = (t5.count > 0).then_some(t5.median);
         rows.push(DampingRow {
             r_v,
             r_omega,

@@ -51,7 +51,8 @@ pub struct Summary {
 }
 
 impl Summary {
-    fn of(mut v: Vec<f64>) -> Summary {
+    /// Median, extremes and count of the finite values of `v`.
+    pub fn of(mut v: Vec<f64>) -> Summary {
         v.retain(|x| x.is_finite());
         v.sort_by(|a, b| a.total_cmp(b));
         let n = v.len();

@@ -47,9 +47,4 @@ impl Lambda2Job {
             g = cv.wait(g).unwrap_or_else(|e| e.into_inner());
         }
     }
-
-    /// The value and its computing time, if known yet.
-    pub fn ready(&self) -> Option<(f64, f64)> {
-        *self.0 .0.lock().unwrap_or_else(|e| e.into_inner())
-    }
 }

@@ -246,16 +246,6 @@ fn files(path: &Path) -> Result<Vec<(String, String, String)>> {
     Ok(out)
 }
 
-/// Linear sRGB (0..255) to linear light (0..1).
-fn linear(c: f64) -> f32 {
-    let s = c / 255.0;
-    (if s <= 0.040_45 {
-        s / 12.92
-    } else {
-        ((s + 0.055) / 1.055).powf(2.4)
-    }) as f32
-}
-
 /// Reads an animation from a folder or zip of per-drone CSVs. Every drone must start and
 /// end at the same times (within 1 ms) and all have colours or none.
 pub fn read(path: &Path) -> Result<Animation> {
@@ -328,7 +318,7 @@ pub fn read(path: &Path) -> Result<Animation> {
             };
             positions[k * n + i] = p;
             if let Some(c) = c {
-                colors[k * n + i] = c.map(linear);
+                colors[k * n + i] = c.map(|x| super::formation::srgb_to_linear(x as f32));
             }
         }
     }

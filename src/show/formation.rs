@@ -169,8 +169,9 @@ fn text_formation(text: &str, height: f64, n: usize, pl: &Placement) -> Result<F
     })
 }
 
-fn srgb_to_linear(c: u8) -> f32 {
-    let x = c as f32 / 255.0;
+/// An 8-bit sRGB level (0..255, fractional where interpolated) as linear light in 0..1.
+pub(crate) fn srgb_to_linear(c: f32) -> f32 {
+    let x = c / 255.0;
     if x <= 0.04045 {
         x / 12.92
     } else {
@@ -201,7 +202,7 @@ fn image_formation(
                 (h as f64 / 2.0 - (y as f64 + 0.5)) * px,
                 0.0,
             ));
-            cols.push([srgb_to_linear(r), srgb_to_linear(g), srgb_to_linear(b)]);
+            cols.push([r, g, b].map(|c| srgb_to_linear(c as f32)));
         }
     }
     let keep = even_subset(&pts, n).map_err(|m| {

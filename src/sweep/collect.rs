@@ -7,6 +7,7 @@
 use super::run::{RunResult, DONE};
 use super::Entry;
 use crate::compare::plot::{err, png};
+use crate::compare::Summary;
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
 use plotters::prelude::*;
@@ -36,19 +37,6 @@ pub struct Point {
     pub t5_median_s: Option<f64>,
     /// Fraction of runs whose flight kept every limit (shows).
     pub flight_ok: Option<f64>,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    }
 }
 
 /// Reads `dir`'s manifest and finished runs into points, in manifest order.
@@ -98,24 +86,24 @@ pub fn points(dir: &Path) -> Result<(Vec<Point>, f64)> {
         .map(|label| {
             let (runs, rs) = &groups[&label];
             let done = rs.len();
-            let d: Vec<f64> = rs.iter().filter_map(|r| r.min_distance_m).collect();
+            let d = Summary::of(rs.iter().filter_map(|r| r.min_distance_m).collect());
             let close = rs
                 .iter()
                 .filter(|r| r.min_distance_m.is_some_and(|m| m < r.min_distance_limit_m))
                 .count();
-            let e: Vec<f64> = rs.iter().map(|r| r.worst_error_m).collect();
-            let t5: Vec<f64> = rs.iter().filter_map(|r| r.t5_s).collect();
+            let e = Summary::of(rs.iter().map(|r| r.worst_error_m).collect());
+            let t5 = Summary::of(rs.iter().filter_map(|r| r.t5_s).collect());
             let ok: Vec<bool> = rs.iter().filter_map(|r| r.flight_ok).collect();
             Point {
                 label,
                 runs: *runs,
                 done,
                 p_too_close: close as f64 / done.max(1) as f64,
-                min_distance_median_m: median(d.clone()),
-                min_distance_worst_m: d.iter().copied().fold(f64::NAN, f64::min),
-                error_median_m: median(e.clone()),
-                error_worst_m: e.iter().copied().fold(f64::NAN, f64::max),
-                t5_median_s: (!t5.is_empty()).then(|| median(t5)),
+                min_distance_median_m: d.median,
+                min_distance_worst_m: d.min,
+                error_median_m: e.median,
+                error_worst_m: e.max,
+                t5_median_s: (t5.count > 0).then_some(t5.median),
                 flight_ok: (!ok.is_empty())
                     .then(|| ok.iter().filter(|&&o| o).count() as f64 / ok.len() as f64),
             }
