@@ -91,9 +91,11 @@ pub fn summary_at(m: &Metrics, during: Option<&str>) -> String {
     let sep = m
         .min_separation_m
         .map_or("n/a".into(), |d| format!("{d:.3} m"));
-    let l2 = m
-        .lambda2
-        .map_or("not computed".into(), |l| format!("{l:.4e}"));
+    let l2 = match (m.lambda2, m.lambda2_bound) {
+        (None, _) => "not computed".into(),
+        (Some(l), Some(b)) if b > 0.0 => format!("{l:.4e} (relative error < {b:.0e})"),
+        (Some(l), _) => format!("{l:.4e}"),
+    };
     let mono = match (&m.hamiltonian_note, m.hamiltonian_monotone) {
         (Some(why), _) => format!("not judged ({why})"),
         (None, true) => "yes".into(),

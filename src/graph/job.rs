@@ -2,12 +2,12 @@
 //! meanwhile (it is a diagnostic; no step needs it), waiting for it only to write the
 //! metrics at the end.
 
-use super::Csr;
+use super::{Csr, Lambda2Estimate};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
-/// `(lambda_2, seconds it took)` once known, and the signal that it is.
-type Slot = (Mutex<Option<(f64, f64)>>, Condvar);
+/// `(lambda_2 with its bound, seconds it took)` once known, and the signal that it is.
+type Slot = (Mutex<Option<(Lambda2Estimate, f64)>>, Condvar);
 
 /// A `lambda_2` being computed: its value and how long it took (s), once known.
 #[derive(Clone, Debug)]
@@ -20,7 +20,7 @@ impl Lambda2Job {
         let out = cell.clone();
         std::thread::spawn(move || {
             let t0 = Instant::now();
-            let l = super::lambda2(&g);
+            let l = super::lambda2_estimate(&g);
             let (m, cv) = &*out;
             *m.lock().unwrap_or_else(|e| e.into_inner()) = Some((l, t0.elapsed().as_secs_f64()));
             cv.notify_all();
@@ -28,16 +28,22 @@ impl Lambda2Job {
         Self(cell)
     }
 
-    /// A value already known (`seconds` it took).
+    /// A value already known exactly (`seconds` it took).
     pub fn done(value: f64, seconds: f64) -> Self {
+        let exact = Lambda2Estimate {
+            value,
+            bound: 0.0,
+            iterations: 0,
+            levels: 0,
+        };
         Self(Arc::new((
-            Mutex::new(Some((value, seconds))),
+            Mutex::new(Some((exact, seconds))),
             Condvar::new(),
         )))
     }
 
-    /// The value and its computing time (s), waiting for them.
-    pub fn wait(&self) -> (f64, f64) {
+    /// The estimate and its computing time (s), waiting for them.
+    pub fn wait(&self) -> (Lambda2Estimate, f64) {
         let (m, cv) = &*self.0;
         let mut g = m.lock().unwrap_or_else(|e| e.into_inner());
         loop {

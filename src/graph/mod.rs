@@ -3,11 +3,14 @@
 //! The graph is undirected with positive weights `a_ij`; it is stored as a symmetric CSR
 //! adjacency (both directions), which is exactly what the coupling kernel walks.
 
+mod amg;
 mod job;
+mod lobpcg;
 mod spectrum;
 
 pub use job::Lambda2Job;
-pub use spectrum::{lambda2, EXACT_MAX_NODES};
+pub use lobpcg::{lambda2_lobpcg, Lambda2Estimate};
+pub use spectrum::{lambda2, lambda2_estimate, EXACT_MAX_NODES};
 
 use crate::error::{Error, Result};
 use crate::spatial::{bounds, Grid};

@@ -1,28 +1,35 @@
-//! Algebraic connectivity `lambda_2(L)`: dense and exact for small graphs, block inverse
-//! iteration with conjugate gradients for large ones (never an N×N matrix for large N).
+//! Algebraic connectivity `lambda_2(L)`: dense and exact for small graphs, preconditioned
+//! LOBPCG with a certified error bound for large ones (never an N×N matrix for large N).
 
-use super::Csr;
-use crate::rng::SplitMix64;
+use super::{lambda2_lobpcg, Csr, Lambda2Estimate};
 use nalgebra::{DMatrix, SymmetricEigen};
 
 /// Graphs up to this many nodes get the dense symmetric eigen-decomposition.
 pub const EXACT_MAX_NODES: usize = 400;
 
-/// Block size of the inverse iteration: handles lambda_2 of multiplicity up to 3 and
-/// converges at the rate lambda_2 / lambda_5.
-const BLOCK: usize = 4;
-
 /// The second-smallest eigenvalue of the Laplacian; 0 for a disconnected graph (and for
 /// fewer than two nodes).
 pub fn lambda2(g: &Csr) -> f64 {
+    lambda2_estimate(g).value
+}
+
+/// [`lambda2`] with its relative error bound: 0 where it is exact (disconnected graphs, and
+/// the dense decomposition up to [`EXACT_MAX_NODES`], good to rounding), the LOBPCG
+/// certificate above.
+pub fn lambda2_estimate(g: &Csr) -> Lambda2Estimate {
     let n = g.nodes();
+    let exact = |value| Lambda2Estimate {
+        value,
+        bound: 0.0,
+        iterations: 0,
+        levels: 0,
+    };
     if n < 2 || g.components().1 > 1 {
-        return 0.0;
-    }
-    if n <= EXACT_MAX_NODES {
-        lambda2_dense(g)
+        exact(0.0)
+    } else if n <= EXACT_MAX_NODES {
+        exact(lambda2_dense(g))
     } else {
-        lambda2_sparse(g)
+        lambda2_lobpcg(g)
     }
 }
 
@@ -40,110 +47,13 @@ fn lambda2_dense(g: &Csr) -> f64 {
     ev[1].max(0.0)
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-fn remove_mean(x: &mut [f64]) {
+pub(super) fn remove_mean(x: &mut [f64]) {
     let m = x.iter().sum::<f64>() / x.len() as f64;
     x.iter_mut().for_each(|v| *v -= m);
-}
-
-/// Orthonormalises the block against the constant vector and itself (modified Gram-Schmidt, twice).
-fn orthonormalise(block: &mut [Vec<f64>]) {
-    for _ in 0..2 {
-        for k in 0..block.len() {
-            remove_mean(&mut block[k]);
-            for m in 0..k {
-                let (done, rest) = block.split_at_mut(k);
-                let c = dot(&done[m], &rest[0]);
-                rest[0]
-                    .iter_mut()
-                    .zip(&done[m])
-                    .for_each(|(x, q)| *x -= c * q);
-            }
-            let nrm = dot(&block[k], &block[k]).sqrt().max(1e-300);
-            block[k].iter_mut().for_each(|x| *x /= nrm);
-        }
-    }
-}
-
-/// Solves L y = b for b orthogonal to the constant vector (CG on the complement).
-fn cg_solve(g: &Csr, b: &[f64], tol: f64) -> Vec<f64> {
-    let n = b.len();
-    let mut x = vec![0.0; n];
-    let mut r = b.to_vec();
-    let mut p = r.clone();
-    let mut ap = vec![0.0; n];
-    let b2 = dot(b, b).max(1e-300);
-    let mut rr = dot(&r, &r);
-    for it in 0..20 * n.max(50) {
-        if rr <= tol * tol * b2 {
-            break;
-        }
-        g.laplacian_apply(&p, &mut ap);
-        let alpha = rr / dot(&p, &ap);
-        x.iter_mut().zip(&p).for_each(|(xi, pi)| *xi += alpha * pi);
-        r.iter_mut().zip(&ap).for_each(|(ri, a)| *ri -= alpha * a);
-        if it % 64 == 63 {
-            remove_mean(&mut r);
-        }
-        let rr_new = dot(&r, &r);
-        let beta = rr_new / rr;
-        rr = rr_new;
-        p.iter_mut()
-            .zip(&r)
-            .for_each(|(pi, ri)| *pi = ri + beta * *pi);
-    }
-    remove_mean(&mut x);
-    x
-}
-
-fn lambda2_sparse(g: &Csr) -> f64 {
-    let n = g.nodes();
-    let mut rng = SplitMix64::new(0x1a2b);
-    let mut block: Vec<Vec<f64>> = (0..BLOCK)
-        .map(|_| (0..n).map(|_| rng.symmetric()).collect())
-        .collect();
-    orthonormalise(&mut block);
-    let mut lx = vec![0.0; n];
-    let mut last = f64::INFINITY;
-    let mut lambda = f64::INFINITY;
-    for _ in 0..200 {
-        let mut next: Vec<Vec<f64>> = block.iter().map(|x| cg_solve(g, x, 1e-9)).collect();
-        orthonormalise(&mut next);
-        // Rayleigh-Ritz with the exact operator on the new subspace.
-        let lq: Vec<Vec<f64>> = next
-            .iter()
-            .map(|q| {
-                g.laplacian_apply(q, &mut lx);
-                lx.clone()
-            })
-            .collect();
-        let t = DMatrix::from_fn(BLOCK, BLOCK, |a, b| {
-            0.5 * (dot(&next[a], &lq[b]) + dot(&next[b], &lq[a]))
-        });
-        let eig = SymmetricEigen::new(t);
-        let mut order: Vec<usize> = (0..BLOCK).collect();
-        order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
-        lambda = eig.eigenvalues[order[0]];
-        block = order
-            .iter()
-            .map(|&c| {
-                let mut v = vec![0.0; n];
-                for (k, q) in next.iter().enumerate() {
-                    let w = eig.eigenvectors[(k, c)];
-                    v.iter_mut().zip(q).for_each(|(vi, qi)| *vi += w * qi);
-                }
-                v
-            })
-            .collect();
-        if (last - lambda).abs() <= 1e-12 * lambda.abs() {
-            break;
-        }
-        last = lambda;
-    }
-    lambda.max(0.0)
 }
 
 #[cfg(test)]

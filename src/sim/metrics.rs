@@ -87,6 +87,9 @@ pub struct Metrics {
     pub saturated_drone_steps: u64,
     /// Algebraic connectivity of the communication graph (null when not computed).
     pub lambda2: Option<f64>,
+    /// Relative error bound on `lambda2` (0: exact to rounding; above 400 drones the
+    /// LOBPCG residual certificate, see `src/graph/lobpcg.rs`).
+    pub lambda2_bound: Option<f64>,
     /// Connected components of the graph (1 = connected).
     pub graph_components: usize,
     /// Undirected edges of the graph.

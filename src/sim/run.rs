@@ -97,7 +97,8 @@ pub fn metrics_of(
     // lambda_2 flew beside the run on its own thread; wait for it only now.
     let t0 = std::time::Instant::now();
     let l2 = sc.lambda2_job.as_ref().map(|j| j.wait());
-    m.lambda2 = l2.map(|x| x.0);
+    m.lambda2 = l2.map(|x| x.0.value);
+    m.lambda2_bound = l2.map(|x| x.0.bound);
     m.timings = crate::sim::metrics::Timings {
         reference_s: sc.setup.reference_s,
         graph_s: sc.setup.graph_s,

@@ -248,7 +248,7 @@ impl Scenario {
 
     /// `lambda_2` of the graph (None when not asked for), waiting for its thread.
     pub fn lambda2(&self) -> Option<f64> {
-        self.lambda2_job.as_ref().map(|j| j.wait().0)
+        self.lambda2_job.as_ref().map(|j| j.wait().0.value)
     }
 
     /// Number of drones.
