@@ -9,9 +9,13 @@ use std::path::Path;
 /// Wall-clock seconds of each phase (None: the command has no such phase).
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Phases {
+    /// Building the scenes' formations (sampling, image and text sources), s.
+    pub formation_s: f64,
     /// Optimal assignments, all transitions, s.
     pub assignment_s: f64,
-    /// The rest of planning (formations, timings, collision-free transitions), s.
+    /// Closest-approach checks of the transitions (CAPT and the collision-free planner), s.
+    pub closest_approach_s: f64,
+    /// The rest of planning (timings, the takeoff grid, keyframes), s.
     pub planning_other_s: f64,
     /// The plan's safety report, s.
     pub plan_check_s: f64,
@@ -29,9 +33,13 @@ impl Phases {
     /// The planning phases of `plan`, with the check's time.
     pub fn of_plan(plan: &super::plan::Plan, plan_check_s: f64) -> Self {
         let assignment_s: f64 = plan.scenes.iter().map(|s| s.assignment_s).sum();
+        let closest_approach_s: f64 = plan.scenes.iter().map(|s| s.closest_approach_s).sum();
         Self {
+            formation_s: plan.formation_s,
             assignment_s,
-            planning_other_s: (plan.seconds - assignment_s).max(0.0),
+            closest_approach_s,
+            planning_other_s: (plan.seconds - assignment_s - closest_approach_s - plan.formation_s)
+                .max(0.0),
             plan_check_s,
             ..Default::default()
         }
@@ -40,8 +48,12 @@ impl Phases {
     /// One line for the terminal.
     pub fn line(&self) -> String {
         let mut s = format!(
-            "phases: assignment {:.2} s, other planning {:.2} s, plan check {:.2} s",
-            self.assignment_s, self.planning_other_s, self.plan_check_s
+            "phases: formations {:.2} s, assignment {:.2} s, closest approach {:.2} s, other planning {:.2} s, plan check {:.2} s",
+            self.formation_s,
+            self.assignment_s,
+            self.closest_approach_s,
+            self.planning_other_s,
+            self.plan_check_s
         );
         for (name, v) in [
             ("set-up", self.setup_s),

@@ -70,6 +70,9 @@ pub struct PlannedScene {
     pub assignment_cost_m2: f64,
     /// Assignment wall time, s.
     pub assignment_s: f64,
+    /// Closest-approach checks of the transition (CAPT, and the collision-free planner's
+    /// checks when it ran), wall time, s.
+    pub closest_approach_s: f64,
     /// Pricing rounds of the assignment's optimality proof.
     pub assignment_rounds: usize,
     /// Smallest distance within the formation, m.
@@ -105,6 +108,9 @@ pub struct Plan {
     pub duration_s: f64,
     /// Planning wall time, s.
     pub seconds: f64,
+    /// Of which building the formations (sampling, image and text sources, their spacing
+    /// check), s.
+    pub formation_s: f64,
 }
 
 impl Plan {
@@ -729,6 +735,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
     let mut current = grid.clone();
     // The scenes, then the landing back onto the takeoff grid.
     let mut steps: Vec<Step> = Vec::new();
+    let t_build = Instant::now();
     for (k, sc) in show.scenes.iter().enumerate() {
         let f = build(&sc.source, n, &sc.placement)
             .map_err(|m| fail(sc.line, format!("scene[{k}].formation"), m))?;
@@ -751,6 +758,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             format!("scene[{k}].transition_s"),
         ));
     }
+    let formation_s = t_build.elapsed().as_secs_f64();
     if show.land {
         let last = steps.last().map(|s| s.2.clone()).unwrap_or_default();
         let f = Formation {
@@ -786,6 +794,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
                 )))
             }
         };
+        let t_apart = Instant::now();
         let sync = capt_timed(&current, &goal, d_min, t, t + dur, profile);
         let direct = Leg::moving(&goal, &col, t, dur, profile);
         let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
@@ -796,6 +805,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
         } else {
             (vec![direct], sync, None, [1.0, 1.0])
         };
+        let closest_approach_s = t_apart.elapsed().as_secs_f64();
         let stagger = (legs[0].seg.levels.max(1), legs[0].seg.stagger_s);
         let t_arrive = legs.last().map_or(t + dur, |l| l.seg.t1);
         for mut lg in legs {
@@ -827,6 +837,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             bound_by: (what, drone),
             assignment_cost_m2: a.cost_m2,
             assignment_s: a.seconds,
+            closest_approach_s,
             assignment_rounds: a.rounds,
             formation_spacing_m: min_separation(&goal).map_or(f64::INFINITY, |m| m.0),
             capt,
@@ -846,5 +857,6 @@ pub fn plan(show: &Show) -> Result<Plan> {
         scenes,
         duration_s: t + PRE_ROLL_S,
         seconds: start.elapsed().as_secs_f64(),
+        formation_s,
     })
 }

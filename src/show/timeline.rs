@@ -35,6 +35,7 @@ pub fn plan_of(show: &Show, anim: &Animation) -> Plan {
     let mut at_risk = Vec::new();
     let mut pairs_at_risk = 0;
     let mut spacing = f64::INFINITY;
+    let t_apart = std::time::Instant::now();
     for k in 0..t.len() - 1 {
         segments.push(Segment {
             t0: t[k],
@@ -55,6 +56,7 @@ pub fn plan_of(show: &Show, anim: &Animation) -> Plan {
             worst = Some(c);
         }
     }
+    let closest_approach_s = t_apart.elapsed().as_secs_f64();
     at_risk.sort_by(|a, b| a.2.total_cmp(&b.2));
     at_risk.truncate(20);
     let mut capt =
@@ -74,6 +76,7 @@ pub fn plan_of(show: &Show, anim: &Animation) -> Plan {
         bound_by: ("nothing (imported)".into(), 0),
         assignment_cost_m2: 0.0,
         assignment_s: 0.0,
+        closest_approach_s,
         assignment_rounds: 0,
         formation_spacing_m: spacing,
         capt,
@@ -94,5 +97,6 @@ pub fn plan_of(show: &Show, anim: &Animation) -> Plan {
         scenes: vec![scene],
         duration_s: duration,
         seconds: start.elapsed().as_secs_f64(),
+        formation_s: 0.0,
     }
 }

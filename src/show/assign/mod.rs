@@ -7,10 +7,11 @@
 //! sampled one to first order (the potential's gradient at a target is that of the cost at
 //! its optimal pair), approximate the dual potentials of the full problem (they are a function of
 //! position, whatever N). Each drone's candidates are its [`K_ROW`] targets of least
-//! `c_ij - v_j` (one pass over the N² pairs). The sparse problem is solved exactly by
+//! `c_ij - v_j` (a scan of the targets pruned by a 4-D k-d tree, exact: see [`scan`]). The sparse problem is solved exactly by
 //! successive shortest augmenting paths (Dijkstra on reduced costs, Jonker–Volgenant
 //! potential updates) started from those prices. Then a *pricing* pass checks dual
-//! feasibility over all N² pairs: with `u_i = c_i,σ(i) - v_σ(i)`, the assignment is optimal
+//! feasibility over all N² pairs (the same pruned scan, which skips only boxes of targets
+//! that provably cannot violate): with `u_i = c_i,σ(i) - v_σ(i)`, the assignment is optimal
 //! over every permutation iff `c_ij - v_j >= u_i` for all `i, j` (LP duality). Violating
 //! pairs are added, their rows re-augmented, and the check repeated until none is left: the
 //! result is proven optimal over all N² pairs, not only over the candidates.
@@ -179,7 +180,8 @@ fn nearest_one(grid: &Grid, pts: &[DVec3], q: DVec3) -> usize {
     }
 }
 
-/// Each drone's `K_ROW` targets of least `c_ij - v_j`, over all N² pairs (both cores).
+/// Each drone's `K_ROW` targets of least `c_ij - v_j` (ties by target), over all N² pairs
+/// (pruned by the k-d tree of [`scan`]; both cores).
 fn candidates(from: &[DVec3], to: &[DVec3], v: &[i64]) -> Vec<Vec<(u32, i64)>> {
     let targets = scan::Targets::new(to, v);
     par_rows(from.len(), |i| {
@@ -187,8 +189,9 @@ fn candidates(from: &[DVec3], to: &[DVec3], v: &[i64]) -> Vec<Vec<(u32, i64)>> {
         targets.scan(from[i], f64::INFINITY, |j| {
             let c = cost(from[i], to[j]);
             let r = c - v[j];
-            if best.len() < K_ROW || r < best[best.len() - 1].0 {
-                let at = best.partition_point(|e| e.0 <= r);
+            // Kept sorted by (reduced cost, target): the same K whatever the scan's order.
+            if best.len() < K_ROW || (r, j as u32) < (best[K_ROW - 1].0, best[K_ROW - 1].1) {
+                let at = best.partition_point(|e| (e.0, e.1) < (r, j as u32));
                 best.insert(at, (r, j as u32, c));
                 best.truncate(K_ROW);
             }
@@ -432,14 +435,18 @@ impl Solver<'_> {
         let rows = par_rows(self.from.len(), |i| {
             let ji = self.x[i] as usize;
             let ui = cost(self.from[i], self.to[ji]) - self.v[ji];
-            // The ADD_PER_ROW most violating pairs, kept sorted as the scan goes (the same
-            // pairs a full sort of every violation would keep: ties by target index).
+            // The ADD_PER_ROW most violating pairs, kept sorted by (violation, target) as the
+            // scan goes: the pairs a full sort of every violation would keep, in any order.
             let mut worst: Vec<(i64, u32, i64)> = Vec::with_capacity(ADD_PER_ROW + 1);
             targets.scan(self.from[i], ui as f64 + 1.0, |j| {
                 let c = cost(self.from[i], self.to[j]);
                 let r = c - self.v[j] - ui;
-                if r < 0 && (worst.len() < ADD_PER_ROW || r < worst[worst.len() - 1].0) {
-                    let at = worst.partition_point(|e| e.0 <= r);
+                let key = (r, j as u32);
+                if r < 0
+                    && (worst.len() < ADD_PER_ROW
+                        || key < (worst[ADD_PER_ROW - 1].0, worst[ADD_PER_ROW - 1].1))
+                {
+                    let at = worst.partition_point(|e| (e.0, e.1) < key);
                     worst.insert(at, (r, j as u32, c));
                     worst.truncate(ADD_PER_ROW);
                 }
