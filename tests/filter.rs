@@ -70,6 +70,7 @@ fn swap_plan() -> Plan {
         scenes: vec![],
         duration_s: 2.0 + SWAP_S + SETTLE_S,
         seconds: 0.0,
+        formation_s: 0.0,
     }
 }
 

@@ -86,8 +86,8 @@ impl Targets {
         let q = [a.x, a.y, a.z, 0.0];
         let bound = |n: &Node| -> f64 {
             let mut d2 = 0.0;
-            for k in 0..4 {
-                let e = (n.min[k] - q[k]).max(q[k] - n.max[k]).max(0.0);
+            for ((lo, hi), qk) in n.min.iter().zip(&n.max).zip(&q) {
+                let e = (lo - qk).max(qk - hi).max(0.0);
                 d2 += e * e;
             }
             let b = d2 * inv_q - self.top;
@@ -132,9 +132,9 @@ fn build(pts: &[[f64; 4]], order: &mut [u32], base: usize, nodes: &mut Vec<Node>
     let mut min = [f64::INFINITY; 4];
     let mut max = [f64::NEG_INFINITY; 4];
     for &j in order.iter() {
-        for k in 0..4 {
-            min[k] = min[k].min(pts[j as usize][k]);
-            max[k] = max[k].max(pts[j as usize][k]);
+        for ((lo, hi), p) in min.iter_mut().zip(max.iter_mut()).zip(&pts[j as usize]) {
+            *lo = lo.min(*p);
+            *hi = hi.max(*p);
         }
     }
     let id = nodes.len() as u32;
