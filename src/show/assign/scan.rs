@@ -162,3 +162,57 @@ fn build(pts: &[[f64; 4]], order: &mut [u32], base: usize, nodes: &mut Vec<Node>
     }
     id
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::SplitMix64;
+
+    /// Every target below the limit is reported, and only those, whatever the prices: the
+    /// tree against a brute-force pass, with prices that tilt and bend the cost (as a long
+    /// transition's do) and limits from tight to loose.
+    #[test]
+    fn scan_reports_exactly_the_targets_below_the_limit() {
+        let mut rng = SplitMix64::new(17);
+        let to: Vec<DVec3> = (0..3000)
+            .map(|_| {
+                DVec3::new(
+                    rng.symmetric() * 300.0,
+                    rng.symmetric() * 80.0,
+                    rng.symmetric() * 5.0,
+                )
+            })
+            .collect();
+        let shift = DVec3::new(400.0, -50.0, 60.0);
+        let v: Vec<i64> = to
+            .iter()
+            .map(|b| {
+                let w = 2.0 * shift.dot(*b) + 0.01 * b.x * b.x + 50.0 * rng.symmetric();
+                (w / QUANTUM_M2).round() as i64
+            })
+            .collect();
+        let t = Targets::new(&to, &v);
+        let reduced = |a: DVec3, j: usize| a.distance_squared(to[j]) / QUANTUM_M2 - v[j] as f64;
+        let mut reported = 0;
+        for k in 0..200 {
+            let a = DVec3::new(rng.symmetric() * 400.0, rng.symmetric() * 100.0, 30.0);
+            let mut all: Vec<f64> = (0..to.len()).map(|j| reduced(a, j)).collect();
+            all.sort_by(f64::total_cmp);
+            // From the row's minimum to its 500th value.
+            let limit = all[[0, 1, 5, 40, 500][k % 5]] + 1.0;
+            let mut hits: Vec<usize> = Vec::new();
+            t.scan(a, limit, |j| {
+                hits.push(j);
+                limit
+            });
+            hits.sort_unstable();
+            let brute: Vec<usize> = (0..to.len()).filter(|&j| reduced(a, j) < limit).collect();
+            assert_eq!(hits, brute, "query {k} at {a}, limit {limit}");
+            reported += hits.len();
+        }
+        assert!(
+            reported >= 200 * 100,
+            "{reported} hits: the limits are too tight to test"
+        );
+    }
+}
