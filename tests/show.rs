@@ -279,6 +279,29 @@ fn cli_show_writes_everything_and_exits_zero() {
     }
     let plan = common::json(out.join("plan.json"));
     assert_eq!(plan["scenes"].as_array().unwrap().len(), 3);
+    // Where the time went: every planning phase is there, none negative, and together they
+    // are no more than the whole command.
+    let ph = common::json(out.join("phases.json"));
+    let f = |k: &str| {
+        ph[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("phases.json lacks {k}: {ph}"))
+    };
+    let keys = [
+        "formation_s",
+        "assignment_s",
+        "closest_approach_s",
+        "planning_other_s",
+        "plan_check_s",
+    ];
+    assert!(keys.iter().all(|k| f(k) >= 0.0), "{ph}");
+    assert!(
+        f("assignment_s") > 0.0 && f("closest_approach_s") > 0.0,
+        "{ph}"
+    );
+    let planning: f64 = keys.iter().map(|k| f(k)).sum();
+    assert!(planning <= f("total_s"), "{ph}");
+    assert!(said.contains("phases: formations "), "{said}");
     assert_eq!(
         std::fs::read_dir(out.join("trajectories")).unwrap().count(),
         100
