@@ -22,7 +22,6 @@
 
 mod scan;
 
-use crate::rng::SplitMix64;
 use crate::spatial::Grid;
 use glam::DVec3;
 use std::cmp::Reverse;
@@ -119,17 +118,7 @@ fn coarse_prices(from: &[DVec3], to: &[DVec3]) -> Vec<i64> {
         return vec![0; n];
     }
     let m = n / COARSE_RATIO;
-    let mut rng = SplitMix64::new(n as u64);
-    let sample = |rng: &mut SplitMix64| {
-        let mut idx: Vec<usize> = (0..n).collect();
-        for k in 0..m {
-            let r = k + (rng.uniform() * (n - k) as f64) as usize;
-            idx.swap(k, r.min(n - 1));
-        }
-        idx.truncate(m);
-        idx
-    };
-    let (rows, cols) = (sample(&mut rng), sample(&mut rng));
+    let (rows, cols) = (spread_subset(from, m), spread_subset(to, m));
     let sub_from: Vec<DVec3> = rows.iter().map(|&i| from[i]).collect();
     let sub_to: Vec<DVec3> = cols.iter().map(|&j| to[j]).collect();
     let (sub_target, v_sub, _, _) = solve(&sub_from, &sub_to);
@@ -148,6 +137,38 @@ fn coarse_prices(from: &[DVec3], to: &[DVec3]) -> Vec<i64> {
             v_sub[j] + slope.round() as i64
         })
         .collect()
+}
+
+/// `m` of the points spread evenly over them: every `n / m`-th along a Z-order (Morton)
+/// curve. A random subset would do in expectation, but its local densities fluctuate, and
+/// the coarse transport, and so its prices, fluctuate with them: measured on the bench's
+/// 16k grid-to-sphere transition, the coarse prices then missed the final ones by 575 m²
+/// (standard deviation) against neighbouring costs of about 20 m², and the shortest paths
+/// spent most of the assignment repairing that.
+fn spread_subset(p: &[DVec3], m: usize) -> Vec<usize> {
+    let (lo, hi) = crate::spatial::bounds(p);
+    let span = (hi - lo).max_element().max(1e-9);
+    let scale = ((1u64 << 21) - 1) as f64 / span;
+    let spread = |x: f64| -> u64 {
+        // The 21 bits of x, two zero bits between each.
+        let mut v = (x.clamp(0.0, span) * scale) as u64 & 0x1f_ffff;
+        v = (v | v << 32) & 0x1f_0000_0000_ffff;
+        v = (v | v << 16) & 0x1f_0000_ff00_00ff;
+        v = (v | v << 8) & 0x100f_00f0_0f00_f00f;
+        v = (v | v << 4) & 0x10c3_0c30_c30c_30c3;
+        (v | v << 2) & 0x1249_2492_4924_9249
+    };
+    let mut order: Vec<(u64, usize)> = p
+        .iter()
+        .enumerate()
+        .map(|(i, q)| {
+            let d = *q - lo;
+            (spread(d.x) | spread(d.y) << 1 | spread(d.z) << 2, i)
+        })
+        .collect();
+    order.sort_unstable();
+    let n = p.len();
+    (0..m).map(|k| order[k * n / m].1).collect()
 }
 
 /// Grid cell for about two points per cell over the occupied extent of `p`.
