@@ -2,12 +2,13 @@
 //! (the CAPT assignment of Turpin, Michael & Kumar), fast at 10,000 drones.
 //!
 //! Method: costs are quantised to integers of [`QUANTUM_M2`] (1e-6 m²), so optimality is
-//! exact on them. Coarse to fine: a random half of the drones and of the targets is solved
-//! first (recursively, down to 400); its target prices `v`, extended to every target from the nearest
+//! exact on them. Coarse to fine: every other drone and every other target along a Z-order
+//! curve (an even half, see `spread_subset`) is solved first (recursively, down to 400);
+//! its target prices `v`, extended to every target from the nearest
 //! sampled one to first order (the potential's gradient at a target is that of the cost at
 //! its optimal pair), approximate the dual potentials of the full problem (they are a function of
 //! position, whatever N). Each drone's candidates are its [`K_ROW`] targets of least
-//! `c_ij - v_j` (a scan of the targets pruned by a 4-D k-d tree, exact: see [`scan`]). The sparse problem is solved exactly by
+//! `c_ij - v_j` (a scan of the targets pruned by a 4-D k-d tree, exact: see `scan.rs`). The sparse problem is solved exactly by
 //! successive shortest augmenting paths (Dijkstra on reduced costs, Jonker–Volgenant
 //! potential updates) started from those prices. Then a *pricing* pass checks dual
 //! feasibility over all N² pairs (the same pruned scan, which skips only boxes of targets
@@ -202,7 +203,7 @@ fn nearest_one(grid: &Grid, pts: &[DVec3], q: DVec3) -> usize {
 }
 
 /// Each drone's `K_ROW` targets of least `c_ij - v_j` (ties by target), over all N² pairs
-/// (pruned by the k-d tree of [`scan`]; both cores).
+/// (pruned by the k-d tree of `scan.rs`; both cores).
 fn candidates(from: &[DVec3], to: &[DVec3], v: &[i64]) -> Vec<Vec<(u32, i64)>> {
     let targets = scan::Targets::new(to, v);
     par_rows(from.len(), |i| {
