@@ -170,3 +170,14 @@ fn disconnected_graphs_have_zero_lambda2() {
         assert_eq!((e.value, e.bound), (0.0, 0.0));
     }
 }
+
+/// A complete graph's lambda_2 (= N) has multiplicity N - 1, so the block is one cluster with
+/// no gap to the rest: the value is still right and certified, in a few iterations.
+#[test]
+fn complete_graph_many_fold_eigenvalue() {
+    let n = 600;
+    let g = Csr::build(&Topology::Complete, &vec![glam::DVec3::ZERO; n], 1.0).unwrap();
+    let e = lambda2_lobpcg(&g);
+    assert!((e.value - n as f64).abs() <= 1e-6 * n as f64, "{e:?}");
+    assert!(e.bound <= 1e-6 && e.iterations < 50, "{e:?}");
+}

@@ -8,8 +8,8 @@
 //! `c` lowest Ritz pairs with residual block `R = L X - X Theta` satisfies the quadratic
 //! residual bound `theta_1 - lambda_2 <= ||R||_F^2 / delta` (Kato-Temple for one vector,
 //! Mathias 1998 for a cluster), `delta` the gap from the cluster to the rest of the spectrum,
-//! estimated by the next Ritz value `theta_(c+1) - theta_c`. The run stops when the best such
-//! bound over `c` is below [`TOLERANCE`] `* theta_1`; the bound is returned with the value.
+//! estimated by the next Ritz value `theta_(c+1) - theta_c`; or the linear bound `||r_1||`
+//! where that is smaller. The run stops when the best such bound is below [`TOLERANCE`] `* theta_1`; the bound is returned with the value.
 //! Like every iterative eigensolver it assumes no eigenvalue below the block was missed; the
 //! start from the coarse space (which contains the smooth vectors) makes that unlikely.
 
@@ -108,9 +108,12 @@ pub fn lambda2_lobpcg(g: &Csr) -> Lambda2Estimate {
     }
 }
 
-/// The best quadratic residual bound over the leading clusters (absolute).
+/// The best quadratic residual bound over the leading clusters (absolute), or the linear
+/// one, `||r_1||` (Krylov-Bogoliubov: an eigenvalue lies that close to `theta_1`), where it
+/// is smaller, as when the whole block is one cluster (a complete graph's `lambda_2` has
+/// multiplicity N - 1, and no gap shows in the block).
 fn cluster_bound(theta: &[f64], r: &Block) -> f64 {
-    let mut best = f64::INFINITY;
+    let mut best = dot(&r[0], &r[0]).sqrt();
     let mut frob2 = 0.0;
     for c in 1..theta.len() {
         frob2 += dot(&r[c - 1], &r[c - 1]);
