@@ -136,6 +136,10 @@ fn iterative_equals_dense_below_400_nodes() {
     e.extend((59..260).map(|i| (i, i + 1, 1.0)));
     graphs.push(("barbell".into(), Csr::from_edges(320, &e).unwrap()));
     graphs.push(("grid 19x21".into(), grid(19, 21)));
+    // The smallest: two nodes (a subspace of one vector), three, a triangle.
+    graphs.push(("path 2".into(), path(2)));
+    graphs.push(("path 3".into(), path(3)));
+    graphs.push(("ring 3".into(), ring(3)));
     assert!(graphs.len() >= 6, "random graphs came out disconnected");
     for (name, g) in &graphs {
         let dense = lambda2(g);

@@ -219,7 +219,8 @@ fn prolongator(a: &Sparse, diag: &[f64], agg: &[u32], coarse: usize) -> Sparse {
     p
 }
 
-/// One level: its operator, diagonal, and the prolongator to it from the next coarser level.
+/// One level above the coarsest: its operator, diagonal, and the prolongator from the next
+/// coarser level to it (with its transpose, the restriction).
 struct Level {
     a: Sparse,
     diag: Vec<f64>,
@@ -229,8 +230,11 @@ struct Level {
 
 /// A multigrid hierarchy for one connected graph's Laplacian.
 pub(crate) struct Hierarchy {
+    /// The levels that coarsen, finest first (none for a graph already small enough).
     levels: Vec<Level>,
-    /// Coarsest operator's eigenvectors (columns) and eigenvalues, for the pseudo-inverse.
+    /// The coarsest operator (the graph's own when `levels` is empty).
+    coarsest: Sparse,
+    /// Its eigenvectors (columns) and eigenvalues, for the pseudo-inverse.
     coarse_vectors: DMatrix<f64>,
     coarse_values: Vec<f64>,
 }
@@ -253,43 +257,29 @@ impl Hierarchy {
             a = next;
         }
         let m = a.rows();
-        let dense = DMatrix::from_fn(m, m, |i, j| {
-            a.row(i).find(|&(k, _)| k == j).map_or(0.0, |e| e.1)
-        });
-        let dense = (&dense + dense.transpose()) * 0.5;
-        let eig = SymmetricEigen::new(dense);
-        let diag = a.diagonal();
-        levels.push(Level {
-            p: Sparse {
-                cols: 0,
-                ptr: vec![0; m + 1],
-                idx: vec![],
-                val: vec![],
-            },
-            pt: Sparse {
-                cols: m,
-                ptr: vec![0],
-                idx: vec![],
-                val: vec![],
-            },
-            a,
-            diag,
-        });
+        let mut dense = DMatrix::zeros(m, m);
+        for i in 0..m {
+            for (j, v) in a.row(i) {
+                dense[(i, j)] = v;
+            }
+        }
+        let eig = SymmetricEigen::new((&dense + dense.transpose()) * 0.5);
         Self {
             levels,
+            coarsest: a,
             coarse_values: eig.eigenvalues.iter().copied().collect(),
             coarse_vectors: eig.eigenvectors,
         }
     }
 
-    /// Number of levels, the finest included.
+    /// Number of levels, the finest and the coarsest included.
     pub(crate) fn depth(&self) -> usize {
-        self.levels.len()
+        self.levels.len() + 1
     }
 
     /// The finest operator.
     pub(crate) fn operator(&self) -> &Sparse {
-        &self.levels[0].a
+        self.levels.first().map_or(&self.coarsest, |l| &l.a)
     }
 
     /// `m` start vectors: the coarsest operator's lowest non-constant eigenvectors, prolonged
@@ -298,14 +288,14 @@ impl Hierarchy {
         let mut order: Vec<usize> = (0..self.coarse_values.len()).collect();
         order.sort_by(|&a, &b| self.coarse_values[a].total_cmp(&self.coarse_values[b]));
         let mut rng = crate::rng::SplitMix64::new(0x1a2b);
-        let n = self.levels[0].a.rows();
+        let n = self.operator().rows();
         (0..m)
             .map(|k| {
                 let Some(&c) = order.get(k + 1) else {
                     return (0..n).map(|_| rng.symmetric()).collect();
                 };
                 let mut v: Vec<f64> = self.coarse_vectors.column(c).iter().copied().collect();
-                for lv in self.levels[..self.levels.len() - 1].iter().rev() {
+                for lv in self.levels.iter().rev() {
                     let mut up = vec![0.0; lv.p.rows()];
                     lv.p.apply(&v, &mut up);
                     v = up;
@@ -323,11 +313,10 @@ impl Hierarchy {
     }
 
     fn cycle(&self, k: usize, b: &[f64], x: &mut [f64]) {
-        let lv = &self.levels[k];
-        if k + 1 == self.levels.len() {
+        let Some(lv) = self.levels.get(k) else {
             self.coarse_solve(b, x);
             return;
-        }
+        };
         x.iter_mut().for_each(|v| *v = 0.0);
         gauss_seidel(&lv.a, &lv.diag, b, x, false);
         let mut r = vec![0.0; b.len()];

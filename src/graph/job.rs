@@ -28,20 +28,6 @@ impl Lambda2Job {
         Self(cell)
     }
 
-    /// A value already known exactly (`seconds` it took).
-    pub fn done(value: f64, seconds: f64) -> Self {
-        let exact = Lambda2Estimate {
-            value,
-            bound: 0.0,
-            iterations: 0,
-            levels: 0,
-        };
-        Self(Arc::new((
-            Mutex::new(Some((exact, seconds))),
-            Condvar::new(),
-        )))
-    }
-
     /// The estimate and its computing time (s), waiting for them.
     pub fn wait(&self) -> (Lambda2Estimate, f64) {
         let (m, cv) = &*self.0;

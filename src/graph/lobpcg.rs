@@ -38,20 +38,27 @@ pub struct Lambda2Estimate {
     pub levels: usize,
 }
 
-type Block = Vec<Vec<f64>>;
-
-/// `lambda_2` by preconditioned LOBPCG, whatever the graph's size (0, with bound 0, for a
-/// disconnected graph or fewer than 3 nodes' worth of subspace); [`super::lambda2`] uses it
-/// above [`super::EXACT_MAX_NODES`] nodes.
-pub fn lambda2_lobpcg(g: &Csr) -> Lambda2Estimate {
-    let n = g.nodes();
-    if n < 3 || g.components().1 > 1 {
-        return Lambda2Estimate {
-            value: if n == 2 { 2.0 * g.degree(0) } else { 0.0 },
+impl Lambda2Estimate {
+    /// A value known exactly (to rounding): bound 0, no iterations.
+    pub fn exact(value: f64) -> Self {
+        Self {
+            value,
             bound: 0.0,
             iterations: 0,
             levels: 0,
-        };
+        }
+    }
+}
+
+type Block = Vec<Vec<f64>>;
+
+/// `lambda_2` by preconditioned LOBPCG, whatever the graph's size (0, with bound 0, for a
+/// disconnected graph or fewer than 2 nodes); [`super::lambda2`] uses it above
+/// [`super::EXACT_MAX_NODES`] nodes.
+pub fn lambda2_lobpcg(g: &Csr) -> Lambda2Estimate {
+    let n = g.nodes();
+    if n < 2 || g.components().1 > 1 {
+        return Lambda2Estimate::exact(0.0);
     }
     let h = Hierarchy::new(Sparse::laplacian(g));
     let l = h.operator();
@@ -88,7 +95,7 @@ pub fn lambda2_lobpcg(g: &Csr) -> Lambda2Estimate {
                 z
             })
             .collect();
-        let mut basis = x.clone();
+        let mut basis = std::mem::take(&mut x);
         orthonormalise(&mut w, &basis, 1e-10);
         basis.extend(w);
         orthonormalise(&mut p, &basis, 1e-10);

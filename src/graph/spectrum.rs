@@ -18,18 +18,12 @@ pub fn lambda2(g: &Csr) -> f64 {
 /// certificate above.
 pub fn lambda2_estimate(g: &Csr) -> Lambda2Estimate {
     let n = g.nodes();
-    let exact = |value| Lambda2Estimate {
-        value,
-        bound: 0.0,
-        iterations: 0,
-        levels: 0,
-    };
-    if n < 2 || g.components().1 > 1 {
-        exact(0.0)
-    } else if n <= EXACT_MAX_NODES {
-        exact(lambda2_dense(g))
-    } else {
+    if n > EXACT_MAX_NODES {
         lambda2_lobpcg(g)
+    } else if n < 2 || g.components().1 > 1 {
+        Lambda2Estimate::exact(0.0)
+    } else {
+        Lambda2Estimate::exact(lambda2_dense(g))
     }
 }
 

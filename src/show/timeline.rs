@@ -35,7 +35,7 @@ pub fn plan_of(show: &Show, anim: &Animation) -> Plan {
     let mut at_risk = Vec::new();
     let mut pairs_at_risk = 0;
     let mut spacing = f64::INFINITY;
-    let t_apart = std::time::Instant::now();
+    let t_apart = Instant::now();
     for k in 0..t.len() - 1 {
         segments.push(Segment {
             t0: t[k],

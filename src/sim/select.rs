@@ -89,38 +89,28 @@ impl Scenario {
                     .into(),
             ));
         }
-        let ctx = match choice {
+        let (ctx, note) = match choice {
             BackendChoice::Cpu => return Ok((self.cpu_backend(Some(true)), None)),
             BackendChoice::CpuSerial => return Ok((self.cpu_backend(Some(false)), None)),
-            BackendChoice::Gpu => open_gpu()?.ok_or_else(|| {
+            BackendChoice::Gpu => (open_gpu()?.ok_or_else(|| {
                 Error::Backend("no GPU adapter found (on Debian: apt-get install mesa-vulkan-drivers), or use --backend cpu".into())
-            })?,
+            })?, None),
             BackendChoice::Auto => {
-                let probe = crate::gpu::probe();
-                let (pick, why) = auto_pick(probe.as_ref(), self.drones(), self.law);
-                let note = format!("auto: {} backend ({why})", if pick == BackendChoice::Gpu { "GPU" } else { "CPU" });
+                let (pick, why) = auto_pick(crate::gpu::probe().as_ref(), self.drones(), self.law);
                 if pick != BackendChoice::Gpu {
-                    return Ok((self.cpu_backend(None), Some(note)));
+                    return Ok((self.cpu_backend(None), Some(format!("auto: CPU backend ({why})"))));
                 }
-                match open_gpu()? {
-                    Some(ctx) => {
-                        let be = match self.vehicle {
-                            VehicleSpec::FixedWing(fw) => gpu_backend(self.swarm(fw), ctx)?,
-                            VehicleSpec::Multirotor(m) => gpu_backend(self.swarm(m), ctx)?,
-                        };
-                        return Ok((be, Some(note)));
-                    }
-                    None => {
-                        let note = "auto: CPU backend (the GPU adapter could not be opened)".to_string();
-                        return Ok((self.cpu_backend(None), Some(note)));
-                    }
-                }
+                let Some(ctx) = open_gpu()? else {
+                    let note = "auto: CPU backend (the GPU adapter could not be opened)";
+                    return Ok((self.cpu_backend(None), Some(note.into())));
+                };
+                (ctx, Some(format!("auto: GPU backend ({why})")))
             }
         };
         let be = match self.vehicle {
             VehicleSpec::FixedWing(fw) => gpu_backend(self.swarm(fw), ctx)?,
             VehicleSpec::Multirotor(m) => gpu_backend(self.swarm(m), ctx)?,
         };
-        Ok((be, None))
+        Ok((be, note))
     }
 }

@@ -211,12 +211,7 @@ fn candidates(from: &[DVec3], to: &[DVec3], v: &[i64]) -> Vec<Vec<(u32, i64)>> {
         targets.scan(from[i], f64::INFINITY, |j| {
             let c = cost(from[i], to[j]);
             let r = c - v[j];
-            // Kept sorted by (reduced cost, target): the same K whatever the scan's order.
-            if best.len() < K_ROW || (r, j as u32) < (best[K_ROW - 1].0, best[K_ROW - 1].1) {
-                let at = best.partition_point(|e| (e.0, e.1) < (r, j as u32));
-                best.insert(at, (r, j as u32, c));
-                best.truncate(K_ROW);
-            }
+            keep_least(&mut best, K_ROW, (r, j as u32, c));
             if best.len() < K_ROW {
                 f64::INFINITY
             } else {
@@ -225,6 +220,16 @@ fn candidates(from: &[DVec3], to: &[DVec3], v: &[i64]) -> Vec<Vec<(u32, i64)>> {
         });
         best.into_iter().map(|e| (e.1, e.2)).collect()
     })
+}
+
+/// Keeps `list` the `k` least `(key, target, cost)` entries seen, sorted by (key, target):
+/// the same `k` whatever order the scan offers them in.
+fn keep_least(list: &mut Vec<(i64, u32, i64)>, k: usize, e: (i64, u32, i64)) {
+    if list.len() < k || (e.0, e.1) < (list[k - 1].0, list[k - 1].1) {
+        let at = list.partition_point(|x| (x.0, x.1) < (e.0, e.1));
+        list.insert(at, e);
+        list.truncate(k);
+    }
 }
 
 /// `f(i)` for every row, split over the cores, in row order.
@@ -463,14 +468,8 @@ impl Solver<'_> {
             targets.scan(self.from[i], ui as f64 + 1.0, |j| {
                 let c = cost(self.from[i], self.to[j]);
                 let r = c - self.v[j] - ui;
-                let key = (r, j as u32);
-                if r < 0
-                    && (worst.len() < ADD_PER_ROW
-                        || key < (worst[ADD_PER_ROW - 1].0, worst[ADD_PER_ROW - 1].1))
-                {
-                    let at = worst.partition_point(|e| (e.0, e.1) < key);
-                    worst.insert(at, (r, j as u32, c));
-                    worst.truncate(ADD_PER_ROW);
+                if r < 0 {
+                    keep_least(&mut worst, ADD_PER_ROW, (r, j as u32, c));
                 }
                 let bar = if worst.len() < ADD_PER_ROW {
                     0

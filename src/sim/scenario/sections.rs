@@ -475,13 +475,10 @@ pub(super) fn graph(
         Csr::build(&topology, offsets, weight).map_err(|e| ck.fail("graph.kind", e.to_string()))?;
     let components = graph.components().1;
     let build_s = t0.elapsed().as_secs_f64();
-    let lambda2 = g.lambda2.unwrap_or(true).then(|| {
-        if components > 1 {
-            crate::graph::Lambda2Job::done(0.0, 0.0)
-        } else {
-            crate::graph::Lambda2Job::spawn(graph.clone())
-        }
-    });
+    let lambda2 = g
+        .lambda2
+        .unwrap_or(true)
+        .then(|| crate::graph::Lambda2Job::spawn(graph.clone()));
     if components > 1 {
         warnings.push(format!(
             "the communication graph is disconnected: {components} components (lambda_2 = 0); drones in different components do not coordinate"
