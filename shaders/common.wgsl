@@ -38,8 +38,8 @@ struct Params {
     kc_v: f32, r_along: f32, r_cross: f32, r_z: f32,
     kd: f32, pinning: f32, fw_k_v: f32, fw_k_psi: f32,
     fw_k_omega: f32, fw_k_z: f32, fw_v_min: f32, fw_v_max: f32,
-    fw_a_max: f32, fw_climb_max: f32, fw_hand: f32, mr_k_v: f32,
-    mr_v_max_h: f32, mr_v_up: f32, mr_v_down: f32, mr_a_max: f32,
+    fw_a_max: f32, fw_climb_max: f32, fw_hand: f32, mr_tau: f32,
+    mr_v_max_h: f32, mr_v_up: f32, mr_v_down: f32, mr_t_max: f32,
     eps: f32, one: f32, ki: f32, mr_drag: f32,
     seed: u32, world: u32, noise_a: f32, noise_b: f32,
     noise_sigma: f32, link_p: u32, link_gb: u32, link_bg: u32,
@@ -47,8 +47,10 @@ struct Params {
     shift_e_x: f32, shift_e_y: f32, shift_e_z: f32, shift_s_x: f32,
     shift_s_y: f32, shift_s_z: f32, shift_z_x: f32, shift_z_y: f32,
     shift_z_z: f32, turb_every: u32, cbf_d: f32, cbf_r: f32,
-    cbf_a: f32, cbf_gamma: f32, grid_mask: u32, _pad1: f32,
-    _pad2: f32, _pad3: f32, _pad4: f32, _pad5: f32,
+    cbf_a: f32, cbf_gamma: f32, grid_mask: u32, mr_tan_tilt: f32,
+    mr_t_min: f32, mr_xy_p: f32, mr_z_p: f32, mr_xy_vel_p: f32,
+    mr_xy_vel_i: f32, mr_xy_vel_d: f32, mr_z_vel_p: f32, mr_z_vel_i: f32,
+    mr_z_vel_d: f32, _pad1: f32, _pad2: f32, _pad3: f32,
 }
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
@@ -113,13 +115,15 @@ fn has_failed(f: u32, step: u32) -> bool {
 struct Counter { k: u32, first: u32, _pad0: u32, _pad1: u32 }
 
 // Fixed-wing: a = (x, y, z, psi), b = (V, omega, w, psi_c - psi), c = (V_c, psidot_c, w_c, 0).
-// Multirotor: a = (p, 0), b = (v, 0), c = (v_c, 0).
+// Multirotor: a = (p, 0), b = (v, 0), c = (thrust, 0), and the autopilot's setpoint errors
+// eps_p = p_sp - p, eps_v = v_sp - v and velocity integrator vel_int (zero for fixed-wings).
+// The thrust setpoint is held only within a step (src/model/multirotor.rs `thrust_sp`).
 // Positions (relative to the origin) and the heading are double-floats, a + lo: in plain
 // f32 a swarm kilometres from the origin loses millimetres, and a heading of a few radians
 // advancing by the same ~1e-3 rad every step is rounded the same way every step, a
 // systematic turn-rate bias. The commanded heading is carried as the small difference
 // psi_c - psi (the CPU keeps psi_c itself; f64 does not need the trick).
-struct State { a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, lo: vec4<f32> }
+struct State { a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, lo: vec4<f32>, eps_p: vec4<f32>, eps_v: vec4<f32>, vel_int: vec4<f32> }
 
 // One drone's errors (src/control DroneError) and, in e.w / edot.w, sin / cos psi (the
 // prepared trig the control pass reuses); eb.w and hddot_d.w hold |h| and |hdot| (leader-

@@ -70,8 +70,15 @@ fn fw_omega_dot(dpsi: f32, omega: f32, psi_dot_c: f32) -> f32 {
     return P.fw_k_psi * dpsi + P.fw_k_omega * (psi_dot_c - omega);
 }
 
-// Control-point acceleration the held commands produce now (`held_accel`).
-fn held_accel(s: State, trig: vec2<f32>) -> vec3<f32> {
+// `T - g ez - k |v - w| (v - w)` (src/model/multirotor.rs `mr_accel`).
+fn mr_accel(v: vec3<f32>, t: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
+    let air = v - w;
+    return t - vec3<f32>(0.0, 0.0, GRAVITY) - P.mr_drag * length(air) * air;
+}
+
+// Control-point acceleration the held commands produce now (`held_accel`): the
+// multirotor's actual acceleration in the wind.
+fn held_accel(s: State, trig: vec2<f32>, wind: vec3<f32>) -> vec3<f32> {
     if (VEHICLE == VEHICLE_FIXED_WING) {
         let sn = trig.x;
         let cs = trig.y;
@@ -82,16 +89,22 @@ fn held_accel(s: State, trig: vec2<f32>) -> vec3<f32> {
         let a2 = s.b.x * s.b.y + l * om_dot;
         return vec3<f32>(a1 * cs - a2 * sn, a1 * sn + a2 * cs, P.fw_k_z * (s.c.z - s.b.z));
     }
-    return P.mr_k_v * (s.c.xyz - s.b.xyz);
+    return mr_accel(s.b.xyz, s.c.xyz, wind);
 }
 
-struct Command { s: State, saturated: bool, change: f32 }
+// The input map's result; `cmd` is the held command the plant integrates under (fixed-wing:
+// the state's c; multirotor: the thrust setpoint), `hold` whether the autopilot's setpoints
+// hold over the period.
+struct Command { s: State, saturated: bool, change: f32, cmd: vec4<f32> }
 
-// Sets the held commands so the control point accelerates at u now (`input_map`).
-fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
+// Sets the held commands so the control point accelerates at u now (`input_map`); the
+// multirotor's cascade (src/model/multirotor.rs `cascade`) with the estimate's error
+// `noise`, the wind of its measured acceleration and whether its integrator holds.
+fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>, noise: vec3<f32>, wind: vec3<f32>, hold: bool) -> Command {
     var out = s;
     var saturated = false;
     var change = 0.0;
+    var cmd = s.c;
     if (VEHICLE == VEHICLE_FIXED_WING) {
         let sn = trig.x;
         let cs = trig.y;
@@ -115,34 +128,52 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>) -> Command {
         }
         change = v_c - s.c.x;
         out.c = vec4<f32>(v_c, psi_dot_c, w_c, 0.0);
+        cmd = out.c;
     } else {
-        var uu = u;
-        let un = length(u);
-        if (un > P.mr_a_max) {
-            uu = u * (P.mr_a_max / un);
-            saturated = true;
-        }
-        var v_c = s.b.xyz + uu / P.mr_k_v;
-        let h = length(v_c.xy);
+        // Position P on the sensed position, plus the setpoint velocity.
+        let k_pos = vec3<f32>(P.mr_xy_p, P.mr_xy_p, P.mr_z_p);
+        var v_cmd = s.b.xyz + s.eps_v.xyz + k_pos * (s.eps_p.xyz - noise);
+        let h = length(v_cmd.xy);
         if (h > P.mr_v_max_h) {
-            v_c.x = v_c.x * (P.mr_v_max_h / h);
-            v_c.y = v_c.y * (P.mr_v_max_h / h);
+            v_cmd.x = v_cmd.x * (P.mr_v_max_h / h);
+            v_cmd.y = v_cmd.y * (P.mr_v_max_h / h);
             saturated = true;
         }
-        if (v_c.z > P.mr_v_up || v_c.z < -P.mr_v_down) {
-            v_c.z = clamp(v_c.z, -P.mr_v_down, P.mr_v_up);
+        if (v_cmd.z > P.mr_v_up || v_cmd.z < -P.mr_v_down) {
+            v_cmd.z = clamp(v_cmd.z, -P.mr_v_down, P.mr_v_up);
             saturated = true;
         }
-        change = length(v_c - s.c.xyz);
-        out.c = vec4<f32>(v_c, 0.0);
+        let ev = v_cmd - s.b.xyz;
+        // Velocity PID with the feed-forward; D on the measured acceleration.
+        let k_vp = vec3<f32>(P.mr_xy_vel_p, P.mr_xy_vel_p, P.mr_z_vel_p);
+        let k_vi = vec3<f32>(P.mr_xy_vel_i, P.mr_xy_vel_i, P.mr_z_vel_i);
+        let k_vd = vec3<f32>(P.mr_xy_vel_d, P.mr_xy_vel_d, P.mr_z_vel_d);
+        let a_sp = u + k_vp * ev + s.vel_int.xyz - k_vd * mr_accel(s.b.xyz, s.c.xyz, wind);
+        // Thrust vector: vertical first, then the tilt and the thrust left.
+        var t = a_sp + vec3<f32>(0.0, 0.0, GRAVITY);
+        let tz = clamp(t.z, P.mr_t_min, P.mr_t_max);
+        saturated = saturated || tz != t.z;
+        t.z = tz;
+        let h_max = min(tz * P.mr_tan_tilt, sqrt(max(P.mr_t_max * P.mr_t_max - tz * tz, 0.0)));
+        let th = length(t.xy);
+        if (th > h_max) {
+            t.x = t.x * (h_max / th);
+            t.y = t.y * (h_max / th);
+            saturated = true;
+        }
+        if (!(saturated || hold)) {
+            out.vel_int = vec4<f32>(s.vel_int.xyz + P.dt * (k_vi * ev), 0.0);
+        }
+        change = select(length(u) * P.dt, 0.0, saturated);
+        cmd = vec4<f32>(t, 0.0);
     }
-    return Command(out, saturated, change);
+    return Command(out, saturated, change, cmd);
 }
 
 // The integrated part of the state: a and b of State. In a stage, a.w stays the heading's
 // high part and the stage's angle offset from the step's heading travels separately
 // (`dpsi`), turned into sin / cos by rotating the step's `trig` (from the errors pass).
-struct Y { a: vec4<f32>, b: vec4<f32> }
+struct Y { a: vec4<f32>, b: vec4<f32>, t: vec4<f32> }
 
 fn deriv(y: Y, c: vec4<f32>, trig0: vec2<f32>, dpsi: f32, wind: vec3<f32>) -> Y {
     if (VEHICLE == VEHICLE_FIXED_WING) {
@@ -152,27 +183,33 @@ fn deriv(y: Y, c: vec4<f32>, trig0: vec2<f32>, dpsi: f32, wind: vec3<f32>) -> Y 
         return Y(
             vec4<f32>(y.b.x * cs + wind.x, y.b.x * sn + wind.y, y.b.z + wind.z, y.b.y),
             vec4<f32>(P.fw_k_v * (c.x - y.b.x), fw_omega_dot(y.b.w, y.b.y, c.y), P.fw_k_z * (c.z - y.b.z), c.y - y.b.y),
+            vec4<f32>(0.0),
         );
     }
-    return Y(vec4<f32>(y.b.xyz, 0.0), vec4<f32>(P.mr_k_v * (c.xyz - y.b.xyz) + P.mr_drag * wind, 0.0));
+    return Y(
+        vec4<f32>(y.b.xyz, 0.0),
+        vec4<f32>(mr_accel(y.b.xyz, y.t.xyz, wind), 0.0),
+        vec4<f32>((c.xyz - y.t.xyz) / P.mr_tau, 0.0),
+    );
 }
 
 // y + h k, keeping the heading's high part (its increment goes to the stage offset).
 fn stage(y: Y, k: Y, h: f32) -> Y {
-    return Y(vec4<f32>(y.a.xyz + h * k.a.xyz, y.a.w), y.b + h * k.b);
+    return Y(vec4<f32>(y.a.xyz + h * k.a.xyz, y.a.w), y.b + h * k.b, y.t + h * k.t);
 }
 
 struct Integrated { s: State, clamped: bool }
 
-// RK4 over one period under the held commands, then the state clamps (`integrate`).
-// `trig` = (sin, cos) of the step's heading.
-fn integrate(s: State, trig: vec2<f32>, wind: vec3<f32>) -> Integrated {
+// RK4 over one period under the held command `c`, then the state clamps (`integrate`); the
+// multirotor's setpoint errors then advance by the setpoints' motion under the acceleration
+// setpoint `u` less the drone's, unless they hold. `trig` = (sin, cos) of the step's heading.
+fn integrate(s: State, c: vec4<f32>, trig: vec2<f32>, wind: vec3<f32>, u: vec3<f32>, sp_hold: bool) -> Integrated {
     let dt = P.dt;
-    let y = Y(s.a, s.b);
-    let k1 = deriv(y, s.c, trig, 0.0, wind);
-    let k2 = deriv(stage(y, k1, 0.5 * dt), s.c, trig, 0.5 * dt * k1.a.w, wind);
-    let k3 = deriv(stage(y, k2, 0.5 * dt), s.c, trig, 0.5 * dt * k2.a.w, wind);
-    let k4 = deriv(stage(y, k3, dt), s.c, trig, dt * k3.a.w, wind);
+    let y = Y(s.a, s.b, s.c);
+    let k1 = deriv(y, c, trig, 0.0, wind);
+    let k2 = deriv(stage(y, k1, 0.5 * dt), c, trig, 0.5 * dt * k1.a.w, wind);
+    let k3 = deriv(stage(y, k2, 0.5 * dt), c, trig, 0.5 * dt * k2.a.w, wind);
+    let k4 = deriv(stage(y, k3, dt), c, trig, dt * k3.a.w, wind);
     let da = dt / 6.0 * (k1.a + 2.0 * (k2.a + k3.a) + k4.a);
     var b = y.b + dt / 6.0 * (k1.b + 2.0 * (k2.b + k3.b) + k4.b);
     // Double-floats: add the increments without losing their low bits.
@@ -183,19 +220,27 @@ fn integrate(s: State, trig: vec2<f32>, wind: vec3<f32>) -> Integrated {
     let a = vec4<f32>(px.x, py.x, pz.x, psi.x);
     let lo_new = vec4<f32>(px.y, py.y, pz.y, psi.y);
     var clamped = false;
+    var out = State(a, b, s.c, lo_new, s.eps_p, s.eps_v, s.vel_int);
     if (VEHICLE == VEHICLE_FIXED_WING) {
         let v = clamp(b.x, P.fw_v_min, P.fw_v_max);
         let w = clamp(b.z, -P.fw_climb_max, P.fw_climb_max);
         clamped = v != b.x || w != b.z;
-        b.x = v;
-        b.z = w;
+        out.b.x = v;
+        out.b.z = w;
+    } else {
+        out.c = y.t + dt / 6.0 * (k1.t + 2.0 * (k2.t + k3.t) + k4.t);
+        if (!sp_hold) {
+            let v0 = s.b.xyz;
+            out.eps_p = vec4<f32>(s.eps_p.xyz + (s.eps_v.xyz + v0) * dt + (0.5 * dt * dt) * u - da.xyz, 0.0);
+            out.eps_v = vec4<f32>(s.eps_v.xyz + dt * u - (b.xyz - v0), 0.0);
+        }
     }
-    return Integrated(State(a, b, s.c, lo_new), clamped);
+    return Integrated(out, clamped);
 }
 
-// One period of a failed multirotor (src/model/multirotor.rs `failed_step`): hover holds a
-// zero velocity command, land descends at the limit, fall is ballistic with drag; at the
-// ground a drone stops.
+// One period of a failed multirotor (src/model/multirotor.rs `failed_step`): in hover the
+// autopilot holds a zero velocity, in land it descends at the envelope's descent speed; a
+// fall is ballistic with drag, motors off; at the ground a drone stops.
 fn failed_step(s0: State, mode: u32, wind: vec3<f32>, trig: vec2<f32>) -> State {
     var s = s0;
     let pz = s.a.z + s.lo.z;
@@ -203,12 +248,16 @@ fn failed_step(s0: State, mode: u32, wind: vec3<f32>, trig: vec2<f32>) -> State 
         s.a.z = P.ground_z;
         s.lo.z = 0.0;
         s.b = vec4<f32>(0.0);
-        s.c = vec4<f32>(0.0);
+        s.eps_p = vec4<f32>(0.0);
+        s.eps_v = vec4<f32>(0.0);
         return s;
     }
     if (mode == MODE_HOVER || mode == MODE_LAND) {
-        s.c = vec4<f32>(0.0, 0.0, select(0.0, -P.mr_v_down, mode == MODE_LAND), 0.0);
-        s = integrate(s, trig, wind).s;
+        let target = vec3<f32>(0.0, 0.0, select(0.0, -P.mr_v_down, mode == MODE_LAND));
+        s.eps_p = vec4<f32>(0.0);
+        s.eps_v = vec4<f32>(target - s.b.xyz, 0.0);
+        let cmd = input_map(s, trig, vec3<f32>(0.0), vec3<f32>(0.0), wind, true);
+        s = integrate(cmd.s, cmd.cmd, trig, wind, vec3<f32>(0.0), cmd.saturated).s;
     } else {
         // RK4 of pdot = v, vdot = c (w - v) - g: the same stages as the CPU's.
         let c = P.fall_drag;
@@ -456,7 +505,8 @@ fn control(i: u32) -> Partial {
     var filtered = false;
     let u_law = u;
     if ((P.world & WORLD_FILTER) != 0u) {
-        let f = cbf(i, u, P.mr_drag * ws.wind.xyz);
+        // No matched disturbance: the autopilot's integrator cancels the wind.
+        let f = cbf(i, u, vec3<f32>(0.0));
         u = f.u;
         filtered = f.acted;
         part.barrier_min = f.h_min;
@@ -467,7 +517,7 @@ fn control(i: u32) -> Partial {
     let grad = kp() * (err.e.xyz - shift_e) + kc() * de;
     let m = err.edot.xyz + P.ki * z - shift_s;
     if (step > 0u) {
-        let delta = held_accel(s, trig) - u_law;
+        let delta = held_accel(s, trig, ws.wind.xyz) - u_law;
         part.edot_delta = sqrt(dot(m, m) * dot(delta, delta));
         if (P.ki > 0.0) {
             let dz = ws.z_rate.xyz - P.ki * grad;
@@ -482,7 +532,8 @@ fn control(i: u32) -> Partial {
     // piecewise linear), and held still (conditional integration, no wind-up) while the
     // command saturates or the drone rests on the ground.
     let grounded = VEHICLE == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
-    let cmd = input_map(s, trig, u);
+    // The multirotor's control point is its body: e - eb is the estimate's error.
+    let cmd = input_map(s, trig, u, err.e.xyz - err.eb.xyz, ws.wind.xyz, grounded || filtered);
     if (P.ki > 0.0) {
         let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated || filtered);
         ws.z = vec4<f32>(z + P.dt * rate, ws.z.w);
@@ -491,13 +542,15 @@ fn control(i: u32) -> Partial {
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
     }
     // The plant over one period under the drone's wind.
-    var next = integrate(cmd.s, trig, ws.wind.xyz);
-    // Ground contact (src/model `ground_contact`): a multirotor rests on the ground.
+    var next = integrate(cmd.s, cmd.cmd, trig, ws.wind.xyz, u, cmd.saturated);
+    // Ground contact (src/model `ground_contact`): a multirotor rests on the ground and its
+    // setpoints restart from it.
     if (VEHICLE == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {
         next.s.a.z = P.ground_z;
         next.s.lo.z = 0.0;
         next.s.b = vec4<f32>(0.0);
-        next.s.c = vec4<f32>(0.0);
+        next.s.eps_p = vec4<f32>(0.0);
+        next.s.eps_v = vec4<f32>(0.0);
         next.clamped = true;
     }
     states_out[i] = next.s;

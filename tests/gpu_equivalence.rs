@@ -66,10 +66,16 @@ fn fw_components(s: &swarmlight::model::FixedWingState) -> [f64; 11] {
     ]
 }
 
-fn mr_components(s: &swarmlight::model::MultirotorState) -> [f64; 9] {
-    [
-        s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z, s.v_c.x, s.v_c.y, s.v_c.z,
-    ]
+/// Position, velocity, thrust, the autopilot's setpoint errors and its integrator.
+fn mr_components(s: &swarmlight::model::MultirotorState) -> [f64; 18] {
+    let mut out = [0.0; 18];
+    for (k, v) in [s.p, s.v, s.thrust, s.eps_p, s.eps_v, s.vel_int]
+        .iter()
+        .enumerate()
+    {
+        out[3 * k..3 * k + 3].copy_from_slice(&v.to_array());
+    }
+    out
 }
 
 fn compare<const K: usize>(label: &str, cpu: &[[f64; K]], gpu: &[[f64; K]]) {
@@ -136,7 +142,13 @@ fn fw_perturb(s: &mut swarmlight::model::FixedWingState, r: &mut SplitMix64) {
 fn mr_perturb(s: &mut swarmlight::model::MultirotorState, r: &mut SplitMix64) {
     s.p += glam::DVec3::new(r.symmetric(), r.symmetric(), 0.5 * r.symmetric());
     s.v += glam::DVec3::new(r.symmetric(), r.symmetric(), 0.3 * r.symmetric());
-    s.v_c = s.v + 0.2 * glam::DVec3::new(r.symmetric(), r.symmetric(), r.symmetric());
+    let mut d3 = |a: f64| a * glam::DVec3::new(r.symmetric(), r.symmetric(), r.symmetric());
+    // Thrust off trim, setpoints off the drone and a wound-up integrator: every term of
+    // the cascade is exercised, some drones against the tilt limit.
+    s.thrust += d3(3.0);
+    s.eps_p = d3(1.0);
+    s.eps_v = d3(0.5);
+    s.vel_int = d3(1.0);
 }
 
 #[test]
@@ -169,7 +181,7 @@ fn one_step_from_random_states_agrees() {
             let VehicleSpec::Multirotor(m) = sc.vehicle else {
                 unreachable!()
             };
-            one_step::<Multirotor, 9>(&format!("{name}/{law}"), &sc, m, mr_perturb, mr_components);
+            one_step::<Multirotor, 18>(&format!("{name}/{law}"), &sc, m, mr_perturb, mr_components);
         }
     }
 }

@@ -98,11 +98,11 @@ fn shared_structs_match_naga_layouts() {
             fw_a_max,
             fw_climb_max,
             fw_hand,
-            mr_k_v,
+            mr_tau,
             mr_v_max_h,
             mr_v_up,
             mr_v_down,
-            mr_a_max,
+            mr_t_max,
             eps,
             one,
             ki,
@@ -133,7 +133,17 @@ fn shared_structs_match_naga_layouts() {
             cbf_r,
             cbf_a,
             cbf_gamma,
-            grid_mask
+            grid_mask,
+            mr_tan_tilt,
+            mr_t_min,
+            mr_xy_p,
+            mr_z_p,
+            mr_xy_vel_p,
+            mr_xy_vel_i,
+            mr_xy_vel_d,
+            mr_z_vel_p,
+            mr_z_vel_i,
+            mr_z_vel_d
         ]
     );
     check!(
@@ -157,7 +167,7 @@ fn shared_structs_match_naga_layouts() {
     );
     check!(&m, "WorldState", GpuWorld, [wind, noise, z, z_rate]);
     check!(&m, "Counter", GpuCounter, [k, first]);
-    check!(&m, "State", GpuState, [a, b, c, lo]);
+    check!(&m, "State", GpuState, [a, b, c, lo, eps_p, eps_v, vel_int]);
     check!(&m, "DroneError", GpuDroneError, [e, edot, eb, hddot_d]);
     let sprites = module("sprites");
     check!(

@@ -6,6 +6,7 @@ pub mod cbf;
 pub mod dmpc;
 pub mod hamiltonian;
 pub mod integral;
+pub mod stability;
 
 use glam::DVec3;
 

@@ -1,7 +1,7 @@
 //! The seed's fixed-wing drone (planar kinematics + first-order autopilot) with its 3D
 //! altitude channel, the hand point and the exact autopilot inversion (DESIGN §1.1).
 
-use super::{rk4, Command, ControlRef, InitialDeviation, Vehicle};
+use super::{rk4, Command, ControlRef, InitialDeviation, InputCtx, Vehicle};
 use crate::reference::RefState;
 use glam::DVec3;
 
@@ -179,7 +179,7 @@ impl Vehicle for FixedWing {
 
     /// `hddot = (Vdot - L omega²) e1 + (V omega + L omegadot) e2`, `zddot = kz (wc - w)`.
     #[inline(always)]
-    fn held_accel(&self, s: &FixedWingState, pre: &(f64, f64)) -> DVec3 {
+    fn held_accel(&self, s: &FixedWingState, pre: &(f64, f64), _wind: DVec3) -> DVec3 {
         let (sn, cs) = *pre;
         let l = self.hand;
         let v_dot = self.k_v * (s.v_c - s.v);
@@ -196,7 +196,13 @@ impl Vehicle for FixedWing {
     /// The exact inversion: `Vdot* = e1·u + L omega²`, `omegadot* = (e2·u - V omega)/L`,
     /// `psidot_c` chosen so the autopilot produces `omegadot*` now; `wc = w + u_z/kz`.
     #[inline(always)]
-    fn input_map(&self, s: &mut FixedWingState, pre: &(f64, f64), u: DVec3) -> Command {
+    fn input_map(
+        &self,
+        s: &mut FixedWingState,
+        pre: &(f64, f64),
+        u: DVec3,
+        _ctx: &InputCtx,
+    ) -> Command {
         let (sn, cs) = *pre;
         let l = self.hand;
         let mut saturated = false;
@@ -344,9 +350,9 @@ mod tests {
         s.omega = 0.05;
         let u = DVec3::new(0.7, -1.1, 0.3);
         let pre = fw.prepare(&s);
-        let cmd = fw.input_map(&mut s, &pre, u);
+        let cmd = fw.input_map(&mut s, &pre, u, &InputCtx::default());
         assert!(!cmd.saturated);
-        assert!((fw.held_accel(&s, &pre) - u).length() < 1e-12);
+        assert!((fw.held_accel(&s, &pre, DVec3::ZERO) - u).length() < 1e-12);
     }
 
     #[test]

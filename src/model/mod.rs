@@ -6,7 +6,7 @@ pub mod fixed_wing;
 pub mod multirotor;
 
 pub use fixed_wing::{FixedWing, FixedWingState};
-pub use multirotor::{Multirotor, MultirotorState};
+pub use multirotor::{AutopilotGains, Envelope, Multirotor, MultirotorState};
 
 use crate::reference::RefState;
 use glam::DVec3;
@@ -44,6 +44,20 @@ pub struct Command {
     pub change: f64,
 }
 
+/// What an input map knows besides the state and the command.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InputCtx {
+    /// The position estimate's error `p_hat - p` (own and common), m.
+    pub position_error: DVec3,
+    /// The wind at the drone, m/s (the multirotor's measured acceleration includes its drag).
+    pub wind: DVec3,
+    /// Whether the vehicle's integrators hold this period (the safety filter changed the
+    /// command, or the drone rests on the ground).
+    pub hold: bool,
+    /// Control period, s.
+    pub dt: f64,
+}
+
 /// A vehicle model: dynamics, control point and input map.
 pub trait Vehicle: Send + Sync {
     /// Per-drone state, including the held commands of the zero-order hold.
@@ -66,11 +80,12 @@ pub trait Vehicle: Send + Sync {
     fn along(&self, s: &Self::State, pre: &Self::Pre) -> (f64, f64);
     /// Reference of the control point from the body reference.
     fn control_reference(&self, r: &RefState) -> ControlRef;
-    /// Control-point acceleration the held commands produce in the current state.
-    fn held_accel(&self, s: &Self::State, pre: &Self::Pre) -> DVec3;
+    /// Control-point acceleration the held commands produce in the current state (the
+    /// multirotor's: its actual acceleration in the wind `wind`, m/s).
+    fn held_accel(&self, s: &Self::State, pre: &Self::Pre, wind: DVec3) -> DVec3;
     /// Sets the held commands so the control point accelerates at `u` now (saturated where
-    /// a limit forbids it).
-    fn input_map(&self, s: &mut Self::State, pre: &Self::Pre, u: DVec3) -> Command;
+    /// a limit forbids it; the multirotor's autopilot tracks `u` through its cascade).
+    fn input_map(&self, s: &mut Self::State, pre: &Self::Pre, u: DVec3, ctx: &InputCtx) -> Command;
     /// Integrates one period `dt` (s) with RK4 under the held commands and the wind `wind`
     /// (m/s, held over the period), then applies the state clamps; returns whether a clamp
     /// was active.

@@ -1,52 +1,283 @@
-//! Multirotor show drone: holonomic 3D point mass with a first-order velocity autopilot and
-//! the show industry's speed and acceleration limits (DESIGN §1.2).
+//! Multirotor show drone: a point mass under the cascade a real flight stack runs (PX4's
+//! multicopter position controller): position P → velocity PID with integral, anti-windup
+//! and the formation's acceleration feed-forward → a thrust vector under a tilt and a thrust
+//! limit → a first-order attitude/thrust response → quadratic drag on the air-relative
+//! velocity (DESIGN §1.3).
+//!
+//! # What the formation layer hands the autopilot
+//! PH-IDA-PBC computes an acceleration setpoint `u` (m/s², the reference's feed-forward plus
+//! the formation feedback). The autopilot integrates it into its own position and velocity
+//! setpoints, `p_sp`, `v_sp` (`v_sp' = u`, `p_sp' = v_sp`): the trajectory setpoint with
+//! position, velocity and acceleration that PX4 takes in offboard mode. The state keeps the
+//! setpoint errors `eps_p = p_sp - p`, `eps_v = v_sp - v`; at every step
+//!
+//! `v_cmd = v_sp + K_p (p_sp - p_hat)`   (clamped to the envelope's speeds)
+//! `a_sp  = u + K_vp (v_cmd - v) + I - K_vd a`,  `I' = K_vi (v_cmd - v)`
+//! `T_sp  = a_sp + g ez`, its tilt and magnitude limited; `T' = (T_sp - T) / tau`
+//! `a     = T - g ez - k |v - w| (v - w)`,  `k = rho Cd A / (2 m)`.
+//!
+//! Where the drone does what the formation asks (`a = u`) the setpoint errors stay zero and
+//! the cascade is transparent; a steady wind is integrated away by `I` within seconds.
+//! Every integrator (`I` and the setpoint errors) holds while the thrust saturates, while
+//! the safety filter overrides the formation, and on the ground.
+//!
+//! # What the H_d check judges with the autopilot in the loop
+//! `dH_d/dt = -edot' R edot + m'(a - u)` holds along any trajectory (the identity of
+//! `control/hamiltonian.rs`, with the *actual* control-point acceleration `a`). The run
+//! checks `H_d` against that bound with the measured mismatch `|m| |a - u|` as allowance
+//! ([`Vehicle::held_accel`] is the actual acceleration, wind drag included); the formation
+//! law's own dissipation is guaranteed only where the autopilot tracks (`a = u`), and the
+//! share of the allowance says how far it does not.
 
-use super::{rk4, Command, ControlRef, InitialDeviation, Vehicle};
+use super::{rk4, Command, ControlRef, InitialDeviation, InputCtx, Vehicle};
 use crate::reference::RefState;
+use crate::world::GRAVITY;
 use glam::DVec3;
 
-/// Multirotor parameters. Limits default to Skybrush's show defaults.
+/// Air density of the ISA sea-level atmosphere, kg/m³.
+pub const RHO_AIR: f64 = 1.225;
+
+/// The drone's physical envelope. Defaults: the Intel Shooting Star show drone (280 g,
+/// 6-inch propellers, flies in 10 m/s wind: Intel's 2016 announcement) with PX4's
+/// multicopter defaults where the maker publishes nothing; see README "The show drone".
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Envelope {
+    /// Take-off mass, kg (default 0.28, Intel Shooting Star).
+    pub mass_kg: f64,
+    /// Drag area `Cd A`, m² (default 0.025: a 0.38 m × 0.065 m silhouette at Cd ≈ 1; the
+    /// rated 10 m/s wind then takes 27° of tilt, inside the 45° limit).
+    pub drag_area_m2: f64,
+    /// Collision diameter: centres closer than this collide, m (default 0.38: four 6-inch
+    /// propellers on their guards).
+    pub size_m: f64,
+    /// Horizontal speed limit of the velocity command, m/s (default 12, PX4 `MPC_XY_VEL_MAX`).
+    pub v_max_h: f64,
+    /// Climb speed limit, m/s (default 4: above Skybrush's planned 3 m/s, within PX4's
+    /// `MPC_Z_VEL_MAX_UP` range of 0.5–8).
+    pub v_up: f64,
+    /// Descent speed limit, m/s (default 3: above Skybrush's planned 2 m/s, within PX4's
+    /// `MPC_Z_VEL_MAX_DN` range of 0.5–4).
+    pub v_down: f64,
+    /// Tilt limit, degrees (default 45, PX4 `MPC_TILTMAX_AIR`).
+    pub tilt_max_deg: f64,
+    /// Maximum thrust over weight (default 2.0 = 1 / PX4's `MPC_THR_HOVER` 0.5).
+    pub thrust_to_weight: f64,
+    /// Minimum thrust as a share of the maximum (default 0.12, PX4 `MPC_THR_MIN`).
+    pub thrust_min: f64,
+    /// Time constant of the attitude/thrust response, s (default 0.15 ≈ 1 / PX4's
+    /// attitude gain `MC_ROLL_P` 6.5).
+    pub tau_s: f64,
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        Self {
+            mass_kg: 0.28,
+            drag_area_m2: 0.025,
+            size_m: 0.38,
+            v_max_h: 12.0,
+            v_up: 4.0,
+            v_down: 3.0,
+            tilt_max_deg: 45.0,
+            thrust_to_weight: 2.0,
+            thrust_min: 0.12,
+            tau_s: 0.15,
+        }
+    }
+}
+
+impl Envelope {
+    /// Quadratic drag coefficient per unit mass `rho Cd A / (2 m)`, 1/m.
+    pub fn drag_k(&self) -> f64 {
+        0.5 * RHO_AIR * self.drag_area_m2 / self.mass_kg
+    }
+
+    /// Largest specific thrust, m/s².
+    pub fn thrust_max(&self) -> f64 {
+        self.thrust_to_weight * GRAVITY
+    }
+
+    /// Horizontal acceleration at the tilt limit in level flight, m/s².
+    pub fn a_max_h(&self) -> f64 {
+        GRAVITY * self.tilt_max_deg.to_radians().tan()
+    }
+
+    /// Climb acceleration at full thrust, m/s².
+    pub fn a_max_up(&self) -> f64 {
+        (self.thrust_to_weight - 1.0) * GRAVITY
+    }
+
+    /// Top airspeed in level flight at the tilt limit (drag = tilt's horizontal thrust), m/s.
+    pub fn top_airspeed(&self) -> f64 {
+        let k = self.drag_k();
+        if k > 0.0 {
+            (self.a_max_h() / k).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// The cascade's gains, PX4's multicopter position-controller defaults (v1.16).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutopilotGains {
+    /// Horizontal position P, 1/s (default 0.95, `MPC_XY_P`).
+    pub xy_p: f64,
+    /// Vertical position P, 1/s (default 1.0, `MPC_Z_P`).
+    pub z_p: f64,
+    /// Horizontal velocity P, 1/s (default 1.8, `MPC_XY_VEL_P_ACC`).
+    pub xy_vel_p: f64,
+    /// Horizontal velocity I, 1/s² (default 0.4, `MPC_XY_VEL_I_ACC`).
+    pub xy_vel_i: f64,
+    /// Horizontal velocity D, on the measured acceleration, s (default 0.2, `MPC_XY_VEL_D_ACC`).
+    pub xy_vel_d: f64,
+    /// Vertical velocity P, 1/s (default 4.0, `MPC_Z_VEL_P_ACC`).
+    pub z_vel_p: f64,
+    /// Vertical velocity I, 1/s² (default 2.0, `MPC_Z_VEL_I_ACC`).
+    pub z_vel_i: f64,
+    /// Vertical velocity D, s (default 0.0, `MPC_Z_VEL_D_ACC`).
+    pub z_vel_d: f64,
+}
+
+impl Default for AutopilotGains {
+    fn default() -> Self {
+        Self {
+            xy_p: 0.95,
+            z_p: 1.0,
+            xy_vel_p: 1.8,
+            xy_vel_i: 0.4,
+            xy_vel_d: 0.2,
+            z_vel_p: 4.0,
+            z_vel_i: 2.0,
+            z_vel_d: 0.0,
+        }
+    }
+}
+
+impl AutopilotGains {
+    fn pos(&self) -> DVec3 {
+        DVec3::new(self.xy_p, self.xy_p, self.z_p)
+    }
+    fn vel_p(&self) -> DVec3 {
+        DVec3::new(self.xy_vel_p, self.xy_vel_p, self.z_vel_p)
+    }
+    fn vel_i(&self) -> DVec3 {
+        DVec3::new(self.xy_vel_i, self.xy_vel_i, self.z_vel_i)
+    }
+    fn vel_d(&self) -> DVec3 {
+        DVec3::new(self.xy_vel_d, self.xy_vel_d, self.z_vel_d)
+    }
+}
+
+/// Multirotor parameters: the physical envelope, the autopilot's gains and the planning
+/// acceleration the formation layer's helpers assume.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Multirotor {
-    /// Velocity autopilot gain `kv`, 1/s (default 2.0).
-    pub k_v: f64,
-    /// Maximum horizontal speed, m/s (default 8).
-    pub v_max_h: f64,
-    /// Maximum climb speed, m/s (default 3).
-    pub v_up: f64,
-    /// Maximum descent speed, m/s (default 2).
-    pub v_down: f64,
-    /// Maximum commanded acceleration `|u|`, m/s² (default 4).
+    /// The physical envelope.
+    pub envelope: Envelope,
+    /// The cascade's gains.
+    pub gains: AutopilotGains,
+    /// Planning acceleration, m/s² (default 4, Skybrush's): the safety filter's braking
+    /// assumption and DMPC's box. Not a physical limit: the envelope is.
     pub a_max: f64,
-    /// Linear drag on the air-relative velocity `c_d`, 1/s (default 0.3, a ~250 g show
-    /// drone). The velocity autopilot is the drone's closed loop in still air (it already
-    /// balances the drag on its ground velocity) and does not know the wind: the wind's
-    /// share of the drag, `c_d w`, is a force it does not cancel.
-    pub drag: f64,
 }
 
 impl Default for Multirotor {
     fn default() -> Self {
         Self {
-            k_v: 2.0,
-            v_max_h: 8.0,
-            v_up: 3.0,
-            v_down: 2.0,
-            a_max: 4.0,
-            drag: 0.3,
+            envelope: Envelope::default(),
+            gains: AutopilotGains::default(),
+            a_max: Self::default_a_max(),
         }
     }
 }
 
-/// Position and velocity, and the held velocity command.
+impl Multirotor {
+    /// The default planning acceleration, m/s² (Skybrush's 4).
+    pub const fn default_a_max() -> f64 {
+        4.0
+    }
+
+    /// The actual acceleration `T - g ez - k |v - w| (v - w)` of `s` in wind `wind`, m/s².
+    #[inline(always)]
+    pub fn accel(&self, s: &MultirotorState, wind: DVec3) -> DVec3 {
+        mr_accel(s.v, s.thrust, wind, self.envelope.drag_k())
+    }
+
+    /// The thrust setpoint of the cascade for the acceleration setpoint `u` and the sensed
+    /// position error `position_error`, and whether a limit clipped it; `wind` only enters
+    /// through the measured acceleration of the D term. Returns `(T_sp, v_cmd - v, clipped)`.
+    #[inline(always)]
+    fn cascade(
+        &self,
+        s: &MultirotorState,
+        u: DVec3,
+        position_error: DVec3,
+        wind: DVec3,
+    ) -> (DVec3, DVec3, bool) {
+        let (g, en) = (&self.gains, &self.envelope);
+        // Position P on the sensed position, plus the setpoint velocity.
+        let mut v_cmd = s.v + s.eps_v + g.pos() * (s.eps_p - position_error);
+        let mut clipped = false;
+        let h = (v_cmd.x * v_cmd.x + v_cmd.y * v_cmd.y).sqrt();
+        if h > en.v_max_h {
+            v_cmd.x *= en.v_max_h / h;
+            v_cmd.y *= en.v_max_h / h;
+            clipped = true;
+        }
+        if v_cmd.z > en.v_up || v_cmd.z < -en.v_down {
+            v_cmd.z = v_cmd.z.clamp(-en.v_down, en.v_up);
+            clipped = true;
+        }
+        let ev = v_cmd - s.v;
+        // Velocity PID with the feed-forward; D on the measured acceleration (PX4's).
+        let a_sp = u + g.vel_p() * ev + s.vel_int - g.vel_d() * self.accel(s, wind);
+        // Thrust vector: vertical first, then the tilt and the thrust left.
+        let t_max = en.thrust_max();
+        let mut t = a_sp + DVec3::new(0.0, 0.0, GRAVITY);
+        let tz = t.z.clamp(en.thrust_min * t_max, t_max);
+        clipped |= tz != t.z;
+        t.z = tz;
+        let h_max = (tz * en.tilt_max_deg.to_radians().tan()).min((t_max * t_max - tz * tz).sqrt());
+        let th = (t.x * t.x + t.y * t.y).sqrt();
+        if th > h_max {
+            t.x *= h_max / th;
+            t.y *= h_max / th;
+            clipped = true;
+        }
+        (t, ev, clipped)
+    }
+}
+
+/// `T - g ez - k |v - w| (v - w)`: the acceleration of a multirotor with velocity `v` and
+/// specific thrust `t` in wind `w` (drag coefficient `k`, 1/m).
+#[inline(always)]
+pub fn mr_accel(v: DVec3, t: DVec3, w: DVec3, k: f64) -> DVec3 {
+    let air = v - w;
+    t - DVec3::new(0.0, 0.0, GRAVITY) - k * air.length() * air
+}
+
+/// Position, velocity, the rotors' thrust and the autopilot's states.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MultirotorState {
     /// Position, m.
     pub p: DVec3,
     /// Velocity, m/s.
     pub v: DVec3,
-    /// Commanded velocity, m/s.
-    pub v_c: DVec3,
+    /// Specific thrust the rotors produce (world frame), m/s².
+    pub thrust: DVec3,
+    /// Setpoint position error `p_sp - p`, m.
+    pub eps_p: DVec3,
+    /// Setpoint velocity error `v_sp - v`, m/s.
+    pub eps_v: DVec3,
+    /// Velocity integrator `I`, m/s².
+    pub vel_int: DVec3,
+    /// Held over the period: the thrust setpoint, m/s².
+    pub thrust_sp: DVec3,
+    /// Held over the period: the acceleration setpoint the setpoints advance by, m/s².
+    pub u_sp: DVec3,
+    /// Held over the period: the setpoints hold (a limit clipped the cascade).
+    pub sp_hold: bool,
 }
 
 impl Vehicle for Multirotor {
@@ -54,11 +285,16 @@ impl Vehicle for Multirotor {
     type Pre = ();
     const NAME: &'static str = "multirotor";
 
+    /// On the reference, trimmed for its acceleration in still air.
     fn initial(&self, r: &RefState, dev: &InitialDeviation) -> MultirotorState {
+        let k = self.envelope.drag_k();
+        let trim = r.a + DVec3::new(0.0, 0.0, GRAVITY) + k * r.v.length() * r.v;
         MultirotorState {
             p: r.p + dev.position,
             v: r.v,
-            v_c: r.v,
+            thrust: trim,
+            thrust_sp: trim,
+            ..Default::default()
         }
     }
 
@@ -89,67 +325,72 @@ impl Vehicle for Multirotor {
         }
     }
 
+    /// The actual acceleration now (thrust, gravity and the wind's drag).
     #[inline(always)]
-    fn held_accel(&self, s: &MultirotorState, _pre: &()) -> DVec3 {
-        self.k_v * (s.v_c - s.v)
+    fn held_accel(&self, s: &MultirotorState, _pre: &(), wind: DVec3) -> DVec3 {
+        self.accel(s, wind)
     }
 
-    /// `vc = v + u / kv`, with `|u| <= a_max`, `|vc_xy| <= v_max_h`, `-v_down <= vc_z <= v_up`.
+    /// The cascade: thrust setpoint from the setpoint errors, the sensed position and `u`;
+    /// the velocity integrator advanced unless clipped or held; the setpoints advance by `u`
+    /// over the period (in [`Vehicle::integrate`]) unless they hold.
     #[inline(always)]
-    fn input_map(&self, s: &mut MultirotorState, _pre: &(), u: DVec3) -> Command {
-        let mut saturated = false;
-        let mut u = u;
-        let un = u.length();
-        if un > self.a_max {
-            u *= self.a_max / un;
-            saturated = true;
+    fn input_map(&self, s: &mut MultirotorState, _pre: &(), u: DVec3, ctx: &InputCtx) -> Command {
+        let (t, ev, clipped) = self.cascade(s, u, ctx.position_error, ctx.wind);
+        let hold = clipped || ctx.hold;
+        if !hold {
+            s.vel_int += ctx.dt * self.gains.vel_i() * ev;
         }
-        let mut v_c = s.v + u / self.k_v;
-        let h = (v_c.x * v_c.x + v_c.y * v_c.y).sqrt();
-        if h > self.v_max_h {
-            v_c.x *= self.v_max_h / h;
-            v_c.y *= self.v_max_h / h;
-            saturated = true;
+        s.thrust_sp = t;
+        s.u_sp = u;
+        s.sp_hold = clipped;
+        // The velocity setpoint moves by u dt: its rate is the command's "Vc-dot".
+        Command {
+            saturated: clipped,
+            change: if clipped { 0.0 } else { u.length() * ctx.dt },
         }
-        if v_c.z > self.v_up || v_c.z < -self.v_down {
-            v_c.z = v_c.z.clamp(-self.v_down, self.v_up);
-            saturated = true;
-        }
-        let change = (v_c - s.v_c).length();
-        s.v_c = v_c;
-        Command { saturated, change }
     }
 
-    /// `pdot = v`, `vdot = kv (vc - v) + c_d w`.
+    /// RK4 of `pdot = v`, `vdot = T - g ez - k |v - w| (v - w)`, `Tdot = (T_sp - T) / tau`;
+    /// then the setpoint errors advance by the setpoints' motion less the drone's.
     #[inline(always)]
     fn integrate(&self, s: &mut MultirotorState, _pre: &(), dt: f64, wind: DVec3) -> bool {
-        let (vc, k) = (s.v_c, self.k_v);
-        let f = self.drag * wind;
-        let y = [s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z];
+        let (k, tau, tsp) = (self.envelope.drag_k(), self.envelope.tau_s, s.thrust_sp);
+        let y = [
+            s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z, s.thrust.x, s.thrust.y, s.thrust.z,
+        ];
         let y = rk4(&y, dt, |y| {
-            [
-                y[3],
-                y[4],
-                y[5],
-                k * (vc.x - y[3]) + f.x,
-                k * (vc.y - y[4]) + f.y,
-                k * (vc.z - y[5]) + f.z,
-            ]
+            let v = DVec3::new(y[3], y[4], y[5]);
+            let t = DVec3::new(y[6], y[7], y[8]);
+            let a = mr_accel(v, t, wind, k);
+            let td = (tsp - t) / tau;
+            [y[3], y[4], y[5], a.x, a.y, a.z, td.x, td.y, td.z]
         });
+        let (p0, v0) = (s.p, s.v);
         s.p = DVec3::new(y[0], y[1], y[2]);
         s.v = DVec3::new(y[3], y[4], y[5]);
+        s.thrust = DVec3::new(y[6], y[7], y[8]);
+        let u = s.u_sp;
+        if !s.sp_hold {
+            s.eps_p += (s.eps_v + v0) * dt + 0.5 * dt * dt * u - (s.p - p0);
+            s.eps_v += dt * u - (s.v - v0);
+        }
         false
     }
 
     const WIND_IN_VELOCITY: bool = false;
 
+    /// None at equilibrium: the velocity integrator cancels a steady wind, so the formation
+    /// layer sees no matched disturbance (the mismatch while it settles is in the H_d
+    /// allowance through [`Vehicle::held_accel`]).
     #[inline(always)]
-    fn disturbance(&self, wind: DVec3) -> DVec3 {
-        self.drag * wind
+    fn disturbance(&self, _wind: DVec3) -> DVec3 {
+        DVec3::ZERO
     }
 
-    /// hover: `vc = 0`; land: `vc = (0, 0, -v_down)`; fall: `vdot = g + c_fall (w - v)`,
-    /// `c_fall = GRAVITY / FALL_TERMINAL_MPS`. At the ground a drone stops.
+    /// hover: the autopilot holds a zero velocity; land: it descends at the envelope's
+    /// descent speed; fall: motors off, `vdot = -g ez + c_fall (w - v)`, `c_fall = GRAVITY /
+    /// FALL_TERMINAL_MPS`. At the ground a drone stops.
     #[inline(always)]
     fn failed_step(
         &self,
@@ -163,20 +404,30 @@ impl Vehicle for Multirotor {
         if s.p.z <= ground_z {
             s.p.z = ground_z;
             s.v = DVec3::ZERO;
-            s.v_c = DVec3::ZERO;
+            s.eps_p = DVec3::ZERO;
+            s.eps_v = DVec3::ZERO;
             return;
         }
         match mode {
             FaultMode::Hover | FaultMode::Land => {
-                s.v_c = if mode == FaultMode::Hover {
+                let target = if mode == FaultMode::Hover {
                     DVec3::ZERO
                 } else {
-                    DVec3::new(0.0, 0.0, -self.v_down)
+                    DVec3::new(0.0, 0.0, -self.envelope.v_down)
                 };
+                s.eps_p = DVec3::ZERO;
+                s.eps_v = target - s.v;
+                let ctx = InputCtx {
+                    position_error: DVec3::ZERO,
+                    wind,
+                    hold: true,
+                    dt,
+                };
+                self.input_map(s, &(), DVec3::ZERO, &ctx);
                 self.integrate(s, &(), dt, wind);
             }
             FaultMode::Fall => {
-                let c = crate::world::GRAVITY / crate::world::FALL_TERMINAL_MPS;
+                let c = GRAVITY / crate::world::FALL_TERMINAL_MPS;
                 let y = [s.p.x, s.p.y, s.p.z, s.v.x, s.v.y, s.v.z];
                 let y = rk4(&y, dt, |y| {
                     [
@@ -185,12 +436,13 @@ impl Vehicle for Multirotor {
                         y[5],
                         c * (wind.x - y[3]),
                         c * (wind.y - y[4]),
-                        c * (wind.z - y[5]) - crate::world::GRAVITY,
+                        c * (wind.z - y[5]) - GRAVITY,
                     ]
                 });
                 s.p = DVec3::new(y[0], y[1], y[2]);
                 s.v = DVec3::new(y[3], y[4], y[5]);
-                s.v_c = DVec3::ZERO;
+                s.thrust = DVec3::ZERO;
+                s.thrust_sp = DVec3::ZERO;
             }
         }
         if s.p.z <= ground_z {
@@ -204,12 +456,14 @@ impl Vehicle for Multirotor {
         s.p.z <= ground_z
     }
 
+    /// Below the ground: rests on it, and the setpoints restart from the drone.
     #[inline(always)]
     fn ground_contact(&self, s: &mut MultirotorState, ground_z: f64) -> bool {
         if s.p.z < ground_z {
             s.p.z = ground_z;
             s.v = DVec3::ZERO;
-            s.v_c = DVec3::ZERO;
+            s.eps_p = DVec3::ZERO;
+            s.eps_v = DVec3::ZERO;
             return true;
         }
         false
@@ -222,11 +476,16 @@ impl Vehicle for Multirotor {
 
     #[inline(always)]
     fn acceleration(&self, s: &MultirotorState, _pre: &(), wind: DVec3) -> DVec3 {
-        self.k_v * (s.v_c - s.v) + self.drag * wind
+        self.accel(s, wind)
     }
 
     fn is_finite(&self, s: &MultirotorState) -> bool {
-        s.p.is_finite() && s.v.is_finite() && s.v_c.is_finite()
+        s.p.is_finite()
+            && s.v.is_finite()
+            && s.thrust.is_finite()
+            && s.eps_p.is_finite()
+            && s.eps_v.is_finite()
+            && s.vel_int.is_finite()
     }
 }
 
@@ -234,24 +493,89 @@ impl Vehicle for Multirotor {
 mod tests {
     use super::*;
 
+    fn ctx(dt: f64, wind: DVec3) -> InputCtx {
+        InputCtx {
+            position_error: DVec3::ZERO,
+            wind,
+            hold: false,
+            dt,
+        }
+    }
+
+    /// Flies the autopilot alone (u = 0, hover) for `secs`; returns the state.
+    fn hover(m: &Multirotor, wind: DVec3, secs: f64) -> MultirotorState {
+        let dt = 0.02;
+        let mut s = m.initial(&RefState::default(), &InitialDeviation::default());
+        s.p.z = 50.0;
+        for _ in 0..(secs / dt) as usize {
+            m.input_map(&mut s, &(), DVec3::ZERO, &ctx(dt, wind));
+            m.integrate(&mut s, &(), dt, wind);
+        }
+        s
+    }
+
     #[test]
-    fn input_map_is_exact_and_limits_hold() {
+    fn steady_wind_is_integrated_away() {
         let m = Multirotor::default();
-        let mut s = MultirotorState {
-            v: DVec3::new(1.0, 2.0, 0.0),
-            ..Default::default()
-        };
-        let u = DVec3::new(0.5, -0.2, 0.1);
-        assert!(!m.input_map(&mut s, &(), u).saturated);
-        assert!((m.held_accel(&s, &()) - u).length() < 1e-12);
-        let c = m.input_map(&mut s, &(), DVec3::new(100.0, 0.0, -100.0));
+        let w = DVec3::new(8.0, 0.0, 0.0);
+        let s = hover(&m, w, 40.0);
+        // Held within a centimetre of where it started, the integrator carrying the drag.
+        assert!(
+            (s.p - DVec3::new(0.0, 0.0, 50.0)).length() < 0.01,
+            "{:?}",
+            s.p
+        );
+        let drag = m.envelope.drag_k() * 64.0;
+        assert!(
+            (s.vel_int.x + drag).abs() < 0.01 * drag,
+            "{:?} vs {drag}",
+            s.vel_int
+        );
+        // Without the integrator the wind leaves an offset.
+        let mut no_i = m;
+        no_i.gains.xy_vel_i = 0.0;
+        let s = hover(&no_i, w, 40.0);
+        assert!(s.p.x > 0.5, "{:?}", s.p);
+    }
+
+    #[test]
+    fn thrust_respects_tilt_and_thrust_limits() {
+        let m = Multirotor::default();
+        let mut s = m.initial(&RefState::default(), &InitialDeviation::default());
+        let c = m.input_map(
+            &mut s,
+            &(),
+            DVec3::new(100.0, 0.0, 100.0),
+            &ctx(0.02, DVec3::ZERO),
+        );
         assert!(c.saturated);
-        assert!(m.held_accel(&s, &()).length() <= m.a_max + 1e-12);
-        let mut fast = MultirotorState {
-            v: DVec3::new(7.9, 0.0, 0.0),
-            ..Default::default()
-        };
-        m.input_map(&mut fast, &(), DVec3::new(4.0, 0.0, -4.0));
-        assert!(fast.v_c.x <= m.v_max_h + 1e-12 && fast.v_c.z >= -m.v_down - 1e-12);
+        let t = s.thrust_sp;
+        assert!(t.length() <= m.envelope.thrust_max() + 1e-9);
+        let tilt = (t.x.hypot(t.y)).atan2(t.z).to_degrees();
+        assert!(tilt <= m.envelope.tilt_max_deg + 1e-9, "{tilt}");
+        // A clipped period holds the integrator and the setpoints.
+        assert_eq!(s.vel_int, DVec3::ZERO);
+        assert!(s.sp_hold);
+    }
+
+    #[test]
+    fn tracks_the_acceleration_setpoint_in_still_air() {
+        // A 2 m/s² push for 1 s: the setpoints follow u and the drone follows them.
+        let m = Multirotor::default();
+        let dt = 0.02;
+        let mut s = m.initial(&RefState::default(), &InitialDeviation::default());
+        for k in 0..250 {
+            let u = if k < 50 {
+                DVec3::new(2.0, 0.0, 0.0)
+            } else {
+                DVec3::ZERO
+            };
+            m.input_map(&mut s, &(), u, &ctx(dt, DVec3::ZERO));
+            m.integrate(&mut s, &(), dt, DVec3::ZERO);
+        }
+        // The double integrator would be at x = 1 + 2 * 4 = 9 m with v = 2 m/s.
+        let p_sp = s.p + s.eps_p;
+        assert!((p_sp.x - 9.0).abs() < 1e-9, "{p_sp:?}");
+        assert!(s.eps_p.length() < 0.3, "{:?}", s.eps_p);
     }
 }

@@ -7,6 +7,7 @@ use crate::config::{parse_error, Check};
 use crate::error::{Error, Result};
 use crate::look::parse::{FileCamera, FileRender};
 use crate::render::RenderSettings;
+use crate::sim::scenario::drone::DroneKeys;
 use glam::{DVec3, Vec3};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -58,12 +59,12 @@ struct FileTimeline {
     csv: String,
 }
 
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct FileDrones {
-    count: Option<i64>,
-    k_v: Option<f64>,
-    drag_per_s: Option<f64>,
+crate::sim::scenario::drone::with_drone_keys! {
+    #[derive(Deserialize, Default)]
+    #[serde(deny_unknown_fields)]
+    struct FileDrones {
+        count: Option<i64>,
+    }
 }
 
 #[derive(Deserialize, Default)]
@@ -89,6 +90,7 @@ struct FileLimits {
 #[serde(deny_unknown_fields)]
 struct FileShowController {
     k1: Option<f64>,
+    kc: Option<f64>,
     r: Option<f64>,
     graph_k: Option<i64>,
     ki: Option<f64>,
@@ -187,10 +189,9 @@ pub struct Show {
     pub path: PathBuf,
     /// Drones.
     pub drones: usize,
-    /// Multirotor velocity-autopilot gain, 1/s (default 2).
-    pub k_v: f64,
-    /// Multirotor drag on the air-relative velocity, 1/s (default 0.3).
-    pub drag: f64,
+    /// The show drone: its envelope, its autopilot and the planning acceleration
+    /// (`limits.a_max`) ([`crate::model::Multirotor`]'s defaults).
+    pub drone: crate::model::Multirotor,
     /// Integral action of the PH law (dimensionless, default 0 = off).
     pub ki: f64,
     /// Seed of the flight's random draws (default 1).
@@ -221,6 +222,9 @@ pub struct Show {
     pub limits: Limits,
     /// PH gains (multirotor): k1, 1/s² (default 1) and r, 1/s (default 2).
     pub k1: f64,
+    /// Coupling Kc, 1/s² (None: k1, lowered until every formation mode decays on the
+    /// drone, see [`crate::control::stability::fit`]).
+    pub kc: Option<f64>,
     /// Damping r.
     pub r: f64,
     /// Nearest neighbours of the communication graph (on the takeoff grid; default 6).
@@ -302,6 +306,32 @@ impl Show {
             ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m, 150.0)?,
             floor_m: ck.finite("limits.floor_m", l.floor_m, 0.0)?,
         };
+        let drone = crate::sim::scenario::drone::drone(
+            &ck,
+            "drones",
+            &file.drones.drone_keys(),
+            limits.a_max,
+        )?;
+        let en = &drone.envelope;
+        crate::sim::scenario::drone::limits_within(
+            &ck,
+            &[
+                (
+                    "limits.v_max_h",
+                    limits.v_max_h,
+                    "drones.v_max_h",
+                    en.v_max_h,
+                ),
+                ("limits.v_up", limits.v_up, "drones.v_up", en.v_up),
+                ("limits.v_down", limits.v_down, "drones.v_down", en.v_down),
+                (
+                    "limits.a_max",
+                    limits.a_max,
+                    "g tan(drones.tilt_max_deg)",
+                    en.a_max_h().min(en.a_max_up()),
+                ),
+            ],
+        )?;
         if limits.floor_m >= limits.ceiling_m {
             return Err(ck.fail(
                 "limits.floor_m",
@@ -359,8 +389,7 @@ impl Show {
             description: file.description,
             path: path.to_path_buf(),
             drones: count as usize,
-            k_v: ck.positive("drones.k_v", file.drones.k_v, 2.0)?,
-            drag: ck.non_negative("drones.drag_per_s", file.drones.drag_per_s, 0.3)?,
+            drone,
             ki: ck.non_negative("controller.ki", file.controller.ki, 0.0)?,
             seed: file.sim.seed.unwrap_or(1),
             world: crate::world::config::FileWorld {
@@ -398,6 +427,10 @@ impl Show {
             takeoff_center,
             limits,
             k1: ck.positive("controller.k1", file.controller.k1, 1.0)?,
+            kc: match file.controller.kc {
+                None => None,
+                Some(kc) => Some(ck.non_negative("controller.kc", Some(kc), 0.0)?),
+            },
             r: ck.positive("controller.r", file.controller.r, 2.0)?,
             graph_k,
             control_rate_hz: crate::sim::scenario::sections::control_rate(

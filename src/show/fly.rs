@@ -8,7 +8,7 @@ use super::plan::Plan;
 use crate::control::{Gains, Law};
 use crate::error::Result;
 use crate::graph::{Csr, Topology};
-use crate::model::{InitialDeviation, Multirotor};
+use crate::model::InitialDeviation;
 use crate::reference::{Leader, Motion, Reference};
 use crate::sim::{Scenario, VehicleSpec};
 use glam::DVec3;
@@ -83,6 +83,34 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         })
         .into_iter()
         .collect();
+    let mut warnings = warnings;
+    let gains = Gains {
+        kp: DVec3::splat(show.k1),
+        kc: DVec3::splat(show.kc.unwrap_or(show.k1)),
+        r_along: show.r,
+        r_cross: show.r,
+        r_z: show.r,
+        kd: show.r,
+        pinning: 1.0,
+        ki: show.ki,
+    };
+    // The formation layer must not ask what the drone's attitude lag cannot follow: the
+    // default coupling is fitted to the drone; a coupling the user chose is only checked.
+    let gains = match show.kc {
+        None => {
+            let (g, note) = crate::control::stability::fit(&show.drone, &gains, &graph);
+            warnings.extend(note);
+            g
+        }
+        Some(_) => {
+            warnings.extend(crate::control::stability::check(
+                &show.drone,
+                &gains,
+                &graph,
+            ));
+            gains
+        }
+    };
     Ok(Scenario {
         filter,
         name: show.name.clone(),
@@ -97,25 +125,9 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             .min(((0.1 * show.control_rate_hz + 1e-9).floor() as usize).max(1)),
         backend: show.backend.clone(),
         parallel: true,
-        vehicle: VehicleSpec::Multirotor(Multirotor {
-            k_v: show.k_v,
-            v_max_h: l.v_max_h,
-            v_up: l.v_up,
-            v_down: l.v_down,
-            a_max: l.a_max,
-            drag: show.drag,
-        }),
+        vehicle: VehicleSpec::Multirotor(show.drone),
         law: Law::Ph,
-        gains: Gains {
-            kp: DVec3::splat(show.k1),
-            kc: DVec3::splat(show.k1),
-            r_along: show.r,
-            r_cross: show.r,
-            r_z: show.r,
-            kd: show.r,
-            pinning: 1.0,
-            ki: show.ki,
-        },
+        gains,
         topology,
         graph,
         lambda2_job: None,

@@ -129,13 +129,16 @@ pub fn peak_memory_mb() -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
-/// Which Hamiltonian the run checks (see `src/control/integral.rs`).
+/// Which Hamiltonian the run checks (see `src/control/integral.rs`, and for the multirotor's
+/// autopilot in the loop `src/model/multirotor.rs`).
 fn hamiltonian_kind(sc: &Scenario) -> &'static str {
-    let steady = sc.world.mean != glam::DVec3::ZERO
-        && matches!(sc.vehicle, super::VehicleSpec::Multirotor(m) if m.drag > 0.0);
-    match (sc.gains.ki > 0.0, steady) {
-        (true, _) => "extended H (integral action), centred on the steady wind's equilibrium",
-        (false, true) => "H_d shifted to the steady wind's offset",
+    let autopilot = matches!(sc.vehicle, super::VehicleSpec::Multirotor(_));
+    match (sc.gains.ki > 0.0, autopilot) {
+        (true, true) => {
+            "extended H (integral action), with the autopilot's mismatch |m||a - u| as allowance"
+        }
+        (true, false) => "extended H (integral action)",
+        (false, true) => "H_d, with the autopilot's mismatch |m||a - u| as allowance",
         (false, false) => "H_d",
     }
 }

@@ -8,7 +8,7 @@ use crate::control::cbf::{cbf, CbfParams, Neighbours, Sensed};
 use crate::control::integral::Shift;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
-use crate::model::Vehicle;
+use crate::model::{InputCtx, Vehicle};
 use crate::sim::StepPartial;
 use crate::world::faults::{failed, Faults};
 use crate::world::step::DroneWorld;
@@ -145,7 +145,7 @@ pub fn control<V: Vehicle>(
         let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
         let m = err.edot + g.ki * z - p.shift.s;
         if p.judged {
-            let delta = p.vehicle.held_accel(s, &pre) - u;
+            let delta = p.vehicle.held_accel(s, &pre, d.wind) - u;
             part.edot_delta += (m.length_squared() * delta.length_squared()).sqrt();
             if g.ki > 0.0 {
                 let dz = d.integ.rate - g.ki * grad;
@@ -156,11 +156,19 @@ pub fn control<V: Vehicle>(
         // Rounding allowance of H_d: its gradient times the rounding of the control point.
         let (h, hdot) = p.vehicle.control_point(s, &pre);
         part.h_round += 4.0 * p.eps * (grad.length() * h.length() + m.length() * hdot.length());
-        // Input map, then the integrator: its rate held over the period (z continuous,
-        // piecewise linear), and held still (conditional integration, no wind-up) while the
-        // command saturates or is filtered, or the drone rests on the ground.
+        // Input map (the autopilot), then the integrator: its rate held over the period (z
+        // continuous, piecewise linear), and held still (conditional integration, no
+        // wind-up) while the command saturates or is filtered, or the drone rests on the
+        // ground; the autopilot's own integrators hold on the same conditions.
         let grounded = p.vehicle.on_ground(s, p.ground_z);
-        let cmd = p.vehicle.input_map(s, &pre, u_cmd);
+        let ctx = InputCtx {
+            // The multirotor's control point is its body: e - eb is the estimate's error.
+            position_error: err.e - err.eb,
+            wind: d.wind,
+            hold: grounded || filtered,
+            dt: p.dt,
+        };
+        let cmd = p.vehicle.input_map(s, &pre, u_cmd, &ctx);
         if g.ki > 0.0 {
             d.integ.rate = if grounded || cmd.saturated || filtered {
                 DVec3::ZERO

@@ -53,23 +53,23 @@ pub struct GpuParams {
     pub fw_climb_max: f32,
     /// Fixed-wing hand distance L, m.
     pub fw_hand: f32,
-    /// Multirotor kv, 1/s.
-    pub mr_k_v: f32,
+    /// Multirotor attitude/thrust time constant, s.
+    pub mr_tau: f32,
     /// Multirotor horizontal speed limit, m/s.
     pub mr_v_max_h: f32,
     /// Multirotor climb limit, m/s.
     pub mr_v_up: f32,
     /// Multirotor descent limit, m/s.
     pub mr_v_down: f32,
-    /// Multirotor acceleration limit, m/s².
-    pub mr_a_max: f32,
+    /// Multirotor maximum specific thrust, m/s².
+    pub mr_t_max: f32,
     /// Unit roundoff of f32 (for the rounding allowance of `H_d`).
     pub eps: f32,
     /// Always 1.0: an opaque factor that keeps compilers from folding the TwoSum away.
     pub one: f32,
     /// Integral action beta (0 = off).
     pub ki: f32,
-    /// Multirotor drag on the air-relative velocity, 1/s.
+    /// Multirotor quadratic drag `rho Cd A / (2 m)` on the air-relative velocity, 1/m.
     pub mr_drag: f32,
     /// Seed of the counter-based draws.
     pub seed: u32,
@@ -125,8 +125,28 @@ pub struct GpuParams {
     pub cbf_gamma: f32,
     /// Grid table size - 1.
     pub grid_mask: u32,
+    /// Multirotor tan of the tilt limit.
+    pub mr_tan_tilt: f32,
+    /// Multirotor minimum specific thrust, m/s².
+    pub mr_t_min: f32,
+    /// Multirotor horizontal position P, 1/s.
+    pub mr_xy_p: f32,
+    /// Multirotor vertical position P, 1/s.
+    pub mr_z_p: f32,
+    /// Multirotor horizontal velocity P, 1/s.
+    pub mr_xy_vel_p: f32,
+    /// Multirotor horizontal velocity I, 1/s².
+    pub mr_xy_vel_i: f32,
+    /// Multirotor horizontal velocity D, s.
+    pub mr_xy_vel_d: f32,
+    /// Multirotor vertical velocity P, 1/s.
+    pub mr_z_vel_p: f32,
+    /// Multirotor vertical velocity I, 1/s².
+    pub mr_z_vel_i: f32,
+    /// Multirotor vertical velocity D, s.
+    pub mr_z_vel_d: f32,
     /// Padding to 16 bytes.
-    pub _pad: [f32; 5],
+    pub _pad: [f32; 3],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
@@ -194,10 +214,16 @@ pub struct GpuState {
     pub a: [f32; 4],
     /// Fixed-wing (V, omega, w, psi_c - psi); multirotor (v, 0).
     pub b: [f32; 4],
-    /// Fixed-wing (V_c, psidot_c, w_c, 0); multirotor (v_c, 0).
+    /// Fixed-wing (V_c, psidot_c, w_c, 0); multirotor (thrust, 0).
     pub c: [f32; 4],
     /// Low parts of the position and heading (double-floats `a + lo`).
     pub lo: [f32; 4],
+    /// Multirotor setpoint position error `p_sp - p` (fixed-wing: zero).
+    pub eps_p: [f32; 4],
+    /// Multirotor setpoint velocity error `v_sp - v` (fixed-wing: zero).
+    pub eps_v: [f32; 4],
+    /// Multirotor velocity integrator (fixed-wing: zero).
+    pub vel_int: [f32; 4],
 }
 
 /// Splits an f64 into a double-float `(hi, lo)` of f32s.
@@ -263,11 +289,11 @@ pub struct GpuPartial {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<GpuParams>() == 256);
+    assert!(std::mem::size_of::<GpuParams>() == 288);
     assert!(std::mem::size_of::<GpuFrame>() == 192 + 16 * (crate::reference::STAGGER_LEVELS - 1));
     assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);
-    assert!(std::mem::size_of::<GpuState>() == 64);
+    assert!(std::mem::size_of::<GpuState>() == 112);
     assert!(std::mem::size_of::<GpuDroneError>() == 64);
     assert!(std::mem::size_of::<GpuPartial>() == 64);
 };

@@ -46,6 +46,7 @@ impl GpuVehicle for FixedWing {
             ],
             c: [s.v_c as f32, s.psi_dot_c as f32, s.w_c as f32, 0.0],
             lo,
+            ..Default::default()
         }
     }
 
@@ -78,29 +79,51 @@ impl GpuVehicle for Multirotor {
     const KIND: u32 = 1;
 
     fn params(&self, p: &mut GpuParams) {
-        p.mr_k_v = self.k_v as f32;
-        p.mr_v_max_h = self.v_max_h as f32;
-        p.mr_v_up = self.v_up as f32;
-        p.mr_v_down = self.v_down as f32;
-        p.mr_a_max = self.a_max as f32;
-        p.mr_drag = self.drag as f32;
+        let (en, g) = (&self.envelope, &self.gains);
+        p.mr_tau = en.tau_s as f32;
+        p.mr_v_max_h = en.v_max_h as f32;
+        p.mr_v_up = en.v_up as f32;
+        p.mr_v_down = en.v_down as f32;
+        p.mr_t_max = en.thrust_max() as f32;
+        p.mr_drag = en.drag_k() as f32;
+        p.mr_tan_tilt = en.tilt_max_deg.to_radians().tan() as f32;
+        p.mr_t_min = (en.thrust_min * en.thrust_max()) as f32;
+        p.mr_xy_p = g.xy_p as f32;
+        p.mr_z_p = g.z_p as f32;
+        p.mr_xy_vel_p = g.xy_vel_p as f32;
+        p.mr_xy_vel_i = g.xy_vel_i as f32;
+        p.mr_xy_vel_d = g.xy_vel_d as f32;
+        p.mr_z_vel_p = g.z_vel_p as f32;
+        p.mr_z_vel_i = g.z_vel_i as f32;
+        p.mr_z_vel_d = g.z_vel_d as f32;
     }
 
+    /// The held thrust setpoint lives only within a step on the GPU: not carried.
     fn to_gpu(s: &MultirotorState, o: DVec3) -> GpuState {
         let (a, lo) = split3(s.p - o);
         GpuState {
             a,
             b: v4(s.v),
-            c: v4(s.v_c),
+            c: v4(s.thrust),
             lo,
+            eps_p: v4(s.eps_p),
+            eps_v: v4(s.eps_v),
+            vel_int: v4(s.vel_int),
         }
     }
 
     fn from_gpu(g: &GpuState, o: DVec3) -> MultirotorState {
+        let thrust = d3(&g.c);
         MultirotorState {
             p: d3(&g.a) + d3(&g.lo) + o,
             v: d3(&g.b),
-            v_c: d3(&g.c),
+            thrust,
+            eps_p: d3(&g.eps_p),
+            eps_v: d3(&g.eps_v),
+            vel_int: d3(&g.vel_int),
+            thrust_sp: thrust,
+            u_sp: DVec3::ZERO,
+            sp_hold: false,
         }
     }
 }

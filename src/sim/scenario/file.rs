@@ -13,23 +13,21 @@ pub(crate) struct FileSim {
     pub(crate) parallel: Option<bool>,
 }
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-pub(crate) struct FileVehicle {
-    pub(crate) kind: String,
-    pub(crate) k_v: Option<f64>,
-    pub(crate) k_psi: Option<f64>,
-    pub(crate) k_omega: Option<f64>,
-    pub(crate) k_z: Option<f64>,
-    pub(crate) v_min: Option<f64>,
-    pub(crate) v_max: Option<f64>,
-    pub(crate) a_max: Option<f64>,
-    pub(crate) climb_max: Option<f64>,
-    pub(crate) hand_distance_m: Option<f64>,
-    pub(crate) v_max_h: Option<f64>,
-    pub(crate) v_up: Option<f64>,
-    pub(crate) v_down: Option<f64>,
-    pub(crate) drag_per_s: Option<f64>,
+super::drone::with_drone_keys! {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub(crate) struct FileVehicle {
+        pub(crate) kind: String,
+        pub(crate) k_v: Option<f64>,
+        pub(crate) k_psi: Option<f64>,
+        pub(crate) k_omega: Option<f64>,
+        pub(crate) k_z: Option<f64>,
+        pub(crate) v_min: Option<f64>,
+        pub(crate) v_max: Option<f64>,
+        pub(crate) a_max: Option<f64>,
+        pub(crate) climb_max: Option<f64>,
+        pub(crate) hand_distance_m: Option<f64>,
+    }
 }
 
 #[derive(Deserialize)]

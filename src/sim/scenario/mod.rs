@@ -14,6 +14,7 @@ use file::File;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 
+pub(crate) mod drone;
 pub(crate) mod file;
 pub mod filter;
 pub(crate) mod sections;
@@ -135,6 +136,9 @@ impl Scenario {
         };
         let reference_s = t0.elapsed().as_secs_f64();
         let g = sections::graph(&ck, &file.graph, &reference.offsets, &mut warnings)?;
+        if let (VehicleSpec::Multirotor(m), Law::Ph) = (&vehicle, law) {
+            warnings.extend(crate::control::stability::check(m, &gains, &g.graph));
+        }
         let t0 = std::time::Instant::now();
         let initial = sections::initial(&ck, &file.initial, reference.offsets.len(), seed)?;
         let initial_s = t0.elapsed().as_secs_f64();

@@ -1,6 +1,7 @@
 //! The scenario file's sections, one function each: every key checked, errors naming the
 //! file, line and key and saying what is allowed (`Scenario::from_toml` assembles them).
 
+use super::drone::DroneKeys;
 use super::file::{
     FileController, FileFormation, FileGraph, FileInitial, FileLeader, FileSim, FileVehicle,
 };
@@ -107,9 +108,18 @@ pub(super) fn vehicle(ck: &Check, v: &FileVehicle) -> Result<VehicleSpec> {
             ("v_max_h", v.v_max_h.is_some(), "multirotor"),
             ("v_up", v.v_up.is_some(), "multirotor"),
             ("v_down", v.v_down.is_some(), "multirotor"),
-            ("drag_per_s", v.drag_per_s.is_some(), "multirotor"),
+            ("k_v", v.k_v.is_some(), "fixed_wing"),
         ],
     )?;
+    let keys = v.drone_keys();
+    if vk == "fixed_wing" {
+        if let Some(k) = keys.written().first() {
+            return Err(ck.fail(
+                &format!("vehicle.{k}"),
+                "is not used by vehicle.kind = \"fixed_wing\" (it applies to: multirotor)",
+            ));
+        }
+    }
     let vehicle = if vk == "fixed_wing" {
         let d = FixedWing::default();
         let fw = FixedWing {
@@ -134,15 +144,8 @@ pub(super) fn vehicle(ck: &Check, v: &FileVehicle) -> Result<VehicleSpec> {
         }
         VehicleSpec::FixedWing(fw)
     } else {
-        let d = Multirotor::default();
-        VehicleSpec::Multirotor(Multirotor {
-            k_v: ck.positive("vehicle.k_v", v.k_v, d.k_v)?,
-            v_max_h: ck.positive("vehicle.v_max_h", v.v_max_h, d.v_max_h)?,
-            v_up: ck.positive("vehicle.v_up", v.v_up, d.v_up)?,
-            v_down: ck.positive("vehicle.v_down", v.v_down, d.v_down)?,
-            a_max: ck.positive("vehicle.a_max", v.a_max, d.a_max)?,
-            drag: ck.non_negative("vehicle.drag_per_s", v.drag_per_s, d.drag)?,
-        })
+        let a_max = ck.positive("vehicle.a_max", v.a_max, Multirotor::default_a_max())?;
+        VehicleSpec::Multirotor(super::drone::drone(ck, "vehicle", &keys, a_max)?)
     };
     Ok(vehicle)
 }
