@@ -157,6 +157,10 @@ struct ShowArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// The verdict over seeds: fly N seeds of the world (the show's seed and the next N - 1)
+    /// on every core instead of one flight; writes DIR/verdict.json, verdict.md, verdict.png.
+    #[arg(long)]
+    seeds: Option<usize>,
 }
 
 #[derive(clap::Args)]
@@ -449,10 +453,12 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
         println!("world: {}", sc.world.summary());
     }
     let t0 = Instant::now();
-    let rep = show::safety::check_plan(&plan, &sh.limits);
+    let mut rep = show::safety::check_plan(&plan, &sh.limits);
+    let fits = show::world_fit::check(&sh, &plan, &mut rep);
     let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
     print!("{}", show::describe(&plan));
     print!("{}", rep.table());
+    print_warnings(&a.show, &fits);
     if a.skyc && a.out.is_none() {
         return Err(cli_error(
             "--skyc",
@@ -484,14 +490,25 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
             format!("= {}: must be a number of seconds >= 0", a.export_dt),
         ));
     }
+    if a.seeds == Some(0) {
+        return Err(cli_error(
+            "--seeds",
+            "= 0: fly at least one seed (for one flight, leave --seeds out)".into(),
+        ));
+    }
     let start = Instant::now();
     let sh = show::file::Show::from_file(&a.show)?;
     let plan = show::plan::plan(&sh)?;
     let t0 = Instant::now();
-    let plan_rep = show::safety::check_plan(&plan, &sh.limits);
+    let mut plan_rep = show::safety::check_plan(&plan, &sh.limits);
+    let fits = show::world_fit::check(&sh, &plan, &mut plan_rep);
     let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
     print!("{}", show::describe(&plan));
     print!("{}", plan_rep.table());
+    print_warnings(&a.show, &fits);
+    if let Some(n) = a.seeds {
+        return show_seeds(&a, &sh, &plan, &plan_rep, n);
+    }
     let t0 = Instant::now();
     let sc = show::fly::scenario(&sh, &plan)?;
     print_warnings(&a.show, &sc.warnings);
@@ -499,7 +516,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     let look = Look::of_show(&sh, &plan);
     let frames = frames_for(&sc, &look, &a.out, &a.look, false)?;
     let fps = frames.as_ref().map(|f| f.look.fps);
-    let mut monitor = show::safety::FlightMonitor::new(sh.limits);
+    let mut monitor = show::safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
     phases.setup_s = Some(t0.elapsed().as_secs_f64());
     let t0 = Instant::now();
     let opts = RunOptions {
@@ -542,6 +559,43 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     phases.write(&a.out)?;
     println!("{}", phases.line());
     show::safety::verdict(&[&plan_rep, &flight_rep])
+}
+
+/// `show --seeds N`: the verdict over N seeds of the world, every core busy.
+fn show_seeds(
+    a: &ShowArgs,
+    sh: &show::file::Show,
+    plan: &show::plan::Plan,
+    plan_rep: &show::safety::Report,
+    n: usize,
+) -> Result<()> {
+    let sc = show::fly::scenario(sh, plan)?;
+    print_warnings(&a.show, &sc.warnings);
+    let threads = std::thread::available_parallelism().map_or(1, |k| k.get());
+    let t0 = Instant::now();
+    let quiet = a.quiet;
+    let v = show::verdict::fly_seeds(sh, plan, sh.seed, n, threads, &|line| {
+        if !quiet {
+            eprintln!("{line}");
+        }
+    })?;
+    show::verdict::write(&v, &a.out)?;
+    show::write_reports(&a.out, sh, plan, &[plan_rep])?;
+    println!("{}", v.line());
+    println!(
+        "{n} seeds in {:.1} s on {threads} threads; wrote {1}/verdict.json, {1}/verdict.md and {1}/verdict.png",
+        t0.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    show::safety::verdict(&[plan_rep])?;
+    if v.failed > 0 {
+        return Err(swarmlight::error::Error::Safety(format!(
+            "{} of {n} seeds fail the verdict (see {}/verdict.md)",
+            v.failed,
+            a.out.display()
+        )));
+    }
+    Ok(())
 }
 
 /// `sweep`: expand, fly a slice (or all), or collect.

@@ -44,8 +44,9 @@ pub const RHO_AIR: f64 = 1.225;
 pub struct Envelope {
     /// Take-off mass, kg (default 0.28, Intel Shooting Star).
     pub mass_kg: f64,
-    /// Drag area `Cd A`, m² (default 0.025: a 0.38 m × 0.065 m silhouette at Cd ≈ 1; the
-    /// rated 10 m/s wind then takes 27° of tilt, inside the 45° limit).
+    /// Drag area `Cd A`, m² (default 0.015: a 6-inch frame seen edge-on, about 0.38 m ×
+    /// 0.04 m at Cd ≈ 1 — our estimate, the maker publishes none; the rated 10 m/s wind then
+    /// takes 18° of tilt and the top airspeed at the tilt limit is 17 m/s).
     pub drag_area_m2: f64,
     /// Collision diameter: centres closer than this collide, m (default 0.38: four 6-inch
     /// propellers on their guards).
@@ -73,7 +74,7 @@ impl Default for Envelope {
     fn default() -> Self {
         Self {
             mass_kg: 0.28,
-            drag_area_m2: 0.025,
+            drag_area_m2: 0.015,
             size_m: 0.38,
             v_max_h: 12.0,
             v_up: 4.0,

@@ -192,6 +192,9 @@ pub struct Show {
     /// The show drone: its envelope, its autopilot and the planning acceleration
     /// (`limits.a_max`) ([`crate::model::Multirotor`]'s defaults).
     pub drone: crate::model::Multirotor,
+    /// The position-error allowance the plan must keep above `limits.min_distance_m`, m
+    /// (`safety.position_sigmas` √2 σ of `[position_error]`; 0 without one).
+    pub world_allowance_m: f64,
     /// Integral action of the PH law (dimensionless, default 0 = off).
     pub ki: f64,
     /// Seed of the flight's random draws (default 1).
@@ -390,6 +393,17 @@ impl Show {
             path: path.to_path_buf(),
             drones: count as usize,
             drone,
+            world_allowance_m: crate::sim::scenario::filter::position_allowance(
+                crate::sim::scenario::filter::position_sigmas(&ck, &file.safety)?,
+                crate::world::config::position_sigma(
+                    &ck,
+                    &crate::world::config::FileWorld {
+                        wind: None,
+                        position_error: file.position_error.clone(),
+                        faults: None,
+                    },
+                )?,
+            ),
             ki: ck.non_negative("controller.ki", file.controller.ki, 0.0)?,
             seed: file.sim.seed.unwrap_or(1),
             world: crate::world::config::FileWorld {

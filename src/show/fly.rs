@@ -56,30 +56,19 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
         },
     )?;
-    // The closest formation held: the filter's margin fitted below it when the margin is
-    // all D_s adds (no position error); a position-error allowance is physics, kept whole.
-    let closest = plan
-        .scenes
-        .iter()
-        .min_by(|a, b| a.formation_spacing_m.total_cmp(&b.formation_spacing_m));
-    let sigma = world.position.as_ref().map_or(0.0, |p| p.sigma_m);
-    let warnings: Vec<String> = closest
-        .and_then(|sc| {
-            let what = format!("scene {:?}", sc.name);
-            if sigma > 0.0 {
-                crate::sim::scenario::filter::spacing_warning(
-                    &filter,
-                    Some(sc.formation_spacing_m),
-                    &what,
-                )
-            } else {
-                crate::sim::scenario::filter::fit_to_spacing(
-                    &mut filter,
-                    sc.formation_spacing_m,
-                    l.min_distance_m,
-                    &what,
-                )
-            }
+    // D_s never sits above what the plan keeps (its closest formation or transition): a
+    // filter distance above it would fight the plan there. Under a position error the plan
+    // check asks the world's distance of the plan (world_fit.rs), so the allowance is kept
+    // where the plan can keep it.
+    let warnings: Vec<String> = super::world_fit::plan_keeps(plan)
+        .and_then(|(keeps, scene, _, _)| {
+            let what = format!("the plan (scene {scene:?})");
+            crate::sim::scenario::filter::fit_to_spacing(
+                &mut filter,
+                keeps,
+                l.min_distance_m,
+                &what,
+            )
         })
         .into_iter()
         .collect();

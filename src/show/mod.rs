@@ -17,6 +17,8 @@ pub mod skyc;
 pub mod spread;
 pub mod stagger;
 pub mod timeline;
+pub mod verdict;
+pub mod world_fit;
 
 use crate::error::Result;
 use crate::io::write_atomic;

@@ -499,7 +499,7 @@ fn spread_legs(
     ground: (bool, bool),
     sync: &Capt,
 ) -> Option<(Vec<Leg>, Capt, (f64, f64))> {
-    let (d, l) = (show.limits.min_distance_m, &show.limits);
+    let (d, l) = (super::world_fit::world_distance_m(show), &show.limits);
     let (p, q) = (sync.start_spacing_m, sync.goal_spacing_m);
     let mut best: Option<(Vec<Leg>, Capt, (f64, f64))> = None;
     for (s_start, s_goal) in [(false, true), (true, false), (true, true)] {
@@ -589,7 +589,7 @@ fn keep_apart(
     slow: f64,
     ground: (bool, bool),
 ) -> KeptApart {
-    let d_min = show.limits.min_distance_m;
+    let d_min = super::world_fit::world_distance_m(show);
     let (t, dur) = (direct.seg.t0, direct.seg.t1 - direct.seg.t0);
     let mut delayed = direct.seg;
     let delays = if show.method == Method::Spread {
@@ -795,7 +795,16 @@ pub fn plan(show: &Show) -> Result<Plan> {
             }
         };
         let t_apart = Instant::now();
-        let sync = capt_timed(&current, &goal, d_min, t, t + dur, profile);
+        // Transitions keep the world's distance (world_fit.rs); formations are checked
+        // against it after planning, with the scale factor that would fit.
+        let sync = capt_timed(
+            &current,
+            &goal,
+            super::world_fit::world_distance_m(show),
+            t,
+            t + dur,
+            profile,
+        );
         let direct = Leg::moving(&goal, &col, t, dur, profile);
         let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
             let ground = (k == 0, show.land && k == n_steps - 1);

@@ -25,6 +25,33 @@ pub struct Item {
     pub time_s: f64,
     /// Within the limit.
     pub ok: bool,
+    /// Flight: show time during which some drone was over the limit, s (at the samples'
+    /// resolution, every 0.1 s or finer); None on the plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub over_s: Option<f64>,
+    /// Flight: the drone's own physical limit for this quantity (speeds and acceleration);
+    /// a flight over the plan's limit but within it is `over`, not a failure.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub envelope: Option<f64>,
+}
+
+impl Item {
+    /// Whether this item fails the verdict: over the limit and, where the drone has an
+    /// envelope for it, over that too.
+    pub fn fails(&self) -> bool {
+        !self.ok && self.envelope.is_none_or(|e| self.worst > e)
+    }
+
+    /// `ok`, `over` (the plan's limit, within the drone's envelope) or `FAIL`.
+    pub fn status(&self) -> &'static str {
+        if self.ok {
+            "ok"
+        } else if self.fails() {
+            "FAIL"
+        } else {
+            "over"
+        }
+    }
 }
 
 /// A report: every limit, on one source (`plan` or `flight`).
@@ -42,13 +69,25 @@ impl Report {
         self.items.iter().all(|i| i.ok)
     }
 
+    /// Whether nothing fails the verdict (see [`Item::fails`]).
+    pub fn passes(&self) -> bool {
+        !self.items.iter().any(Item::fails)
+    }
+
     /// A text table.
     pub fn table(&self) -> String {
         let mut s = format!("safety ({}):\n", self.source);
         for i in &self.items {
+            let over = match (i.ok, i.over_s, i.envelope) {
+                (false, Some(o), Some(e)) => {
+                    format!(", over for {o:.1} s, drone's envelope {e:.2}")
+                }
+                (false, Some(o), None) => format!(", over for {o:.1} s"),
+                _ => String::new(),
+            };
             s += &format!(
-                "  {:<4} {:<28} worst {:>9.3} (limit {:>7.2})  drone(s) {:?} at t = {:.2} s\n",
-                if i.ok { "ok" } else { "FAIL" },
+                "  {:<4} {:<28} worst {:>9.3} (limit {:>7.2})  drone(s) {:?} at t = {:.2} s{over}\n",
+                i.status(),
                 i.name,
                 i.worst,
                 i.limit,
@@ -140,6 +179,8 @@ impl Worsts {
             drones: w.1.clone(),
             time_s: w.2,
             ok,
+            over_s: None,
+            envelope: None,
         };
         Report {
             source: source.into(),
@@ -263,6 +304,12 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
 pub struct FlightMonitor {
     limits: Limits,
     worst: Worsts,
+    /// The drone's envelope: horizontal speed, climb, descent, acceleration.
+    envelope: Option<[f64; 4]>,
+    /// Show time over each limit of the report, in its order, s.
+    over_s: [f64; 7],
+    /// The previous sample's time, s.
+    last_t: Option<f64>,
 }
 
 impl FlightMonitor {
@@ -271,12 +318,44 @@ impl FlightMonitor {
         Self {
             limits,
             worst: Worsts::new(),
+            envelope: None,
+            over_s: [0.0; 7],
+            last_t: None,
+        }
+    }
+
+    /// A monitor for `limits` that tells exceedances within `drone`'s envelope (`over`)
+    /// from those beyond it (`FAIL`).
+    pub fn with_drone(limits: Limits, drone: &crate::model::Multirotor) -> Self {
+        let e = &drone.envelope;
+        Self {
+            envelope: Some([e.v_max_h, e.v_up, e.v_down, e.a_max_h().hypot(e.a_max_up())]),
+            ..Self::new(limits)
         }
     }
 
     /// One sample of the flight (its extremes are over the drones still flying: a failed
     /// drone's fall is the failure's report, not a limit broken by the show).
     pub fn sample(&mut self, s: &crate::sim::Sample) {
+        // Each sample stands for the time since the previous one.
+        let span = s.t - self.last_t.unwrap_or(s.t);
+        self.last_t = Some(s.t);
+        let (l, e) = (&self.limits, &s.extremes);
+        let eps = FLIGHT_RESOLUTION;
+        let over = [
+            s.closest.is_some_and(|c| c.0 + eps < l.min_distance_m),
+            e.speed_h.value > l.v_max_h + eps,
+            e.climb.value > l.v_up + eps,
+            e.descent.value > l.v_down + eps,
+            e.accel.value > l.a_max + eps,
+            e.top.value > l.ceiling_m + eps,
+            e.bottom.value + eps < l.floor_m,
+        ];
+        for (t, o) in self.over_s.iter_mut().zip(over) {
+            if o {
+                *t += span;
+            }
+        }
         let w = &mut self.worst;
         if let Some((d, i, j)) = s.closest {
             w.distance(d, [i, j], s.t);
@@ -300,7 +379,15 @@ impl FlightMonitor {
 
     /// The report so far.
     pub fn report(&self) -> Report {
-        self.worst.report("flight", &self.limits, FLIGHT_RESOLUTION)
+        let mut r = self.worst.report("flight", &self.limits, FLIGHT_RESOLUTION);
+        for (k, item) in r.items.iter_mut().enumerate() {
+            item.over_s = Some(self.over_s[k]);
+            item.envelope = match (k, self.envelope) {
+                (1..=4, Some(e)) => Some(e[k - 1]),
+                _ => None,
+            };
+        }
+        r
     }
 }
 
@@ -309,7 +396,7 @@ pub fn verdict(reports: &[&Report]) -> crate::error::Result<()> {
     let broken: Vec<String> = reports
         .iter()
         .flat_map(|r| {
-            r.items.iter().filter(|i| !i.ok).map(move |i| {
+            r.items.iter().filter(|i| i.fails()).map(move |i| {
                 format!(
                     "{} {}: {:.3} (limit {}) by drone(s) {:?} at t = {:.2} s",
                     r.source, i.name, i.worst, i.limit, i.drones, i.time_s
@@ -332,7 +419,7 @@ pub fn filter_warning(
     flown: &Report,
 ) -> Option<String> {
     let (p, f) = (&planned.items[0], &flown.items[0]);
-    (sc.filter.is_some() && !f.ok && p.ok).then(|| {
+    (sc.filter.is_some() && f.fails() && p.ok).then(|| {
         format!(
             "the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: the filter pushed drones together (README, \"The filter against the plan\"); fly it with [safety] filter = \"none\" to compare",
             p.worst, f.worst

@@ -66,7 +66,7 @@ pub fn run_one(sw: &Sweep, entry: &Entry, dir: &Path, parallel: bool) -> Result<
         let plan_rep = safety::check_plan(&p, &sh.limits);
         let sc = fly::scenario(&sh, &p)?;
         let mut be = sc.cpu_backend(Some(parallel));
-        let mut mon = safety::FlightMonitor::new(sh.limits);
+        let mut mon = safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
         let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s))?;
         let rep = mon.report();
         crate::show::write_reports(dir, &sh, &p, &[&plan_rep, &rep])?;

@@ -105,6 +105,26 @@ fn mode(ck: &Check, key: &str, s: &str) -> Result<FaultMode> {
 }
 
 /// Resolves and checks the world sections.
+/// The per-drone position error's standard deviation (m) that `[position_error]` gives (0
+/// without one): what the planner's allowance needs before the world is resolved.
+pub(crate) fn position_sigma(ck: &Check, f: &FileWorld) -> Result<f64> {
+    let Some(pf) = &f.position_error else {
+        return Ok(0.0);
+    };
+    let preset = match pf.kind.as_deref() {
+        None | Some("custom") => 0.0,
+        Some(k) => {
+            ck.kind(
+                "position_error.kind",
+                k,
+                &["rtk_fixed", "rtk_float", "gnss", "custom"],
+            )?;
+            PositionError::preset(k).map_or(0.0, |p| p.sigma_m)
+        }
+    };
+    ck.non_negative("position_error.sigma_m", pf.sigma_m, preset)
+}
+
 pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> {
     let seed = super::hash::seed32(run.seed);
     let mut w = World::calm(seed);

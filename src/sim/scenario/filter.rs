@@ -85,6 +85,19 @@ pub fn fit_to_spacing(
     ))
 }
 
+/// `safety.position_sigmas` of `file` (default [`POSITION_SIGMAS`]).
+pub(crate) fn position_sigmas(ck: &Check, file: &Option<FileSafety>) -> Result<f64> {
+    let s = file.as_ref().and_then(|s| s.position_sigmas);
+    ck.non_negative("safety.position_sigmas", s, POSITION_SIGMAS)
+}
+
+/// The position-error allowance `k √2 σ` (m) that the filter adds to its distance and the
+/// planner to its minimum distance: two drones' estimates may err by `√2 σ` along their
+/// line, and `k` of those standard deviations are kept.
+pub fn position_allowance(sigmas: f64, sigma_m: f64) -> f64 {
+    sigmas * 2f64.sqrt() * sigma_m
+}
+
 /// The filter of `file` (None when off): `D_s = min distance + margin + k √2 σ`, the
 /// braking acceleration the vehicle's acceleration limit.
 pub(crate) fn filter(
@@ -112,7 +125,7 @@ pub(crate) fn filter(
             "= \"cbf\" needs vehicle.kind = \"multirotor\" (a fixed-wing cannot brake to a stop); use \"none\"",
         ));
     };
-    let d_s = f.min_distance_m + margin + sigmas * 2f64.sqrt() * f.position_sigma_m;
+    let d_s = f.min_distance_m + margin + position_allowance(sigmas, f.position_sigma_m);
     if radius <= d_s {
         return Err(ck.fail(
             "safety.sensing_radius_m",

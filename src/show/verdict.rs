@@ -1,0 +1,316 @@
+//! The verdict over seeds: `show SHOW.toml --seeds N` plans once and flies N seeds of the
+//! world (wind, turbulence, position error, faults), one per core at a time, and answers the
+//! designer's question: how close do drones come (min, 1st percentile, median of each seed's
+//! closest approach), how often below the minimum distance and how often do two collide
+//! (centres within `drones.size_m` at a sample), the worst tracking error and the limits the
+//! flights went over. Writes `verdict.json`, `verdict.md` and `verdict.png` (closest approach
+//! over show time, every seed, the limit drawn).
+
+use super::file::Show;
+use super::plan::Plan;
+use super::safety::{FlightMonitor, Report};
+use crate::compare::plot::{err, png, tidy};
+use crate::error::{Error, Result};
+use crate::io::write_atomic;
+use crate::sim::{run_monitored, RunOptions};
+use plotters::prelude::*;
+use serde::Serialize;
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// One seed's flight.
+#[derive(Clone, Debug, Serialize)]
+pub struct SeedFlight {
+    /// The seed.
+    pub seed: u64,
+    /// Closest approach of two drones over the flight, m (failed ones included).
+    pub closest_m: f64,
+    /// When, s.
+    pub closest_at_s: f64,
+    /// Whether two drones' centres came within the drone's size.
+    pub collision: bool,
+    /// Worst tracking error, m.
+    pub worst_error_m: f64,
+    /// RMS tracking error at the end, m.
+    pub rms_error_m: f64,
+    /// Limits the flight went over: (what, worst, limit, seconds over).
+    pub over: Vec<(String, f64, f64, f64)>,
+    /// Whether the flight fails the verdict (see `safety::Item::fails`).
+    pub fails: bool,
+    /// Drone-periods in which the safety filter acted.
+    pub filtered: u64,
+    /// The closest approach at every sample: (t s, m).
+    #[serde(skip)]
+    pub trace: Vec<(f64, f64)>,
+}
+
+/// The distribution over seeds.
+#[derive(Clone, Debug, Serialize)]
+pub struct Verdict {
+    /// The show's name.
+    pub show: String,
+    /// The world in words.
+    pub world: String,
+    /// Seeds flown.
+    pub seeds: usize,
+    /// The minimum distance, m.
+    pub min_distance_m: f64,
+    /// The drone's size (collision distance), m.
+    pub size_m: f64,
+    /// Closest approach: smallest over seeds, 1st percentile, median, m.
+    pub closest_min_m: f64,
+    /// 1st percentile (nearest rank), m.
+    pub closest_p1_m: f64,
+    /// Median, m.
+    pub closest_median_m: f64,
+    /// Seeds whose flight came below the minimum distance.
+    pub below_min: usize,
+    /// Seeds with a collision.
+    pub collided: usize,
+    /// Worst tracking error over seeds, m.
+    pub worst_error_m: f64,
+    /// Seeds that fail the verdict.
+    pub failed: usize,
+    /// Every seed.
+    pub flights: Vec<SeedFlight>,
+}
+
+impl Verdict {
+    /// The line a designer reads.
+    pub fn line(&self) -> String {
+        format!(
+            "{}: {} of {} seeds below {:.2} m (closest: min {:.3}, 1st percentile {:.3}, median {:.3} m), {}; worst tracking error {:.2} m",
+            self.world,
+            self.below_min,
+            self.seeds,
+            self.min_distance_m,
+            self.closest_min_m,
+            self.closest_p1_m,
+            self.closest_median_m,
+            if self.collided == 0 {
+                "no collision".to_string()
+            } else {
+                format!("a collision in {} of {} seeds", self.collided, self.seeds)
+            },
+            self.worst_error_m
+        )
+    }
+
+    /// A Markdown table of the seeds.
+    pub fn markdown(&self) -> String {
+        let mut s = format!("# Verdict: {}\n\n{}\n\n", self.show, self.line());
+        s += "| seed | closest (m) | at (s) | collision | worst error (m) | over the limits |\n|---:|---:|---:|:-:|---:|---|\n";
+        for f in &self.flights {
+            let over: Vec<String> = f
+                .over
+                .iter()
+                .map(|(n, w, l, t)| format!("{n} {w:.2} > {l:.2} for {t:.1} s"))
+                .collect();
+            s += &format!(
+                "| {} | {:.3} | {:.1} | {} | {:.3} | {} |\n",
+                f.seed,
+                f.closest_m,
+                f.closest_at_s,
+                if f.collision { "yes" } else { "no" },
+                f.worst_error_m,
+                if over.is_empty() {
+                    "none".into()
+                } else {
+                    over.join("; ")
+                }
+            );
+        }
+        s
+    }
+}
+
+/// Nearest-rank percentile `p` (0–100) of sorted `v`.
+fn percentile(v: &[f64], p: f64) -> f64 {
+    let k = ((p / 100.0 * v.len() as f64).ceil() as usize).clamp(1, v.len());
+    v[k - 1]
+}
+
+/// Flies seed `seed` of `show` (planned as `plan`) on one core.
+fn fly_seed(show: &Show, plan: &Plan, seed: u64) -> Result<SeedFlight> {
+    let mut sh = show.clone();
+    sh.seed = seed;
+    let sc = super::fly::scenario(&sh, plan)?;
+    let mut be = sc.cpu_backend(Some(false));
+    let mut mon = FlightMonitor::with_drone(sh.limits, &sh.drone);
+    let mut trace = Vec::new();
+    let opts = RunOptions {
+        progress: false,
+        kinematics: true,
+        ..Default::default()
+    };
+    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| {
+        if let Some((d, _, _)) = s.closest {
+            trace.push((s.t, d));
+        }
+        mon.sample(s)
+    })?;
+    let rep: Report = mon.report();
+    let dist = &rep.items[0];
+    let m = &out.metrics;
+    Ok(SeedFlight {
+        seed,
+        closest_m: dist.worst,
+        closest_at_s: dist.time_s,
+        collision: dist.worst < sh.drone.envelope.size_m,
+        worst_error_m: m.worst_error_m,
+        rms_error_m: m.final_rms_error_m,
+        over: rep
+            .items
+            .iter()
+            .skip(1)
+            .filter(|i| !i.ok)
+            .map(|i| (i.name.clone(), i.worst, i.limit, i.over_s.unwrap_or(0.0)))
+            .collect(),
+        fails: !rep.passes(),
+        filtered: m.filter_periods,
+        trace,
+    })
+}
+
+/// Flies seeds `first..first + n` of `show`, `threads` at a time; `log` gets a line a seed.
+pub fn fly_seeds(
+    show: &Show,
+    plan: &Plan,
+    first: u64,
+    n: usize,
+    threads: usize,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<Verdict> {
+    if n == 0 {
+        return Err(Error::Invalid {
+            path: "--seeds".into(),
+            line: None,
+            key: "--seeds".into(),
+            message: "= 0: fly at least one seed".into(),
+        });
+    }
+    let next = AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<SeedFlight>>>> =
+        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|sc| {
+        for _ in 0..threads.clamp(1, n) {
+            sc.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                if k >= n {
+                    return;
+                }
+                let r = fly_seed(show, plan, first + k as u64);
+                if let Ok(f) = &r {
+                    log(&format!(
+                        "seed {}: closest {:.3} m at t = {:.1} s, worst error {:.3} m",
+                        f.seed, f.closest_m, f.closest_at_s, f.worst_error_m
+                    ));
+                }
+                *slots[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+            });
+        }
+    });
+    let mut flights = Vec::with_capacity(n);
+    for s in slots {
+        let r = s.into_inner().unwrap_or_else(|e| e.into_inner());
+        flights.push(r.unwrap_or_else(|| Err(Error::Backend("a seed did not run".into())))?);
+    }
+    let mut closest: Vec<f64> = flights.iter().map(|f| f.closest_m).collect();
+    closest.sort_by(f64::total_cmp);
+    let sc = super::fly::scenario(show, plan)?;
+    Ok(Verdict {
+        show: show.name.clone(),
+        world: sc.world.summary(),
+        seeds: n,
+        min_distance_m: show.limits.min_distance_m,
+        size_m: show.drone.envelope.size_m,
+        closest_min_m: closest[0],
+        closest_p1_m: percentile(&closest, 1.0),
+        closest_median_m: percentile(&closest, 50.0),
+        below_min: flights
+            .iter()
+            .filter(|f| f.closest_m + super::safety::FLIGHT_RESOLUTION < show.limits.min_distance_m)
+            .count(),
+        collided: flights.iter().filter(|f| f.collision).count(),
+        worst_error_m: flights.iter().map(|f| f.worst_error_m).fold(0.0, f64::max),
+        failed: flights.iter().filter(|f| f.fails).count(),
+        flights,
+    })
+}
+
+/// Writes `verdict.json`, `verdict.md` and `verdict.png` into `dir`.
+pub fn write(v: &Verdict, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_atomic(
+        &dir.join("verdict.json"),
+        format!("{:#}\n", serde_json::to_value(v)?).as_bytes(),
+    )?;
+    write_atomic(&dir.join("verdict.md"), v.markdown().as_bytes())?;
+    plot(v, &dir.join("verdict.png"))
+}
+
+/// Closest approach over show time, one line a seed, the minimum distance and the drone's
+/// size drawn.
+fn plot(v: &Verdict, path: &Path) -> Result<()> {
+    let t_end = v
+        .flights
+        .iter()
+        .filter_map(|f| f.trace.last().map(|x| x.0))
+        .fold(1.0, f64::max);
+    let hi = v
+        .flights
+        .iter()
+        .flat_map(|f| f.trace.iter().map(|x| x.1))
+        .fold(v.min_distance_m * 2.0, f64::max)
+        .min(v.min_distance_m * 4.0);
+    png(path, 1200, 520, |root| {
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "{}: closest approach, {} seeds — {}",
+                    v.show, v.seeds, v.world
+                ),
+                ("sans-serif", 20),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, 0.0..hi)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("show time (s)")
+            .y_desc("closest pair (m)")
+            .x_label_formatter(&|x| tidy(*x))
+            .y_label_formatter(&|y| tidy(*y))
+            .draw()
+            .map_err(err)?;
+        for (k, f) in v.flights.iter().enumerate() {
+            let c = Palette99::pick(k).mix(0.7);
+            chart
+                .draw_series(LineSeries::new(
+                    f.trace.iter().map(|&(t, d)| (t, d.min(hi))),
+                    c.stroke_width(1),
+                ))
+                .map_err(err)?;
+        }
+        for (y, c, label) in [
+            (v.min_distance_m, RED, "minimum distance"),
+            (v.size_m, BLACK, "collision (drone size)"),
+        ] {
+            chart
+                .draw_series(LineSeries::new([(0.0, y), (t_end, y)], c.stroke_width(2)))
+                .map_err(err)?
+                .label(format!("{label} {y:.2} m"))
+                .legend(move |(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], c));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    })
+}
