@@ -253,9 +253,9 @@ fn failed_step(s0: State, mode: u32, wind: vec3<f32>, trig: vec2<f32>) -> State 
         return s;
     }
     if (mode == MODE_HOVER || mode == MODE_LAND) {
-        let target = vec3<f32>(0.0, 0.0, select(0.0, -P.mr_v_down, mode == MODE_LAND));
+        let v_target = vec3<f32>(0.0, 0.0, select(0.0, -P.mr_v_down, mode == MODE_LAND));
         s.eps_p = vec4<f32>(0.0);
-        s.eps_v = vec4<f32>(target - s.b.xyz, 0.0);
+        s.eps_v = vec4<f32>(v_target - s.b.xyz, 0.0);
         let cmd = input_map(s, trig, vec3<f32>(0.0), vec3<f32>(0.0), wind, true);
         s = integrate(cmd.s, cmd.cmd, trig, wind, vec3<f32>(0.0), cmd.saturated).s;
     } else {
@@ -516,8 +516,10 @@ fn control(i: u32) -> Partial {
     let shift_z = vec3<f32>(P.shift_z_x, P.shift_z_y, P.shift_z_z);
     let grad = kp() * (err.e.xyz - shift_e) + kc() * de;
     let m = err.edot.xyz + P.ki * z - shift_s;
+    var delta0 = 0.0;
     if (step > 0u) {
         let delta = held_accel(s, trig, ws.wind.xyz) - u_law;
+        delta0 = length(delta);
         part.edot_delta = sqrt(dot(m, m) * dot(delta, delta));
         if (P.ki > 0.0) {
             let dz = ws.z_rate.xyz - P.ki * grad;
@@ -552,6 +554,13 @@ fn control(i: u32) -> Partial {
         next.s.eps_p = vec4<f32>(0.0);
         next.s.eps_v = vec4<f32>(0.0);
         next.clamped = true;
+    }
+    // The lagged multirotor's mismatch at the period's end too (src/sim/cpu/control.rs).
+    if (VEHICLE == VEHICLE_MULTIROTOR && step > 0u) {
+        let delta1 = length(held_accel(next.s, trig, ws.wind.xyz) - u_law);
+        let dmax = max(delta0, delta1);
+        let m_max = length(m) + P.dt * (length(u_law - err.hddot_d.xyz) + dmax);
+        part.edot_delta = part.edot_delta + m_max * dmax - length(m) * delta0;
     }
     states_out[i] = next.s;
     // Reductions.

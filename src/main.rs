@@ -370,7 +370,11 @@ fn open_backend(
 
 fn print_warnings(path: &std::path::Path, warnings: &[String]) {
     for w in warnings {
-        eprintln!("warning: {}: {w}", path.display());
+        // A note on what a default chose (not something to act on) reads as a notice.
+        match w.strip_prefix(swarmlight::control::stability::NOTE) {
+            Some(n) => eprintln!("notice: {}: {n}", path.display()),
+            None => eprintln!("warning: {}: {w}", path.display()),
+        }
     }
 }
 
@@ -547,7 +551,13 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         println!("wrote {k} Skybrush CSVs to {}/skybrush", a.out.display());
     }
     if a.export_dt > 0.0 {
-        let k = show::export::write_csv(&plan, &a.out.join("trajectories"), a.export_dt)?;
+        let wind = show::export::WindAlong {
+            world: &sc.world,
+            dt: 1.0 / sc.control_rate,
+            origin: sc.reference.frame(0.0).leader.p,
+        };
+        let wind = sc.world.windy().then_some(&wind);
+        let k = show::export::write_csv(&plan, &a.out.join("trajectories"), a.export_dt, wind)?;
         println!("wrote {k} trajectories to {}/trajectories", a.out.display());
     }
     if written > 0 {

@@ -135,14 +135,33 @@ fn windy_demo(filter: &str) -> (f64, u64) {
     (mon.report().items[0].worst, out.metrics.filter_periods)
 }
 
+/// RTK float (σ = 0.3 m) asks 3 + 3 √2 0.3 = 4.27 m of the plan: the demo's transition into
+/// the logo cannot keep it, so its plan check fails and says which transition and what to
+/// change (validate exits 3), and if
+/// flown anyway, the filter (its D_s fitted to what the plan keeps) keeps 2.5 m, the issue's
+/// bar for this world, and does better than no filter.
 #[test]
-fn the_demo_in_8_mps_wind_and_rtk_float_keeps_its_distance_with_the_filter() {
+fn the_demo_in_8_mps_wind_and_rtk_float_is_refused_and_flown_no_worse_with_the_filter() {
     let (d_on, acted) = windy_demo("cbf");
     let (d_off, none) = windy_demo("none");
     eprintln!("windy demo: min distance {d_on:.3} m with the filter ({acted} periods acted), {d_off:.3} m without");
-    assert!(d_on >= 3.0, "{d_on}");
+    assert!(d_on >= 2.5, "{d_on}");
     assert!(acted > 0 && none == 0);
     assert!(d_off < d_on);
+    let base = std::fs::read_to_string(asset("shows/demo_100.toml")).unwrap();
+    let text = base.replace("[sim]", "[position_error]\nkind = \"rtk_float\"\n\n[sim]");
+    let sh = Show::from_toml(&text, &asset("shows/test.toml")).unwrap();
+    let p = swarmlight::show::plan::plan(&sh).unwrap();
+    let mut rep = swarmlight::show::safety::check_plan(&p, &sh.limits);
+    let fits = swarmlight::show::world_fit::check(&sh, &p, &mut rep);
+    let world = rep.items.last().unwrap();
+    assert!(world.name.contains("this world") && !world.ok, "{world:?}");
+    assert!((world.limit - (3.0 + 3.0 * 2f64.sqrt() * 0.3)).abs() < 1e-9);
+    assert!(
+        fits.iter()
+            .any(|f| f.contains("scene \"logo\"") && f.contains("4.27 m this world needs")),
+        "{fits:?}"
+    );
 }
 
 /// Drone 212 of the west wall fails in hover 8 s into the swap, in the path of the east
@@ -218,6 +237,8 @@ hold_s = 4.0
     let safety = common::json(dir.join("out/safety.json"));
     let flight = safety[1]["items"][0]["worst"].as_f64().unwrap();
     eprintln!("own_400: closest in flight with the filter {flight:.3} m");
-    assert!(flight >= 3.0, "{flight}\n{said}");
-    assert!(said.contains("the filter keeps D_s = 3.04 m"), "{said}");
+    // The flight's resolution is 1 mm (safety.rs FLIGHT_RESOLUTION).
+    assert!(flight + 1e-3 >= 3.0, "{flight}\n{said}");
+    // D_s never above what the plan keeps: its transitions come to 3.000 m.
+    assert!(said.contains("the filter keeps D_s = 3.00 m"), "{said}");
 }

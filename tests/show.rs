@@ -85,7 +85,7 @@ fn demo_plans_green_and_flies_within_every_limit() {
     assert!(worst < 0.1, "worst tracking error {worst} m");
     // Where the drones are at each arrival is the planned keyframe.
     let dir = tempfile::tempdir().unwrap();
-    assert_eq!(export::write_csv(&p, dir.path(), 0.25).unwrap(), 100);
+    assert_eq!(export::write_csv(&p, dir.path(), 0.25, None).unwrap(), 100);
     let csv = std::fs::read_to_string(dir.path().join("drone_00007.csv")).unwrap();
     let mut rows = csv.lines();
     assert_eq!(rows.next(), Some("t,x,y,z,r,g,b"));

@@ -35,31 +35,25 @@ mean_mps = [{wind}, 0.0, 0.0]
     )
 }
 
+/// The show drone's autopilot (PX4's cascade) integrates a steady wind away: the hexagon
+/// holds station in 6 m/s with or without the formation's own integral action, and the
+/// checked Hamiltonian (with the autopilot's mismatch as its allowance) never rises beyond
+/// it. (The old first-order autopilot left the formation law an offset of
+/// `Kp⁻¹ c_d w` = 22.5 m here: the wind was the law's to remove.)
 #[test]
-fn integral_action_removes_the_steady_wind_offset_and_its_h_never_rises() {
-    // Without integral action the equilibrium is e* = Kp^-1 c_d w = 0.3 * 6 / 0.08 = 22.5 m
-    // (DESIGN §2): the offset a user sees, here measured as the steady-state E.
+fn the_autopilot_removes_the_steady_wind_offset_and_h_never_rises() {
     let off = fly(&parse(&hexagon_in_wind(0.0, 6.0, 300.0)).unwrap(), false).metrics;
     let with = fly(&parse(&hexagon_in_wind(1.0, 6.0, 300.0)).unwrap(), false).metrics;
     println!(
-        "steady offset: {:.4} m without ki, {:.6} m with ki = 1; H kind '{}', violations {} / {}, saturated {} / {}",
+        "steady offset: {:.6} m without ki, {:.6} m with ki = 1; H kind '{}', violations {} / {}, saturated {} / {}",
         off.steady_state_error_m, with.steady_state_error_m, with.hamiltonian_kind,
         off.hamiltonian_violations, with.hamiltonian_violations,
         off.hamiltonian_saturated_steps, with.hamiltonian_saturated_steps
     );
-    assert!(off.steady_state_error_m >= 0.05);
-    assert!(
-        (off.steady_state_error_m / 22.5 - 1.0).abs() < 0.01,
-        "offset {} m, theory 22.5 m",
-        off.steady_state_error_m
-    );
-    assert!(
-        with.steady_state_error_m < off.steady_state_error_m / 10.0,
-        "integral action left {} m",
-        with.steady_state_error_m
-    );
-    // A steady wind is judged: the shifted H_d without ki, the extended H with it.
+    // A centimetre: what RTK fixed resolves; the wind's 1.2 m/s² of drag is carried by the
+    // autopilot's integrator.
     for m in [&off, &with] {
+        assert!(m.steady_state_error_m < 0.01, "{}", m.steady_state_error_m);
         assert!(m.hamiltonian_judged, "{:?}", m.hamiltonian_note);
         assert!(
             m.hamiltonian_monotone,
@@ -70,14 +64,6 @@ fn integral_action_removes_the_steady_wind_offset_and_its_h_never_rises() {
         assert!(m.hamiltonian_saturated_steps * 10 < m.steps);
     }
     assert!(with.hamiltonian_kind.starts_with("extended"));
-    // Centred on the disturbed equilibrium, the extended H starts at 1/2 |s*|² + 1/2 |z*|²
-    // (e = 0 but z = 0 != z*) and decays to it.
-    assert!(
-        with.hamiltonian_final < 1e-3 * with.hamiltonian_initial,
-        "H {} -> {}",
-        with.hamiltonian_initial,
-        with.hamiltonian_final
-    );
 }
 
 #[test]
@@ -147,10 +133,11 @@ fn the_windy_demo_show_names_its_failed_drone_and_time() {
     assert!(!m.hamiltonian_judged);
 }
 
-/// A show of 300 drones (sphere, then HELLO) in a 5 m/s wind with integral action: its
-/// transitions saturate the commands thousands of times. Without conditional integration
-/// the integrator wound up and the formation diverged (measured: E 104 m at the end, H
-/// 5e7, 6,140 saturated periods); with it E ends at 1e-4 m (367 saturated periods).
+/// A show of 300 drones (sphere, then HELLO) in a 5 m/s wind with integral action, flown by
+/// a weak drone (25° of tilt, thrust 1.5 × its weight) so its transitions saturate the
+/// thrust hundreds of times (762 periods measured). Every integrator (the law's, the
+/// autopilot's and its setpoints) holds while the thrust saturates: E ends at 0.25 m.
+/// Planted: the autopilot's integrators running on through saturation, E ends at 422 m.
 #[test]
 fn integral_action_does_not_wind_up_when_commands_saturate() {
     use swarmlight::show::{file::Show, fly, plan};
@@ -158,6 +145,10 @@ fn integral_action_does_not_wind_up_when_commands_saturate() {
 name = "windup"
 [drones]
 count = 300
+tilt_max_deg = 25.0
+thrust_to_weight = 1.5
+[limits]
+a_max = 3.0
 [controller]
 ki = 0.8
 [wind]

@@ -15,6 +15,10 @@
 use crate::model::Multirotor;
 use nalgebra::SMatrix;
 
+/// Prefix of a scenario warning that is only a note on what a default chose (printed as a
+/// notice).
+pub const NOTE: &str = "note: ";
+
 /// The slowest decay every mode must keep, 1/s (a 10 s time constant).
 pub const MIN_DECAY: f64 = 0.1;
 
@@ -109,9 +113,25 @@ impl AxisLoop {
             )
     }
 
-    /// Whether every mode decays at least at [`MIN_DECAY`].
+    /// The decay rate of the mode of stiffness `k` on the ideal double integrator the law is
+    /// designed for (`s² + r s + (1 + beta²) k`), 1/s.
+    pub fn ideal_decay(&self, k: f64) -> f64 {
+        let (r, k) = (self.r, (1.0 + self.beta * self.beta) * k);
+        let disc = r * r - 4.0 * k;
+        if disc < 0.0 {
+            0.5 * r
+        } else {
+            0.5 * (r - disc.sqrt())
+        }
+    }
+
+    /// Whether every mode decays at [`MIN_DECAY`], or at half the rate the design itself
+    /// gives where that is slower (soft gains are slow by design, not unstable).
     pub fn stable(&self, lambda_max: f64) -> bool {
-        self.worst(lambda_max).0 <= -MIN_DECAY
+        (0..=SCAN).all(|s| {
+            let k = self.kp + self.kc * lambda_max * s as f64 / SCAN as f64;
+            self.growth(k) <= -MIN_DECAY.min(0.5 * self.ideal_decay(k))
+        })
     }
 
     /// The largest coupling `kc' <= kc` that keeps every mode decaying at [`MIN_DECAY`]
@@ -165,7 +185,7 @@ pub fn check(
     let bad: Vec<String> = ["horizontal", "vertical"]
         .iter()
         .zip(r.iter().zip(&axes))
-        .filter(|(_, ((g, _), _))| *g > -MIN_DECAY)
+        .filter(|(_, (_, a))| !a.stable(lmax))
         .map(|(name, ((g, k), a))| {
             let fit = a
                 .fit_kc(lmax)
@@ -200,7 +220,7 @@ pub fn fit(
         out.kc = glam::DVec3::new(h, h, v);
         let note = (out.kc != gains.kc).then(|| {
             format!(
-                "controller: coupling kc lowered from {:.3} to {h:.3} (horizontal) and {v:.3} (vertical) 1/s² so that every formation mode decays at >= {MIN_DECAY}/s on this drone (attitude lag tau = {} s, graph lambda_max <= {lmax:.1}); set controller.kc to choose it yourself",
+                "{NOTE}controller: coupling kc lowered from {:.3} to {h:.3} (horizontal) and {v:.3} (vertical) 1/s² so that every formation mode decays at >= {MIN_DECAY}/s on this drone (attitude lag tau = {} s, graph lambda_max <= {lmax:.1}); set controller.kc to choose it yourself",
                 gains.kc.x, drone.envelope.tau_s
             )
         });

@@ -94,6 +94,9 @@ pub trait Vehicle: Send + Sync {
     /// kinematics carry it, `pdot = V e1 + w`); multirotors measure their ground velocity
     /// in the state itself.
     const WIND_IN_VELOCITY: bool;
+    /// Whether the vehicle's actual acceleration lags its command (the multirotor's attitude
+    /// response): the H_d check's mismatch is then taken at both ends of each period.
+    const LAGGED: bool = false;
     /// The control-point acceleration a steady wind `wind` adds (the matched disturbance
     /// the formation law sees): multirotor `c_d w`, fixed-wing zero (a constant wind only
     /// needs a crab angle).

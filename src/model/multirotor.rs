@@ -380,6 +380,7 @@ impl Vehicle for Multirotor {
     }
 
     const WIND_IN_VELOCITY: bool = false;
+    const LAGGED: bool = true;
 
     /// None at equilibrium: the velocity integrator cancels a steady wind, so the formation
     /// layer sees no matched disturbance (the mismatch while it settles is in the H_d

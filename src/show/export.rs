@@ -1,6 +1,6 @@
-//! Trajectories as CSV, one file per drone (`t,x,y,z,r,g,b`: seconds, metres, 0..255 sRGB),
-//! the form show tools import; sampled from the plan every `dt` seconds and at every
-//! segment boundary.
+//! Trajectories as CSV, one file per drone (`t,x,y,z,r,g,b`: seconds, metres, 0..255 sRGB,
+//! and in wind `wind_x,wind_y,wind_z`, m/s: what the drone flew through), the form show
+//! tools import; sampled from the plan every `dt` seconds and at every segment boundary.
 
 use super::plan::Plan;
 use crate::error::Result;
@@ -66,9 +66,13 @@ pub fn light8(plan: &Plan, i: usize, t: f64) -> [u8; 3] {
 }
 
 /// Drone `i`'s CSV at the times `ts`.
-fn drone_csv(plan: &Plan, i: usize, ts: &[f64]) -> String {
-    let mut s = String::with_capacity(48 * ts.len() + 16);
-    s.push_str("t,x,y,z,r,g,b\n");
+fn drone_csv(plan: &Plan, i: usize, ts: &[f64], wind: Option<&WindAlong>) -> String {
+    let mut s = String::with_capacity(72 * ts.len() + 40);
+    s.push_str(if wind.is_some() {
+        "t,x,y,z,r,g,b,wind_x,wind_y,wind_z\n"
+    } else {
+        "t,x,y,z,r,g,b\n"
+    });
     for &t in ts {
         if segment_at(&plan.segments, t).is_none() {
             continue;
@@ -79,19 +83,58 @@ fn drone_csv(plan: &Plan, i: usize, ts: &[f64]) -> String {
             push_milli(&mut s, x);
             s.push(',');
         }
-        let _ = writeln!(s, "{},{},{}", c[0], c[1], c[2]);
+        let _ = write!(s, "{},{},{}", c[0], c[1], c[2]);
+        if let Some(w) = wind {
+            for x in w.at(plan, i, t).to_array() {
+                s.push(',');
+                push_milli(&mut s, x);
+            }
+        }
+        s.push('\n');
     }
     s
 }
 
+/// The wind each drone flies through, for the export: the world's own field as the flight
+/// applies it (the uniform part now; the turbulence as last sampled, held between samples,
+/// at the drone's position then), evaluated on the planned position, m/s. The flown
+/// position is within the tracking error of it, and the field's scales are tens to
+/// hundreds of metres (Dryden's L_u, L_w), so the drone felt this to within that.
+pub struct WindAlong<'a> {
+    /// The world.
+    pub world: &'a crate::world::World,
+    /// Control period, s.
+    pub dt: f64,
+    /// The show origin (turbulence is sampled relative to it), m.
+    pub origin: glam::DVec3,
+}
+
+impl WindAlong<'_> {
+    /// Drone `i`'s wind at show time `t`, m/s.
+    pub fn at(&self, plan: &Plan, i: usize, t: f64) -> glam::DVec3 {
+        let step = (t / self.dt + 1e-9).floor().max(0.0) as u64;
+        let uniform = self.world.uniform_wind(step as f64 * self.dt);
+        let turb = self
+            .world
+            .turbulence
+            .as_ref()
+            .map_or(glam::DVec3::ZERO, |tb| {
+                let every = tb.every(self.dt).max(1) as u64;
+                let t0 = (step - step % every) as f64 * self.dt;
+                tb.at(plan.position(i, t0).0 - self.origin, &tb.shifts(t0))
+            });
+        uniform + turb
+    }
+}
+
 /// Writes the folder `dir` of `drone_00000.csv`, ... for every drone, replacing it whole;
 /// returns how many files.
-pub fn write_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
+pub fn write_csv(plan: &Plan, dir: &Path, dt: f64, wind: Option<&WindAlong>) -> Result<usize> {
     let ts = times(&plan.segments, plan.duration_s, dt);
     write_dir_atomic(dir, plan.n, |i| {
         (
             format!("drone_{i:05}.csv"),
-            drone_csv(plan, i, &ts).into_bytes(),
+            drone_csv(plan, i, &ts, wind).into_bytes(),
         )
     })?;
     Ok(plan.n)

@@ -144,8 +144,10 @@ pub fn control<V: Vehicle>(
         };
         let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
         let m = err.edot + g.ki * z - p.shift.s;
+        let mut delta0 = 0.0;
         if p.judged {
             let delta = p.vehicle.held_accel(s, &pre, d.wind) - u;
+            delta0 = delta.length();
             part.edot_delta += (m.length_squared() * delta.length_squared()).sqrt();
             if g.ki > 0.0 {
                 let dz = d.integ.rate - g.ki * grad;
@@ -181,6 +183,16 @@ pub fn control<V: Vehicle>(
         // The plant over one period under the drone's wind.
         let clamped = p.vehicle.integrate(s, &pre, p.dt, d.wind);
         let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped;
+        // A lagged actuator's mismatch moves within the period: the bound takes the larger
+        // of its values at the period's ends (the thrust moves on a near-straight line, so
+        // |a - u| is largest at an end), and |m| grown by at most dt (|u - hddot_d| + |a - u|)
+        // over the period.
+        if p.judged && V::LAGGED {
+            let delta1 = (p.vehicle.held_accel(s, &pre, d.wind) - u).length();
+            let dmax = delta0.max(delta1);
+            let m_max = m.length() + p.dt * ((u - err.hddot_d).length() + dmax);
+            part.edot_delta += m_max * dmax - m.length() * delta0;
+        }
         // Reductions.
         let es = err.e - p.shift.e;
         part.h_d += hamiltonian::own(g, es, m) + h_edges;
