@@ -157,13 +157,33 @@ impl AxisLoop {
     }
 }
 
-/// Gershgorin's bound on the Laplacian's largest eigenvalue: twice the largest weighted
-/// degree.
+/// The Laplacian's largest eigenvalue, m: 80 power iterations from a fixed start (the
+/// Rayleigh quotient converges from below), raised by 5 % and capped at Gershgorin's bound
+/// (twice the largest weighted degree), which alone overstates it on irregular graphs (a
+/// 100-drone hex lattice: 20 against 13.4).
 pub fn lambda_max_bound(graph: &crate::graph::Csr) -> f64 {
-    (0..graph.nodes())
-        .map(|i| graph.degree(i))
-        .fold(0.0, f64::max)
-        * 2.0
+    let n = graph.nodes();
+    let gershgorin = (0..n).map(|i| graph.degree(i)).fold(0.0, f64::max) * 2.0;
+    if n < 2 {
+        return gershgorin;
+    }
+    // A deterministic start with every frequency in it.
+    let mut x: Vec<f64> = (0..n)
+        .map(|i| (i as f64 * 0.618_033_988_75).fract() - 0.5)
+        .collect();
+    let mut y = vec![0.0; n];
+    let mut rq = 0.0;
+    for _ in 0..80 {
+        let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            break;
+        }
+        x.iter_mut().for_each(|v| *v /= norm);
+        graph.laplacian_apply(&x, &mut y);
+        rq = x.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>();
+        std::mem::swap(&mut x, &mut y);
+    }
+    (1.05 * rq).min(gershgorin)
 }
 
 /// What the check found for both axes: `(horizontal, vertical)` worst growths (1/s) and
@@ -197,7 +217,7 @@ pub fn check(
         .collect();
     (!bad.is_empty()).then(|| {
         format!(
-            "the formation loop is not stable on this drone (attitude lag tau = {} s, graph lambda_max <= {lmax:.1}): {}; README, \"The show drone\"",
+            "the formation loop is not stable on this drone (attitude lag tau = {} s, graph lambda_max {lmax:.1}): {}; README, \"The show drone\"",
             drone.envelope.tau_s,
             bad.join("; ")
         )
@@ -220,7 +240,7 @@ pub fn fit(
         out.kc = glam::DVec3::new(h, h, v);
         let note = (out.kc != gains.kc).then(|| {
             format!(
-                "{NOTE}controller: coupling kc lowered from {:.3} to {h:.3} (horizontal) and {v:.3} (vertical) 1/s² so that every formation mode decays at >= {MIN_DECAY}/s on this drone (attitude lag tau = {} s, graph lambda_max <= {lmax:.1}); set controller.kc to choose it yourself",
+                "{NOTE}controller: coupling kc lowered from {:.3} to {h:.3} (horizontal) and {v:.3} (vertical) 1/s² so that every formation mode decays at >= {MIN_DECAY}/s on this drone (attitude lag tau = {} s, graph lambda_max {lmax:.1}); set controller.kc to choose it yourself",
                 gains.kc.x, drone.envelope.tau_s
             )
         });

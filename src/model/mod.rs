@@ -72,6 +72,9 @@ pub trait Vehicle: Send + Sync {
     fn prepare(&self, s: &Self::State) -> Self::Pre;
     /// Initial state: the reference plus a deviation, commands equal to the state.
     fn initial(&self, r: &RefState, dev: &InitialDeviation) -> Self::State;
+    /// Trims a state made by [`Vehicle::initial`] for flight in the steady wind `wind` (m/s):
+    /// the multirotor's integrator carries the wind's drag (default: nothing to trim).
+    fn trim(&self, _s: &mut Self::State, _wind: DVec3) {}
     /// Body position, m (what metrics and the renderer see).
     fn body(&self, s: &Self::State) -> DVec3;
     /// Control point and its velocity.

@@ -299,6 +299,16 @@ impl Vehicle for Multirotor {
         }
     }
 
+    /// The integrator and the thrust carry the wind's share of the drag.
+    fn trim(&self, s: &mut MultirotorState, wind: DVec3) {
+        let k = self.envelope.drag_k();
+        let air = s.v - wind;
+        let extra = k * (air.length() * air - s.v.length() * s.v);
+        s.thrust += extra;
+        s.thrust_sp += extra;
+        s.vel_int += extra;
+    }
+
     #[inline(always)]
     fn prepare(&self, _s: &MultirotorState) {}
 

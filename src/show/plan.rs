@@ -611,7 +611,7 @@ fn keep_apart(
         })
         .flatten();
     let head = format!(
-        "{} pairs closer than {d_min} m when synchronised: ",
+        "{} pairs closer than {d_min:.2} m when synchronised: ",
         sync.pairs_at_risk
     );
     let spread_end = spread

@@ -306,6 +306,8 @@ pub struct FlightMonitor {
     worst: Worsts,
     /// The drone's envelope: horizontal speed, climb, descent, acceleration.
     envelope: Option<[f64; 4]>,
+    /// The drone's size: centres closer collide, m.
+    size_m: Option<f64>,
     /// Show time over each limit of the report, in its order, s.
     over_s: [f64; 7],
     /// The previous sample's time, s.
@@ -319,6 +321,7 @@ impl FlightMonitor {
             limits,
             worst: Worsts::new(),
             envelope: None,
+            size_m: None,
             over_s: [0.0; 7],
             last_t: None,
         }
@@ -330,6 +333,7 @@ impl FlightMonitor {
         let e = &drone.envelope;
         Self {
             envelope: Some([e.v_max_h, e.v_up, e.v_down, e.a_max_h().hypot(e.a_max_up())]),
+            size_m: Some(e.size_m),
             ..Self::new(limits)
         }
     }
@@ -386,6 +390,21 @@ impl FlightMonitor {
                 (1..=4, Some(e)) => Some(e[k - 1]),
                 _ => None,
             };
+        }
+        // A collision: two centres within the drone's size at a sample (failed drones
+        // included: a falling drone can hit one still flying).
+        if let Some(size) = self.size_m {
+            let d = &self.worst.dist;
+            r.items.push(Item {
+                name: "collision (centres within drones.size_m)".into(),
+                limit: size,
+                worst: d.0,
+                drones: d.1.clone(),
+                time_s: d.2,
+                ok: !(d.0 < size),
+                over_s: None,
+                envelope: None,
+            });
         }
         r
     }

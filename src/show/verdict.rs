@@ -163,6 +163,7 @@ fn fly_seed(show: &Show, plan: &Plan, seed: u64) -> Result<SeedFlight> {
             .items
             .iter()
             .skip(1)
+            .take(6)
             .filter(|i| !i.ok)
             .map(|i| (i.name.clone(), i.worst, i.limit, i.over_s.unwrap_or(0.0)))
             .collect(),

@@ -74,13 +74,22 @@ impl<V: Vehicle> Swarm<V> {
         crate::control::integral::Shift::of(&self.gains, d)
     }
 
-    /// States at t = 0: references plus the scenario's deviations.
+    /// States at t = 0: references plus the scenario's deviations, drones in the air
+    /// trimmed for the uniform wind at t = 0 (a drone flying before the run began has its
+    /// autopilot's integrator carrying the wind's drag; one on the ground learns it after
+    /// takeoff).
     pub fn initial_states(&self) -> Vec<V::State> {
         let f = self.reference.frame(0.0);
+        let wind = self.world.uniform_wind(0.0);
         (0..self.len())
             .map(|i| {
-                self.vehicle
-                    .initial(&self.reference.eval(&f, i), &self.initial[i])
+                let mut s = self
+                    .vehicle
+                    .initial(&self.reference.eval(&f, i), &self.initial[i]);
+                if self.vehicle.body(&s).z > self.ground_z {
+                    self.vehicle.trim(&mut s, wind);
+                }
+                s
             })
             .collect()
     }
