@@ -504,7 +504,9 @@ fn control(i: u32) -> Partial {
     // The safety filter: the law's command where no barrier is threatened.
     var filtered = false;
     let u_law = u;
-    if ((P.world & WORLD_FILTER) != 0u) {
+    // A drone resting on the ground is not filtered (src/sim/cpu/control.rs).
+    let grounded = VEHICLE == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
+    if ((P.world & WORLD_FILTER) != 0u && !grounded) {
         // No matched disturbance: the autopilot's integrator cancels the wind.
         let f = cbf(i, u, vec3<f32>(0.0));
         u = f.u;
@@ -533,7 +535,6 @@ fn control(i: u32) -> Partial {
     // Input map, then the integrator: its rate held over the period (z continuous,
     // piecewise linear), and held still (conditional integration, no wind-up) while the
     // command saturates or the drone rests on the ground.
-    let grounded = VEHICLE == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
     // The multirotor's control point is its body: e - eb is the estimate's error.
     let cmd = input_map(s, trig, u, err.e.xyz - err.eb.xyz, ws.wind.xyz, grounded || filtered);
     if (P.ki > 0.0) {
@@ -544,14 +545,14 @@ fn control(i: u32) -> Partial {
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
     }
     // The plant over one period under the drone's wind.
-    var next = integrate(cmd.s, cmd.cmd, trig, ws.wind.xyz, u, cmd.saturated);
+    var next = integrate(cmd.s, cmd.cmd, trig, ws.wind.xyz, u, cmd.saturated || grounded || filtered);
     // Ground contact (src/model `ground_contact`): a multirotor rests on the ground and its
-    // setpoints restart from it.
+    // setpoints restart from its estimate.
     if (VEHICLE == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {
         next.s.a.z = P.ground_z;
         next.s.lo.z = 0.0;
         next.s.b = vec4<f32>(0.0);
-        next.s.eps_p = vec4<f32>(0.0);
+        next.s.eps_p = vec4<f32>(err.e.xyz - err.eb.xyz, 0.0);
         next.s.eps_v = vec4<f32>(0.0);
         next.clamped = true;
     }

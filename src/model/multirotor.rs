@@ -277,8 +277,12 @@ pub struct MultirotorState {
     pub thrust_sp: DVec3,
     /// Held over the period: the acceleration setpoint the setpoints advance by, m/s².
     pub u_sp: DVec3,
-    /// Held over the period: the setpoints hold (a limit clipped the cascade).
+    /// Held over the period: the setpoints hold (a limit clipped the cascade, the filter
+    /// overrode the formation, or the drone rests on the ground).
     pub sp_hold: bool,
+    /// The position estimate's error the autopilot saw last, m: where its setpoint restarts
+    /// (`p_sp = p_hat`, the drone knows no better), so `eps_p` restarts at it.
+    pub pos_error: DVec3,
 }
 
 impl Vehicle for Multirotor {
@@ -353,8 +357,9 @@ impl Vehicle for Multirotor {
             s.vel_int += ctx.dt * self.gains.vel_i() * ev;
         }
         s.thrust_sp = t;
+        s.pos_error = ctx.position_error;
         s.u_sp = u;
-        s.sp_hold = clipped;
+        s.sp_hold = hold;
         // The velocity setpoint moves by u dt: its rate is the command's "Vc-dot".
         Command {
             saturated: clipped,
@@ -468,13 +473,14 @@ impl Vehicle for Multirotor {
         s.p.z <= ground_z
     }
 
-    /// Below the ground: rests on it, and the setpoints restart from the drone.
+    /// Below the ground: rests on it, and the setpoints restart from where the drone thinks
+    /// it is (its estimate).
     #[inline(always)]
     fn ground_contact(&self, s: &mut MultirotorState, ground_z: f64) -> bool {
         if s.p.z < ground_z {
             s.p.z = ground_z;
             s.v = DVec3::ZERO;
-            s.eps_p = DVec3::ZERO;
+            s.eps_p = s.pos_error;
             s.eps_v = DVec3::ZERO;
             return true;
         }

@@ -401,7 +401,7 @@ impl FlightMonitor {
                 worst: d.0,
                 drones: d.1.clone(),
                 time_s: d.2,
-                ok: !(d.0 < size),
+                ok: d.0 >= size || d.0.is_nan(),
                 over_s: None,
                 envelope: None,
             });

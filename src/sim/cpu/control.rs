@@ -130,8 +130,11 @@ pub fn control<V: Vehicle>(
             None => law(p.law, g, err, &c, e1, z),
         };
         // The safety filter: the law's command where no barrier is threatened.
+        // A drone resting on the ground is not filtered: the ground holds it, and the
+        // filter's braking bound would only keep it from lifting off.
+        let grounded = p.vehicle.on_ground(s, p.ground_z);
         let (u_cmd, filtered) = match p.filter {
-            Some((params, sense, nbrs)) => {
+            Some((params, sense, nbrs)) if !grounded => {
                 let dist = p.vehicle.disturbance(d.wind);
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
                 let f = cbf(i, u, dist, sense, nbrs.of(i), failed_j, params, &mut cands);
@@ -140,7 +143,7 @@ pub fn control<V: Vehicle>(
                 }
                 (f.u, f.acted)
             }
-            None => (u, false),
+            _ => (u, false),
         };
         let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
         let m = err.edot + g.ki * z - p.shift.s;
@@ -162,7 +165,6 @@ pub fn control<V: Vehicle>(
         // continuous, piecewise linear), and held still (conditional integration, no
         // wind-up) while the command saturates or is filtered, or the drone rests on the
         // ground; the autopilot's own integrators hold on the same conditions.
-        let grounded = p.vehicle.on_ground(s, p.ground_z);
         let ctx = InputCtx {
             // The multirotor's control point is its body: e - eb is the estimate's error.
             position_error: err.e - err.eb,

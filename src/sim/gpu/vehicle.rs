@@ -124,6 +124,7 @@ impl GpuVehicle for Multirotor {
             thrust_sp: thrust,
             u_sp: DVec3::ZERO,
             sp_hold: false,
+            pos_error: DVec3::ZERO,
         }
     }
 }
