@@ -22,6 +22,12 @@ pub const NOTE: &str = "note: ";
 /// The slowest decay every mode must keep, 1/s (a 10 s time constant).
 pub const MIN_DECAY: f64 = 0.1;
 
+/// A show's fitted coupling is this share of the largest the linear model allows: the
+/// model leaves out the 50 Hz sampling, the filter and the position error (measured: the
+/// windy demo, RTK float with `ki = 0.5`, diverged at the model's limit kc = 0.255 and
+/// holds at 0.2).
+pub const FIT_MARGIN: f64 = 0.75;
+
 /// Stiffness values scanned between the softest and the stiffest mode.
 const SCAN: usize = 48;
 
@@ -234,7 +240,15 @@ pub fn fit(
 ) -> (super::Gains, Option<String>) {
     let lmax = lambda_max_bound(graph);
     let axes = AxisLoop::axes(drone, gains);
-    let (h, v) = (axes[0].fit_kc(lmax), axes[1].fit_kc(lmax));
+    // The largest coupling the linear model allows, times FIT_MARGIN.
+    let fitted = |a: &AxisLoop| {
+        let ax = AxisLoop {
+            kc: a.kc / FIT_MARGIN,
+            ..*a
+        };
+        ax.fit_kc(lmax).map(|k| (k * FIT_MARGIN).min(a.kc))
+    };
+    let (h, v) = (fitted(&axes[0]), fitted(&axes[1]));
     let mut out = *gains;
     if let (Some(h), Some(v)) = (h, v) {
         out.kc = glam::DVec3::new(h, h, v);

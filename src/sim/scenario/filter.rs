@@ -59,6 +59,11 @@ pub fn spacing_warning(
 /// Headroom a show's filter keeps below its closest formation's spacing, m.
 pub const SPACING_HEADROOM_M: f64 = 0.05;
 
+/// The least a fitted `D_s` keeps above the minimum distance, m: the filter's
+/// discrete-time hold dips about 1 mm below `D_s` (measured on a 400-drone show), and a
+/// centimetre keeps the flight at the minimum while fighting the plan by no more.
+pub const FILTER_FLOOR_M: f64 = 0.01;
+
 /// A show's filter fitted to its formations (when `D_s` adds only the margin, no
 /// position-error allowance): a safety distance above the closest
 /// formation's spacing would fight every arrival there (measured on a 400-drone show, a
@@ -77,7 +82,7 @@ pub fn fit_to_spacing(
         return None;
     }
     let was = k.d_s;
-    k.d_s = (spacing_m - SPACING_HEADROOM_M).max(min_distance_m);
+    k.d_s = (spacing_m - SPACING_HEADROOM_M).max(min_distance_m + FILTER_FLOOR_M);
     Some(format!(
         "{what} has drones {spacing_m:.2} m apart, inside the safety filter's distance D_s = {was:.2} m: the filter keeps D_s = {:.2} m in this show, so its margin over the {min_distance_m} m minimum shrinks to {:.2} m (space the formation wider to keep it)",
         k.d_s,
