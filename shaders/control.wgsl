@@ -545,7 +545,7 @@ fn control(i: u32) -> Partial {
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
     }
     // The plant over one period under the drone's wind.
-    var next = integrate(cmd.s, cmd.cmd, trig, ws.wind.xyz, u, cmd.saturated || grounded || filtered);
+    var next = integrate(cmd.s, cmd.cmd, trig, ws.wind.xyz, u, cmd.saturated);
     // Ground contact (src/model `ground_contact`): a multirotor rests on the ground and its
     // setpoints restart from its estimate.
     if (VEHICLE == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {

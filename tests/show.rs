@@ -267,7 +267,9 @@ fn cli_show_writes_everything_and_exits_zero() {
     let reports = safety.as_array().unwrap();
     assert_eq!(reports.len(), 2, "plan and flight");
     for r in reports {
-        assert_eq!(r["items"].as_array().unwrap().len(), 7);
+        // The flight adds the collision check (centres within drones.size_m).
+        let want = if r["source"] == "flight" { 8 } else { 7 };
+        assert_eq!(r["items"].as_array().unwrap().len(), want);
         assert!(
             r["items"]
                 .as_array()

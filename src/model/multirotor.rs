@@ -18,8 +18,11 @@
 //!
 //! Where the drone does what the formation asks (`a = u`) the setpoint errors stay zero and
 //! the cascade is transparent; a steady wind is integrated away by `I` within seconds.
-//! Every integrator (`I` and the setpoint errors) holds while the thrust saturates, while
-//! the safety filter overrides the formation, and on the ground.
+//! The velocity integrator `I` holds while the thrust saturates, while the safety filter
+//! overrides the formation, and on the ground; the setpoints hold while the thrust
+//! saturates (they are the model of the command, the filtered one included: holding them
+//! while the filter acts set the autopilot against the filter, and a 300-drone show
+//! diverged, E 72 m against 0.26 m).
 //!
 //! # What the H_d check judges with the autopilot in the loop
 //! `dH_d/dt = -edot' R edot + m'(a - u)` holds along any trajectory (the identity of
@@ -277,8 +280,7 @@ pub struct MultirotorState {
     pub thrust_sp: DVec3,
     /// Held over the period: the acceleration setpoint the setpoints advance by, m/s².
     pub u_sp: DVec3,
-    /// Held over the period: the setpoints hold (a limit clipped the cascade, the filter
-    /// overrode the formation, or the drone rests on the ground).
+    /// Held over the period: the setpoints hold (a limit clipped the cascade).
     pub sp_hold: bool,
     /// The position estimate's error the autopilot saw last, m: where its setpoint restarts
     /// (`p_sp = p_hat`, the drone knows no better), so `eps_p` restarts at it.
@@ -359,7 +361,7 @@ impl Vehicle for Multirotor {
         s.thrust_sp = t;
         s.pos_error = ctx.position_error;
         s.u_sp = u;
-        s.sp_hold = hold;
+        s.sp_hold = clipped;
         // The velocity setpoint moves by u dt: its rate is the command's "Vc-dot".
         Command {
             saturated: clipped,
