@@ -533,7 +533,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         swarmlight::look::fly(&sc, be.as_mut(), &opts, frames, &mut |s| monitor.sample(s))?;
     phases.flight_s = Some(t0.elapsed().as_secs_f64());
     let t0 = Instant::now();
-    let flight_rep = monitor.report();
+    let flight_rep = monitor.report(&output.metrics.collisions);
     print!("{}", flight_rep.table());
     if let Some(w) = show::safety::filter_warning(&sc, &plan_rep, &flight_rep) {
         eprintln!("warning: {}: {w}", a.show.display());

@@ -121,6 +121,19 @@ pub fn summary_at(m: &Metrics, during: Option<&str>) -> String {
             m.failed_drones.len() - SUMMARY_FAILURES
         );
     }
+    for c in m.collisions.iter().take(SUMMARY_FAILURES) {
+        let p = c.position_m;
+        world += &format!(
+            "\nCOLLISION: drones {} and {} at {:.2} s, centres {:.3} m apart at [{:.1}, {:.1}, {:.1}] m: both fell",
+            c.drones[0], c.drones[1], c.time_s, c.distance_m, p[0], p[1], p[2]
+        );
+    }
+    if m.collisions.len() > SUMMARY_FAILURES {
+        world += &format!(
+            "\n... and {} more collisions (metrics.json `collisions` lists them all)",
+            m.collisions.len() - SUMMARY_FAILURES
+        );
+    }
     if m.filter != "none" {
         world += &format!(
             "\nsafety filter {}: acted in {} periods ({} drone-periods), worst barrier {}",

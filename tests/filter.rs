@@ -85,7 +85,8 @@ fn fly_every_step(sc: &mut Scenario) -> (RunOutput, f64) {
         mon.sample(s)
     })
     .unwrap();
-    (out, mon.report().items[0].worst)
+    let worst = mon.report(&out.metrics.collisions).items[0].worst;
+    (out, worst)
 }
 
 #[test]
@@ -132,7 +133,10 @@ fn windy_demo(filter: &str) -> (f64, u64) {
         ..Default::default()
     };
     let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s)).unwrap();
-    (mon.report().items[0].worst, out.metrics.filter_periods)
+    (
+        mon.report(&out.metrics.collisions).items[0].worst,
+        out.metrics.filter_periods,
+    )
 }
 
 /// RTK float (σ = 0.3 m) asks 3 + 3 √2 0.3 = 4.27 m of the plan: the demo's transition into

@@ -47,7 +47,8 @@ fn fly_checked(
         ..Default::default()
     };
     let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s)).unwrap();
-    (out, mon.report())
+    let rep = mon.report(&out.metrics.collisions);
+    (out, rep)
 }
 
 #[test]

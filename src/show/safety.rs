@@ -381,8 +381,10 @@ impl FlightMonitor {
         }
     }
 
-    /// The report so far.
-    pub fn report(&self) -> Report {
+    /// The report so far, with the run's `collisions` (from its metrics): a collision
+    /// fails the flight; without one the item reports the closest sampled pair against
+    /// the drone's size.
+    pub fn report(&self, collisions: &[crate::sim::collide::CollisionEvent]) -> Report {
         let mut r = self.worst.report("flight", &self.limits, FLIGHT_RESOLUTION);
         for (k, item) in r.items.iter_mut().enumerate() {
             item.over_s = Some(self.over_s[k]);
@@ -391,20 +393,34 @@ impl FlightMonitor {
                 _ => None,
             };
         }
-        // A collision: two centres within the drone's size at a sample (failed drones
-        // included: a falling drone can hit one still flying).
         if let Some(size) = self.size_m {
             let d = &self.worst.dist;
-            r.items.push(Item {
-                name: "collision (centres within drones.size_m)".into(),
-                limit: size,
-                worst: d.0,
-                drones: d.1.clone(),
-                time_s: d.2,
-                ok: d.0 >= size || d.0.is_nan(),
-                over_s: None,
-                envelope: None,
-            });
+            let item = match collisions.first() {
+                Some(c) => Item {
+                    name: format!(
+                        "collision (centres within drones.size_m; {} in the flight)",
+                        collisions.len()
+                    ),
+                    limit: size,
+                    worst: c.distance_m,
+                    drones: c.drones.to_vec(),
+                    time_s: c.time_s,
+                    ok: false,
+                    over_s: None,
+                    envelope: None,
+                },
+                None => Item {
+                    name: "collision (centres within drones.size_m)".into(),
+                    limit: size,
+                    worst: d.0,
+                    drones: d.1.clone(),
+                    time_s: d.2,
+                    ok: d.0 >= size || d.0.is_nan(),
+                    over_s: None,
+                    envelope: None,
+                },
+            };
+            r.items.push(item);
         }
         r
     }

@@ -27,8 +27,10 @@ pub struct SeedFlight {
     pub closest_m: f64,
     /// When, s.
     pub closest_at_s: f64,
-    /// Whether two drones' centres came within the drone's size.
+    /// Whether two drones collided (centres within the drone's size; both then fell).
     pub collision: bool,
+    /// How many collisions the flight had.
+    pub collisions: usize,
     /// Worst tracking error, m.
     pub worst_error_m: f64,
     /// RMS tracking error at the end, m.
@@ -99,7 +101,7 @@ impl Verdict {
     /// A Markdown table of the seeds.
     pub fn markdown(&self) -> String {
         let mut s = format!("# Verdict: {}\n\n{}\n\n", self.show, self.line());
-        s += "| seed | closest (m) | at (s) | collision | worst error (m) | over the limits |\n|---:|---:|---:|:-:|---:|---|\n";
+        s += "| seed | closest (m) | at (s) | collisions | worst error (m) | over the limits |\n|---:|---:|---:|:-:|---:|---|\n";
         for f in &self.flights {
             let over: Vec<String> = f
                 .over
@@ -111,7 +113,11 @@ impl Verdict {
                 f.seed,
                 f.closest_m,
                 f.closest_at_s,
-                if f.collision { "yes" } else { "no" },
+                if f.collision {
+                    format!("{}", f.collisions)
+                } else {
+                    "no".into()
+                },
                 f.worst_error_m,
                 if over.is_empty() {
                     "none".into()
@@ -149,14 +155,15 @@ fn fly_seed(show: &Show, plan: &Plan, seed: u64) -> Result<SeedFlight> {
         }
         mon.sample(s)
     })?;
-    let rep: Report = mon.report();
+    let rep: Report = mon.report(&out.metrics.collisions);
     let dist = &rep.items[0];
     let m = &out.metrics;
     Ok(SeedFlight {
         seed,
         closest_m: dist.worst,
         closest_at_s: dist.time_s,
-        collision: dist.worst < sh.drone.envelope.size_m,
+        collision: !m.collisions.is_empty(),
+        collisions: m.collisions.len(),
         worst_error_m: m.worst_error_m,
         rms_error_m: m.final_rms_error_m,
         over: rep

@@ -113,6 +113,10 @@ pub struct Metrics {
     pub world_summary: String,
     /// Each drone failure: drone, time, mode, where it ended.
     pub failed_drones: Vec<FailureEvent>,
+    /// Each collision (two centres within the drone's size): both drones fell from the
+    /// next step on, and are listed in `failed_drones` too.
+    #[serde(default)]
+    pub collisions: Vec<super::collide::CollisionEvent>,
     /// Closest any healthy drone came to a failed one at the sampled instants, m.
     pub closest_to_failed_m: Option<f64>,
     /// Fraction of (directed) graph edges down per control period, averaged over the run.

@@ -1,6 +1,7 @@
 //! The simulator: a scenario flown by a backend, step records reduced into metrics and
 //! telemetry. Backends (CPU now, GPU next) only step and reduce; everything else is here.
 
+pub mod collide;
 pub mod cpu;
 pub mod gpu;
 pub mod live;
@@ -253,6 +254,15 @@ pub trait Backend {
     /// over the drones still flying the altitude extremes and, with `kinematics`, the speed
     /// and acceleration maxima.
     fn sample(&mut self, kinematics: bool) -> Result<sample::Sample>;
+    /// Fails `drones` in `mode` from the next step on (a collision: both drones lose their
+    /// motors). Backends that cannot fail drones mid-run refuse.
+    fn fail(&mut self, drones: &[usize], mode: crate::world::faults::FaultMode) -> Result<()> {
+        Err(crate::error::Error::Backend(format!(
+            "the {} backend cannot fail drones {drones:?} ({}) during the run",
+            self.name(),
+            mode.name()
+        )))
+    }
     /// Which CSR entries' links are down now (None when links never drop).
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok(None)

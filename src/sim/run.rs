@@ -1,10 +1,12 @@
 //! Flies a scenario on a backend: steps in batches, samples telemetry and separation,
 //! reduces the metrics, shows a progress bar on long runs.
 
+use super::collide::Collisions;
 use super::metrics::{reduce, Metrics};
 use super::telemetry::Row;
 use super::{Backend, Scenario, StepRecord};
 use crate::error::Result;
+use crate::world::faults::FaultMode;
 use std::time::{Duration, Instant};
 
 /// How to fly a scenario.
@@ -236,6 +238,41 @@ impl Live {
     }
 }
 
+/// The collision distance of `sc`'s drones (the multirotor's size), m; None for vehicles
+/// whose collisions are not modelled (the fixed-wing).
+pub fn collision_size(sc: &Scenario) -> Option<f64> {
+    match &sc.vehicle {
+        super::VehicleSpec::Multirotor(m) => Some(m.envelope.size_m),
+        super::VehicleSpec::FixedWing(_) => None,
+    }
+}
+
+/// The collisions since the previous sample, at time `t` with positions `pos`: both drones
+/// of each fall from the next step on, and the failure monitor learns of them.
+fn collide(
+    sc: &Scenario,
+    backend: &mut dyn Backend,
+    c: &mut Collisions,
+    live: &mut Live,
+    t: f64,
+    pos: &[glam::DVec3],
+) -> Result<()> {
+    let step = (t * sc.control_rate).round() as u64;
+    for &(i, at, mode) in &live.faults {
+        if at <= step && mode == FaultMode::Fall {
+            c.fell(i);
+        }
+    }
+    let hit = c.check(t, pos);
+    if !hit.is_empty() {
+        backend.fail(&hit, FaultMode::Fall)?;
+        live.on = true;
+        live.faults
+            .extend(hit.iter().map(|&i| (i, step, FaultMode::Fall)));
+    }
+    Ok(())
+}
+
 /// Flies `sc` on `backend` from its current state (t = 0).
 pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
     run_recorded(sc, backend, opts, None, &mut |_| {})
@@ -271,14 +308,20 @@ pub fn run_recorded(
     let mut telemetry = Vec::with_capacity(steps / every + 2);
     let mut sep_min = (f64::INFINITY, [0usize, 0usize], 0.0);
     let mut live = Live::new(sc, steps, every);
+    let mut collisions = collision_size(sc).map(|size| Collisions::new(size, sc.drones()));
     let mut dmpc = None;
     let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
         let s = backend.sample(opts.kinematics)?;
         monitor(&s);
         dmpc = s.dmpc;
-        if live.on {
+        if live.on || collisions.is_some() {
             let pos = backend.positions()?;
-            live.sample(sc, backend, &pos)?;
+            if let Some(c) = collisions.as_mut() {
+                collide(sc, backend, c, &mut live, s.t, &pos)?;
+            }
+            if live.on {
+                live.sample(sc, backend, &pos)?;
+            }
         }
         Ok(s.closest.map_or(f64::INFINITY, |(d, i, j)| {
             if d < sep_min.0 {
@@ -365,6 +408,7 @@ pub fn run_recorded(
     };
     m.adapter = backend.adapter();
     m.dmpc = dmpc;
+    m.collisions = collisions.map_or(Vec::new(), |c| c.events);
     live.finish(sc, &mut m, &end_positions);
     Ok(RunOutput {
         metrics: m,

@@ -68,7 +68,7 @@ pub fn run_one(sw: &Sweep, entry: &Entry, dir: &Path, parallel: bool) -> Result<
         let mut be = sc.cpu_backend(Some(parallel));
         let mut mon = safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
         let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s))?;
-        let rep = mon.report();
+        let rep = mon.report(&out.metrics.collisions);
         crate::show::write_reports(dir, &sh, &p, &[&plan_rep, &rep])?;
         let min_d = rep
             .items

@@ -427,6 +427,15 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
         CpuBackend::time(self)
     }
 
+    fn fail(&mut self, drones: &[usize], mode: crate::world::faults::FaultMode) -> Result<()> {
+        let n = self.states.len();
+        let w = std::sync::Arc::make_mut(&mut self.swarm.world);
+        for &i in drones {
+            w.faults.fail_from(n, i, self.step, mode);
+        }
+        Ok(())
+    }
+
     fn sample(&mut self, kinematics: bool) -> Result<Sample> {
         let n = self.states.len();
         let chunks = n.div_ceil(CHUNK);

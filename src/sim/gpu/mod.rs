@@ -14,6 +14,7 @@ use super::{Backend, StepPartial, StepRecord, Swarm};
 use crate::control::Law;
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
+use crate::world::faults::FaultMode;
 use glam::DVec3;
 use kernels::KERNELS;
 use layout::*;
@@ -57,6 +58,11 @@ pub struct GpuBackend<V: GpuVehicle> {
     timing: Option<timing::KernelTiming>,
     /// The closest pair at the last sample (the next search's bound).
     last_pair: Option<[usize; 2]>,
+    /// The parameters as uploaded (a collision switches the failures on).
+    params_host: GpuParams,
+    params: wgpu::Buffer,
+    /// One fault word per drone (`NO_FAULT` where none is scheduled).
+    faults: wgpu::Buffer,
 }
 
 fn storage(
@@ -142,10 +148,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
         };
         swarm.vehicle.params(&mut params);
         world_params(&mut params, &swarm, origin);
+        let params_host = params;
         let params = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
+            contents: bytemuck::bytes_of(&params_host),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
         let init: Vec<GpuState> = swarm
             .initial_states()
@@ -207,11 +214,13 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let w = &swarm.world;
         let world = zeros("world", n * std::mem::size_of::<GpuWorld>(), st | copy);
         let world_read = zeros("world_read", n * std::mem::size_of::<GpuWorld>(), read);
+        // A word per drone even when nothing is scheduled: a collision fails drones mid-run.
+        let words: Vec<u32> = (0..n).map(|i| w.faults.word(i)).collect();
         let faults = storage(
             dev,
             "faults",
-            bytemuck::cast_slice(&w.faults.fault),
-            wgpu::BufferUsages::empty(),
+            bytemuck::cast_slice(&words),
+            wgpu::BufferUsages::COPY_DST,
         );
         let links_on = w.faults.links.on;
         let link_bytes = if links_on {
@@ -334,6 +343,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
         }
         Ok(Self {
             last_pair: None,
+            params_host,
+            params,
+            faults,
             grid_groups,
             swarm,
             origin,
@@ -712,6 +724,21 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         let s = super::Sample::of_kinematics(self.time(), &k, healthy, self.last_pair);
         self.last_pair = s.closest.map(|(_, i, j)| [i, j]);
         Ok(s)
+    }
+
+    fn fail(&mut self, drones: &[usize], mode: FaultMode) -> Result<()> {
+        let n = self.swarm.len();
+        let w = std::sync::Arc::make_mut(&mut self.swarm.world);
+        for &i in drones {
+            w.faults.fail_from(n, i, self.step, mode);
+        }
+        let q = &self.ctx.queue;
+        q.write_buffer(&self.faults, 0, bytemuck::cast_slice(&w.faults.fault));
+        if self.params_host.world & world_bits::FAILURES == 0 {
+            self.params_host.world |= world_bits::FAILURES;
+            q.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params_host));
+        }
+        Ok(())
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {

@@ -1,0 +1,167 @@
+//! Collisions as physics: two drones whose centres come within the drone's size collide, and
+//! both lose their motors (they fail in `fall` mode from the next control step on).
+//!
+//! The run checks at every sample (a show samples at least every 0.1 s): each drone is taken
+//! to move in a straight line between the previous sample and this one, and a pair collides
+//! when the closest approach of those two segments is below `size_m`. Between samples drone
+//! `i` moves by `d_i`, so a pair whose distance now is `r` came no closer than
+//! `r - |d_i| - |d_j| >= r - 2 max_k |d_k|` over the interval: the candidates are the pairs
+//! within `size_m + 2 max_k |d_k|` now (one grid query), each then tested exactly on its
+//! segments.
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// One collision.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct CollisionEvent {
+    /// The two drones, lower index first.
+    pub drones: [usize; 2],
+    /// When their centres were closest (on the straight segments between samples), s.
+    pub time_s: f64,
+    /// How close their centres came, m.
+    pub distance_m: f64,
+    /// Where: the midpoint of the two centres then, m (world frame).
+    pub position_m: [f64; 3],
+}
+
+/// The collision monitor of one run.
+#[derive(Clone, Debug)]
+pub struct Collisions {
+    /// Collision distance (the drone's size), m.
+    pub size_m: f64,
+    prev: Option<(f64, Vec<DVec3>)>,
+    fallen: Vec<bool>,
+    /// Every collision so far, in time order of detection.
+    pub events: Vec<CollisionEvent>,
+}
+
+impl Collisions {
+    /// A monitor of `n` drones of size `size_m`; `fallen[i]` marks those already falling.
+    pub fn new(size_m: f64, n: usize) -> Self {
+        Self {
+            size_m,
+            prev: None,
+            fallen: vec![false; n],
+            events: Vec::new(),
+        }
+    }
+
+    /// Marks drone `i` as falling (a scheduled `fall` failure): two falling drones that
+    /// touch are not a new collision.
+    pub fn fell(&mut self, i: usize) {
+        if let Some(f) = self.fallen.get_mut(i) {
+            *f = true;
+        }
+    }
+
+    /// The positions `pos` at time `t` (s): the new collisions since the previous sample,
+    /// and the drones that must fall now (each once, in index order).
+    pub fn check(&mut self, t: f64, pos: &[DVec3]) -> Vec<usize> {
+        let Some((t0, p0)) = self.prev.replace((t, pos.to_vec())) else {
+            return Vec::new();
+        };
+        if p0.len() != pos.len() || pos.len() < 2 {
+            return Vec::new();
+        }
+        let reach = pos
+            .iter()
+            .zip(&p0)
+            .map(|(a, b)| a.distance(*b))
+            .fold(0.0, f64::max);
+        let mut pairs = crate::spatial::pairs_within(pos, self.size_m + 2.0 * reach);
+        pairs.sort_unstable();
+        let mut hit = Vec::new();
+        for (i, j) in pairs {
+            if self.fallen[i] && self.fallen[j] {
+                continue;
+            }
+            let (r0, r1) = (p0[j] - p0[i], pos[j] - pos[i]);
+            let s = closest_on_segment(r0, r1);
+            let d = r0.lerp(r1, s).length();
+            if d < self.size_m {
+                let mid = 0.5 * (p0[i].lerp(pos[i], s) + p0[j].lerp(pos[j], s));
+                self.events.push(CollisionEvent {
+                    drones: [i, j],
+                    time_s: t0 + s * (t - t0),
+                    distance_m: d,
+                    position_m: mid.to_array(),
+                });
+                hit.extend([i, j]);
+            }
+        }
+        hit.sort_unstable();
+        hit.dedup();
+        hit.retain(|&k| !std::mem::replace(&mut self.fallen[k], true));
+        hit
+    }
+}
+
+/// The fraction `s` in [0, 1] at which `r0 + s (r1 - r0)` is shortest.
+fn closest_on_segment(r0: DVec3, r1: DVec3) -> f64 {
+    let d = r1 - r0;
+    let dd = d.length_squared();
+    if dd <= 0.0 {
+        return 0.0;
+    }
+    (-r0.dot(d) / dd).clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_drones_collide_between_samples() {
+        // Two drones swap places through each other in one sample: at both samples they are
+        // 2 m apart, in between their centres meet.
+        let mut c = Collisions::new(0.38, 3);
+        let far = DVec3::new(100.0, 0.0, 10.0);
+        c.check(
+            0.0,
+            &[DVec3::new(-1.0, 0.0, 10.0), DVec3::new(1.0, 0.0, 10.0), far],
+        );
+        let hit = c.check(
+            0.1,
+            &[DVec3::new(1.0, 0.0, 10.0), DVec3::new(-1.0, 0.0, 10.0), far],
+        );
+        assert_eq!(hit, vec![0, 1]);
+        let e = &c.events[0];
+        assert_eq!(e.drones, [0, 1]);
+        assert!((e.time_s - 0.05).abs() < 1e-12 && e.distance_m < 1e-12);
+        // Passing 0.5 m apart is a near miss, not a collision.
+        let mut c = Collisions::new(0.38, 2);
+        c.check(
+            0.0,
+            &[DVec3::new(-1.0, 0.0, 0.0), DVec3::new(1.0, 0.5, 0.0)],
+        );
+        assert!(c
+            .check(
+                0.1,
+                &[DVec3::new(1.0, 0.0, 0.0), DVec3::new(-1.0, 0.5, 0.0)]
+            )
+            .is_empty());
+    }
+
+    #[test]
+    fn a_pair_falls_once_and_a_falling_drone_still_hits_a_flying_one() {
+        let mut c = Collisions::new(0.38, 3);
+        let p = [
+            DVec3::ZERO,
+            DVec3::new(0.1, 0.0, 0.0),
+            DVec3::new(5.0, 0.0, 0.0),
+        ];
+        c.check(0.0, &p);
+        assert_eq!(c.check(0.1, &p), vec![0, 1]);
+        // Both fall together: no new collision between them.
+        assert!(c.check(0.2, &p).is_empty());
+        // Drone 1 (falling) then meets drone 2 (flying).
+        let q = [
+            DVec3::ZERO,
+            DVec3::new(4.9, 0.0, 0.0),
+            DVec3::new(5.0, 0.0, 0.0),
+        ];
+        assert_eq!(c.check(0.3, &q), vec![2]);
+        assert_eq!(c.events.len(), 2);
+    }
+}
