@@ -195,6 +195,9 @@ pub struct Show {
     /// The position-error allowance the plan must keep above `limits.min_distance_m`, m
     /// (`safety.position_sigmas` √2 σ of `[position_error]`; 0 without one).
     pub world_allowance_m: f64,
+    /// The wind the plan is made for (`[wind]`'s mean and turbulence; None in calm air):
+    /// each drone's ground speed is capped by what it holds in it (`wind_fit.rs`).
+    pub wind_plan: Option<super::wind_fit::PlanWind>,
     /// Integral action of the PH law (dimensionless, default 0 = off).
     pub ki: f64,
     /// Seed of the flight's random draws (default 1).
@@ -335,6 +338,28 @@ impl Show {
                 ),
             ],
         )?;
+        let (mean, sigma_u) = crate::world::config::planning_wind(
+            &ck,
+            &crate::world::config::FileWorld {
+                wind: file.wind.clone(),
+                position_error: None,
+                faults: None,
+            },
+            super::wind_fit::PLANNING_ALTITUDE_M,
+        )?;
+        let wind_plan = super::wind_fit::PlanWind::new(mean, sigma_u, en);
+        if let Some(w) = wind_plan.filter(|w| w.wind_h() >= w.airspeed_mps) {
+            return Err(ck.fail(
+                "wind.mean_mps",
+                format!(
+                    "= {:.1} m/s horizontally: the drone holds {:.1} m/s of airspeed ({:.0} % of its tilt's thrust against drag, {:.1} m/s kept for gusts); it cannot hold station in this wind",
+                    w.wind_h(),
+                    w.airspeed_mps,
+                    100.0 * super::wind_fit::CRUISE_SHARE,
+                    super::wind_fit::GUST_SIGMAS * w.sigma_u
+                ),
+            ));
+        }
         if limits.floor_m >= limits.ceiling_m {
             return Err(ck.fail(
                 "limits.floor_m",
@@ -404,6 +429,7 @@ impl Show {
                     },
                 )?,
             ),
+            wind_plan,
             ki: ck.non_negative("controller.ki", file.controller.ki, 0.0)?,
             seed: file.sim.seed.unwrap_or(1),
             world: crate::world::config::FileWorld {

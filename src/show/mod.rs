@@ -18,6 +18,7 @@ pub mod spread;
 pub mod stagger;
 pub mod timeline;
 pub mod verdict;
+pub mod wind_fit;
 pub mod world_fit;
 
 use crate::error::Result;

@@ -190,8 +190,13 @@ fn required(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize, Profi
         } else {
             "descent rate"
         };
+        // In wind, the ground speed this drone holds along its move (wind_fit.rs).
+        let (v_h, v_h_what) = match show.wind_plan.map(|w| w.speed_along(d)) {
+            Some(s) if s < l.v_max_h => (s.max(0.1), "horizontal speed in this wind"),
+            _ => (l.v_max_h, "horizontal speed"),
+        };
         let cands = [
-            (QUINTIC_PEAK_SPEED * dh / l.v_max_h, "horizontal speed"),
+            (QUINTIC_PEAK_SPEED * dh / v_h, v_h_what),
             (QUINTIC_PEAK_SPEED * d.z.abs() / vz, vz_what),
             (
                 (QUINTIC_PEAK_ACCEL * d.length() / l.a_max).sqrt(),
@@ -203,9 +208,9 @@ fn required(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize, Profi
                 best = (t, what.to_string(), i);
             }
         }
-        if dh > 0.0 && l.v_max_h / dh < v_s {
-            v_s = l.v_max_h / dh;
-            v_who = ("horizontal speed", i);
+        if dh > 0.0 && v_h / dh < v_s {
+            v_s = v_h / dh;
+            v_who = (v_h_what, i);
         }
         if d.z != 0.0 && vz / d.z.abs() < v_s {
             v_s = vz / d.z.abs();
@@ -499,8 +504,11 @@ fn spread_legs(
     ground: (bool, bool),
     sync: &Capt,
 ) -> Option<(Vec<Leg>, Capt, (f64, f64))> {
-    let (d, l) = (super::world_fit::world_distance_m(show), &show.limits);
     let (p, q) = (sync.start_spacing_m, sync.goal_spacing_m);
+    let (d, l) = (
+        super::world_fit::transition_distance_m(show, p, q),
+        &show.limits,
+    );
     let mut best: Option<(Vec<Leg>, Capt, (f64, f64))> = None;
     for (s_start, s_goal) in [(false, true), (true, false), (true, true)] {
         // The bound with 1 % to spare: at the bound itself the worst pair sits exactly at d.
@@ -589,7 +597,8 @@ fn keep_apart(
     slow: f64,
     ground: (bool, bool),
 ) -> KeptApart {
-    let d_min = super::world_fit::world_distance_m(show);
+    let d_min =
+        super::world_fit::transition_distance_m(show, sync.start_spacing_m, sync.goal_spacing_m);
     let (t, dur) = (direct.seg.t0, direct.seg.t1 - direct.seg.t0);
     let mut delayed = direct.seg;
     let delays = if show.method == Method::Spread {
@@ -797,14 +806,16 @@ pub fn plan(show: &Show) -> Result<Plan> {
         let t_apart = Instant::now();
         // Transitions keep the world's distance (world_fit.rs); formations are checked
         // against it after planning, with the scale factor that would fit.
-        let sync = capt_timed(
-            &current,
-            &goal,
-            super::world_fit::world_distance_m(show),
-            t,
-            t + dur,
-            profile,
+        let world_d = super::world_fit::world_distance_m(show);
+        let mut sync = capt_timed(&current, &goal, world_d, t, t + dur, profile);
+        let d = super::world_fit::transition_distance_m(
+            show,
+            sync.start_spacing_m,
+            sync.goal_spacing_m,
         );
+        if d < world_d {
+            sync = capt_timed(&current, &goal, d, t, t + dur, profile);
+        }
         let direct = Leg::moving(&goal, &col, t, dur, profile);
         let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
             let ground = (k == 0, show.land && k == n_steps - 1);

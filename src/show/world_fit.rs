@@ -34,6 +34,18 @@ pub fn world_distance_m(show: &Show) -> f64 {
     show.limits.min_distance_m + show.world_allowance_m
 }
 
+/// The distance a transition between formations spaced `start_m` and `goal_m` is planned
+/// to keep, m: the world's distance, but no more than the two formations themselves keep
+/// (a transition out of a formation cannot keep more than its drones are apart, and
+/// searching for it is wasted), and never less than `limits.min_distance_m`. A formation
+/// too dense for the world fails the plan check on its own, with its scale factor.
+pub fn transition_distance_m(show: &Show, start_m: f64, goal_m: f64) -> f64 {
+    world_distance_m(show)
+        .min(start_m)
+        .min(goal_m)
+        .max(show.limits.min_distance_m)
+}
+
 /// Adds the world's distance to the plan report `rep` when the world has a position error,
 /// and returns what to do about each scene that is too dense for it.
 pub fn check(show: &Show, plan: &Plan, rep: &mut Report) -> Vec<String> {

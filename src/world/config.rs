@@ -125,6 +125,26 @@ pub(crate) fn position_sigma(ck: &Check, f: &FileWorld) -> Result<f64> {
     ck.non_negative("position_error.sigma_m", pf.sigma_m, preset)
 }
 
+/// The mean wind (m/s) and the Dryden horizontal turbulence sigma_u (m/s) at `wind.altitude_m`
+/// (or `altitude_m`) that `f` asks for, checked as [`world`] checks them: what a show's
+/// planner designs against.
+pub(crate) fn planning_wind(ck: &Check, f: &FileWorld, altitude_m: f64) -> Result<(DVec3, f64)> {
+    let Some(wf) = &f.wind else {
+        return Ok((DVec3::ZERO, 0.0));
+    };
+    let mean = ck.vec3("wind.mean_mps", &wf.mean_mps, Some(DVec3::ZERO))?;
+    let name = wf.turbulence.as_deref().unwrap_or("none");
+    ck.kind("wind.turbulence", name, &TURBULENCE)?;
+    let intensity = Intensity::parse(name).unwrap_or(Intensity::None);
+    let alt = ck.positive("wind.altitude_m", wf.altitude_m, altitude_m)?;
+    let sigma = if intensity == Intensity::None {
+        0.0
+    } else {
+        super::wind::Dryden::at(intensity, alt).sigma_u
+    };
+    Ok((mean, sigma))
+}
+
 pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> {
     let seed = super::hash::seed32(run.seed);
     let mut w = World::calm(seed);
