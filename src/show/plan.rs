@@ -174,7 +174,35 @@ pub const SCURVE_HEADROOM: f64 = 0.9;
 /// The shortest duration for moving `a` → `b` within the limits, s, its bound and drone,
 /// and the time scaling: a quintic, or (`show.scurve`) the fastest S-curve, whose limits in
 /// units of `s` are the physical ones divided by the largest displacement they bind.
+/// In wind, the duration is then stretched (5 % at a time, at most 40 times) until no drone
+/// needs more tilt than its drone has (`wind_fit.rs`).
 fn required(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize, Profile) {
+    let (mut t, mut what, mut who, profile) = required_by_limits(show, a, b);
+    let Some(w) = show.wind_plan else {
+        return (t, what, who, profile);
+    };
+    for _ in 0..40 {
+        let seg = Segment {
+            t0: 0.0,
+            t1: t,
+            from: 0,
+            to: 1,
+            profile,
+            ..Default::default()
+        };
+        let (tilt, i) = super::wind_fit::transition_tilt(&w, a, b, &seg);
+        if tilt <= w.tilt_max_deg {
+            break;
+        }
+        t *= 1.05;
+        what = "tilt in this wind".into();
+        who = i;
+    }
+    (t, what, who, profile)
+}
+
+/// [`required`] in still air: the limits alone.
+fn required_by_limits(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, usize, Profile) {
     let l = &show.limits;
     let mut best = (0.0, "nothing".to_string(), 0);
     // S-curve limits on the speed, acceleration and jerk of s, and who binds them.

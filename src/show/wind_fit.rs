@@ -5,7 +5,8 @@
 //! falls behind its plan whatever its autopilot does.
 //!
 //! So in wind the planner caps each drone's ground speed along its move by what its drone
-//! can hold there, and the plan check reports the tilt each planned trajectory needs:
+//! can hold there, stretches an automatic transition (by 5 % at a time) until no drone needs
+//! more tilt than it has, and the plan check reports the tilt each planned trajectory needs:
 //!
 //! - usable airspeed `V = sqrt(CRUISE_SHARE a_h / k) - 2 sigma_u`: the airspeed at which the
 //!   drag `k V²` takes `CRUISE_SHARE` of the horizontal thrust at the tilt limit
@@ -115,6 +116,40 @@ impl PlanWind {
 /// Samples per drone and moving segment in the tilt check.
 const SAMPLES: usize = 24;
 
+/// The most tilt (degrees) drone `level`'s move `d` (m) on `seg` needs, and when (s).
+fn move_tilt(w: &PlanWind, d: DVec3, seg: &crate::reference::Segment, level: usize) -> (f64, f64) {
+    let m = seg.level(level);
+    let mut worst = (f64::NEG_INFINITY, m.t0);
+    for k in 0..=SAMPLES {
+        let t = m.t0 + (m.t1 - m.t0) * k as f64 / SAMPLES as f64;
+        let [_, ds, dds, _] = crate::reference::blend_level(seg, t, level);
+        let tilt = w.tilt_deg(ds * d, dds * d);
+        if tilt > worst.0 {
+            worst = (tilt, t);
+        }
+    }
+    worst
+}
+
+/// The most tilt (degrees) the synchronised moves `a` → `b` on `seg` need, and the drone.
+pub fn transition_tilt(
+    w: &PlanWind,
+    a: &[DVec3],
+    b: &[DVec3],
+    seg: &crate::reference::Segment,
+) -> (f64, usize) {
+    let mut worst = (f64::NEG_INFINITY, 0);
+    for (i, (p, q)) in a.iter().zip(b).enumerate() {
+        if p != q {
+            let (tilt, _) = move_tilt(w, *q - *p, seg, 0);
+            if tilt > worst.0 {
+                worst = (tilt, i);
+            }
+        }
+    }
+    worst
+}
+
 /// Adds "tilt in this wind" to the plan report `rep` when the show is planned against a
 /// wind, and returns what to do when a trajectory needs more than the drone's tilt limit.
 pub fn check(show: &Show, plan: &Plan, rep: &mut Report) -> Vec<String> {
@@ -126,15 +161,9 @@ pub fn check(show: &Show, plan: &Plan, rep: &mut Report) -> Vec<String> {
     for seg in plan.segments.iter().filter(|s| s.from != s.to) {
         let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
         for (i, (p, q)) in a.iter().zip(b).enumerate() {
-            let d = *q - *p;
-            let m = seg.level(plan.level(seg, i));
-            for k in 0..=SAMPLES {
-                let t = m.t0 + (m.t1 - m.t0) * k as f64 / SAMPLES as f64;
-                let [_, ds, dds, _] = crate::reference::blend_level(seg, t, plan.level(seg, i));
-                let tilt = w.tilt_deg(ds * d, dds * d);
-                if tilt > worst.0 {
-                    worst = (tilt, i, t);
-                }
+            let (tilt, t) = move_tilt(&w, *q - *p, seg, plan.level(seg, i));
+            if tilt > worst.0 {
+                worst = (tilt, i, t);
             }
         }
     }
