@@ -63,3 +63,14 @@ fn a_wind_the_drone_cannot_hold_is_refused_with_its_line() {
         + 1;
     assert!(err.contains(&format!(":{line}:")), "{err}");
 }
+
+#[test]
+fn an_automatic_transition_is_stretched_until_its_accelerations_fit_the_tilt() {
+    // The windy demo's landing, capped in speed alone, needed 46.1° while accelerating
+    // (measured); stretched, it needs at most the drone's 45°.
+    let sh = Show::from_file(common::asset("shows/demo_100_windy.toml")).unwrap();
+    let p = plan::plan(&sh).unwrap();
+    let (item, msgs) = tilt_item(&sh, &p);
+    println!("windy demo: {:.2}° at t = {:.1} s", item.worst, item.time_s);
+    assert!(item.ok && msgs.is_empty(), "{item:?} {msgs:?}");
+}
