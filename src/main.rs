@@ -249,6 +249,13 @@ struct BenchArgs {
     /// BACKEND and BACKEND+cbf).
     #[arg(long)]
     filter: bool,
+    /// Instead, plan this show and time its trajectory export (`show --export-dt`: one CSV
+    /// per drone) into a temporary folder, --reps times.
+    #[arg(long)]
+    export: Option<PathBuf>,
+    /// With --export: the export's sampling interval, s.
+    #[arg(long, default_value_t = 0.25)]
+    export_dt: f64,
 }
 
 fn main() -> ExitCode {
@@ -725,8 +732,49 @@ fn write_rows(json: Option<&std::path::Path>, rows: &[bench::BenchRow]) -> Resul
     Ok(())
 }
 
+/// `bench --export`: plans `path` and times writing its trajectories `reps` times.
+fn bench_export(path: &std::path::Path, dt: f64, reps: usize) -> Result<()> {
+    let sh = show::file::Show::from_file(path)?;
+    let t0 = Instant::now();
+    let plan = show::plan::plan(&sh)?;
+    println!(
+        "{}: {} drones, {:.1} s of show, planned in {:.2} s; export every {dt} s",
+        sh.name,
+        plan.n,
+        plan.duration_s,
+        t0.elapsed().as_secs_f64()
+    );
+    let dir = std::env::temp_dir().join(format!("swarmlight-bench-export-{}", std::process::id()));
+    let mut secs = Vec::new();
+    let mut bytes = 0u64;
+    for _ in 0..reps.max(1) {
+        let t0 = Instant::now();
+        show::export::write_csv(&plan, &dir, dt, None)?;
+        secs.push(t0.elapsed().as_secs_f64());
+        bytes = std::fs::read_dir(&dir)
+            .map_err(|e| swarmlight::Error::io(&dir, e))?
+            .filter_map(|e| e.ok()?.metadata().ok())
+            .map(|m| m.len())
+            .sum();
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    secs.sort_by(f64::total_cmp);
+    println!(
+        "| files | MB | seconds (median of {}) | all |\n|---:|---:|---:|---|\n| {} | {:.1} | {:.3} | {:?} |",
+        secs.len(),
+        plan.n,
+        bytes as f64 / 1e6,
+        secs[secs.len() / 2],
+        secs.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>()
+    );
+    Ok(())
+}
+
 /// `bench`: step rates of the backends (or the renderer, the assignment, the filter).
 fn cmd_bench(a: BenchArgs) -> Result<()> {
+    if let Some(path) = &a.export {
+        return bench_export(path, a.export_dt, a.reps);
+    }
     if a.assign {
         println!("exact assignment, takeoff grid (4.5 m) -> sphere 100 m up, squared distances");
         println!("| drones | seconds | pricing rounds | candidate pairs | sum d² (m²) |\n|---:|---:|---:|---:|---:|");

@@ -6,7 +6,6 @@ use super::plan::Plan;
 use crate::error::Result;
 use crate::io::write_dir_atomic;
 use crate::reference::{segment_at, Segment};
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// A linear light level in 0..1 as an 8-bit sRGB value.
@@ -39,18 +38,93 @@ fn times(segments: &[Segment], end: f64, dt: f64) -> Vec<f64> {
 
 /// Appends `x` with three decimals (what `{:.3}` writes, without its exact-decimal
 /// slow path: the value is rounded to an integer of thousandths first).
-fn push_milli(s: &mut String, x: f64) {
+fn push_milli(s: &mut Vec<u8>, x: f64) {
     let m = (x * 1000.0).round();
     if !m.is_finite() || m.abs() >= 9e15 {
-        let _ = write!(s, "{x:.3}");
+        s.extend_from_slice(format!("{x:.3}").as_bytes());
         return;
     }
     let m = m as i64;
     if m < 0 {
-        s.push('-');
+        s.push(b'-');
     }
     let a = m.unsigned_abs();
-    let _ = write!(s, "{}.{:03}", a / 1000, a % 1000);
+    push_uint(s, a / 1000);
+    let f = a % 1000;
+    let digit = |d: u64| b'0' + d as u8;
+    let digits = [b'.', digit(f / 100), digit(f / 10 % 10), digit(f % 10)];
+    s.extend_from_slice(&digits);
+}
+
+/// Appends `x` in decimal (what `{}` writes, without the formatter's machinery: the
+/// export's rows are most of its time).
+fn push_uint(s: &mut Vec<u8>, mut x: u64) {
+    let mut buf = [0u8; 20];
+    let mut k = buf.len();
+    loop {
+        k -= 1;
+        buf[k] = b'0' + (x % 10) as u8;
+        x /= 10;
+        if x == 0 {
+            break;
+        }
+    }
+    s.extend_from_slice(&buf[k..]);
+}
+
+/// Appends the 8-bit colour `c` as `r,g,b`.
+fn push_rgb(s: &mut Vec<u8>, c: [u8; 3]) {
+    for (k, x) in c.into_iter().enumerate() {
+        if k > 0 {
+            s.push(b',');
+        }
+        push_uint(s, x as u64);
+    }
+}
+
+/// Drone `i`'s planned position and light along its track, one segment lookup and one time
+/// scaling per instant (as `plan.position` and [`light8`] give them, bit for bit); a hold's
+/// light is converted to sRGB once, not at every row.
+struct Track<'a> {
+    plan: &'a Plan,
+    i: usize,
+    /// The last light: its segment, its blend's bits and the 8-bit colour.
+    last: Option<(usize, u32, [u8; 3])>,
+}
+
+impl<'a> Track<'a> {
+    fn new(plan: &'a Plan, i: usize) -> Self {
+        Self {
+            plan,
+            i,
+            last: None,
+        }
+    }
+
+    /// Position (m) and 8-bit sRGB light at `t` (s); None where the plan has no segment.
+    fn at(&mut self, t: f64) -> Option<(glam::DVec3, [u8; 3])> {
+        let (plan, i, n) = (self.plan, self.i, self.plan.n);
+        let segs = &plan.segments;
+        if segs.is_empty() {
+            return None;
+        }
+        let k = segs.partition_point(|s| s.t0 <= t).saturating_sub(1);
+        let seg = &segs[k];
+        let s = crate::reference::blend_level(seg, t, plan.level(seg, i))[0];
+        let a = plan.keyframes[seg.from * n + i];
+        let p = a + s * (plan.keyframes[seg.to * n + i] - a);
+        let q = s as f32;
+        let c = match self.last {
+            Some((k0, bits, c)) if k0 == k && bits == q.to_bits() => c,
+            _ => {
+                let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
+                let c = [0, 1, 2].map(|j| srgb8(ca[j] + q * (cb[j] - ca[j])));
+                self.last = Some((k, q.to_bits(), c));
+                c
+            }
+        };
+        Some((p, c))
+    }
 }
 
 /// Drone `i`'s planned light at `t` (s) as 8-bit sRGB: the keyframes' colours blended as
@@ -66,31 +140,30 @@ pub fn light8(plan: &Plan, i: usize, t: f64) -> [u8; 3] {
 }
 
 /// Drone `i`'s CSV at the times `ts`.
-fn drone_csv(plan: &Plan, i: usize, ts: &[f64], wind: Option<&WindAlong>) -> String {
-    let mut s = String::with_capacity(72 * ts.len() + 40);
-    s.push_str(if wind.is_some() {
-        "t,x,y,z,r,g,b,wind_x,wind_y,wind_z\n"
+fn drone_csv(plan: &Plan, i: usize, ts: &[f64], wind: Option<&WindAlong>) -> Vec<u8> {
+    let mut s = Vec::with_capacity(72 * ts.len() + 40);
+    s.extend_from_slice(if wind.is_some() {
+        b"t,x,y,z,r,g,b,wind_x,wind_y,wind_z\n"
     } else {
-        "t,x,y,z,r,g,b\n"
+        b"t,x,y,z,r,g,b\n"
     });
+    let mut track = Track::new(plan, i);
     for &t in ts {
-        if segment_at(&plan.segments, t).is_none() {
+        let Some((p, c)) = track.at(t) else {
             continue;
-        }
-        let p = plan.position(i, t).0;
-        let c = light8(plan, i, t);
+        };
         for x in [t, p.x, p.y, p.z] {
             push_milli(&mut s, x);
-            s.push(',');
+            s.push(b',');
         }
-        let _ = write!(s, "{},{},{}", c[0], c[1], c[2]);
+        push_rgb(&mut s, c);
         if let Some(w) = wind {
             for x in w.at(plan, i, t).to_array() {
-                s.push(',');
+                s.push(b',');
                 push_milli(&mut s, x);
             }
         }
-        s.push('\n');
+        s.push(b'\n');
     }
     s
 }
@@ -132,10 +205,7 @@ impl WindAlong<'_> {
 pub fn write_csv(plan: &Plan, dir: &Path, dt: f64, wind: Option<&WindAlong>) -> Result<usize> {
     let ts = times(&plan.segments, plan.duration_s, dt);
     write_dir_atomic(dir, plan.n, |i| {
-        (
-            format!("drone_{i:05}.csv"),
-            drone_csv(plan, i, &ts, wind).into_bytes(),
-        )
+        (format!("drone_{i:05}.csv"), drone_csv(plan, i, &ts, wind))
     })?;
     Ok(plan.n)
 }
@@ -144,20 +214,24 @@ pub fn write_csv(plan: &Plan, dir: &Path, dt: f64, wind: Option<&WindAlong>) -> 
 pub const SKYBRUSH_HEADER: &str = "Time_msec,x_m,y_m,z_m,Red,Green,Blue";
 
 /// Drone `i` in Skybrush's per-drone CSV form at the whole milliseconds `ms`.
-fn drone_skybrush(plan: &Plan, i: usize, ms: &[u64]) -> String {
-    let mut s = String::with_capacity(40 * ms.len() + 48);
-    s.push_str(SKYBRUSH_HEADER);
-    s.push('\n');
+fn drone_skybrush(plan: &Plan, i: usize, ms: &[u64]) -> Vec<u8> {
+    let mut s = Vec::with_capacity(40 * ms.len() + 48);
+    s.extend_from_slice(SKYBRUSH_HEADER.as_bytes());
+    s.push(b'\n');
+    let mut track = Track::new(plan, i);
     for &m in ms {
         let t = m as f64 / 1000.0;
-        let p = plan.position(i, t).0;
-        let c = light8(plan, i, t);
-        let _ = write!(s, "{m}");
+        let (p, c) = track
+            .at(t)
+            .unwrap_or_else(|| (plan.keyframes[i], plan.colors[i].map(srgb8)));
+        push_uint(&mut s, m);
         for x in [p.x, p.y, p.z] {
-            s.push(',');
+            s.push(b',');
             push_milli(&mut s, x);
         }
-        let _ = writeln!(s, ",{},{},{}", c[0], c[1], c[2]);
+        s.push(b',');
+        push_rgb(&mut s, c);
+        s.push(b'\n');
     }
     s
 }
@@ -173,10 +247,7 @@ pub fn write_skybrush_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
         .collect();
     ms.dedup();
     write_dir_atomic(dir, plan.n, |i| {
-        (
-            format!("drone_{i:05}.csv"),
-            drone_skybrush(plan, i, &ms).into_bytes(),
-        )
+        (format!("drone_{i:05}.csv"), drone_skybrush(plan, i, &ms))
     })?;
     Ok(plan.n)
 }
@@ -196,14 +267,44 @@ mod tests {
             1e6 + 0.25,
             150.0,
         ] {
-            let mut s = String::new();
+            let mut s = Vec::new();
             super::push_milli(&mut s, x);
             let want = format!("{x:.3}");
+            let s = String::from_utf8(s).unwrap();
             let same = s == want || (s.parse::<f64>().unwrap() - x).abs() <= 5e-4;
             assert!(same, "{x}: {s} vs {want}");
         }
-        let mut s = String::new();
+        let mut s = Vec::new();
         super::push_milli(&mut s, -0.0004);
-        assert_eq!(s, "0.000", "no negative zero");
+        assert_eq!(s, b"0.000", "no negative zero");
+    }
+
+    #[test]
+    fn integers_and_colours_read_as_the_formatter_writes_them() {
+        for x in [0u64, 7, 10, 99, 100, 255, 1000, 123_456_789, u64::MAX] {
+            let mut s = Vec::new();
+            super::push_uint(&mut s, x);
+            assert_eq!(s, x.to_string().as_bytes());
+        }
+        let mut s = Vec::new();
+        super::push_rgb(&mut s, [0, 128, 255]);
+        assert_eq!(s, b"0,128,255");
+    }
+
+    #[test]
+    fn a_track_reads_as_position_and_light8_bit_for_bit() {
+        // The demo show: start delays, S-curves, colour blends and holds.
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/shows/demo_100.toml");
+        let sh = crate::show::file::Show::from_file(path).unwrap();
+        let plan = crate::show::plan::plan(&sh).unwrap();
+        let ts = super::times(&plan.segments, plan.duration_s, 0.1);
+        for i in [0, 17, 42, 99] {
+            let mut track = super::Track::new(&plan, i);
+            for &t in &ts {
+                let (p, c) = track.at(t).unwrap();
+                assert_eq!(p, plan.position(i, t).0, "drone {i} at {t}");
+                assert_eq!(c, super::light8(&plan, i, t), "drone {i} at {t}");
+            }
+        }
     }
 }
