@@ -239,6 +239,40 @@ fn points_formation(
     })
 }
 
+/// A multiply-rotate hasher for integer cell keys (the default SipHash, built against
+/// collision attacks, was most of the Poisson-disk selection's time; cell keys come from
+/// our own coordinates).
+#[derive(Clone, Copy, Default)]
+struct CellHash;
+
+/// The hasher state of [`CellHash`].
+#[derive(Default)]
+struct CellHasher(u64);
+
+impl std::hash::BuildHasher for CellHash {
+    type Hasher = CellHasher;
+    fn build_hasher(&self) -> CellHasher {
+        CellHasher(0)
+    }
+}
+
+impl std::hash::Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(b as u64);
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_i64(&mut self, x: i64) {
+        self.write_u64(x as u64);
+    }
+}
+
 /// Indices of `n` evenly spread points of `pts`: a Poisson-disk selection (points taken in a
 /// fixed pseudo-random order, each kept when no kept point is within `r`) with the largest
 /// `r` that still keeps `n` (bisection), thinned evenly to exactly `n` — so the kept points
@@ -258,7 +292,7 @@ pub fn even_subset(pts: &[DVec3], n: usize) -> Result<Vec<usize>, usize> {
     }
     let (lo, hi) = crate::spatial::bounds(pts);
     let select = |r: f64| -> Vec<usize> {
-        let mut cells: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+        let mut cells: HashMap<(i64, i64, i64), Vec<usize>, CellHash> = HashMap::default();
         let key = |p: DVec3| {
             let c = ((p - lo) / r).floor();
             (c.x as i64, c.y as i64, c.z as i64)
