@@ -465,8 +465,7 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
     }
     let t0 = Instant::now();
     let mut rep = show::safety::check_plan(&plan, &sh.limits);
-    let mut fits = show::world_fit::check(&sh, &plan, &mut rep);
-    fits.extend(show::wind_fit::check(&sh, &plan, &mut rep));
+    let fits = show::world_checks(&sh, &plan, &mut rep);
     let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
     print!("{}", show::describe(&plan));
     print!("{}", rep.table());
@@ -513,8 +512,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     let plan = show::plan::plan(&sh)?;
     let t0 = Instant::now();
     let mut plan_rep = show::safety::check_plan(&plan, &sh.limits);
-    let mut fits = show::world_fit::check(&sh, &plan, &mut plan_rep);
-    fits.extend(show::wind_fit::check(&sh, &plan, &mut plan_rep));
+    let fits = show::world_checks(&sh, &plan, &mut plan_rep);
     let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
     print!("{}", show::describe(&plan));
     print!("{}", plan_rep.table());

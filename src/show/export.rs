@@ -103,22 +103,19 @@ impl<'a> Track<'a> {
 
     /// Position (m) and 8-bit sRGB light at `t` (s); None where the plan has no segment.
     fn at(&mut self, t: f64) -> Option<(glam::DVec3, [u8; 3])> {
-        let (plan, i, n) = (self.plan, self.i, self.plan.n);
+        let (plan, i) = (self.plan, self.i);
         let segs = &plan.segments;
         if segs.is_empty() {
             return None;
         }
         let k = segs.partition_point(|s| s.t0 <= t).saturating_sub(1);
         let seg = &segs[k];
-        let s = crate::reference::blend_level(seg, t, plan.level(seg, i))[0];
-        let a = plan.keyframes[seg.from * n + i];
-        let p = a + s * (plan.keyframes[seg.to * n + i] - a);
+        let (p, s) = plan.position_on(seg, i, t);
         let q = s as f32;
         let c = match self.last {
             Some((k0, bits, c)) if k0 == k && bits == q.to_bits() => c,
             _ => {
-                let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
-                let c = [0, 1, 2].map(|j| srgb8(ca[j] + q * (cb[j] - ca[j])));
+                let c = blend8(plan, seg, i, q);
                 self.last = Some((k, q.to_bits(), c));
                 c
             }
@@ -130,11 +127,15 @@ impl<'a> Track<'a> {
 /// Drone `i`'s planned light at `t` (s) as 8-bit sRGB: the keyframes' colours blended as
 /// the drone moves between them (what the renderer and every export show).
 pub fn light8(plan: &Plan, i: usize, t: f64) -> [u8; 3] {
-    let n = plan.n;
     let Some(seg) = segment_at(&plan.segments, t) else {
         return plan.colors[i].map(srgb8);
     };
-    let q = plan.position(i, t).1 as f32;
+    blend8(plan, seg, i, plan.position_on(seg, i, t).1 as f32)
+}
+
+/// Drone `i`'s light on `seg` at time scaling `q`, as 8-bit sRGB.
+fn blend8(plan: &Plan, seg: &Segment, i: usize, q: f32) -> [u8; 3] {
+    let n = plan.n;
     let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
     [0, 1, 2].map(|k| srgb8(ca[k] + q * (cb[k] - ca[k])))
 }

@@ -54,6 +54,14 @@ pub fn during(p: &plan::Plan, t: f64) -> String {
     "after the show".into()
 }
 
+/// The plan checks of the show's world (position error and wind: `world_fit.rs`,
+/// `wind_fit.rs`) added to `rep`, and what to do about each one that fails.
+pub fn world_checks(show: &file::Show, p: &plan::Plan, rep: &mut safety::Report) -> Vec<String> {
+    let mut fits = world_fit::check(show, p, rep);
+    fits.extend(wind_fit::check(show, p, rep));
+    fits
+}
+
 /// A one-line-per-scene description of a plan.
 pub fn describe(p: &plan::Plan) -> String {
     let mut s = format!(

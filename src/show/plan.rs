@@ -151,9 +151,14 @@ impl Plan {
 
     /// Drone `i`'s planned position and time scaling `s` at `t` (s).
     pub fn position(&self, i: usize, t: f64) -> (DVec3, f64) {
-        let Some(seg) = crate::reference::segment_at(&self.segments, t) else {
-            return (self.keyframes[i], 0.0);
-        };
+        match crate::reference::segment_at(&self.segments, t) {
+            Some(seg) => self.position_on(seg, i, t),
+            None => (self.keyframes[i], 0.0),
+        }
+    }
+
+    /// [`Plan::position`] on `seg`, the segment `t` falls in.
+    pub fn position_on(&self, seg: &Segment, i: usize, t: f64) -> (DVec3, f64) {
         let s = crate::reference::blend_level(seg, t, self.level(seg, i))[0];
         let a = self.keyframes[seg.from * self.n + i];
         (a + s * (self.keyframes[seg.to * self.n + i] - a), s)
@@ -834,16 +839,9 @@ pub fn plan(show: &Show) -> Result<Plan> {
         let t_apart = Instant::now();
         // Transitions keep the world's distance (world_fit.rs); formations are checked
         // against it after planning, with the scale factor that would fit.
-        let world_d = super::world_fit::world_distance_m(show);
-        let mut sync = capt_timed(&current, &goal, world_d, t, t + dur, profile);
-        let d = super::world_fit::transition_distance_m(
-            show,
-            sync.start_spacing_m,
-            sync.goal_spacing_m,
-        );
-        if d < world_d {
-            sync = capt_timed(&current, &goal, d, t, t + dur, profile);
-        }
+        let spacing = |p: &[DVec3]| min_separation(p).map_or(f64::INFINITY, |m| m.0);
+        let d = super::world_fit::transition_distance_m(show, spacing(&current), spacing(&goal));
+        let sync = capt_timed(&current, &goal, d, t, t + dur, profile);
         let direct = Leg::moving(&goal, &col, t, dur, profile);
         let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
             let ground = (k == 0, show.land && k == n_steps - 1);

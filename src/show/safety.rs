@@ -395,30 +395,34 @@ impl FlightMonitor {
         }
         if let Some(size) = self.size_m {
             let d = &self.worst.dist;
-            let item = match collisions.first() {
-                Some(c) => Item {
-                    name: format!(
+            let (name, worst, drones, time_s, ok) = match collisions.first() {
+                Some(c) => (
+                    format!(
                         "collision (centres within drones.size_m; {} in the flight)",
                         collisions.len()
                     ),
-                    limit: size,
-                    worst: c.distance_m,
-                    drones: c.drones.to_vec(),
-                    time_s: c.time_s,
-                    ok: false,
-                    over_s: None,
-                    envelope: None,
-                },
-                None => Item {
-                    name: "collision (centres within drones.size_m)".into(),
-                    limit: size,
-                    worst: d.0,
-                    drones: d.1.clone(),
-                    time_s: d.2,
-                    ok: d.0 >= size || d.0.is_nan(),
-                    over_s: None,
-                    envelope: None,
-                },
+                    c.distance_m,
+                    c.drones.to_vec(),
+                    c.time_s,
+                    false,
+                ),
+                None => (
+                    "collision (centres within drones.size_m)".into(),
+                    d.0,
+                    d.1.clone(),
+                    d.2,
+                    d.0 >= size || d.0.is_nan(),
+                ),
+            };
+            let item = Item {
+                name,
+                limit: size,
+                worst,
+                drones,
+                time_s,
+                ok,
+                over_s: None,
+                envelope: None,
             };
             r.items.push(item);
         }

@@ -200,17 +200,18 @@ impl Faults {
         self.fault.get(i).copied().unwrap_or(NO_FAULT)
     }
 
-    /// Fails drone `i` of `n` in `mode` from `step` on (a collision during the flight),
-    /// unless it already fails that way by then; an earlier failure in another mode (a
+    /// Fails `drones` of `n` in `mode` from `step` on (a collision during the flight),
+    /// each unless it already fails that way by then; an earlier failure in another mode (a
     /// hovering drone that is hit) gives way to this one.
-    pub fn fail_from(&mut self, n: usize, i: usize, step: u64, mode: FaultMode) {
+    pub fn fail_from(&mut self, n: usize, drones: &[usize], step: u64, mode: FaultMode) {
         if self.fault.is_empty() {
             self.fault = vec![NO_FAULT; n];
         }
-        let f = self.fault[i];
         let step32 = step.min(u32::MAX as u64) as u32;
-        if failed(f, step32) != Some(mode) {
-            self.fault[i] = fault_word(step, mode);
+        for &i in drones {
+            if failed(self.fault[i], step32) != Some(mode) {
+                self.fault[i] = fault_word(step, mode);
+            }
         }
     }
 

@@ -430,9 +430,7 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
     fn fail(&mut self, drones: &[usize], mode: crate::world::faults::FaultMode) -> Result<()> {
         let n = self.states.len();
         let w = std::sync::Arc::make_mut(&mut self.swarm.world);
-        for &i in drones {
-            w.faults.fail_from(n, i, self.step, mode);
-        }
+        w.faults.fail_from(n, drones, self.step, mode);
         Ok(())
     }
 

@@ -729,9 +729,7 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     fn fail(&mut self, drones: &[usize], mode: FaultMode) -> Result<()> {
         let n = self.swarm.len();
         let w = std::sync::Arc::make_mut(&mut self.swarm.world);
-        for &i in drones {
-            w.faults.fail_from(n, i, self.step, mode);
-        }
+        w.faults.fail_from(n, drones, self.step, mode);
         let q = &self.ctx.queue;
         q.write_buffer(&self.faults, 0, bytemuck::cast_slice(&w.faults.fault));
         if self.params_host.world & world_bits::FAILURES == 0 {
