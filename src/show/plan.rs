@@ -15,7 +15,8 @@ use crate::error::{Error, Result};
 use crate::reference::profile::{Profile, SCurve};
 use crate::reference::shapes::{self, Plane};
 use crate::reference::{blend, Segment, QUINTIC_PEAK_ACCEL, QUINTIC_PEAK_SPEED};
-use crate::spatial::{min_separation, pairs_within};
+use crate::spatial::min_separation;
+use crate::spatial::motion::{closest, MotionTree};
 use glam::DVec3;
 use serde::Serialize;
 use std::time::Instant;
@@ -273,54 +274,13 @@ fn required_by_limits(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, us
     (c.duration(), what, who, Profile::SCurve(c))
 }
 
-/// Smallest distance over `s` in [0, 1] of `r0 + s dr`, and the `s` where it is.
-fn closest(r0: DVec3, dr: DVec3) -> (f64, f64) {
-    let dd = dr.length_squared();
-    let s = if dd > 0.0 {
-        (-r0.dot(dr) / dd).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    ((r0 + s * dr).length(), s)
-}
-
-/// The pairs that may come within `d` on the synchronised straight lines `a` → `b`, sample
-/// by sample (`visit` returns whether to go on): the common path parameter is sampled so no
-/// drone moves more than `d` between samples, so a pair within `d` at some `s` is within
-/// `d + d/2 + d/2 = 2d` at the nearest sample.
-fn sync_candidates(
-    a: &[DVec3],
-    b: &[DVec3],
-    d: f64,
-    mut visit: impl FnMut(&[(usize, usize)]) -> bool,
-) {
-    let travel = a
-        .iter()
-        .zip(b)
-        .map(|(p, q)| p.distance(*q))
-        .fold(0.0, f64::max);
-    let samples = (travel / d).ceil().max(1.0) as usize;
-    let mut pos = vec![DVec3::ZERO; a.len()];
-    for k in 0..=samples {
-        let s = k as f64 / samples as f64;
-        for (i, p) in pos.iter_mut().enumerate() {
-            *p = a[i] + s * (b[i] - a[i]);
-        }
-        if !visit(&pairs_within(&pos, 2.0 * d)) {
-            return;
-        }
-    }
-}
-
 /// Whether the synchronised straight lines `a` → `b` keep every pair at least `d` apart
 /// (exact; stops at the first pair that comes closer).
 pub fn sync_safe(a: &[DVec3], b: &[DVec3], d: f64) -> bool {
     let mut safe = true;
-    sync_candidates(a, b, d, |pairs| {
-        safe = pairs
-            .iter()
-            .all(|&(i, j)| closest(a[i] - a[j], (b[i] - a[i]) - (b[j] - a[j])).0 >= d);
-        safe
+    MotionTree::new(a, b).pairs_within(d, |_, _, _, _| {
+        safe = false;
+        false
     });
     safe
 }
@@ -342,17 +302,14 @@ pub fn capt_timed(
 ) -> Capt {
     let start = min_separation(a).map_or(f64::INFINITY, |m| m.0);
     let goal = min_separation(b).map_or(f64::INFINITY, |m| m.0);
+    // Every pair within 2 d_min at its closest approach, in closed form: the minimum below
+    // that is exact, and the pairs at risk are all the pairs below d_min.
     let mut cand = Vec::new();
-    sync_candidates(a, b, d_min, |pairs| {
-        cand.extend_from_slice(pairs);
-        if cand.len() > 8 * a.len() {
-            cand.sort_unstable();
-            cand.dedup();
-        }
+    MotionTree::new(a, b).pairs_within(2.0 * d_min, |i, j, d, s| {
+        cand.push((i, j, d, s));
         true
     });
-    cand.sort_unstable();
-    cand.dedup();
+    cand.sort_unstable_by_key(|x| (x.0, x.1));
     let seg = Segment {
         t0,
         t1,
@@ -376,8 +333,7 @@ pub fn capt_timed(
     };
     let mut best = (f64::INFINITY, [0usize, 0usize], t0);
     let mut risk = Vec::new();
-    for &(i, j) in &cand {
-        let (d, s) = closest(a[i] - a[j], (b[i] - a[i]) - (b[j] - a[j]));
+    for &(i, j, d, s) in &cand {
         if d < best.0 {
             best = (d, [i, j], time(s));
         }
