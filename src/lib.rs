@@ -14,6 +14,7 @@ pub mod graph;
 pub mod io;
 pub mod look;
 pub mod model;
+pub mod par;
 pub mod reference;
 pub mod render;
 pub mod report;

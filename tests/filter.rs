@@ -71,6 +71,7 @@ fn swap_plan() -> Plan {
         duration_s: 2.0 + SWAP_S + SETTLE_S,
         seconds: 0.0,
         formation_s: 0.0,
+        assignment_s: 0.0,
     }
 }
 

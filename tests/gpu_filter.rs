@@ -51,6 +51,7 @@ fn seven() -> (Show, Plan) {
         duration_s: 30.0,
         seconds: 0.0,
         formation_s: 0.0,
+        assignment_s: 0.0,
     };
     (sh, plan)
 }
@@ -143,6 +144,7 @@ fn the_wall_swap_keeps_its_distance_on_the_gpu_like_the_cpu() {
         duration_s: 50.0,
         seconds: 0.0,
         formation_s: 0.0,
+        assignment_s: 0.0,
     };
     // γ = 1, as in the seven-drone case: at the default 3 the f32 GPU and the f64 CPU
     // brake a crowd of 1,000 a little differently (measured 3.349 vs 3.414 m, both safe).

@@ -32,7 +32,7 @@ pub struct Phases {
 impl Phases {
     /// The planning phases of `plan`, with the check's time.
     pub fn of_plan(plan: &super::plan::Plan, plan_check_s: f64) -> Self {
-        let assignment_s: f64 = plan.scenes.iter().map(|s| s.assignment_s).sum();
+        let assignment_s = plan.assignment_s;
         let closest_approach_s: f64 = plan.scenes.iter().map(|s| s.closest_approach_s).sum();
         Self {
             formation_s: plan.formation_s,

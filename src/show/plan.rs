@@ -112,6 +112,9 @@ pub struct Plan {
     /// Of which building the formations (sampling, image and text sources, their spacing
     /// check), s.
     pub formation_s: f64,
+    /// Of which the assignments (all transitions at once, on every core; each scene's
+    /// `assignment_s` is its own), s.
+    pub assignment_s: f64,
 }
 
 impl Plan {
@@ -734,10 +737,17 @@ pub fn plan(show: &Show) -> Result<Plan> {
     // The scenes, then the landing back onto the takeoff grid.
     let mut steps: Vec<Step> = Vec::new();
     let t_build = Instant::now();
-    for (k, sc) in show.scenes.iter().enumerate() {
-        let f = build(&sc.source, n, &sc.placement)
-            .map_err(|m| fail(sc.line, format!("scene[{k}].formation"), m))?;
-        if let Some((d, i, j)) = min_separation(&f.points) {
+    // Each scene's formation and its spacing, on every core.
+    let built = crate::par::map(show.scenes.len(), |k| {
+        let sc = &show.scenes[k];
+        build(&sc.source, n, &sc.placement).map(|f| {
+            let spacing = min_separation(&f.points);
+            (f, spacing)
+        })
+    });
+    for (k, (sc, b)) in show.scenes.iter().zip(built).enumerate() {
+        let (f, spacing) = b.map_err(|m| fail(sc.line, format!("scene[{k}].formation"), m))?;
+        if let Some((d, i, j)) = spacing {
             if d < d_min {
                 return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
                     "({} {:?}): points {i} and {j} of the formation are {d:.3} m apart, below limits.min_distance_m = {d_min} m: make it larger or use fewer drones",
@@ -774,10 +784,27 @@ pub fn plan(show: &Show) -> Result<Plan> {
         ));
     }
     let n_steps = steps.len();
-    for (k, (name, f, c, timing, hold, line, key)) in steps.into_iter().enumerate() {
-        let a = assign(&current, &f.points);
-        let goal: Vec<DVec3> = a.target_of.iter().map(|&j| f.points[j]).collect();
-        let col: Vec<[f32; 3]> = a.target_of.iter().map(|&j| c[j]).collect();
+    // Every transition's assignment at once, on every core: a transition starts from the
+    // previous formation's points (whichever drone holds which), and the optimal assignment
+    // of one point set onto another does not depend on how the drones are numbered.
+    let t_assign = Instant::now();
+    let assigned = crate::par::map(n_steps, |k| {
+        let from = if k == 0 {
+            &grid
+        } else {
+            &steps[k - 1].1.points
+        };
+        assign(from, &steps[k].1.points)
+    });
+    let assignment_s = t_assign.elapsed().as_secs_f64();
+    // `at[i]`: the index of drone i's position among the current transition's start points.
+    let mut at: Vec<usize> = (0..n).collect();
+    let steps = steps.into_iter().zip(assigned);
+    for (k, ((name, f, c, timing, hold, line, key), a)) in steps.enumerate() {
+        let target: Vec<usize> = at.iter().map(|&p| a.target_of[p]).collect();
+        let goal: Vec<DVec3> = target.iter().map(|&j| f.points[j]).collect();
+        let col: Vec<[f32; 3]> = target.iter().map(|&j| c[j]).collect();
+        at = target;
         if k == 0 {
             colors.extend(col.iter().copied()); // on the ground, the first scene's colours
         }
@@ -860,5 +887,6 @@ pub fn plan(show: &Show) -> Result<Plan> {
         duration_s: t + PRE_ROLL_S,
         seconds: start.elapsed().as_secs_f64(),
         formation_s,
+        assignment_s,
     })
 }

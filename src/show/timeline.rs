@@ -98,5 +98,6 @@ pub fn plan_of(show: &Show, anim: &Animation) -> Plan {
         duration_s: duration,
         seconds: start.elapsed().as_secs_f64(),
         formation_s: 0.0,
+        assignment_s: 0.0,
     }
 }

@@ -64,20 +64,42 @@ pub fn cost(a: DVec3, b: DVec3) -> i64 {
     (a.distance_squared(b) / QUANTUM_M2).round() as i64
 }
 
+/// A target's price (quanta) and its label in the current shortest-path search, kept together
+/// so that relaxing an edge touches one cache line.
+#[derive(Clone, Copy)]
+struct Tgt {
+    v: i64,
+    /// Tentative distance (`i64::MAX`: not reached).
+    dist: i64,
+    /// Cost of the edge that last relaxed it (the matched cost after a flip).
+    pred_c: i64,
+    /// The row that last relaxed it.
+    pred: u32,
+    /// Its distance is final.
+    done: bool,
+}
+
+impl Tgt {
+    /// Unlabelled, price zero.
+    const FREE: Tgt = Tgt {
+        v: 0,
+        dist: i64::MAX,
+        pred_c: 0,
+        pred: NONE,
+        done: false,
+    };
+}
+
 struct Solver<'a> {
     from: &'a [DVec3],
     to: &'a [DVec3],
     edges: Vec<Vec<(u32, i64)>>,
-    v: Vec<i64>,
+    /// Each target's price and shortest-path label.
+    t: Vec<Tgt>,
     x: Vec<u32>,
     /// `xc[i]`: the cost of row i's matched pair (valid while `x[i]` is set).
     xc: Vec<i64>,
     y: Vec<u32>,
-    dist: Vec<i64>,
-    pred: Vec<u32>,
-    /// Cost of the edge that last relaxed each target (the matched cost after a flip).
-    pred_c: Vec<i64>,
-    done: Vec<bool>,
     touched: Vec<u32>,
     ready: Vec<u32>,
     heap: BinaryHeap<Reverse<(i64, u32)>>,
@@ -206,7 +228,7 @@ fn nearest_one(grid: &Grid, pts: &[DVec3], q: DVec3) -> usize {
 /// (pruned by the k-d tree of `scan.rs`; both cores).
 fn candidates(from: &[DVec3], to: &[DVec3], v: &[i64]) -> Vec<Vec<(u32, i64)>> {
     let targets = scan::Targets::new(to, v);
-    par_rows(from.len(), |i| {
+    crate::par::map(from.len(), |i| {
         let mut best: Vec<(i64, u32, i64)> = Vec::with_capacity(K_ROW + 1);
         targets.scan(from[i], f64::INFINITY, |j| {
             let c = cost(from[i], to[j]);
@@ -232,23 +254,6 @@ fn keep_least(list: &mut Vec<(i64, u32, i64)>, k: usize, e: (i64, u32, i64)) {
     }
 }
 
-/// `f(i)` for every row, split over the cores, in row order.
-fn par_rows<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-    let chunk = n.div_ceil(threads.max(1)).max(1);
-    let f = &f;
-    std::thread::scope(|sc| {
-        let handles: Vec<_> = (0..n)
-            .step_by(chunk)
-            .map(|lo| sc.spawn(move || (lo..(lo + chunk).min(n)).map(f).collect::<Vec<T>>()))
-            .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().expect("assignment worker"))
-            .collect()
-    })
-}
-
 /// Solves exactly: (target of each drone, target prices, pricing rounds, candidate pairs).
 fn solve(from: &[DVec3], to: &[DVec3]) -> (Vec<usize>, Vec<i64>, usize, usize) {
     let n = from.len();
@@ -257,14 +262,10 @@ fn solve(from: &[DVec3], to: &[DVec3]) -> (Vec<usize>, Vec<i64>, usize, usize) {
         from,
         to,
         edges: candidates(from, to, &v0),
-        v: v0,
+        t: v0.iter().map(|&v| Tgt { v, ..Tgt::FREE }).collect(),
         x: vec![NONE; n],
         xc: vec![0; n],
         y: vec![NONE; n],
-        dist: vec![i64::MAX; n],
-        pred: vec![NONE; n],
-        pred_c: vec![0; n],
-        done: vec![false; n],
         touched: Vec::new(),
         ready: Vec::new(),
         heap: BinaryHeap::new(),
@@ -311,7 +312,8 @@ fn solve(from: &[DVec3], to: &[DVec3]) -> (Vec<usize>, Vec<i64>, usize, usize) {
     }
     let target_of = s.x.iter().map(|&j| j as usize).collect();
     let pairs = s.edges.iter().map(|e| e.len()).sum();
-    (target_of, s.v, rounds, pairs)
+    let v = s.t.iter().map(|t| t.v).collect();
+    (target_of, v, rounds, pairs)
 }
 
 impl Solver<'_> {
@@ -321,22 +323,16 @@ impl Solver<'_> {
         self.heap.clear();
         self.ready.clear();
         for &(j, c) in &self.edges[f] {
-            let d = c - self.v[j as usize];
-            relax(
-                (&mut self.dist, &mut self.pred, &mut self.pred_c),
-                &mut self.touched,
-                &mut self.heap,
-                (j, d, c),
-                f,
-            );
+            let d = c - self.t[j as usize].v;
+            relax(&mut self.t, &mut self.touched, &mut self.heap, (j, d, c), f);
         }
         let mut end = None;
         while let Some(Reverse((d, j))) = self.heap.pop() {
             let ju = j as usize;
-            if self.done[ju] || d != self.dist[ju] {
+            if self.t[ju].done || d != self.t[ju].dist {
                 continue;
             }
-            self.done[ju] = true;
+            self.t[ju].done = true;
             self.ready.push(j);
             let i = self.y[ju];
             if i == NONE {
@@ -344,12 +340,12 @@ impl Solver<'_> {
                 break;
             }
             let iu = i as usize;
-            let ui = self.xc[iu] - self.v[ju];
+            let ui = self.xc[iu] - self.t[ju].v;
             for &(k, c) in &self.edges[iu] {
-                if !self.done[k as usize] {
-                    let nd = d + (c - self.v[k as usize]) - ui;
+                if !self.t[k as usize].done {
+                    let nd = d + (c - self.t[k as usize].v) - ui;
                     relax(
-                        (&mut self.dist, &mut self.pred, &mut self.pred_c),
+                        &mut self.t,
                         &mut self.touched,
                         &mut self.heap,
                         (k, nd, c),
@@ -360,15 +356,15 @@ impl Solver<'_> {
         }
         let ok = if let Some((jstar, big_d)) = end {
             for &j in &self.ready {
-                self.v[j as usize] += self.dist[j as usize] - big_d;
+                self.t[j as usize].v += self.t[j as usize].dist - big_d;
             }
             let mut j = jstar;
             loop {
-                let i = self.pred[j as usize];
+                let i = self.t[j as usize].pred;
                 self.y[j as usize] = i;
                 let prev = self.x[i as usize];
                 self.x[i as usize] = j;
-                self.xc[i as usize] = self.pred_c[j as usize];
+                self.xc[i as usize] = self.t[j as usize].pred_c;
                 if i as usize == f {
                     break;
                 }
@@ -379,9 +375,9 @@ impl Solver<'_> {
             false
         };
         for &j in &self.touched {
-            self.dist[j as usize] = i64::MAX;
-            self.done[j as usize] = false;
-            self.pred[j as usize] = NONE;
+            self.t[j as usize].dist = i64::MAX;
+            self.t[j as usize].done = false;
+            self.t[j as usize].pred = NONE;
         }
         self.touched.clear();
         ok
@@ -404,7 +400,7 @@ impl Solver<'_> {
             let (mut u1, mut j1, mut u2, mut j2) = (i64::MAX, NONE, i64::MAX, NONE);
             let (mut c1, mut c2) = (0i64, 0i64);
             for &(j, c) in &self.edges[i] {
-                let r = c - self.v[j as usize];
+                let r = c - self.t[j as usize].v;
                 if r < u1 {
                     (u2, j2, c2, u1, j1, c1) = (u1, j1, c1, r, j, c);
                 } else if r < u2 {
@@ -418,7 +414,7 @@ impl Solver<'_> {
             let mut k = self.y[j1 as usize];
             let strict = u1 < u2 && u2 != i64::MAX;
             if strict {
-                self.v[j1 as usize] -= u2 - u1;
+                self.t[j1 as usize].v -= u2 - u1;
             } else if k != NONE && j2 != NONE {
                 (j1, c1) = (j2, c2);
                 k = self.y[j1 as usize];
@@ -448,7 +444,7 @@ impl Solver<'_> {
             .filter(|(j, _)| !have.contains(&(*j as u32)))
             .map(|(j, b)| {
                 let c = cost(self.from[f], *b);
-                (c - self.v[j], j as u32, c)
+                (c - self.t[j].v, j as u32, c)
             })
             .collect();
         more.sort_unstable();
@@ -458,16 +454,17 @@ impl Solver<'_> {
 
     /// Every row's most violating pairs over all N² (empty: the assignment is optimal).
     fn pricing(&self) -> Vec<(usize, Vec<(u32, i64)>)> {
-        let targets = scan::Targets::new(self.to, &self.v);
-        let rows = par_rows(self.from.len(), |i| {
+        let v: Vec<i64> = self.t.iter().map(|t| t.v).collect();
+        let targets = scan::Targets::new(self.to, &v);
+        let rows = crate::par::map(self.from.len(), |i| {
             let ji = self.x[i] as usize;
-            let ui = cost(self.from[i], self.to[ji]) - self.v[ji];
+            let ui = cost(self.from[i], self.to[ji]) - self.t[ji].v;
             // The ADD_PER_ROW most violating pairs, kept sorted by (violation, target) as the
             // scan goes: the pairs a full sort of every violation would keep, in any order.
             let mut worst: Vec<(i64, u32, i64)> = Vec::with_capacity(ADD_PER_ROW + 1);
             targets.scan(self.from[i], ui as f64 + 1.0, |j| {
                 let c = cost(self.from[i], self.to[j]);
-                let r = c - self.v[j] - ui;
+                let r = c - self.t[j].v - ui;
                 if r < 0 {
                     keep_least(&mut worst, ADD_PER_ROW, (r, j as u32, c));
                 }
@@ -489,20 +486,20 @@ impl Solver<'_> {
 
 #[inline(always)]
 fn relax(
-    (dist, pred, pred_c): (&mut [i64], &mut [u32], &mut [i64]),
+    t: &mut [Tgt],
     touched: &mut Vec<u32>,
     heap: &mut BinaryHeap<Reverse<(i64, u32)>>,
     (j, d, c): (u32, i64, i64),
     from_row: usize,
 ) {
-    let ju = j as usize;
-    if d < dist[ju] {
-        if dist[ju] == i64::MAX {
+    let tj = &mut t[j as usize];
+    if d < tj.dist {
+        if tj.dist == i64::MAX {
             touched.push(j);
         }
-        dist[ju] = d;
-        pred[ju] = from_row as u32;
-        pred_c[ju] = c;
+        tj.dist = d;
+        tj.pred = from_row as u32;
+        tj.pred_c = c;
         heap.push(Reverse((d, j)));
     }
 }

@@ -104,30 +104,11 @@ fn drone_json(plan: &Plan, i: usize, landing: Option<f64>) -> (String, f64, f64,
     )
 }
 
-/// `f(i)` for `i` in `0..n` on every core, in order.
-fn par_map<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
-    let chunk = n.div_ceil(threads).max(1);
-    std::thread::scope(|sc| {
-        let parts: Vec<_> = (0..n)
-            .step_by(chunk)
-            .map(|a| {
-                let f = &f;
-                sc.spawn(move || (a..(a + chunk).min(n)).map(f).collect::<Vec<T>>())
-            })
-            .collect();
-        parts
-            .into_iter()
-            .flat_map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-            .collect()
-    })
-}
-
 /// The `show.json` text and what it holds.
 pub fn show_json(show: &Show, plan: &Plan) -> (String, Written) {
     let land = show.land.then(|| plan.scenes.last()).flatten();
     let landing = land.map(|s| s.t_start);
-    let drones = par_map(plan.n, |i| drone_json(plan, i, landing));
+    let drones = crate::par::map(plan.n, |i| drone_json(plan, i, landing));
     let l = &show.limits;
     let mut s = String::with_capacity(drones.iter().map(|d| d.0.len() + 1).sum::<usize>() + 1024);
     s.push_str(
