@@ -22,6 +22,8 @@
 //! the CPU keeps Verlet lists ([`Neighbours`]) built from one as wide as radius + skin.
 //! Mirrored by `cbf` in `shaders/control.wgsl` and `shaders/grid_*.wgsl`.
 
+use super::verlet::{reach, Listed};
+pub use super::verlet::{Neighbours, VERLET_SKIN_M};
 use glam::DVec3;
 
 /// Most half-spaces one drone's filter keeps.
@@ -317,94 +319,62 @@ impl Gather {
     }
 }
 
-/// Verlet neighbour lists for the CPU backend: for each drone, the drones within
-/// `radius + skin` when the lists were built, from the grid; valid while no drone has moved
-/// more than `skin / 2` since (then every pair within `radius` is listed). The filter's
-/// decisions do not depend on how its neighbours were found, so these lists give exactly
-/// the grid scan's results (the GPU scans its grid every step).
-#[derive(Clone, Debug, Default)]
-pub struct Neighbours {
-    /// Skin, m (default [`VERLET_SKIN_M`]).
-    pub skin: f64,
-    /// Positions at the last build.
-    at: Vec<DVec3>,
-    /// `list[start[i]..start[i + 1]]`: drone `i`'s listed neighbours.
-    pub start: Vec<u32>,
-    /// The lists.
-    pub list: Vec<u32>,
-    /// The grid they were built from.
-    grid: CellGrid,
-    /// Builds so far.
-    pub builds: u64,
-}
-
-/// Skin of the Verlet lists, m: rebuilt when a drone has moved 1 m (at 8 m/s, every 6
-/// control steps at 50 Hz; a hold, far less often).
-pub const VERLET_SKIN_M: f64 = 2.0;
-
-impl Neighbours {
-    /// Rebuilds the lists when a drone has moved more than half the skin since the last
-    /// build; returns whether it rebuilt.
-    pub fn update(&mut self, sense: &[Sensed], radius: f64) -> bool {
-        if self.skin <= 0.0 {
-            self.skin = VERLET_SKIN_M;
-        }
-        let half2 = 0.25 * self.skin * self.skin;
-        if self.at.len() == sense.len()
-            && sense
-                .iter()
-                .zip(&self.at)
-                .all(|(s, a)| s.p.distance_squared(*a) <= half2)
-        {
-            return false;
-        }
-        let reach = radius + self.skin;
-        self.grid.build(sense, reach);
-        self.start.clear();
-        self.list.clear();
-        self.start.push(0);
-        for (i, me) in sense.iter().enumerate() {
-            let (grid, list) = (&self.grid, &mut self.list);
-            grid.near(me.p, |q| {
-                let j = grid.sorted[q];
-                if j as usize != i && grid.packed[q].p.distance_squared(me.p) < reach * reach {
-                    list.push(j);
-                }
-            });
-            self.start.push(self.list.len() as u32);
-        }
-        self.at.clear();
-        self.at.extend(sense.iter().map(|s| s.p));
-        self.builds += 1;
-        true
-    }
-
-    /// Drone `i`'s listed neighbours.
-    pub fn of(&self, i: usize) -> &[u32] {
-        &self.list[self.start[i] as usize..self.start[i + 1] as usize]
-    }
-}
-
 /// Drone `i`'s filtered command under its measured disturbance `dist` (m/s²), over its
-/// Verlet list `nbrs`. Named like the shader's `cbf`, which scans its grid's 27 cells each
-/// step instead: the same neighbours within the radius, so the same decisions.
+/// Verlet list `nb` (nearest first). Named like the shader's `cbf`, which scans its grid's
+/// 27 cells each step instead: the same decisions, since the neighbours this scan stops
+/// before provably cannot come within [`CBF_SLACK`] of binding (`verlet.rs`), and the same
+/// smallest barrier, since those are read too whenever one of them might hold it.
 #[allow(clippy::too_many_arguments)]
 pub fn cbf(
     i: usize,
     u_nom: DVec3,
     dist: DVec3,
     sense: &[Sensed],
-    nbrs: &[u32],
+    nb: Listed,
     failed: impl Fn(usize) -> bool,
     k: &CbfParams,
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Filtered {
+    gather_listed(i, u_nom, dist, sense, nb, failed, k, cands).finish(u_nom, dist, k, cands)
+}
+
+/// What [`cbf`] gathers over drone `i`'s list before its projection.
+#[allow(clippy::too_many_arguments)]
+fn gather_listed(
+    i: usize,
+    u_nom: DVec3,
+    dist: DVec3,
+    sense: &[Sensed],
+    nb: Listed,
+    failed: impl Fn(usize) -> bool,
+    k: &CbfParams,
+    cands: &mut Vec<(u32, DVec3, f64)>,
+) -> Gather {
     let me = &sense[i];
     let mut g = Gather::new(u_nom, dist, k, cands);
-    for &j in nbrs {
+    // Entries from `stop` on are at least R apart all period, at relative speed <= w_max.
+    let (stop_r0, h_least) = reach(nb.w_max, g.a_nom.length(), k)
+        .map_or((f64::INFINITY, f64::NEG_INFINITY), |(r, h)| {
+            (r + nb.skin, h)
+        });
+    let stop = nb.r0.partition_point(|&r0| r0 < stop_r0);
+    for &j in &nb.list[..stop] {
         g.add(me, j, &sense[j as usize], failed(j as usize), k, cands);
     }
-    g.finish(u_nom, dist, k, cands)
+    if g.h_min > h_least - 1e-9 {
+        // The smallest barrier may lie beyond: entry e's barrier is at least
+        // sqrt(2 a_s (r0 - skin - D_s)) - w_max, increasing along the list.
+        for (&j, &r0) in nb.list[stop..].iter().zip(&nb.r0[stop..]) {
+            let need = g.h_min + nb.w_max;
+            if need <= 0.0 || r0 - nb.skin >= k.d_s + need * need / (2.0 * k.a_s) + 1e-9 {
+                break;
+            }
+            if let Some((_, _, h)) = cbf_pair(me, &sense[j as usize], false, k) {
+                g.h_min = g.h_min.min(h);
+            }
+        }
+    }
+    g
 }
 
 #[cfg(test)]
@@ -510,5 +480,71 @@ mod tests {
             assert_eq!(found, brute, "drone {i}");
             assert_eq!(listed, brute, "drone {i}'s Verlet list");
         }
+    }
+
+    /// The Verlet scan, which stops where no neighbour left can matter, gathers the full
+    /// scan's half-spaces and smallest barrier, and so gives its command, bit for bit, on a
+    /// crowd with closing and parting neighbours, nominal commands of every size, and failed
+    /// drones.
+    #[test]
+    fn the_broad_phase_keeps_the_full_scans_results() {
+        let k = CbfParams { gamma: 3.0, ..K };
+        let mut rng = crate::rng::SplitMix64::new(11);
+        let mut r3 = |s: f64| DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * s;
+        // In near-lockstep, as in a formation, but one drone in 40 crossing at up to 3 m/s.
+        // And a sparse line, 9 m apart: nothing near, the smallest barrier only beyond.
+        let mut sense: Vec<Sensed> = (0..3000)
+            .map(|i| Sensed {
+                p: r3(60.0) * DVec3::new(1.0, 1.0, 0.3),
+                v: DVec3::new(2.0, 0.0, 0.0) + r3(if i % 40 == 0 { 3.0 } else { 0.15 }),
+            })
+            .collect();
+        let mut u: Vec<DVec3> = (0..sense.len()).map(|_| r3(3.0)).collect();
+        for m in 0..20 {
+            sense.push(Sensed {
+                p: DVec3::new(500.0 + 9.0 * m as f64, 0.0, 0.0),
+                v: DVec3::new(2.0, 0.0, 0.0),
+            });
+            u.push(DVec3::new(0.0, 0.1, 0.0));
+        }
+        let failed = |j: usize| j % 17 == 0;
+        let mut nb = Neighbours::default();
+        nb.update(&sense, k.radius);
+        let (mut cands, mut acted, mut stopped) = (Vec::new(), 0, 0);
+        for i in 0..sense.len() {
+            let dist = DVec3::new(0.3, -0.2, 0.0);
+            let mut c2 = Vec::new();
+            let g1 = gather_listed(i, u[i], dist, &sense, nb.listed(i), failed, &k, &mut cands);
+            let mut g2 = Gather::new(u[i], dist, &k, &mut c2);
+            for j in (0..sense.len()).filter(|&j| j != i) {
+                g2.add(&sense[i], j as u32, &sense[j], failed(j), &k, &mut c2);
+            }
+            let mut c1 = cands.clone();
+            c1.sort_by_key(|c| c.0);
+            c2.sort_by_key(|c| c.0);
+            assert_eq!(c1, c2, "drone {i}'s half-spaces");
+            assert_eq!(g1.h_min, g2.h_min, "drone {i}'s smallest barrier");
+            assert_eq!(
+                g1.worst <= 0.0,
+                g2.worst <= 0.0,
+                "drone {i}: whether one binds"
+            );
+            let got = g1.finish(u[i], dist, &k, &mut cands);
+            let want = g2.finish(u[i], dist, &k, &mut c2);
+            assert_eq!(got, want, "drone {i}");
+            acted += want.acted as usize;
+            let l = nb.listed(i);
+            let a = (u[i].clamp_length_max(k.a_s) + dist).length();
+            let r = super::reach(l.w_max, a, &k).map_or(f64::INFINITY, |r| r.0 + l.skin);
+            stopped += l.r0.iter().any(|&r0| r0 >= r) as usize;
+        }
+        assert!(
+            acted > 100,
+            "the test needs drones the filter acts on: {acted}"
+        );
+        assert!(
+            stopped > sense.len() / 4,
+            "and scans that stop early: {stopped}"
+        );
     }
 }

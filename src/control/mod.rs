@@ -7,6 +7,7 @@ pub mod dmpc;
 pub mod hamiltonian;
 pub mod integral;
 pub mod stability;
+pub mod verlet;
 
 use glam::DVec3;
 

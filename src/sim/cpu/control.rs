@@ -137,7 +137,16 @@ pub fn control<V: Vehicle>(
             Some((params, sense, nbrs)) if !grounded => {
                 let dist = p.vehicle.disturbance(d.wind);
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
-                let f = cbf(i, u, dist, sense, nbrs.of(i), failed_j, params, &mut cands);
+                let f = cbf(
+                    i,
+                    u,
+                    dist,
+                    sense,
+                    nbrs.listed(i),
+                    failed_j,
+                    params,
+                    &mut cands,
+                );
                 if f.h_min.is_finite() {
                     part.barrier_min = Some(part.barrier_min.map_or(f.h_min, |b| b.min(f.h_min)));
                 }
