@@ -8,7 +8,7 @@
 //! (Minkowski differences; `s >= 0`). The distance from the origin to `B(s)` is, per axis, a
 //! convex piecewise-linear gap, so its square is a piecewise quadratic in `s` whose pieces
 //! end where a face of `B(s)` crosses zero: minimised piece by piece, exactly. A pair of
-//! nodes whose minimum is at or beyond `r` (plus a margin of [`MARGIN_M`] for rounding) holds
+//! nodes whose minimum is at or beyond `r` (plus a margin of 1 µm for rounding) holds
 //! no pair within `r`; the pairs of the rest are tested one by one, in closed form.
 //!
 //! Neighbours that fly in near-lockstep have nearly equal displacements, so their nodes stay
