@@ -357,9 +357,12 @@ fn gather_listed(
         .map_or((f64::INFINITY, f64::NEG_INFINITY), |(r, h)| {
             (r + nb.skin, h)
         });
-    let stop = nb.r0.partition_point(|&r0| r0 < stop_r0);
-    for &j in &nb.list[..stop] {
+    // A forward scan, not a binary search: the few entries before the stop are read anyway.
+    let mut stop = 0;
+    while stop < nb.r0.len() && nb.r0[stop] < stop_r0 {
+        let j = nb.list[stop];
         g.add(me, j, &sense[j as usize], failed(j as usize), k, cands);
+        stop += 1;
     }
     if g.h_min > h_least - 1e-9 {
         // The smallest barrier may lie beyond: entry e's barrier is at least

@@ -3,13 +3,19 @@
 //!
 //! The run checks at every sample (a show samples at least every 0.1 s): each drone is taken
 //! to move in a straight line between the previous sample and this one, and a pair collides
-//! when the closest approach of those two segments is below `size_m`. Between samples drone
-//! `i` moves by `d_i`, so a pair whose distance now is `r` came no closer than
-//! `r - |d_i| - |d_j| >= r - 2 max_k |d_k|` over the interval: the candidates are the pairs
-//! within `size_m + 2 max_k |d_k|` now (one grid query), each then tested exactly on its
-//! segments.
+//! when the closest approach of those two segments is below `size_m`. The candidates come from
+//! a grid query at `size_m + 2 max |d_k|` (`d_k`: drone k's move since the previous sample)
+//! or, when the drones moved far, from the tree of synchronised straight-line motions
+//! (`spatial/motion.rs`, whose cost does not grow with the time between samples); both are
+//! exact, and each candidate is then tested on its segments.
 
+use crate::spatial::motion::MotionTree;
 use glam::DVec3;
+
+/// Up to this many drone sizes, the candidates come from one grid query; beyond, from the
+/// motion tree (measured on `lattice_10k`: the grid is ~7 % faster sampled every 10 steps,
+/// the tree 1.7× faster sampled every 3,000).
+const GRID_QUERY_SIZES: f64 = 10.0;
 use serde::{Deserialize, Serialize};
 
 /// One collision.
@@ -64,12 +70,29 @@ impl Collisions {
         if p0.len() != pos.len() || pos.len() < 2 {
             return Vec::new();
         }
+        // Candidates. A pair now `r` apart came no closer than `r - |d_i| - |d_j|`, so the
+        // pairs within `size + 2 max |d_k|` now hold every collision (one grid query). When
+        // the drones moved far since the previous sample that query holds too many pairs;
+        // then the motion tree gives the pairs whose segments come within the size (plus a
+        // margin for the two computations' rounding), whatever the time between samples.
+        // Either way each candidate is measured below the same way.
         let reach = pos
             .iter()
             .zip(&p0)
             .map(|(a, b)| a.distance(*b))
             .fold(0.0, f64::max);
-        let mut pairs = crate::spatial::pairs_within(pos, self.size_m + 2.0 * reach);
+        let query = self.size_m + 2.0 * reach;
+        let mut pairs = if query <= GRID_QUERY_SIZES * self.size_m {
+            crate::spatial::pairs_within(pos, query)
+        } else {
+            let mut pairs = Vec::new();
+            let near = self.size_m * (1.0 + 1e-9) + 1e-9;
+            MotionTree::new(&p0, pos).pairs_within(near, |i, j, _, _| {
+                pairs.push((i, j));
+                true
+            });
+            pairs
+        };
         pairs.sort_unstable();
         let mut hit = Vec::new();
         for (i, j) in pairs {
@@ -163,5 +186,32 @@ mod tests {
         ];
         assert_eq!(c.check(0.3, &q), vec![2]);
         assert_eq!(c.events.len(), 2);
+    }
+
+    /// Long moves between samples (the motion tree's candidates): two drones passing each
+    /// other 0.37 m apart over 20 m collide, 0.39 m apart they do not, whichever side.
+    #[test]
+    fn long_moves_between_samples_are_checked_to_the_size() {
+        for (gap, want) in [(0.37, true), (0.39, false), (-0.37, true)] {
+            let mut c = Collisions::new(0.38, 3);
+            let far = DVec3::new(500.0, 0.0, 10.0);
+            let a0 = [
+                DVec3::new(-10.0, 0.0, 10.0),
+                DVec3::new(10.0, gap, 10.0),
+                far,
+            ];
+            let a1 = [
+                DVec3::new(10.0, 0.0, 10.0),
+                DVec3::new(-10.0, gap, 10.0),
+                far,
+            ];
+            c.check(0.0, &a0);
+            let hit = c.check(2.0, &a1);
+            assert_eq!(!hit.is_empty(), want, "gap {gap} m");
+            if want {
+                assert!((c.events[0].time_s - 1.0).abs() < 1e-9);
+                assert!((c.events[0].distance_m - gap.abs()).abs() < 1e-9);
+            }
+        }
     }
 }
