@@ -9,7 +9,7 @@
 //! (`spatial/motion.rs`, whose cost does not grow with the time between samples); both are
 //! exact, and each candidate is then tested on its segments.
 
-use crate::spatial::motion::MotionTree;
+use crate::spatial::motion::{closest, MotionTree};
 use glam::DVec3;
 
 /// Up to this many drone sizes, the candidates come from one grid query; beyond, from the
@@ -100,8 +100,7 @@ impl Collisions {
                 continue;
             }
             let (r0, r1) = (p0[j] - p0[i], pos[j] - pos[i]);
-            let s = closest_on_segment(r0, r1);
-            let d = r0.lerp(r1, s).length();
+            let (d, s) = closest(r0, r1 - r0);
             if d < self.size_m {
                 let mid = 0.5 * (p0[i].lerp(pos[i], s) + p0[j].lerp(pos[j], s));
                 self.events.push(CollisionEvent {
@@ -118,16 +117,6 @@ impl Collisions {
         hit.retain(|&k| !std::mem::replace(&mut self.fallen[k], true));
         hit
     }
-}
-
-/// The fraction `s` in [0, 1] at which `r0 + s (r1 - r0)` is shortest.
-fn closest_on_segment(r0: DVec3, r1: DVec3) -> f64 {
-    let d = r1 - r0;
-    let dd = d.length_squared();
-    if dd <= 0.0 {
-        return 0.0;
-    }
-    (-r0.dot(d) / dd).clamp(0.0, 1.0)
 }
 
 #[cfg(test)]
