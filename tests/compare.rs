@@ -28,7 +28,9 @@ fn all_three_converge_on_the_seed_scenario() {
 
 /// Aggressive gains (k1 = 0.64: the unconstrained law would ask ~13 m/s² at 20 m) make the
 /// constraint bind; every command stays within a_max = 8 m/s² (1e-12 relative: rounding of
-/// the projection), and OSQP's raw solutions were within 1e-3 of the polytope.
+/// the projection), and Clarabel's raw solutions were within 1e-6 of the ball (an interior
+/// point method keeps its iterates inside the cone; its feasibility tolerance is 1e-8, so a
+/// cone of the wrong radius, even 1 % too wide, fails here).
 #[test]
 fn dmpc_never_commands_more_than_a_max() {
     let g = GainPair { k1: 0.64, r: 1.6 };
@@ -45,8 +47,8 @@ fn dmpc_never_commands_more_than_a_max() {
         "the constraint never bound (|u| <= {}): the test would not see a violation",
         d.max_command
     );
-    assert!(d.max_violation < 1e-3, "raw violation {}", d.max_violation);
-    assert_eq!(d.failures, 0, "OSQP failed on {} QPs", d.failures);
+    assert!(d.max_violation < 1e-6, "raw violation {}", d.max_violation);
+    assert_eq!(d.failures, 0, "Clarabel failed on {} QPs", d.failures);
     assert_eq!(d.solves, 7 * 1500);
 }
 

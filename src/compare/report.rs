@@ -414,7 +414,7 @@ fn markdown(cmp: &Comparison) -> String {
         md,
         "- CB (DESIGN §3's fair mapping): kp = k1, kd = r, pinning 1."
     );
-    let _ = writeln!(md, "- DMPC: horizon 15 × 0.2 s, OSQP warm-started; weights q_track = q_form = k1², q_vel = r² − 2 k1, effort 1, input change h² — whose unconstrained single-drone LQR is exactly PH's own feedback −k1 e − r ė (a unit test checks the Riccati gain); terminal cost = that LQR's cost-to-go; |u| ≤ a_max through an inscribed polytope (16-gon horizontally, |u_z| ≤ a_max/4).\n");
+    let _ = writeln!(md, "- DMPC: horizon 15 × 0.2 s, Clarabel (interior point, 1e-8); weights q_track = q_form = k1², q_vel = r² − 2 k1, effort 1, input change h² — whose unconstrained single-drone LQR is exactly PH's own feedback −k1 e − r ė (a unit test checks the Riccati gain); terminal cost = that LQR's cost-to-go; |u| ≤ a_max as one second-order cone per stage.\n");
     let _ = writeln!(md, "## Tuning procedure (the same for all three)\n");
     let _ = writeln!(md, "Grid over k1 × ζ with r = 2 ζ √k1 (ζ the damping ratio of the slowest mode s² + r s + k1), one run of {} s each on seed {} (not an evaluation seed). Admissible: converged, steady state < {MAX_STEADY_STATE_M} m, commands clipped in ≤ {:.0} % of drone-periods. Winner: smallest t5, ties broken by var(Vc-dot). Cells: t5 in s, or why rejected.\n",
         cmp.tuning_duration_s, cmp.tuning_seed, 100.0 * MAX_SATURATED_FRACTION);

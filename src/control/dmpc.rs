@@ -1,6 +1,6 @@
 //! The distributed MPC baseline (DESIGN §3, Luis & Schoellig 2019 style): every drone
-//! solves a small QP each control period with OSQP, warm-started from its own previous
-//! solution, over a horizon of `K` steps of `h` seconds of its control point's error.
+//! solves a small QP each control period with Clarabel (a pure-Rust interior-point solver),
+//! over a horizon of `K` steps of `h` seconds of its control point's error.
 //!
 //! Per drone `i`, per axis, the plan is the error acceleration `v_k = u_k - hddot_d(t + k h)`
 //! held over each step of a discrete double integrator. The cost is
@@ -18,25 +18,32 @@
 //! feedback `-k1 e - r edot` of the PH law's own tracking: [`DmpcParams::from_gains`] is the
 //! fair mapping the comparison uses.
 //!
-//! Constraint `|u_k| <= a_max`: OSQP takes linear constraints, so the ball is replaced by an
-//! inscribed polytope, a 16-gon horizontally of circumradius `sqrt(a_max² - a_z²)` and the box
-//! `|u_z| <= a_z = a_max / 4` vertically; every point of it has `|u| <= a_max`. The command
-//! is projected onto it after the solve to remove ADMM's tolerance (how far that was, is
-//! reported as [`DmpcStats::max_violation`]).
+//! Constraint `|u_k| <= a_max` on every stage, as it is: one second-order cone per stage,
+//! `(a_max, ff_k + v_k) ∈ SOC(4)` (OSQP, the earlier solver, took only linear rows, so the
+//! ball was an inscribed polytope with `|u_z| <= a_max / 4`). The command is scaled back into
+//! the ball after the solve to remove the solver's tolerance (how far that was, is reported as
+//! [`DmpcStats::max_violation`]).
+//!
+//! One Clarabel solver is kept per weighted degree: its `P` and `A` (and so the KKT system's
+//! structure and equilibration) are fixed, and each period only `q` and `b` are written into
+//! it (data updates, presolve off). An interior-point method starts each solve afresh: there
+//! is no warm start. On the seed's hexagon a QP takes 5–7 iterations.
 
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::graph::Csr;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SecondOrderConeT,
+    SolverStatus,
+};
 use glam::DVec3;
-use osqp::{CscMatrix, Problem, Settings, Status};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::time::Instant;
 
-/// Faces pairs of the horizontal polygon (16 sides).
-const FACES: usize = 8;
-/// Constraint rows per horizon step: the polygon's face pairs and the vertical box.
-const ROWS: usize = FACES + 1;
+/// Constraint rows per horizon step: the cone `(a_max, u_x, u_y, u_z)`.
+const ROWS: usize = 4;
 
 /// DMPC horizon and weights (DESIGN §3).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,17 +83,6 @@ impl DmpcParams {
             a_max,
         }
     }
-
-    /// Vertical bound `a_z`, m/s².
-    pub fn a_z(&self) -> f64 {
-        0.25 * self.a_max
-    }
-
-    /// Horizontal polygon's apothem (distance of its faces from the centre), m/s².
-    fn apothem(&self) -> f64 {
-        let az = self.a_z();
-        (self.a_max * self.a_max - az * az).sqrt() * (std::f64::consts::PI / 16.0).cos()
-    }
 }
 
 /// What the planner did over a run (written to `metrics.json`).
@@ -94,9 +90,9 @@ impl DmpcParams {
 pub struct DmpcStats {
     /// QPs solved (drones × periods).
     pub solves: u64,
-    /// QPs OSQP did not solve (the previous plan was flown instead).
+    /// QPs the solver did not solve (the previous plan was flown instead).
     pub failures: u64,
-    /// Mean ADMM iterations per QP.
+    /// Mean interior-point iterations per QP.
     pub mean_iterations: f64,
     /// Wall time of planning (plans, QP data, solves), s.
     pub seconds: f64,
@@ -104,7 +100,7 @@ pub struct DmpcStats {
     pub seconds_per_solve: f64,
     /// Largest `|u|` commanded, m/s² (never above `a_max`).
     pub max_command: f64,
-    /// Largest relative violation of the polytope by OSQP's raw solution before projection.
+    /// Largest relative violation of the polytope by the solver's raw solution before projection.
     pub max_violation: f64,
 }
 
@@ -117,9 +113,8 @@ pub struct Dmpc {
     t: Vec<f64>,
     /// Terminal cost `P_T` on `[e_K, edot_K]`.
     p_term: [[f64; 2]; 2],
-    normals: [(f64, f64); FACES],
-    /// One OSQP problem per weighted degree (the quadratic part depends on it only).
-    classes: HashMap<u64, Problem>,
+    /// One solver per weighted degree (the quadratic part depends on it only).
+    classes: HashMap<u64, DefaultSolver<f64>>,
     degree: Vec<f64>,
     /// Broadcast plans: knots `e`, `edot` (K+1 per drone), inputs `v` (K per drone), made at `plan_t0`.
     plan_e: Vec<DVec3>,
@@ -130,22 +125,21 @@ pub struct Dmpc {
     next_v: Vec<DVec3>,
     plan_t0: f64,
     started: bool,
-    warm_x: Vec<f64>,
-    warm_y: Vec<f64>,
     u_prev: Vec<DVec3>,
     commands: Vec<DVec3>,
     stats: DmpcStats,
     iterations: u64,
 }
 
-fn settings() -> Settings {
-    Settings::default()
+/// Clarabel's settings: its default tolerances (1e-8 on gap and feasibility) and iteration
+/// limit (200); presolve off so that `q` and `b` can be updated in place.
+fn settings() -> DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
         .verbose(false)
-        .eps_abs(1e-5)
-        .eps_rel(1e-5)
-        .max_iter(4000)
-        .polish(false)
-        .warm_start(true)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
+        .build()
+        .expect("constant settings are valid")
 }
 
 impl Dmpc {
@@ -162,16 +156,11 @@ impl Dmpc {
         }
         let n = graph.nodes();
         let degree = (0..n).map(|i| graph.degree(i)).collect();
-        let normals = std::array::from_fn(|j| {
-            let a = j as f64 * std::f64::consts::PI / FACES as f64;
-            (a.cos(), a.sin())
-        });
         Self {
             p,
             s,
             t,
             p_term: riccati(p.q_track * h, p.q_vel * h, p.r_effort * h, h),
-            normals,
             classes: HashMap::new(),
             degree,
             plan_e: vec![DVec3::ZERO; n * (k + 1)],
@@ -182,8 +171,6 @@ impl Dmpc {
             next_v: vec![DVec3::ZERO; n * k],
             plan_t0: 0.0,
             started: false,
-            warm_x: vec![0.0; n * 3 * k],
-            warm_y: vec![0.0; n * ROWS * k],
             u_prev: vec![DVec3::ZERO; n],
             commands: vec![DVec3::ZERO; n],
             stats: DmpcStats::default(),
@@ -237,7 +224,7 @@ impl Dmpc {
         let s0 = t - self.plan_t0;
         let (nx, m) = (3 * k, ROWS * k);
         let mut q = vec![0.0; nx];
-        let (mut lo, mut hi) = (vec![0.0; m], vec![0.0; m]);
+        let mut b = vec![0.0; m];
         let mut ffk = vec![DVec3::ZERO; k];
         let mut target = vec![DVec3::ZERO; k];
         let mut v = vec![DVec3::ZERO; k];
@@ -253,35 +240,29 @@ impl Dmpc {
                 }
             }
             self.linear_term(err, self.degree[i], &ffk, &target, self.u_prev[i], &mut q);
-            self.bounds(&ffk, &mut lo, &mut hi);
+            self.cone_offsets(&ffk, &mut b);
             let d = self.degree[i];
             let key = d.to_bits();
             if !self.classes.contains_key(&key) {
-                let prob = self.setup(d, &q, &lo, &hi)?;
-                self.classes.insert(key, prob);
+                let solver = self.setup(d, &q, &b)?;
+                self.classes.insert(key, solver);
             }
-            let prob = self.classes.get_mut(&key).expect("inserted above");
-            prob.update_lin_cost(&q);
-            prob.update_bounds(&lo, &hi);
-            let (wx, wy) = (
-                &mut self.warm_x[i * nx..(i + 1) * nx],
-                &mut self.warm_y[i * m..(i + 1) * m],
-            );
-            prob.warm_start(wx, wy);
-            let status = prob.solve();
-            self.iterations += status.iter() as u64;
-            let solved = match status {
-                Status::Solved(sol) | Status::SolvedInaccurate(sol) => {
-                    wx.copy_from_slice(sol.x());
-                    wy.copy_from_slice(sol.y());
-                    true
-                }
-                _ => false,
-            };
+            let solver = self.classes.get_mut(&key).expect("inserted above");
+            solver
+                .update_q(&q)
+                .and_then(|()| solver.update_b(&b))
+                .map_err(|e| Error::Backend(format!("DMPC: Clarabel refused new data: {e}")))?;
+            solver.solve();
+            let sol = &solver.solution;
+            self.iterations += u64::from(sol.iterations);
+            let solved = matches!(
+                sol.status,
+                SolverStatus::Solved | SolverStatus::AlmostSolved
+            ) && sol.x.iter().all(|x| x.is_finite());
             self.stats.solves += 1;
             if solved {
                 for (kk, x) in v.iter_mut().enumerate() {
-                    *x = DVec3::new(wx[3 * kk], wx[3 * kk + 1], wx[3 * kk + 2]);
+                    *x = DVec3::new(sol.x[3 * kk], sol.x[3 * kk + 1], sol.x[3 * kk + 2]);
                 }
             } else {
                 // Fly the previous plan's input of this instant (and keep it as the plan).
@@ -342,7 +323,7 @@ impl Dmpc {
             + 0.5 * tau * tau * self.plan_v[j_idx(j, st, k)]
     }
 
-    /// OSQP's `q` (twice the linear coefficient of `J` in the stacked inputs).
+    /// The QP's `q` (twice the linear coefficient of `J` in the stacked inputs).
     fn linear_term(
         &self,
         err: &DroneError,
@@ -391,22 +372,16 @@ impl Dmpc {
         }
     }
 
-    /// Bounds of `n_j · (ff_k + v_k)` within the apothem and `|ff_z + v_z| <= a_z`.
-    fn bounds(&self, ffk: &[DVec3], lo: &mut [f64], hi: &mut [f64]) {
-        let (ap, az) = (self.p.apothem(), self.p.a_z());
+    /// The cones' offsets `b`: `s_k = b_k - A v = (a_max, ff_k + v_k)` for every stage.
+    fn cone_offsets(&self, ffk: &[DVec3], b: &mut [f64]) {
         for (kk, f) in ffk.iter().enumerate() {
-            for (j, (c, s)) in self.normals.iter().enumerate() {
-                let nf = c * f.x + s * f.y;
-                lo[ROWS * kk + j] = -ap - nf;
-                hi[ROWS * kk + j] = ap - nf;
-            }
-            lo[ROWS * kk + FACES] = -az - f.z;
-            hi[ROWS * kk + FACES] = az - f.z;
+            b[ROWS * kk..ROWS * (kk + 1)].copy_from_slice(&[self.p.a_max, f.x, f.y, f.z]);
         }
     }
 
-    /// The QP of a drone of weighted degree `d` (its quadratic part and constraint matrix).
-    fn setup(&self, d: f64, q: &[f64], lo: &[f64], hi: &[f64]) -> Result<Problem> {
+    /// The solver of a drone of weighted degree `d` (its quadratic part and constraint matrix;
+    /// `q` and `b` are replaced at every solve).
+    fn setup(&self, d: f64, q: &[f64], b: &[f64]) -> Result<DefaultSolver<f64>> {
         let p = &self.p;
         let (k, h) = (p.horizon, p.step_s);
         // Per-axis quadratic H (K × K), J = vᵀ H v + 2 fᵀ v.
@@ -438,57 +413,35 @@ impl Dmpc {
             }
         }
         let nx = 3 * k;
-        let pmat = CscMatrix::from_column_iter(
-            nx,
-            nx,
-            (0..nx * nx).map(|idx| {
-                let (col, row) = (idx / nx, idx % nx);
-                if col % 3 == row % 3 {
-                    2.0 * hm[(row / 3) * k + col / 3]
-                } else {
-                    0.0
-                }
-            }),
-        )
-        .into_upper_tri();
+        // P: the upper triangle of the block-diagonal (one block per axis) 2 H.
+        let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+        for col in 0..nx {
+            for row in (col % 3..=col).step_by(3) {
+                pi.push(row);
+                pj.push(col);
+                pv.push(2.0 * hm[(row / 3) * k + col / 3]);
+            }
+        }
+        let pmat = CscMatrix::new_from_triplets(nx, nx, pi, pj, pv);
+        // A: -I from v_k into rows 1..4 of stage k's cone (row 0 is the constant a_max).
         let m = ROWS * k;
-        let amat = CscMatrix::from_column_iter(
-            m,
-            nx,
-            (0..m * nx).map(|idx| {
-                let (col, row) = (idx / m, idx % m);
-                let (stage, axis) = (col / 3, col % 3);
-                if row / ROWS != stage {
-                    return 0.0;
-                }
-                match (row % ROWS, axis) {
-                    (FACES, 2) => 1.0,
-                    (j, 0) if j < FACES => self.normals[j].0,
-                    (j, 1) if j < FACES => self.normals[j].1,
-                    _ => 0.0,
-                }
-            }),
-        );
-        Problem::new(pmat, q, amat, lo, hi, &settings())
-            .map_err(|e| Error::Backend(format!("DMPC: OSQP refused the QP: {e:?}")))
+        let (ai, aj): (Vec<usize>, Vec<usize>) = (0..nx)
+            .map(|col| (ROWS * (col / 3) + 1 + col % 3, col))
+            .unzip();
+        let amat = CscMatrix::new_from_triplets(m, nx, ai, aj, vec![-1.0; nx]);
+        let cones = vec![SecondOrderConeT(ROWS); k];
+        DefaultSolver::new(&pmat, q, &amat, b, &cones, settings())
+            .map_err(|e| Error::Backend(format!("DMPC: Clarabel refused the QP: {e}")))
     }
 
-    /// `u` projected onto the polytope, and how far outside it was (relative).
+    /// `u` scaled back into the ball `|u| <= a_max`, and how far outside it was (relative).
     fn project(&self, u: DVec3) -> (DVec3, f64) {
-        let (ap, az) = (self.p.apothem(), self.p.a_z());
-        let worst_h = self
-            .normals
-            .iter()
-            .map(|(c, s)| (c * u.x + s * u.y).abs() / ap)
-            .fold(0.0, f64::max);
-        let worst_z = u.z.abs() / az;
-        let mut out = u;
-        if worst_h > 1.0 {
-            out.x /= worst_h;
-            out.y /= worst_h;
+        let over = u.length() / self.p.a_max;
+        if over > 1.0 {
+            (u / over, over - 1.0)
+        } else {
+            (u, 0.0)
         }
-        out.z = out.z.clamp(-az, az);
-        (out, (worst_h.max(worst_z) - 1.0).max(0.0))
     }
 }
 
