@@ -122,8 +122,11 @@ struct CheckArgs {
 
 #[derive(clap::Args)]
 struct ValidateArgs {
-    /// Show file (TOML), e.g. assets/shows/demo_100.toml.
+    /// Show file (TOML), e.g. assets/shows/demo_100.toml, or a Skybrush show straight in: a
+    /// .skyc, a zip or a folder of per-drone CSVs (flown with a show's defaults).
     show: PathBuf,
+    #[command(flatten)]
+    world: WorldArgs,
     /// Output folder.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -132,10 +135,43 @@ struct ValidateArgs {
     skyc: bool,
 }
 
+/// The world of a show from the command line (written into the file's [wind] and
+/// [position_error], replacing what it says there).
+#[derive(clap::Args)]
+struct WorldArgs {
+    /// Mean wind, m/s, as x,y,z (x north, y west, z up), e.g. --wind 8,3,0.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 1,
+        allow_negative_numbers = true
+    )]
+    wind: Option<Vec<f64>>,
+    /// Dryden turbulence (MIL-F-8785C): none, light, moderate or severe.
+    #[arg(long)]
+    turbulence: Option<String>,
+    /// Position error of the drones' navigation: rtk_fixed, rtk_float or gnss.
+    #[arg(long)]
+    position_error: Option<String>,
+}
+
+impl WorldArgs {
+    fn flags(&self) -> show::open::WorldFlags {
+        show::open::WorldFlags {
+            wind: self.wind.clone(),
+            turbulence: self.turbulence.clone(),
+            position_error: self.position_error.clone(),
+        }
+    }
+}
+
 #[derive(clap::Args)]
 struct ShowArgs {
-    /// Show file (TOML).
+    /// Show file (TOML), or a Skybrush show straight in: a .skyc, a zip or a folder of
+    /// per-drone CSVs (flown with a show's defaults).
     show: PathBuf,
+    #[command(flatten)]
+    world: WorldArgs,
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
@@ -455,7 +491,7 @@ fn cmd_adapters() -> Result<()> {
 /// `validate`: plan a show and check the plan.
 fn cmd_validate(a: ValidateArgs) -> Result<()> {
     let start = Instant::now();
-    let sh = show::file::Show::from_file(&a.show)?;
+    let sh = show::open::open(&a.show, &a.world.flags())?;
     let plan = show::plan::plan(&sh)?;
     // The world sections depend on the plan's duration: check them too.
     let sc = show::fly::scenario(&sh, &plan)?;
@@ -508,7 +544,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         ));
     }
     let start = Instant::now();
-    let sh = show::file::Show::from_file(&a.show)?;
+    let sh = show::open::open(&a.show, &a.world.flags())?;
     let plan = show::plan::plan(&sh)?;
     let t0 = Instant::now();
     let mut plan_rep = show::safety::check_plan(&plan, &sh.limits);

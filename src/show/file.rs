@@ -51,12 +51,14 @@ struct FilePlanning {
     method: Option<String>,
 }
 
-/// `[timeline]`: a show designed elsewhere, flown as it is.
+/// `[timeline]`: a show designed elsewhere, flown as it is (one of the two keys).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileTimeline {
     /// A folder or zip of per-drone Skybrush CSVs, relative to the show file.
-    csv: String,
+    csv: Option<String>,
+    /// A Skybrush compiled show (`.skyc`), relative to the show file.
+    skyc: Option<String>,
 }
 
 crate::sim::scenario::drone::with_drone_keys! {
@@ -271,18 +273,41 @@ impl Show {
         let file: ShowToml = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
         let ck = Check { path, text };
         let base = path.parent().unwrap_or(Path::new("."));
-        let animation = match &file.timeline {
-            None => None,
+        let l = &file.limits;
+        let (animation, validation) = match &file.timeline {
+            None => (None, Default::default()),
             Some(t) => {
+                let key = if t.skyc.is_some() {
+                    "timeline.skyc"
+                } else {
+                    "timeline.csv"
+                };
                 if !file.scene.is_empty() {
                     return Err(ck.fail(
-                        "timeline.csv",
+                        key,
                         "and [[scene]] exclude each other: a timeline is the whole show",
                     ));
                 }
-                Some(std::sync::Arc::new(super::animation::read(
-                    &base.join(&t.csv),
-                )?))
+                match (&t.csv, &t.skyc) {
+                    (Some(csv), None) => (
+                        Some(std::sync::Arc::new(super::animation::read(&base.join(csv))?)),
+                        Default::default(),
+                    ),
+                    (None, Some(skyc)) => {
+                        // The descent to a landAt spot is timed at the limits as written
+                        // (Skybrush's defaults where the file gives none).
+                        let v_down = l.v_down.filter(|v| *v > 0.0).unwrap_or(2.0);
+                        let v_h = l.v_max_h.filter(|v| *v > 0.0).unwrap_or(8.0);
+                        let im = super::skyc::read::read(&base.join(skyc), v_down, v_h)?;
+                        (Some(std::sync::Arc::new(im.animation)), im.validation)
+                    }
+                    _ => {
+                        return Err(ck.fail(
+                            "timeline",
+                            "takes exactly one of csv (a folder or zip of per-drone CSVs) and skyc (a .skyc file)",
+                        ))
+                    }
+                }
             }
         };
         let count = match (file.drones.count, &animation) {
@@ -302,15 +327,20 @@ impl Show {
                 format!("= {count}: must be an integer from 1 to {MAX_SHOW_DRONES}"),
             ));
         }
-        let l = &file.limits;
+        // Defaults: a .skyc's own validation settings, else Skybrush's defaults.
+        let v = validation;
         let limits = Limits {
-            min_distance_m: ck.positive("limits.min_distance_m", l.min_distance_m, 3.0)?,
-            v_max_h: ck.positive("limits.v_max_h", l.v_max_h, 8.0)?,
-            v_up: ck.positive("limits.v_up", l.v_up, 3.0)?,
-            v_down: ck.positive("limits.v_down", l.v_down, 2.0)?,
-            a_max: ck.positive("limits.a_max", l.a_max, 4.0)?,
-            ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m, 150.0)?,
-            floor_m: ck.finite("limits.floor_m", l.floor_m, 0.0)?,
+            min_distance_m: ck.positive(
+                "limits.min_distance_m",
+                l.min_distance_m.or(v.min_distance_m),
+                3.0,
+            )?,
+            v_max_h: ck.positive("limits.v_max_h", l.v_max_h.or(v.v_max_h), 8.0)?,
+            v_up: ck.positive("limits.v_up", l.v_up.or(v.v_up), 3.0)?,
+            v_down: ck.positive("limits.v_down", l.v_down.or(v.v_down), 2.0)?,
+            a_max: ck.positive("limits.a_max", l.a_max.or(v.a_max), 4.0)?,
+            ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m.or(v.ceiling_m), 150.0)?,
+            floor_m: ck.finite("limits.floor_m", l.floor_m.or(v.floor_m), 0.0)?,
         };
         let drone = crate::sim::scenario::drone::drone(
             &ck,
@@ -404,7 +434,7 @@ impl Show {
         if file.scene.is_empty() && animation.is_none() {
             return Err(ck.fail(
                 "scene",
-                "a show needs at least one [[scene]] (or a [timeline] csv)",
+                "a show needs at least one [[scene]] (or a [timeline] csv or skyc)",
             ));
         }
         let mut scenes = Vec::new();

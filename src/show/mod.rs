@@ -8,6 +8,7 @@ pub mod file;
 pub mod fly;
 pub mod font;
 pub mod formation;
+pub mod open;
 pub mod phases;
 pub mod plan;
 mod points;

@@ -6,6 +6,8 @@
 
 pub mod bezier;
 pub mod lights;
+pub mod play;
+pub mod read;
 
 use super::file::Show;
 use super::plan::Plan;
