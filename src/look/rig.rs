@@ -1,6 +1,8 @@
 //! The camera of each frame: the file's `[camera]` mode, or the default picked from the
 //! reference — follow a formation that travels, look from above at an angle on one that is
-//! flat, stand with the audience in front of one that stands up (a show's wall of lights).
+//! flat, stand with the audience in front of one that stands up (a show's wall of lights);
+//! the still ones framed on the whole flight's box, filling 80 % of the frame's width or
+//! height.
 
 use crate::render::{Camera, CameraMode, Orbit};
 use crate::sim::Scenario;
@@ -115,13 +117,14 @@ impl CameraRig {
         let mode = mode.unwrap_or_else(|| s.default_mode());
         let place = match mode {
             CameraMode::Fixed(c) => Place::Still(c),
-            CameraMode::Audience { fov_y_deg } => {
-                Place::Still(Camera::framing(s.lo, s.hi, fov_y_deg, aspect))
-            }
+            CameraMode::Audience { fov_y_deg } => Place::Still(
+                Camera::framing(s.lo, s.hi, fov_y_deg, aspect).fit_box(s.lo, s.hi, aspect, true),
+            ),
             CameraMode::Overhead(o) => {
                 let c = (s.lo + s.hi) / 2.0;
                 let r = ((s.hi - s.lo).length() / 2.0).max(s.radius);
-                Place::Still(o.camera(c, o.direction(DVec3::NEG_Y), r, aspect))
+                let cam = o.camera(c, o.direction(DVec3::NEG_Y), r, aspect);
+                Place::Still(cam.fit_box(s.lo, s.hi, aspect, false))
             }
             CameraMode::Follow(o) => Place::Follow(o),
         };

@@ -152,3 +152,59 @@ impl Camera {
         }
     }
 }
+
+/// Share of the frame's larger side the box `fit_box` frames fills (the rest keeps the
+/// lights' glow inside the frame).
+pub const FILL: f64 = 0.8;
+
+impl Camera {
+    /// The box `lo..hi` seen along this camera's line of sight, moved so that the box's
+    /// projected corners are centred and fill [`FILL`] of the frame's width or height
+    /// (whichever binds); `keep_eye_z` keeps the eye at its height (an audience on the
+    /// ground), moving it horizontally only.
+    pub fn fit_box(mut self, lo: DVec3, hi: DVec3, aspect: f64, keep_eye_z: bool) -> Self {
+        let corners: Vec<DVec3> = (0..8)
+            .map(|k| {
+                DVec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        let tan_v = (self.fov_y_deg.to_radians() / 2.0).tan();
+        let eye_z = self.position.z;
+        for _ in 0..8 {
+            let f = (self.target - self.position).normalize();
+            let r = f.cross(self.up).normalize_or(DVec3::X);
+            let u = r.cross(f);
+            let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+            let mut behind = false;
+            for p in &corners {
+                let q = *p - self.position;
+                let z = q.dot(f);
+                if z <= 2.0 * NEAR {
+                    behind = true;
+                    break;
+                }
+                let (x, y) = (q.dot(r) / (z * tan_v * aspect), q.dot(u) / (z * tan_v));
+                (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+            }
+            let back = self.position - self.target;
+            let dist = back.length();
+            if behind {
+                self.position = self.target + 2.0 * back;
+                continue;
+            }
+            let shift = r * ((x0 + x1) / 2.0 * dist * tan_v * aspect)
+                + u * ((y0 + y1) / 2.0 * dist * tan_v);
+            let s = ((x1 - x0) / 2.0).max((y1 - y0) / 2.0) / FILL;
+            self.target += shift;
+            self.position = self.target + back * s.max(1e-3);
+            if keep_eye_z {
+                self.position.z = eye_z;
+            }
+        }
+        self
+    }
+}

@@ -161,3 +161,41 @@ pub fn lockstep(
     }
     (rc, rg, worst)
 }
+
+/// Bright connected regions (8-neighbour) of an RGB(A) image: lights, not sky or ground.
+/// Returns each blob's centre in pixels.
+#[allow(dead_code)]
+pub fn blobs(img: &image::RgbImage, threshold: u8) -> Vec<(f64, f64)> {
+    let (w, h) = img.dimensions();
+    let bright = |x: u32, y: u32| img.get_pixel(x, y).0.iter().any(|&c| c > threshold);
+    let mut seen = vec![false; (w * h) as usize];
+    let mut out = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if seen[(y * w + x) as usize] || !bright(x, y) {
+                continue;
+            }
+            let (mut sx, mut sy, mut k) = (0.0, 0.0, 0.0);
+            let mut stack = vec![(x, y)];
+            seen[(y * w + x) as usize] = true;
+            while let Some((px, py)) = stack.pop() {
+                (sx, sy, k) = (sx + px as f64, sy + py as f64, k + 1.0);
+                for dy in -1i64..=1 {
+                    for dx in -1i64..=1 {
+                        let (nx, ny) = (px as i64 + dx, py as i64 + dy);
+                        if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                            continue;
+                        }
+                        let (nx, ny) = (nx as u32, ny as u32);
+                        if !seen[(ny * w + nx) as usize] && bright(nx, ny) {
+                            seen[(ny * w + nx) as usize] = true;
+                            stack.push((nx, ny));
+                        }
+                    }
+                }
+            }
+            out.push((sx / k, sy / k));
+        }
+    }
+    out
+}

@@ -1,7 +1,7 @@
 //! Reading a Skybrush compiled show (`.skyc`, DESIGN §11) as an imported animation: the zip's
 //! `show.json` (with `$ref`s to other entries resolved), every drone's Bézier trajectory and
 //! light program sampled on one time grid, `home` before the trajectory and a descent to
-//! `landAt` after it, and `settings.validation` as the show's default limits. Every problem
+//! `landAt` after it (each a cubic at rest at both ends), and `settings.validation` as the show's default limits. Every problem
 //! is an error naming the file, the entry and the JSON path.
 
 use super::play::{decode, Lights, Piece, Trajectory};
@@ -267,7 +267,7 @@ fn trajectory(a: &Archive, s: &Value, key: &str) -> Result<(Trajectory, Option<D
             Piece {
                 t1: t0,
                 p1: p0,
-                controls: Vec::new(),
+                controls: vec![h, p0],
             },
         );
         tr.t0 = 0.0;
@@ -358,14 +358,17 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
             .ok_or_else(|| a.fail(&key, "is missing"))?;
         let (mut tr, land_at) = trajectory(&a, s, &key)?;
         if let Some(l) = land_at.filter(|l| (*l - tr.p_end()).length() > 0.01) {
-            let d = l - tr.p_end();
-            let dur = (d.z.abs() / v_down)
-                .max(d.truncate().length() / v_h)
-                .max(0.02);
+            // A cubic at rest at both ends (controls on the ends), whose peak speed, 1.5
+            // times its mean, is the descent (or horizontal) limit.
+            let (p, d) = (tr.p_end(), l - tr.p_end());
+            let dur = 1.5
+                * (d.z.abs() / v_down)
+                    .max(d.truncate().length() / v_h)
+                    .max(0.02);
             tr.pieces.push(Piece {
                 t1: tr.t_end() + dur,
                 p1: l,
-                controls: Vec::new(),
+                controls: vec![p, l],
             });
         }
         names.push(match s.get("name").and_then(Value::as_str) {
