@@ -329,3 +329,32 @@ fn the_default_camera_frames_the_crossing_tightly() {
         "the lights span {w:.2} of the width, {h:.2} of the height"
     );
 }
+
+/// `show PATH` on a folder of per-drone CSVs (and a path that is neither TOML nor an
+/// import): the folder opens as a timeline with a show's defaults and the folder's name;
+/// a missing path is an I/O error naming it.
+#[test]
+fn a_csv_folder_opens_with_a_shows_defaults() {
+    let sh = swarmlight::show::file::Show::from_file(asset("shows/demo_100.toml")).unwrap();
+    let plan = swarmlight::show::plan::plan(&sh).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("studio_export");
+    swarmlight::show::export::write_skybrush_csv(&plan, &csv, 0.25).unwrap();
+    let opened = open(&csv, &WorldFlags::default()).unwrap();
+    assert_eq!(opened.name, "studio_export");
+    assert_eq!(opened.drones, 100);
+    assert_eq!(
+        opened.limits,
+        swarmlight::show::file::Show::from_toml(
+            "name = \"x\"\n[timeline]\ncsv = \"studio_export\"\n",
+            &dir.path().join("x.toml")
+        )
+        .unwrap()
+        .limits
+    );
+    let missing = dir.path().join("nowhere.skyc");
+    let e = open(&missing, &WorldFlags::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("nowhere.skyc"), "{e}");
+}
