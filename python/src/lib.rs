@@ -1,0 +1,373 @@
+//! `swarmlight._swarmlight`: the Python extension over the swarmlight crate. It takes file
+//! texts and paths, runs the crate's own code with the GIL released, and hands back JSON
+//! for the records and NumPy arrays for the series; `swarmlight/__init__.py` makes the
+//! Pythonic objects of them.
+
+use numpy::{IntoPyArray, PyArray1, PyArray3, PyArrayMethods};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use std::path::{Path, PathBuf};
+use swarmlight::sim::{Backend, BackendChoice, FrameSink, RunOptions, Scenario};
+
+pyo3::create_exception!(_swarmlight, SwarmlightError, pyo3::exceptions::PyException);
+pyo3::create_exception!(_swarmlight, ConfigError, SwarmlightError);
+pyo3::create_exception!(_swarmlight, BackendError, SwarmlightError);
+pyo3::create_exception!(_swarmlight, UnsafeShow, SwarmlightError);
+
+/// What stopped a run from Python: the crate's error, or Ctrl-C.
+enum Stop {
+    Error(swarmlight::Error),
+    Interrupted,
+}
+
+impl From<swarmlight::Error> for Stop {
+    fn from(e: swarmlight::Error) -> Self {
+        Stop::Error(e)
+    }
+}
+
+/// The Python exception of a crate error: the CLI's message, classed by what to fix.
+fn py_err(e: swarmlight::Error) -> PyErr {
+    use swarmlight::Error as E;
+    let msg = e.to_string();
+    match e {
+        E::Parse { .. } | E::Invalid { .. } | E::Io { .. } | E::Graph(_) => {
+            ConfigError::new_err(msg)
+        }
+        E::Safety(_) => UnsafeShow::new_err(msg),
+        _ => BackendError::new_err(msg),
+    }
+}
+
+fn stop_err(s: Stop) -> PyErr {
+    match s {
+        Stop::Error(e) => py_err(e),
+        Stop::Interrupted => PyKeyboardInterrupt::new_err("swarmlight: run interrupted"),
+    }
+}
+
+/// Checks for Ctrl-C from Python (briefly taking the GIL).
+fn interrupted() -> bool {
+    Python::with_gil(|py| py.check_signals().is_err())
+}
+
+/// Samples positions (when asked) at the telemetry instants and checks for Ctrl-C there.
+struct Tap {
+    fps: f64,
+    keep: bool,
+    positions: Vec<f64>,
+    times: Vec<f64>,
+    stopped: bool,
+}
+
+impl FrameSink for Tap {
+    fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    fn frame(
+        &mut self,
+        _sc: &Scenario,
+        backend: &mut dyn Backend,
+        t: f64,
+    ) -> swarmlight::Result<()> {
+        if interrupted() {
+            self.stopped = true;
+            return Err(swarmlight::Error::Backend("interrupted".into()));
+        }
+        if self.keep {
+            for p in backend.positions()? {
+                self.positions.extend_from_slice(&[p.x, p.y, p.z]);
+            }
+            self.times.push(t);
+        }
+        Ok(())
+    }
+}
+
+fn choice(backend: &str) -> PyResult<BackendChoice> {
+    BackendChoice::parse(backend).ok_or_else(|| {
+        PyValueError::new_err(format!(
+            "backend = {backend:?}: allowed: auto, cpu, cpu-serial, gpu"
+        ))
+    })
+}
+
+/// The text of `text` with each dotted key of `overrides_json` (an object of key to value)
+/// set; the result is not checked here (the scenario or show parser checks it).
+#[pyfunction]
+fn with_overrides(text: &str, path: &str, overrides_json: &str) -> PyResult<String> {
+    let mut doc: toml_edit::DocumentMut = text
+        .parse()
+        .map_err(|e| ConfigError::new_err(format!("{path}: {e}")))?;
+    let set: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_str(overrides_json).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    for (key, v) in set {
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(ConfigError::new_err(format!(
+                "{path}: `{key}`: a dotted key such as \"controller.k1\""
+            )));
+        }
+        let mut item = doc.as_item_mut();
+        for p in &parts[..parts.len() - 1] {
+            if item.get(p).is_none_or(|t| !t.is_table_like()) {
+                item[p] = toml_edit::table();
+            }
+            item = &mut item[p];
+        }
+        item[parts[parts.len() - 1]] = toml_edit::value(edit_value(&key, &v)?);
+    }
+    Ok(doc.to_string())
+}
+
+/// A JSON value as a TOML value (numbers, strings, booleans, arrays of them).
+fn edit_value(key: &str, v: &serde_json::Value) -> PyResult<toml_edit::Value> {
+    use serde_json::Value as J;
+    Ok(match v {
+        J::Bool(b) => (*b).into(),
+        J::Number(n) if n.is_i64() => n.as_i64().unwrap_or_default().into(),
+        J::Number(n) => n.as_f64().unwrap_or(f64::NAN).into(),
+        J::String(s) => s.as_str().into(),
+        J::Array(a) => {
+            let mut arr = toml_edit::Array::new();
+            for x in a {
+                arr.push(edit_value(key, x)?);
+            }
+            toml_edit::Value::Array(arr)
+        }
+        _ => {
+            return Err(ConfigError::new_err(format!(
+                "`{key}` = {v}: a number, string, boolean or list of them"
+            )))
+        }
+    })
+}
+
+/// A dict (as JSON) as the TOML text of a file.
+#[pyfunction]
+fn toml_of_json(json: &str) -> PyResult<String> {
+    let v: serde_json::Value =
+        serde_json::from_str(json).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    toml::to_string(&v).map_err(|e| ConfigError::new_err(format!("not a TOML document: {e}")))
+}
+
+/// Parses and checks a scenario; returns its description (JSON: name, drones, duration,
+/// text of `check`).
+#[pyfunction]
+fn describe(py: Python<'_>, text: &str, path: &str) -> PyResult<String> {
+    let sc = py
+        .allow_threads(|| Scenario::from_toml(text, Path::new(path)))
+        .map_err(py_err)?;
+    Ok(serde_json::json!({
+        "name": sc.name,
+        "drones": sc.initial.len(),
+        "duration_s": sc.duration,
+        "backend": sc.backend,
+        "warnings": sc.warnings,
+        "describe": sc.describe(),
+    })
+    .to_string())
+}
+
+/// Telemetry CSV text as columns.
+fn columns(csv: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = csv.lines();
+    let names: Vec<String> = lines
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(String::from)
+        .collect();
+    let mut cols = vec![Vec::new(); names.len()];
+    for l in lines {
+        for (c, x) in cols.iter_mut().zip(l.split(',')) {
+            c.push(x.parse().unwrap_or(f64::NAN));
+        }
+    }
+    (names, cols)
+}
+
+/// Flies a scenario as `swarmlight run` does (no files written): returns (metrics JSON,
+/// telemetry columns, positions (samples, N, 3) or None, their times or None, backend
+/// notice or None).
+#[pyfunction]
+#[pyo3(signature = (text, path, backend="auto", duration=None, progress=true, keep_positions=false))]
+#[allow(clippy::type_complexity)]
+fn run<'py>(
+    py: Python<'py>,
+    text: &str,
+    path: &str,
+    backend: &str,
+    duration: Option<f64>,
+    progress: bool,
+    keep_positions: bool,
+) -> PyResult<(
+    String,
+    Bound<'py, PyDict>,
+    Option<Bound<'py, PyArray3<f64>>>,
+    Option<Bound<'py, PyArray1<f64>>>,
+    Option<String>,
+)> {
+    let choice = choice(backend)?;
+    if let Some(d) = duration {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(PyValueError::new_err(format!(
+                "duration = {d}: must be a finite number of seconds > 0"
+            )));
+        }
+    }
+    let path = PathBuf::from(path);
+    let result = py.allow_threads(|| -> Result<_, Stop> {
+        let sc = Scenario::from_toml(text, &path)?;
+        let (mut be, notice) = sc.backend(choice)?;
+        let mut tap = Tap {
+            fps: sc.control_rate / sc.telemetry_every as f64,
+            keep: keep_positions,
+            positions: Vec::new(),
+            times: Vec::new(),
+            stopped: false,
+        };
+        let opts = RunOptions {
+            duration,
+            progress,
+            kinematics: false,
+            sample_every: None,
+        };
+        let out = swarmlight::sim::run::run_recorded(
+            &sc,
+            be.as_mut(),
+            &opts,
+            Some(&mut tap),
+            &mut |_| {},
+        );
+        if tap.stopped {
+            return Err(Stop::Interrupted);
+        }
+        let out = out?;
+        let n = sc.initial.len();
+        Ok((out, tap, n, notice))
+    });
+    let (out, tap, n, notice) = result.map_err(stop_err)?;
+    let metrics =
+        serde_json::to_string(&out.metrics).map_err(|e| BackendError::new_err(e.to_string()))?;
+    let (names, cols) = columns(&swarmlight::sim::telemetry::to_csv(&out.telemetry));
+    let tel = PyDict::new(py);
+    for (name, c) in names.into_iter().zip(cols) {
+        tel.set_item(name, c.into_pyarray(py))?;
+    }
+    let (pos, times) = if keep_positions {
+        let samples = tap.times.len();
+        let arr = tap.positions.into_pyarray(py).reshape([samples, n, 3])?;
+        (Some(arr), Some(tap.times.into_pyarray(py)))
+    } else {
+        (None, None)
+    };
+    Ok((metrics, tel, pos, times, notice))
+}
+
+/// Plans a show and checks the plan as `swarmlight validate` does: returns (plan summary,
+/// plan report) as JSON.
+#[pyfunction]
+fn validate(py: Python<'_>, text: &str, path: &str) -> PyResult<(String, String)> {
+    let path = PathBuf::from(path);
+    let r = py.allow_threads(|| -> swarmlight::Result<_> {
+        let sh = swarmlight::show::file::Show::from_toml(text, &path)?;
+        let plan = swarmlight::show::plan::plan(&sh)?;
+        let _ = swarmlight::show::fly::scenario(&sh, &plan)?;
+        let mut rep = swarmlight::show::safety::check_plan(&plan, &sh.limits);
+        let _ = swarmlight::show::world_checks(&sh, &plan, &mut rep);
+        let summary = serde_json::json!({
+            "name": sh.name,
+            "drones": plan.n,
+            "duration_s": plan.duration_s,
+            "scenes": plan.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
+            "describe": swarmlight::show::describe(&plan),
+        });
+        Ok((summary.to_string(), serde_json::to_string(&rep)?))
+    });
+    r.map_err(py_err)
+}
+
+/// Plans, checks and flies a show as `swarmlight show` does (no files written): returns
+/// (plan summary, plan report, flight report, metrics) as JSON.
+#[pyfunction]
+#[pyo3(signature = (text, path, backend="auto", progress=true))]
+fn fly_show(
+    py: Python<'_>,
+    text: &str,
+    path: &str,
+    backend: &str,
+    progress: bool,
+) -> PyResult<(String, String, String, String)> {
+    let choice = choice(backend)?;
+    let path = PathBuf::from(path);
+    let r = py.allow_threads(|| -> Result<_, Stop> {
+        let sh = swarmlight::show::file::Show::from_toml(text, &path)?;
+        let plan = swarmlight::show::plan::plan(&sh)?;
+        let mut plan_rep = swarmlight::show::safety::check_plan(&plan, &sh.limits);
+        let _ = swarmlight::show::world_checks(&sh, &plan, &mut plan_rep);
+        let sc = swarmlight::show::fly::scenario(&sh, &plan)?;
+        let (mut be, _) = sc.backend(choice)?;
+        let mut monitor = swarmlight::show::safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
+        let mut tap = Tap {
+            fps: sc.control_rate / sc.telemetry_every as f64,
+            keep: false,
+            positions: Vec::new(),
+            times: Vec::new(),
+            stopped: false,
+        };
+        let opts = RunOptions {
+            duration: None,
+            progress,
+            kinematics: true,
+            sample_every: None,
+        };
+        let out =
+            swarmlight::sim::run::run_recorded(&sc, be.as_mut(), &opts, Some(&mut tap), &mut |s| {
+                monitor.sample(s)
+            });
+        if tap.stopped {
+            return Err(Stop::Interrupted);
+        }
+        let out = out?;
+        let flight = monitor.report(&out.metrics.collisions);
+        let summary = serde_json::json!({
+            "name": sh.name,
+            "drones": plan.n,
+            "duration_s": plan.duration_s,
+            "scenes": plan.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
+            "describe": swarmlight::show::describe(&plan),
+        });
+        Ok((
+            summary.to_string(),
+            json(&plan_rep)?,
+            json(&flight)?,
+            json(&out.metrics)?,
+        ))
+    });
+    r.map_err(stop_err)
+}
+
+/// JSON of a record, as the crate's error.
+fn json<T: serde::Serialize>(v: &T) -> Result<String, Stop> {
+    serde_json::to_string(v).map_err(|e| Stop::Error(e.into()))
+}
+
+/// The extension module.
+#[pymodule]
+fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SwarmlightError", m.py().get_type::<SwarmlightError>())?;
+    m.add("ConfigError", m.py().get_type::<ConfigError>())?;
+    m.add("BackendError", m.py().get_type::<BackendError>())?;
+    m.add("UnsafeShow", m.py().get_type::<UnsafeShow>())?;
+    m.add_function(wrap_pyfunction!(with_overrides, m)?)?;
+    m.add_function(wrap_pyfunction!(toml_of_json, m)?)?;
+    m.add_function(wrap_pyfunction!(describe, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
+    m.add_function(wrap_pyfunction!(fly_show, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

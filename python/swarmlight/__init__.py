@@ -1,0 +1,255 @@
+"""swarmlight from Python: fly formation scenarios and drone light shows, get NumPy arrays.
+
+The simulator is the Rust crate ``swarmlight``; this package calls it in-process with the
+GIL released. The same files, checks and messages as the command line::
+
+    import swarmlight as sl
+    sc = sl.Scenario.from_toml("assets/scenarios/hexagon_line.toml")
+    r = sl.run(sc.with_(**{"controller.k1": 0.3}), keep_positions=True)
+    r.metrics["t5_s"], r.telemetry["max_error_m"], r.positions.shape
+
+Errors are :class:`ConfigError` (a file or override that the checks refuse, with the
+CLI's ``file:line: key`` message), :class:`BackendError` (a backend that cannot be had or
+a run that diverged) and :class:`UnsafeShow` (a show that breaks a safety limit, when
+asked to raise).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Dict, List, Mapping, Optional, Union
+
+from . import _swarmlight as _ext
+
+__all__ = [
+    "Scenario",
+    "Run",
+    "Report",
+    "ShowResult",
+    "run",
+    "validate",
+    "show",
+    "SwarmlightError",
+    "ConfigError",
+    "BackendError",
+    "UnsafeShow",
+    "__version__",
+]
+
+SwarmlightError = _ext.SwarmlightError
+ConfigError = _ext.ConfigError
+BackendError = _ext.BackendError
+UnsafeShow = _ext.UnsafeShow
+__version__: str = _ext.__version__
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+class Scenario:
+    """A scenario or show file's text and where it lives (relative paths inside it resolve
+    from there). Build one with :meth:`from_toml` or :meth:`from_dict`; :meth:`with_`
+    returns a changed copy. Nothing is flown until :func:`run` or :func:`show`."""
+
+    def __init__(self, text: str, path: PathLike = "<scenario>.toml") -> None:
+        self.text = text
+        self.path = os.fspath(path)
+
+    @classmethod
+    def from_toml(cls, path: PathLike) -> "Scenario":
+        """Reads the TOML file at ``path`` (a scenario or a show)."""
+        p = os.fspath(path)
+        try:
+            with open(p, encoding="utf-8") as f:
+                return cls(f.read(), p)
+        except OSError as e:
+            raise ConfigError(f"{p}: {e.strerror or e}") from None
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any], path: PathLike = "<dict>.toml") -> "Scenario":
+        """The scenario whose TOML file would hold ``d`` (sections as nested dicts);
+        ``path`` is where relative paths inside resolve from."""
+        return cls(_ext.toml_of_json(json.dumps(d)), path)
+
+    def with_(self, **overrides: Any) -> "Scenario":
+        """A copy with dotted keys set, e.g. ``sc.with_(**{"controller.k1": 0.3})``.
+        Checked as the file is: a bad key or value raises :class:`ConfigError` naming it."""
+        out = Scenario(_ext.with_overrides(self.text, self.path, json.dumps(overrides)), self.path)
+        out.check()
+        return out
+
+    def check(self) -> Dict[str, Any]:
+        """Parses and checks the scenario (as ``swarmlight check``); returns its name,
+        drones, duration, warnings and description. Shows are checked by :func:`validate`."""
+        if _is_show(self.text):
+            return {"name": self.name, "show": True}
+        return json.loads(_ext.describe(self.text, self.path))
+
+    @property
+    def name(self) -> str:
+        """The file's ``name`` (or its file name)."""
+        for line in self.text.splitlines():
+            s = line.strip()
+            if s.startswith("name") and "=" in s:
+                v = s.split("=", 1)[1].strip()
+                if v.startswith('"'):
+                    return v.split('"')[1]
+        return os.path.splitext(os.path.basename(self.path))[0]
+
+    def __repr__(self) -> str:
+        return f"Scenario({self.name!r}, path={self.path!r})"
+
+
+def _is_show(text: str) -> bool:
+    return "[[scene]]" in text or "[timeline]" in text
+
+
+def _scenario(s: Union[Scenario, PathLike]) -> Scenario:
+    return s if isinstance(s, Scenario) else Scenario.from_toml(s)
+
+
+class Run:
+    """What :func:`run` flew.
+
+    Attributes:
+        metrics: the ``metrics.json`` fields, a dict.
+        telemetry: column name to NumPy array (the ``telemetry.csv`` columns, its values).
+        positions: an array of shape (samples, N, 3) at the telemetry instants, m, or None
+            unless ``keep_positions=True``.
+        times: the instants of ``positions``, s, or None.
+        notice: what ``backend="auto"`` chose and why, or None.
+    """
+
+    def __init__(self, scenario: Scenario, metrics: Dict[str, Any], telemetry: Dict[str, Any],
+                 positions: Any, times: Any, notice: Optional[str]) -> None:
+        self.scenario = scenario
+        self.metrics = metrics
+        self.telemetry = telemetry
+        self.positions = positions
+        self.times = times
+        self.notice = notice
+
+    def telemetry_df(self) -> Any:
+        """The telemetry as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.telemetry)
+
+    def __repr__(self) -> str:
+        m = self.metrics
+        return (f"Run({m.get('scenario')!r}: {m.get('drones')} drones on {m.get('backend')}, "
+                f"t5 = {m.get('t5_s')} s, steady state {m.get('steady_state_error_m')} m)")
+
+
+def run(scenario: Union[Scenario, PathLike], backend: str = "auto",
+        duration: Optional[float] = None, progress: bool = True,
+        keep_positions: bool = False) -> Run:
+    """Flies a scenario as ``swarmlight run`` does, without writing files.
+
+    Args:
+        scenario: a :class:`Scenario` or the path of a scenario file.
+        backend: ``"auto"`` (the faster one here, as the CLI picks), ``"cpu"``,
+            ``"cpu-serial"`` or ``"gpu"``.
+        duration: seconds to fly instead of the file's ``sim.duration_s``.
+        progress: show the progress bar on the terminal.
+        keep_positions: also keep every drone's position at the telemetry instants.
+
+    The GIL is released while it flies; Ctrl-C raises KeyboardInterrupt at the next
+    telemetry instant.
+    """
+    sc = _scenario(scenario)
+    metrics, tel, pos, times, notice = _ext.run(sc.text, sc.path, backend, duration, progress,
+                                                keep_positions)
+    if pos is not None:
+        # The telemetry has no row at the very end; its instants are the first samples
+        # (slices are views: no copy).
+        n = len(tel["time_s"])
+        pos, times = pos[:n], times[:n]
+    return Run(sc, json.loads(metrics), dict(tel), pos, times, notice)
+
+
+class Report:
+    """A safety report (``plan`` or ``flight``): ``ok`` when every limit holds, ``items``
+    one dict per limit (name, limit, worst, drones, time_s, ok)."""
+
+    def __init__(self, d: Dict[str, Any]) -> None:
+        self._d = d
+        self.source: str = d["source"]
+        self.items: List[Dict[str, Any]] = d["items"]
+
+    @property
+    def ok(self) -> bool:
+        """Whether every limit holds (a flight over a limit but within the drone's own
+        envelope counts as holding, as in the CLI's verdict)."""
+        return all(i["ok"] or (i.get("envelope") is not None and i["worst"] <= i["envelope"])
+                   for i in self.items)
+
+    def failures(self) -> List[Dict[str, Any]]:
+        """The items that fail."""
+        return [i for i in self.items if not i["ok"]]
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The report as ``safety.json`` holds it."""
+        return dict(self._d)
+
+    def __repr__(self) -> str:
+        bad = ", ".join(i["name"] for i in self.failures()) or "none"
+        return f"Report({self.source}: ok={self.ok}, failing: {bad})"
+
+
+class ShowResult:
+    """What :func:`validate` or :func:`show` found: ``plan`` (a summary dict), ``reports``
+    (the plan's and, when flown, the flight's :class:`Report`), ``metrics`` (flown only)."""
+
+    def __init__(self, plan: Dict[str, Any], reports: List[Report],
+                 metrics: Optional[Dict[str, Any]] = None) -> None:
+        self.plan = plan
+        self.reports = reports
+        self.metrics = metrics
+
+    @property
+    def ok(self) -> bool:
+        """Whether every report holds."""
+        return all(r.ok for r in self.reports)
+
+    @property
+    def items(self) -> List[Dict[str, Any]]:
+        """Every report's items, each with its ``source``."""
+        return [dict(i, source=r.source) for r in self.reports for i in r.items]
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Plan summary, reports and metrics as plain dicts."""
+        return {"plan": self.plan, "reports": [r.to_dict() for r in self.reports],
+                "metrics": self.metrics}
+
+    def __repr__(self) -> str:
+        p = self.plan
+        return (f"ShowResult({p.get('name')!r}: {p.get('drones')} drones, "
+                f"{p.get('duration_s', 0):.1f} s, ok={self.ok})")
+
+
+def _raise_if(res: ShowResult, raise_unsafe: bool) -> ShowResult:
+    if raise_unsafe and not res.ok:
+        bad = "; ".join(f"{r.source} {i['name']}: {i['worst']:.3f} (limit {i['limit']})"
+                        for r in res.reports for i in r.failures())
+        raise UnsafeShow(f"{res.plan.get('name')}: {bad}")
+    return res
+
+
+def validate(show_file: Union[Scenario, PathLike], raise_unsafe: bool = False) -> ShowResult:
+    """Plans a show and checks the plan, as ``swarmlight validate``; with
+    ``raise_unsafe=True`` a broken limit raises :class:`UnsafeShow` instead."""
+    sc = _scenario(show_file)
+    plan, rep = _ext.validate(sc.text, sc.path)
+    return _raise_if(ShowResult(json.loads(plan), [Report(json.loads(rep))]), raise_unsafe)
+
+
+def show(show_file: Union[Scenario, PathLike], backend: str = "auto", progress: bool = True,
+         raise_unsafe: bool = False) -> ShowResult:
+    """Plans, checks and flies a show, as ``swarmlight show`` (no files written); the
+    result holds the plan's and the flight's reports and the flight's metrics."""
+    sc = _scenario(show_file)
+    plan, prep, frep, metrics = _ext.fly_show(sc.text, sc.path, backend, progress)
+    res = ShowResult(json.loads(plan), [Report(json.loads(prep)), Report(json.loads(frep))],
+                     json.loads(metrics))
+    return _raise_if(res, raise_unsafe)

@@ -1,0 +1,36 @@
+"""Types of the compiled extension (``swarmlight._swarmlight``); use the ``swarmlight``
+package's functions, which wrap these."""
+
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class SwarmlightError(Exception): ...
+class ConfigError(SwarmlightError): ...
+class BackendError(SwarmlightError): ...
+class UnsafeShow(SwarmlightError): ...
+
+def with_overrides(text: str, path: str, overrides_json: str) -> str: ...
+def toml_of_json(json: str) -> str: ...
+def describe(text: str, path: str) -> str: ...
+def run(
+    text: str,
+    path: str,
+    backend: str = "auto",
+    duration: Optional[float] = None,
+    progress: bool = True,
+    keep_positions: bool = False,
+) -> Tuple[
+    str,
+    Dict[str, npt.NDArray[np.float64]],
+    Optional[npt.NDArray[np.float64]],
+    Optional[npt.NDArray[np.float64]],
+    Optional[str],
+]: ...
+def validate(text: str, path: str) -> Tuple[str, str]: ...
+def fly_show(
+    text: str, path: str, backend: str = "auto", progress: bool = True
+) -> Tuple[str, str, str, str]: ...

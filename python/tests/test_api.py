@@ -1,0 +1,127 @@
+"""The Python API against the CLI: the same metrics and telemetry for the same file, checked
+overrides, positions, safety reports, and the GIL released while a run flies."""
+
+import csv
+import json
+import os
+import subprocess
+import threading
+import time
+
+import pytest
+
+import swarmlight as sl
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BIN = os.environ.get("SWARMLIGHT_BIN", os.path.join(ROOT, "target", "release", "swarmlight"))
+HEXAGON = os.path.join(ROOT, "assets", "scenarios", "hexagon_line.toml")
+LATTICE = os.path.join(ROOT, "assets", "scenarios", "lattice_10k.toml")
+FIRST_SHOW = os.path.join(ROOT, "assets", "shows", "first_show.toml")
+# Wall-clock fields: the only ones two runs of the same file may differ in.
+WALL = {"wall_s", "drone_steps_per_s", "timings"}
+
+
+def cli_run(path, out, *extra):
+    subprocess.run([BIN, "run", path, "--out", str(out), "--quiet", *extra], check=True,
+                   capture_output=True)
+    with open(out / "metrics.json") as f:
+        metrics = json.load(f)
+    with open(out / "telemetry.csv") as f:
+        rows = list(csv.reader(f))
+    return metrics, rows
+
+
+def test_a_run_equals_the_cli_bit_for_bit(tmp_path):
+    want, rows = cli_run(HEXAGON, tmp_path / "cli", "--backend", "cpu")
+    got = sl.run(HEXAGON, backend="cpu", progress=False)
+    for k in set(want) | set(got.metrics):
+        if k not in WALL:
+            assert got.metrics.get(k) == want.get(k), k
+    # Telemetry: the CLI's columns, and its values as written (the CSV's digits).
+    header, body = rows[0], rows[1:]
+    assert list(got.telemetry) == header
+    for j, name in enumerate(header):
+        col = got.telemetry[name]
+        assert len(col) == len(body)
+        assert all(float(r[j]) == x or (r[j] == "NaN" and x != x) for r, x in zip(body, col)), name
+
+
+def test_overrides_are_checked_like_the_file():
+    sc = sl.Scenario.from_toml(HEXAGON)
+    assert sl.run(sc.with_(**{"sim.duration_s": 5.0}), progress=False).metrics["sim_time_s"] == 5.0
+    with pytest.raises(sl.ConfigError, match=r"controller\.k1.*> 0"):
+        sc.with_(**{"controller.k1": -0.5})
+    with pytest.raises(sl.ConfigError, match=r"unknown field `k9`"):
+        sc.with_(**{"controller.k9": 1.0})
+
+
+def test_from_dict_flies_as_the_file():
+    d = {
+        "name": "pair", "sim": {"duration_s": 4.0},
+        "vehicle": {"kind": "multirotor"}, "controller": {"kind": "ph"},
+        "graph": {"kind": "complete"},
+        "leader": {"kind": "hold", "position": [0.0, 0.0, 20.0]},
+        "formation": {"kind": "ring", "count": 4, "radius_m": 5.0},
+        "initial": {"position_error_m": 1.0},
+    }
+    r = sl.run(sl.Scenario.from_dict(d), progress=False, keep_positions=True)
+    assert r.metrics["drones"] == 4
+    assert r.positions.shape == (len(r.telemetry["time_s"]), 4, 3)
+
+
+def test_positions_have_the_telemetry_instants():
+    r = sl.run(HEXAGON, duration=10.0, progress=False, keep_positions=True)
+    n = len(r.telemetry["time_s"])
+    assert r.positions.shape == (n, 7, 3)
+    assert list(r.times) == pytest.approx(list(r.telemetry["time_s"]), abs=1e-9)
+    # The leader flies along x at 20 m/s: the centroid moves 20 m/s x 10 s.
+    c0, c1 = r.positions[0].mean(axis=0), r.positions[-1].mean(axis=0)
+    assert abs((c1 - c0)[0] - 200.0) < 5.0
+
+
+def test_an_unsafe_show_reports_or_raises(tmp_path):
+    sc = sl.Scenario.from_toml(FIRST_SHOW).with_(**{"limits.ceiling_m": 80.0})
+    res = sl.validate(sc)
+    assert not res.ok
+    assert [i["name"] for i in res.reports[0].failures()] == ["altitude ceiling (m)"]
+    with pytest.raises(sl.UnsafeShow, match="altitude ceiling"):
+        sl.validate(sc, raise_unsafe=True)
+    assert sl.validate(FIRST_SHOW).ok
+
+
+def test_a_show_flies_with_both_reports():
+    res = sl.show(FIRST_SHOW, progress=False)
+    assert [r.source for r in res.reports] == ["plan", "flight"]
+    assert res.metrics["drones"] == 64
+    assert res.to_dict()["reports"][1]["source"] == "flight"
+
+
+def test_the_gil_is_released_while_a_run_flies():
+    ticks = []
+    stop = threading.Event()
+
+    def count():
+        while not stop.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    t0 = time.perf_counter()
+    sl.run(LATTICE, duration=5.0, progress=False)
+    t1 = time.perf_counter()
+    stop.set()
+    t.join()
+    during = [x for x in ticks if t0 < x < t1]
+    # The run takes ~1 s; a thread blocked on the GIL would not tick until it ends.
+    assert t1 - t0 > 0.2
+    assert len(during) > 0.3 * (t1 - t0) / 0.001, (len(during), t1 - t0)
+
+
+def test_errors_carry_the_cli_message(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(open(HEXAGON).read().replace("k1 = 0.08", "k1 = \"fast\""))
+    with pytest.raises(sl.ConfigError, match=r"bad\.toml"):
+        sl.run(str(bad), progress=False)
+    with pytest.raises(ValueError, match="backend"):
+        sl.run(HEXAGON, backend="quantum", progress=False)
