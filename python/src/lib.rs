@@ -355,6 +355,48 @@ fn json<T: serde::Serialize>(v: &T) -> Result<String, Stop> {
     serde_json::to_string(v).map_err(|e| Stop::Error(e.into()))
 }
 
+/// Runs the sweep file at `path` into `out` as `swarmlight sweep` does (manifest, run
+/// folders, summary), `jobs` at a time: returns (every run's result, the summary points,
+/// failed runs as (index, message)) as JSON.
+#[pyfunction]
+#[pyo3(signature = (path, out, jobs=None))]
+fn sweep(py: Python<'_>, path: &str, out: &str, jobs: Option<usize>) -> PyResult<String> {
+    let (path, out) = (PathBuf::from(path), PathBuf::from(out));
+    let r = py.allow_threads(|| -> Result<_, Stop> {
+        let sw = swarmlight::sweep::Sweep::from_file(&path)?;
+        sw.write_manifest(&out)?;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let log = |_: &str| {};
+        let rep = swarmlight::sweep::run::run_slice(
+            &sw,
+            &out,
+            0..sw.runs(),
+            jobs.unwrap_or(cores),
+            &log,
+        )?;
+        let points = swarmlight::sweep::collect::collect(&out)?;
+        let mut results = Vec::new();
+        for i in 0..sw.runs() {
+            let f = out.join(sw.entry(i).dir).join("result.json");
+            if let Ok(t) = std::fs::read_to_string(&f) {
+                let v: serde_json::Value =
+                    serde_json::from_str(&t).map_err(|e| Stop::Error(e.into()))?;
+                results.push(v);
+            }
+        }
+        if interrupted() {
+            return Err(Stop::Interrupted);
+        }
+        Ok(serde_json::json!({
+            "results": results,
+            "points": points,
+            "failed": rep.failed,
+        })
+        .to_string())
+    });
+    r.map_err(stop_err)
+}
+
 /// The extension module.
 #[pymodule]
 fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -368,6 +410,7 @@ fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(validate, m)?)?;
     m.add_function(wrap_pyfunction!(fly_show, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -30,6 +30,8 @@ __all__ = [
     "run",
     "validate",
     "show",
+    "sweep",
+    "Rows",
     "SwarmlightError",
     "ConfigError",
     "BackendError",
@@ -253,3 +255,63 @@ def show(show_file: Union[Scenario, PathLike], backend: str = "auto", progress: 
     res = ShowResult(json.loads(plan), [Report(json.loads(prep)), Report(json.loads(frep))],
                      json.loads(metrics))
     return _raise_if(res, raise_unsafe)
+
+
+class Rows(list):
+    """A list of dicts, one a row, with :meth:`df` for a pandas DataFrame."""
+
+    def df(self) -> Any:
+        """The rows as a pandas DataFrame (needs pandas)."""
+        import pandas as pd
+
+        return pd.DataFrame(list(self))
+
+
+def _toml_value(v: Any) -> str:
+    return json.dumps(v) if not isinstance(v, bool) else ("true" if v else "false")
+
+
+def sweep(base: Union[Scenario, PathLike], params: Mapping[str, List[Any]],
+          out: Optional[PathLike] = None, workers: Optional[int] = None,
+          name: str = "python_sweep") -> Rows:
+    """Flies every combination of ``params`` over ``base``, as ``swarmlight sweep`` does.
+
+    Args:
+        base: the scenario or show to vary (a :class:`Scenario` or a path).
+        params: parameter name to its values: a dotted key of the base file
+            (``"controller.k1"``) or a sweep parameter (``seed``, ``wind_mps``, ...).
+        out: the sweep's folder (manifest, ``runs/00000`` ..., summary); default a new
+            temporary folder.
+        workers: runs at a time (default one per core).
+
+    Returns one row per run: its index, parameters and result (``result.json``); the
+    summary points are in ``rows.points``. Runs that failed are in ``rows.failed``.
+    """
+    import tempfile
+
+    sc = _scenario(base)
+    folder = os.fspath(out) if out is not None else tempfile.mkdtemp(prefix="swarmlight-sweep-")
+    os.makedirs(folder, exist_ok=True)
+    base_path = sc.path
+    if not os.path.isfile(base_path) or open(base_path, encoding="utf-8").read() != sc.text:
+        base_path = os.path.join(folder, "base.toml")
+        with open(base_path, "w", encoding="utf-8") as f:
+            f.write(sc.text)
+    lines = [f"name = {json.dumps(name)}", f"base = {json.dumps(os.path.abspath(base_path))}",
+             "", "[parameters]"]
+    for k, vs in params.items():
+        lines.append(f"{json.dumps(k)} = [{', '.join(_toml_value(v) for v in vs)}]")
+    sweep_file = os.path.join(folder, "sweep_file.toml")
+    with open(sweep_file, "w", encoding="utf-8") as f:
+        f.write("\n".join(lines) + "\n")
+    d = json.loads(_ext.sweep(sweep_file, folder, workers))
+    rows = Rows()
+    for r in d["results"]:
+        e = r.get("entry", {})
+        row = {"index": e.get("index"), **{k: v for k, v in e.get("params", [])}}
+        row.update({k: v for k, v in r.items() if k != "entry"})
+        rows.append(row)
+    rows.points = d["points"]  # type: ignore[attr-defined]
+    rows.failed = d["failed"]  # type: ignore[attr-defined]
+    rows.folder = folder  # type: ignore[attr-defined]
+    return rows

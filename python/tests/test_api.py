@@ -125,3 +125,38 @@ def test_errors_carry_the_cli_message(tmp_path):
         sl.run(str(bad), progress=False)
     with pytest.raises(ValueError, match="backend"):
         sl.run(HEXAGON, backend="quantum", progress=False)
+
+
+def test_a_sweep_of_four_points_equals_the_cli_sweep(tmp_path):
+    params = {"controller.k1": [0.08, 0.3], "sim.duration_s": [20.0, 30.0]}
+    rows = sl.sweep(HEXAGON, params=params, out=tmp_path / "py", workers=2)
+    assert len(rows) == 4 and not rows.failed
+    sweep_file = tmp_path / "sweep.toml"
+    sweep_file.write_text(
+        f'name = "cli"\nbase = "{HEXAGON}"\n\n[parameters]\n'
+        '"controller.k1" = [0.08, 0.3]\n"sim.duration_s" = [20.0, 30.0]\n'
+    )
+    subprocess.run([BIN, "sweep", str(sweep_file), "--out", str(tmp_path / "cli"), "--jobs", "2"],
+                   check=True, capture_output=True)
+    for row in rows:
+        with open(tmp_path / "cli" / "runs" / f"{row['index']:05d}" / "result.json") as f:
+            want = json.load(f)
+        assert row["controller.k1"] == dict(want["entry"]["params"])["controller.k1"]
+        for k, v in want.items():
+            if k not in ("entry", "wall_s"):
+                assert row[k] == v, (row["index"], k)
+    assert len(rows.points) == 4
+
+
+def test_ctrl_c_stops_a_run_cleanly():
+    import _thread
+
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    timer.start()
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        sl.run(LATTICE, duration=60.0, progress=False)
+    # Stopped at a telemetry instant (every 0.2 s of show time), not at the end (~8 s).
+    assert time.perf_counter() - t0 < 3.0
+    # And the next run goes on as usual.
+    assert sl.run(HEXAGON, duration=2.0, progress=False).metrics["sim_time_s"] == 2.0
