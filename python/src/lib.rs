@@ -397,6 +397,48 @@ fn sweep(py: Python<'_>, path: &str, out: &str, jobs: Option<usize>) -> PyResult
     r.map_err(stop_err)
 }
 
+/// Runs `swarmlight compare` (PH, CB and DMPC on the seed's hexagon) into `out`: returns
+/// `comparison.json`'s text.
+#[pyfunction]
+#[pyo3(signature = (out, quick=false, seeds=None, sizes=None))]
+fn compare(
+    py: Python<'_>,
+    out: &str,
+    quick: bool,
+    seeds: Option<Vec<u64>>,
+    sizes: Option<Vec<usize>>,
+) -> PyResult<String> {
+    let mut opts = if quick {
+        swarmlight::compare::Options::quick()
+    } else {
+        swarmlight::compare::Options::full()
+    };
+    if let Some(s) = seeds {
+        if s.is_empty() || s.contains(&opts.tuning_seed) {
+            return Err(PyValueError::new_err(format!(
+                "seeds = {s:?}: give one or more seeds other than the tuning seed {}",
+                opts.tuning_seed
+            )));
+        }
+        opts.seeds = s;
+    }
+    if let Some(n) = sizes {
+        if n.is_empty() || n.iter().any(|&k| !(2..=100_000).contains(&k)) {
+            return Err(PyValueError::new_err(format!(
+                "sizes = {n:?}: give swarm sizes from 2 to 100000"
+            )));
+        }
+        opts.scaling_sizes = n;
+    }
+    let out = PathBuf::from(out);
+    py.allow_threads(|| -> swarmlight::Result<String> {
+        swarmlight::compare::compare(&opts, &out, &mut |_| {})?;
+        let p = out.join("comparison.json");
+        std::fs::read_to_string(&p).map_err(|e| swarmlight::Error::io(&p, e))
+    })
+    .map_err(py_err)
+}
+
 /// The extension module.
 #[pymodule]
 fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -411,6 +453,7 @@ fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate, m)?)?;
     m.add_function(wrap_pyfunction!(fly_show, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -31,6 +31,7 @@ __all__ = [
     "validate",
     "show",
     "sweep",
+    "compare",
     "Rows",
     "SwarmlightError",
     "ConfigError",
@@ -313,5 +314,34 @@ def sweep(base: Union[Scenario, PathLike], params: Mapping[str, List[Any]],
         rows.append(row)
     rows.points = d["points"]  # type: ignore[attr-defined]
     rows.failed = d["failed"]  # type: ignore[attr-defined]
+    rows.folder = folder  # type: ignore[attr-defined]
+    return rows
+
+
+def compare(out: Optional[PathLike] = None, quick: bool = False,
+            seeds: Optional[List[int]] = None, sizes: Optional[List[int]] = None) -> Rows:
+    """Flies the seed's comparison, PH vs consensus (CB) vs distributed MPC, as
+    ``swarmlight compare`` does (``comparison.md``, ``.json`` and plots in ``out``,
+    default a new temporary folder).
+
+    Returns one row per gain set and controller: ``gain_set``, ``controller``, the gains,
+    and each metric's median, min and max over the seeds (``t5_s``, ``t5_s_min``, ...).
+    The whole ``comparison.json`` is in ``rows.comparison``.
+    """
+    import tempfile
+
+    folder = os.fspath(out) if out is not None else tempfile.mkdtemp(prefix="swarmlight-compare-")
+    d = json.loads(_ext.compare(folder, quick, seeds, sizes))
+    rows = Rows()
+    for gain_set, results in d["gain_sets"]:
+        for r in results:
+            row: Dict[str, Any] = {"gain_set": gain_set, "controller": r["controller"], **r["gains"]}
+            for name, s in r["summary"].items():
+                if isinstance(s, dict):
+                    row[name] = s.get("median")
+                    row[name + "_min"] = s.get("min")
+                    row[name + "_max"] = s.get("max")
+            rows.append(row)
+    rows.comparison = d  # type: ignore[attr-defined]
     rows.folder = folder  # type: ignore[attr-defined]
     return rows

@@ -1,7 +1,7 @@
 """Types of the compiled extension (``swarmlight._swarmlight``); use the ``swarmlight``
 package's functions, which wrap these."""
 
-from typing import Dict, Optional, Tuple
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -34,3 +34,10 @@ def validate(text: str, path: str) -> Tuple[str, str]: ...
 def fly_show(
     text: str, path: str, backend: str = "auto", progress: bool = True
 ) -> Tuple[str, str, str, str]: ...
+def sweep(path: str, out: str, jobs: Optional[int] = None) -> str: ...
+def compare(
+    out: str,
+    quick: bool = False,
+    seeds: Optional[List[int]] = None,
+    sizes: Optional[List[int]] = None,
+) -> str: ...

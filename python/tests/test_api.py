@@ -160,3 +160,14 @@ def test_ctrl_c_stops_a_run_cleanly():
     assert time.perf_counter() - t0 < 3.0
     # And the next run goes on as usual.
     assert sl.run(HEXAGON, duration=2.0, progress=False).metrics["sim_time_s"] == 2.0
+
+
+def test_compare_gives_a_row_per_controller_and_gain_set(tmp_path):
+    rows = sl.compare(out=tmp_path / "cmp", quick=True, seeds=[1], sizes=[7])
+    assert [(r["gain_set"], r["controller"]) for r in rows] == [
+        (g, c) for g in ("seed", "tuned") for c in ("ph", "cb", "dmpc")
+    ]
+    seed_ph = rows[0]
+    assert seed_ph["k1"] == 0.08 and seed_ph["t5_s"] > 0
+    with open(tmp_path / "cmp" / "comparison.json") as f:
+        assert json.load(f)["gain_sets"][0][1][0]["summary"]["t5_s"]["median"] == seed_ph["t5_s"]
