@@ -278,14 +278,10 @@ fn validate(py: Python<'_>, text: &str, path: &str) -> PyResult<(String, String)
         let _ = swarmlight::show::fly::scenario(&sh, &plan)?;
         let mut rep = swarmlight::show::safety::check_plan(&plan, &sh.limits);
         let _ = swarmlight::show::world_checks(&sh, &plan, &mut rep);
-        let summary = serde_json::json!({
-            "name": sh.name,
-            "drones": plan.n,
-            "duration_s": plan.duration_s,
-            "scenes": plan.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
-            "describe": swarmlight::show::describe(&plan),
-        });
-        Ok((summary.to_string(), serde_json::to_string(&rep)?))
+        Ok((
+            summary(&sh, &plan).to_string(),
+            serde_json::to_string(&rep)?,
+        ))
     });
     r.map_err(py_err)
 }
@@ -333,15 +329,8 @@ fn fly_show(
         }
         let out = out?;
         let flight = monitor.report(&out.metrics.collisions);
-        let summary = serde_json::json!({
-            "name": sh.name,
-            "drones": plan.n,
-            "duration_s": plan.duration_s,
-            "scenes": plan.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
-            "describe": swarmlight::show::describe(&plan),
-        });
         Ok((
-            summary.to_string(),
+            summary(&sh, &plan).to_string(),
             json(&plan_rep)?,
             json(&flight)?,
             json(&out.metrics)?,
@@ -395,6 +384,56 @@ fn sweep(py: Python<'_>, path: &str, out: &str, jobs: Option<usize>) -> PyResult
         .to_string())
     });
     r.map_err(stop_err)
+}
+
+/// The verdict over seeds, as `swarmlight show --seeds N`: plans and checks the show, then
+/// flies `seeds` seeds of its world (the show's seed and the next) `workers` at a time;
+/// returns (plan summary, plan report, verdict) as JSON.
+#[pyfunction]
+#[pyo3(signature = (text, path, seeds, workers=None))]
+fn verdict(
+    py: Python<'_>,
+    text: &str,
+    path: &str,
+    seeds: usize,
+    workers: Option<usize>,
+) -> PyResult<(String, String, String)> {
+    if seeds == 0 {
+        return Err(PyValueError::new_err("seeds = 0: fly at least one seed"));
+    }
+    let path = PathBuf::from(path);
+    let r = py.allow_threads(|| -> Result<_, Stop> {
+        let sh = swarmlight::show::file::Show::from_toml(text, &path)?;
+        let plan = swarmlight::show::plan::plan(&sh)?;
+        let mut plan_rep = swarmlight::show::safety::check_plan(&plan, &sh.limits);
+        let _ = swarmlight::show::world_checks(&sh, &plan, &mut plan_rep);
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let log = |_: &str| {};
+        let v = swarmlight::show::verdict::fly_seeds(
+            &sh,
+            &plan,
+            sh.seed,
+            seeds,
+            workers.unwrap_or(cores),
+            &log,
+        )?;
+        Ok((summary(&sh, &plan).to_string(), json(&plan_rep)?, json(&v)?))
+    });
+    r.map_err(stop_err)
+}
+
+/// What `validate` and `show` say of a plan.
+fn summary(
+    sh: &swarmlight::show::file::Show,
+    plan: &swarmlight::show::plan::Plan,
+) -> serde_json::Value {
+    serde_json::json!({
+        "name": sh.name,
+        "drones": plan.n,
+        "duration_s": plan.duration_s,
+        "scenes": plan.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
+        "describe": swarmlight::show::describe(&plan),
+    })
 }
 
 /// Runs `swarmlight compare` (PH, CB and DMPC on the seed's hexagon) into `out`: returns
@@ -454,6 +493,7 @@ fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fly_show, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
+    m.add_function(wrap_pyfunction!(verdict, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

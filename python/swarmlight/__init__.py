@@ -209,11 +209,13 @@ class ShowResult:
         self.plan = plan
         self.reports = reports
         self.metrics = metrics
+        self.verdict: Optional[Dict[str, Any]] = None
 
     @property
     def ok(self) -> bool:
-        """Whether every report holds."""
-        return all(r.ok for r in self.reports)
+        """Whether every report holds (and, over seeds, no seed fails the verdict)."""
+        seeds_ok = self.verdict is None or self.verdict.get("failed", 0) == 0
+        return seeds_ok and all(r.ok for r in self.reports)
 
     @property
     def items(self) -> List[Dict[str, Any]]:
@@ -223,7 +225,7 @@ class ShowResult:
     def to_dict(self) -> Dict[str, Any]:
         """Plan summary, reports and metrics as plain dicts."""
         return {"plan": self.plan, "reports": [r.to_dict() for r in self.reports],
-                "metrics": self.metrics}
+                "metrics": self.metrics, "verdict": self.verdict}
 
     def __repr__(self) -> str:
         p = self.plan
@@ -235,6 +237,9 @@ def _raise_if(res: ShowResult, raise_unsafe: bool) -> ShowResult:
     if raise_unsafe and not res.ok:
         bad = "; ".join(f"{r.source} {i['name']}: {i['worst']:.3f} (limit {i['limit']})"
                         for r in res.reports for i in r.failures())
+        if res.verdict is not None and res.verdict.get("failed"):
+            bad = "; ".join(x for x in (bad, f"{res.verdict['failed']} of "
+                                        f"{res.verdict['seeds']} seeds fail the verdict") if x)
         raise UnsafeShow(f"{res.plan.get('name')}: {bad}")
     return res
 
@@ -247,11 +252,22 @@ def validate(show_file: Union[Scenario, PathLike], raise_unsafe: bool = False) -
     return _raise_if(ShowResult(json.loads(plan), [Report(json.loads(rep))]), raise_unsafe)
 
 
-def show(show_file: Union[Scenario, PathLike], backend: str = "auto", progress: bool = True,
-         raise_unsafe: bool = False) -> ShowResult:
+def show(show_file: Union[Scenario, PathLike], seeds: int = 1, backend: str = "auto",
+         progress: bool = True, raise_unsafe: bool = False,
+         workers: Optional[int] = None) -> ShowResult:
     """Plans, checks and flies a show, as ``swarmlight show`` (no files written); the
-    result holds the plan's and the flight's reports and the flight's metrics."""
+    result holds the plan's and the flight's reports and the flight's metrics.
+
+    With ``seeds > 1`` it gives the verdict over seeds instead, as ``show --seeds N``: the
+    show's seed and the next ``seeds - 1`` of its world, ``workers`` at a time (CPU), in
+    ``result.verdict`` (closest approach over seeds, breaches, collisions, every seed); the
+    result is ok when the plan holds and no seed fails."""
     sc = _scenario(show_file)
+    if seeds > 1:
+        plan, prep, v = _ext.verdict(sc.text, sc.path, seeds, workers)
+        res = ShowResult(json.loads(plan), [Report(json.loads(prep))])
+        res.verdict = json.loads(v)
+        return _raise_if(res, raise_unsafe)
     plan, prep, frep, metrics = _ext.fly_show(sc.text, sc.path, backend, progress)
     res = ShowResult(json.loads(plan), [Report(json.loads(prep)), Report(json.loads(frep))],
                      json.loads(metrics))

@@ -41,3 +41,6 @@ def compare(
     seeds: Optional[List[int]] = None,
     sizes: Optional[List[int]] = None,
 ) -> str: ...
+def verdict(
+    text: str, path: str, seeds: int, workers: Optional[int] = None
+) -> Tuple[str, str, str]: ...

@@ -171,3 +171,13 @@ def test_compare_gives_a_row_per_controller_and_gain_set(tmp_path):
     assert seed_ph["k1"] == 0.08 and seed_ph["t5_s"] > 0
     with open(tmp_path / "cmp" / "comparison.json") as f:
         assert json.load(f)["gain_sets"][0][1][0]["summary"]["t5_s"]["median"] == seed_ph["t5_s"]
+
+
+def test_the_verdict_over_seeds(tmp_path):
+    windy = sl.Scenario.from_toml(FIRST_SHOW).with_(
+        **{"wind.mean_mps": [6.0, 2.0, 0.0], "wind.turbulence": "light"})
+    res = sl.show(windy, seeds=3, workers=2, progress=False)
+    v = res.verdict
+    assert v["seeds"] == 3 and len(v["flights"]) == 3
+    assert v["closest_min_m"] <= v["closest_median_m"]
+    assert res.ok == (v["failed"] == 0 and res.reports[0].ok)
