@@ -432,7 +432,7 @@ fn summary(
         "drones": plan.n,
         "duration_s": plan.duration_s,
         "scenes": plan.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
-        "describe": swarmlight::show::describe(&plan),
+        "describe": swarmlight::show::describe(plan),
     })
 }
 
