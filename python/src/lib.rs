@@ -436,6 +436,51 @@ fn summary(
     })
 }
 
+/// Flies a scenario as `swarmlight run --frames` does, writing `out/frames/frame_00000.png`,
+/// ... (and `preview.gif`); returns how many frames. Needs a GPU adapter (lavapipe works).
+#[pyfunction]
+#[pyo3(signature = (text, path, out, backend="auto", duration=None, fps=None, size=None, progress=true))]
+#[allow(clippy::too_many_arguments)]
+fn frames(
+    py: Python<'_>,
+    text: &str,
+    path: &str,
+    out: &str,
+    backend: &str,
+    duration: Option<f64>,
+    fps: Option<f64>,
+    size: Option<String>,
+    progress: bool,
+) -> PyResult<usize> {
+    let choice = choice(backend)?;
+    let (path, out) = (PathBuf::from(path), PathBuf::from(out));
+    py.allow_threads(|| -> swarmlight::Result<usize> {
+        let sc = Scenario::from_toml(text, &path)?;
+        let look = swarmlight::look::Look::of_scenario(text, &path, &sc)?;
+        let (mut be, _) = sc.backend(choice)?;
+        let opts = RunOptions {
+            duration,
+            progress,
+            kinematics: false,
+            sample_every: None,
+        };
+        let f = look.frames(&sc, &out, fps, size.as_deref(), false)?;
+        let (_, written) = swarmlight::look::fly(&sc, be.as_mut(), &opts, Some(f), &mut |_| {})?;
+        Ok(written)
+    })
+    .map_err(py_err)
+}
+
+/// A PNG as an (H, W, 3) array of 8-bit sRGB.
+#[pyfunction]
+fn read_png<'py>(py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let img = image::open(path)
+        .map_err(|e| ConfigError::new_err(format!("{path}: {e}")))?
+        .to_rgb8();
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    img.into_raw().into_pyarray(py).reshape([h, w, 3])
+}
+
 /// Runs `swarmlight compare` (PH, CB and DMPC on the seed's hexagon) into `out`: returns
 /// `comparison.json`'s text.
 #[pyfunction]
@@ -494,6 +539,8 @@ fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(verdict, m)?)?;
+    m.add_function(wrap_pyfunction!(frames, m)?)?;
+    m.add_function(wrap_pyfunction!(read_png, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

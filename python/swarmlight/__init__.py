@@ -132,6 +132,36 @@ class Run:
         self.times = times
         self.notice = notice
 
+    def frames(self, out: Optional[PathLike] = None, fps: Optional[float] = None,
+               size: Optional[str] = None, at: Optional[float] = None) -> Any:
+        """Renders this run's scenario as ``swarmlight run --frames`` does (flown again,
+        the same flight on the CPU) into ``out/frames`` (default a new temporary folder).
+
+        Returns the PNG paths in order; with ``at=t`` (s) the frame nearest ``t`` as an
+        (H, W, 3) uint8 array instead. ``fps`` and ``size`` ("WxH") override the file's
+        ``[render]``. Needs a GPU adapter (Mesa's lavapipe works)."""
+        import glob
+        import tempfile
+
+        folder = os.fspath(out) if out is not None else tempfile.mkdtemp(prefix="swarmlight-frames-")
+        duration = self.metrics.get("sim_time_s")
+        backend = self.metrics.get("backend")
+        if backend not in ("cpu", "cpu-serial", "gpu"):
+            backend = "auto"
+        n = _ext.frames(self.scenario.text, self.scenario.path, folder, backend, duration, fps,
+                        size, False)
+        paths = sorted(glob.glob(os.path.join(folder, "frames", "frame_*.png")))[:n]
+        if at is None:
+            return paths
+        if fps is not None:
+            rate = fps
+        elif duration and len(paths) > 1:
+            rate = (len(paths) - 1) / duration
+        else:
+            rate = 1.0
+        k = min(max(int(round(at * rate)), 0), len(paths) - 1)
+        return _ext.read_png(paths[k])
+
     def telemetry_df(self) -> Any:
         """The telemetry as a pandas DataFrame (needs pandas)."""
         import pandas as pd

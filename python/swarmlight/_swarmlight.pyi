@@ -44,3 +44,14 @@ def compare(
 def verdict(
     text: str, path: str, seeds: int, workers: Optional[int] = None
 ) -> Tuple[str, str, str]: ...
+def frames(
+    text: str,
+    path: str,
+    out: str,
+    backend: str = "auto",
+    duration: Optional[float] = None,
+    fps: Optional[float] = None,
+    size: Optional[str] = None,
+    progress: bool = True,
+) -> int: ...
+def read_png(path: str) -> npt.NDArray[np.uint8]: ...

@@ -181,3 +181,17 @@ def test_the_verdict_over_seeds(tmp_path):
     assert v["seeds"] == 3 and len(v["flights"]) == 3
     assert v["closest_min_m"] <= v["closest_median_m"]
     assert res.ok == (v["failed"] == 0 and res.reports[0].ok)
+
+
+def test_frames_are_pngs_or_one_array(tmp_path):
+    r = sl.run(HEXAGON, duration=4.0, progress=False)
+    try:
+        paths = r.frames(out=tmp_path / "f", fps=1.0, size="320x180")
+    except sl.BackendError as e:
+        if "adapter" in str(e) and not os.environ.get("SWARMLIGHT_REQUIRE_GPU"):
+            pytest.skip(f"no GPU adapter: {e}")
+        raise
+    assert [os.path.basename(p) for p in paths] == [f"frame_{k:05d}.png" for k in range(5)]
+    img = r.frames(out=tmp_path / "g", fps=1.0, size="320x180", at=2.0)
+    assert img.shape == (180, 320, 3) and img.dtype.name == "uint8"
+    assert img.max() > 120, "the lights are drawn"
