@@ -55,6 +55,9 @@ pub enum Error {
     /// A show breaks a safety limit (the report says which, where and when).
     #[error("safety: {0}")]
     Safety(String),
+    /// An output folder another process is writing into (`lock.rs`).
+    #[error("{0}")]
+    Busy(String),
     /// JSON serialisation of results failed.
     #[error("json: {0}")]
     Json(#[from] serde_json::Error),

@@ -12,6 +12,7 @@ pub mod error;
 pub mod gpu;
 pub mod graph;
 pub mod io;
+pub mod lock;
 pub mod look;
 pub mod model;
 pub mod par;

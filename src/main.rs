@@ -431,6 +431,7 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             ));
         }
     }
+    let _lock = swarmlight::lock::lock_dir(&a.out)?;
     let t_read = Instant::now();
     let (sc, look) = swarmlight::look::load_scenario(&a.scenario)?;
     let read_s = t_read.elapsed().as_secs_f64();
@@ -491,6 +492,11 @@ fn cmd_adapters() -> Result<()> {
 /// `validate`: plan a show and check the plan.
 fn cmd_validate(a: ValidateArgs) -> Result<()> {
     let start = Instant::now();
+    let _lock = a
+        .out
+        .as_deref()
+        .map(swarmlight::lock::lock_dir)
+        .transpose()?;
     let sh = show::open::open(&a.show, &a.world.flags())?;
     let plan = show::plan::plan(&sh)?;
     // The world sections depend on the plan's duration: check them too.
@@ -544,6 +550,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         ));
     }
     let start = Instant::now();
+    let _lock = swarmlight::lock::lock_dir(&a.out)?;
     let sh = show::open::open(&a.show, &a.world.flags())?;
     let plan = show::plan::plan(&sh)?;
     let t0 = Instant::now();
@@ -743,6 +750,7 @@ fn cmd_compare(a: CompareArgs) -> Result<()> {
         }
         opts.scaling_sizes = n;
     }
+    let _lock = swarmlight::lock::lock_dir(&a.out)?;
     let cmp = swarmlight::compare::compare(&opts, &a.out, &mut |line| eprintln!("{line}"))?;
     println!(
         "wrote {0}/comparison.md, {0}/comparison.json, {0}/error.png, {0}/vc.png in {1:.0} s",

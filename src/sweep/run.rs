@@ -3,7 +3,7 @@
 //! own folder, `result.json` with the figures the summary needs, then the `done` marker.
 
 use super::{Entry, Sweep};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::io::write_atomic;
 use crate::show::{file::Show, fly, plan, safety};
 use crate::sim::{run_monitored, RunOptions, Scenario};
@@ -52,7 +52,7 @@ pub fn check(sw: &Sweep, text: &str) -> Result<()> {
 /// Flies run `entry` into `dir` (`parallel`: on every core).
 pub fn run_one(sw: &Sweep, entry: &Entry, dir: &Path, parallel: bool) -> Result<RunResult> {
     let start = Instant::now();
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let _lock = crate::lock::lock_dir(dir)?;
     let _ = std::fs::remove_file(dir.join(DONE));
     let text = sw.edited(&sw.pick(entry.index))?;
     write_atomic(&dir.join("run.toml"), text.as_bytes())?;

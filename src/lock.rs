@@ -1,0 +1,118 @@
+//! One writer per output folder, as cargo keeps one build per target directory: a command
+//! that writes into `DIR` first creates `DIR/.swarmlight.lock` holding its process id and
+//! command line, and removes it when done. A second writer refuses, naming the first; a
+//! lock whose process is gone (killed, crashed) is stale and taken over.
+
+use crate::error::{Error, Result};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The lock file's name inside an output folder.
+pub const LOCK_FILE: &str = ".swarmlight.lock";
+
+/// A held lock on an output folder; dropping it releases the folder.
+#[derive(Debug)]
+pub struct OutLock {
+    path: PathBuf,
+}
+
+impl Drop for OutLock {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// Whether process `pid` is running (Linux: `/proc/PID`; elsewhere assumed running, so a
+/// stale lock there is removed by hand).
+fn alive(pid: u32) -> bool {
+    if !Path::new("/proc/self").exists() {
+        return true;
+    }
+    let stat = Path::new("/proc").join(pid.to_string()).join("stat");
+    match std::fs::read_to_string(stat) {
+        // A zombie (state Z) has exited: its lock is stale.
+        Ok(s) => s
+            .rsplit_once(')')
+            .is_none_or(|(_, rest)| !rest.trim_start().starts_with('Z')),
+        Err(_) => false,
+    }
+}
+
+/// Takes `dir` (created if missing) for this process, or says who holds it.
+pub fn lock_dir(dir: &Path) -> Result<OutLock> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let path = dir.join(LOCK_FILE);
+    let me = std::process::id();
+    let command: Vec<String> = std::env::args().collect();
+    for _ in 0..4 {
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+        {
+            Ok(mut f) => {
+                let _ = writeln!(f, "{me}\n{}", command.join(" "));
+                return Ok(OutLock { path });
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                let text = std::fs::read_to_string(&path).unwrap_or_default();
+                let mut lines = text.lines();
+                let pid: Option<u32> = lines.next().and_then(|l| l.trim().parse().ok());
+                let other = lines.next().unwrap_or("").to_string();
+                match pid {
+                    Some(p) if p != me && alive(p) => {
+                        return Err(Error::Busy(format!(
+                            "{}: another swarmlight is writing into this folder (pid {p}: `{other}`); wait for it to finish or choose another output folder (a stale lock from a process that is gone is taken over by itself; {} names the holder)",
+                            dir.display(),
+                            path.display()
+                        )))
+                    }
+                    // Ours (a nested command), gone, or unreadable while being written:
+                    // an unreadable one is retried, the others are stale.
+                    None if text.is_empty() => std::thread::sleep(std::time::Duration::from_millis(50)),
+                    _ => {
+                        let _ = std::fs::remove_file(&path);
+                    }
+                }
+            }
+            Err(e) => return Err(Error::io(&path, e)),
+        }
+    }
+    Err(Error::Busy(format!(
+        "{}: could not take {} (another writer keeps taking it)",
+        dir.display(),
+        path.display()
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A held folder refuses a second lock from a live process and is free after the drop;
+    /// a lock naming a process that is gone is taken over.
+    #[test]
+    fn one_writer_and_stale_locks() {
+        let dir = tempfile_dir();
+        let a = lock_dir(&dir).unwrap();
+        // Pretend another live process holds it: pid 1 (init) is always running.
+        std::fs::write(dir.join(LOCK_FILE), "1\nswarmlight run x --out d\n").unwrap();
+        let e = lock_dir(&dir).unwrap_err().to_string();
+        assert!(e.contains("pid 1") && e.contains("swarmlight run x"), "{e}");
+        drop(a);
+        assert!(!dir.join(LOCK_FILE).exists());
+        // A pid beyond any Linux pid_max: gone, so stale.
+        std::fs::write(dir.join(LOCK_FILE), "4294967\nswarmlight show y\n").unwrap();
+        let b = lock_dir(&dir).unwrap();
+        let text = std::fs::read_to_string(dir.join(LOCK_FILE)).unwrap();
+        assert!(text.starts_with(&std::process::id().to_string()), "{text}");
+        drop(b);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    fn tempfile_dir() -> PathBuf {
+        let d = std::env::temp_dir().join(format!("swarmlight-lock-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    }
+}
