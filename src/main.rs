@@ -431,10 +431,11 @@ fn cmd_run(a: RunArgs) -> Result<()> {
             ));
         }
     }
-    let _lock = swarmlight::lock::lock_dir(&a.out)?;
     let t_read = Instant::now();
     let (sc, look) = swarmlight::look::load_scenario(&a.scenario)?;
     let read_s = t_read.elapsed().as_secs_f64();
+    // Taken once the file is checked: a refused file leaves no folder behind.
+    let _lock = swarmlight::lock::lock_dir(&a.out)?;
     print_warnings(&a.scenario, &sc.warnings);
     let t_backend = Instant::now();
     let mut be = open_backend(&sc, a.backend, BackendChoice::Cpu)?;
@@ -492,15 +493,15 @@ fn cmd_adapters() -> Result<()> {
 /// `validate`: plan a show and check the plan.
 fn cmd_validate(a: ValidateArgs) -> Result<()> {
     let start = Instant::now();
+    let sh = show::open::open(&a.show, &a.world.flags())?;
+    let plan = show::plan::plan(&sh)?;
+    // The world sections depend on the plan's duration: check them too.
+    let sc = show::fly::scenario(&sh, &plan)?;
     let _lock = a
         .out
         .as_deref()
         .map(swarmlight::lock::lock_dir)
         .transpose()?;
-    let sh = show::open::open(&a.show, &a.world.flags())?;
-    let plan = show::plan::plan(&sh)?;
-    // The world sections depend on the plan's duration: check them too.
-    let sc = show::fly::scenario(&sh, &plan)?;
     print_warnings(&a.show, &sc.warnings);
     if !sc.world.is_calm() || sh.ki > 0.0 {
         println!("world: {}", sc.world.summary());
@@ -550,9 +551,9 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         ));
     }
     let start = Instant::now();
-    let _lock = swarmlight::lock::lock_dir(&a.out)?;
     let sh = show::open::open(&a.show, &a.world.flags())?;
     let plan = show::plan::plan(&sh)?;
+    let _lock = swarmlight::lock::lock_dir(&a.out)?;
     let t0 = Instant::now();
     let mut plan_rep = show::safety::check_plan(&plan, &sh.limits);
     let fits = show::world_checks(&sh, &plan, &mut plan_rep);
