@@ -38,13 +38,23 @@ fn alive(pid: u32) -> bool {
     }
 }
 
+/// Whether the file at `path` was modified less than a second ago.
+fn younger_than_a_second(path: &Path) -> bool {
+    std::fs::metadata(path)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .is_some_and(|age| age < std::time::Duration::from_secs(1))
+}
+
 /// Takes `dir` (created if missing) for this process, or says who holds it.
 pub fn lock_dir(dir: &Path) -> Result<OutLock> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let path = dir.join(LOCK_FILE);
     let me = std::process::id();
     let command: Vec<String> = std::env::args().collect();
-    for _ in 0..4 {
+    // Enough 50 ms waits to outlast a second of an empty lock.
+    for _ in 0..30 {
         match std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
@@ -67,9 +77,13 @@ pub fn lock_dir(dir: &Path) -> Result<OutLock> {
                             path.display()
                         )))
                     }
-                    // Ours (a nested command), gone, or unreadable while being written:
-                    // an unreadable one is retried, the others are stale.
-                    None if text.is_empty() => std::thread::sleep(std::time::Duration::from_millis(50)),
+                    // Empty: its writer is between creating it and writing its pid (a few
+                    // µs); wait for that, unless it has been empty for a second (the
+                    // writer died there), then it is stale like the rest: ours (a nested
+                    // command), gone, or unreadable.
+                    None if text.is_empty() && younger_than_a_second(&path) => {
+                        std::thread::sleep(std::time::Duration::from_millis(50))
+                    }
                     _ => {
                         let _ = std::fs::remove_file(&path);
                     }
@@ -90,7 +104,7 @@ mod tests {
     use super::*;
 
     /// A held folder refuses a second lock from a live process and is free after the drop;
-    /// a lock naming a process that is gone is taken over.
+    /// a lock naming a process that is gone, or left empty, is taken over.
     #[test]
     fn one_writer_and_stale_locks() {
         let dir = tempfile_dir();
@@ -107,6 +121,13 @@ mod tests {
         let text = std::fs::read_to_string(dir.join(LOCK_FILE)).unwrap();
         assert!(text.starts_with(&std::process::id().to_string()), "{text}");
         drop(b);
+        // An empty lock (its writer died before writing its pid) blocks for a second, then
+        // is taken over.
+        std::fs::write(dir.join(LOCK_FILE), "").unwrap();
+        let t0 = std::time::Instant::now();
+        let c = lock_dir(&dir).unwrap();
+        assert!(t0.elapsed() >= std::time::Duration::from_millis(900));
+        drop(c);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -61,6 +61,35 @@ struct Tap {
     stopped: bool,
 }
 
+impl Tap {
+    /// A tap at `sc`'s telemetry instants, keeping positions when `keep`.
+    fn new(sc: &Scenario, keep: bool) -> Self {
+        Tap {
+            fps: sc.control_rate / sc.telemetry_every as f64,
+            keep,
+            positions: Vec::new(),
+            times: Vec::new(),
+            stopped: false,
+        }
+    }
+}
+
+/// Flies `sc` on `be` with a [`Tap`] (Ctrl-C checked at every telemetry instant).
+fn fly_tapped(
+    sc: &Scenario,
+    be: &mut dyn Backend,
+    opts: &RunOptions,
+    keep: bool,
+    monitor: &mut dyn FnMut(&swarmlight::sim::Sample),
+) -> Result<(swarmlight::sim::RunOutput, Tap), Stop> {
+    let mut tap = Tap::new(sc, keep);
+    let out = swarmlight::sim::run::run_recorded(sc, be, opts, Some(&mut tap), monitor);
+    if tap.stopped {
+        return Err(Stop::Interrupted);
+    }
+    Ok((out?, tap))
+}
+
 impl FrameSink for Tap {
     fn fps(&self) -> f64 {
         self.fps
@@ -222,30 +251,13 @@ fn run<'py>(
     let result = py.allow_threads(|| -> Result<_, Stop> {
         let sc = Scenario::from_toml(text, &path)?;
         let (mut be, notice) = sc.backend(choice)?;
-        let mut tap = Tap {
-            fps: sc.control_rate / sc.telemetry_every as f64,
-            keep: keep_positions,
-            positions: Vec::new(),
-            times: Vec::new(),
-            stopped: false,
-        };
         let opts = RunOptions {
             duration,
             progress,
             kinematics: false,
             sample_every: None,
         };
-        let out = swarmlight::sim::run::run_recorded(
-            &sc,
-            be.as_mut(),
-            &opts,
-            Some(&mut tap),
-            &mut |_| {},
-        );
-        if tap.stopped {
-            return Err(Stop::Interrupted);
-        }
-        let out = out?;
+        let (out, tap) = fly_tapped(&sc, be.as_mut(), &opts, keep_positions, &mut |_| {})?;
         let n = sc.initial.len();
         Ok((out, tap, n, notice))
     });
@@ -307,27 +319,13 @@ fn fly_show(
         let sc = swarmlight::show::fly::scenario(&sh, &plan)?;
         let (mut be, _) = sc.backend(choice)?;
         let mut monitor = swarmlight::show::safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
-        let mut tap = Tap {
-            fps: sc.control_rate / sc.telemetry_every as f64,
-            keep: false,
-            positions: Vec::new(),
-            times: Vec::new(),
-            stopped: false,
-        };
         let opts = RunOptions {
             duration: None,
             progress,
             kinematics: true,
             sample_every: None,
         };
-        let out =
-            swarmlight::sim::run::run_recorded(&sc, be.as_mut(), &opts, Some(&mut tap), &mut |s| {
-                monitor.sample(s)
-            });
-        if tap.stopped {
-            return Err(Stop::Interrupted);
-        }
-        let out = out?;
+        let (out, _) = fly_tapped(&sc, be.as_mut(), &opts, false, &mut |s| monitor.sample(s))?;
         let flight = monitor.report(&out.metrics.collisions);
         Ok((
             summary(&sh, &plan).to_string(),

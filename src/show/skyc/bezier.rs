@@ -42,17 +42,26 @@ fn ms(t: f64) -> f64 {
     (t * 1000.0).round() / 1000.0
 }
 
-/// The cubic Bézier `p0, c1, c2, p1` at `u` in [0, 1].
+/// The Bézier through `p0`, the control points `c` and `p1` at `u` in [0, 1]: a line, a
+/// quadratic, a cubic (what the writer fits), or of any higher degree (de Casteljau), as
+/// Skybrush reads a segment.
 pub fn bezier(p0: DVec3, c: &[DVec3], p1: DVec3, u: f64) -> DVec3 {
+    let w = 1.0 - u;
     match c {
         [] => p0 + u * (p1 - p0),
-        [c1] => {
-            let w = 1.0 - u;
-            w * w * p0 + 2.0 * w * u * *c1 + u * u * p1
-        }
-        [c1, c2, ..] => {
-            let w = 1.0 - u;
-            w * w * w * p0 + 3.0 * w * w * u * *c1 + 3.0 * w * u * u * *c2 + u * u * u * p1
+        [c1] => w * w * p0 + 2.0 * w * u * *c1 + u * u * p1,
+        [c1, c2] => w * w * w * p0 + 3.0 * w * w * u * *c1 + 3.0 * w * u * u * *c2 + u * u * u * p1,
+        _ => {
+            let mut pts: Vec<DVec3> = std::iter::once(p0)
+                .chain(c.iter().copied())
+                .chain(std::iter::once(p1))
+                .collect();
+            for len in (1..pts.len()).rev() {
+                for j in 0..len {
+                    pts[j] = pts[j].lerp(pts[j + 1], u);
+                }
+            }
+            pts[0]
         }
     }
 }

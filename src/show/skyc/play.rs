@@ -3,6 +3,7 @@
 //! Skybrush's light program format version 1 is known; anything else is an error naming its
 //! byte offset.
 
+use super::bezier::bezier;
 use glam::DVec3;
 
 /// One Bézier segment of a trajectory: from the previous point's time and position to
@@ -59,33 +60,6 @@ impl Trajectory {
                 Some(pc) => pc.p1,
                 None => self.p_end(),
             });
-        }
-    }
-}
-
-/// The Bézier through `p0`, `controls`, `p1` at `u` in 0..1 (de Casteljau).
-pub fn bezier(p0: DVec3, controls: &[DVec3], p1: DVec3, u: f64) -> DVec3 {
-    match controls {
-        [] => p0 + u * (p1 - p0),
-        [c] => {
-            let v = 1.0 - u;
-            v * v * p0 + 2.0 * v * u * *c + u * u * p1
-        }
-        [a, b] => {
-            let v = 1.0 - u;
-            v * v * v * p0 + 3.0 * v * v * u * *a + 3.0 * v * u * u * *b + u * u * u * p1
-        }
-        _ => {
-            let mut pts: Vec<DVec3> = std::iter::once(p0)
-                .chain(controls.iter().copied())
-                .chain(std::iter::once(p1))
-                .collect();
-            for len in (1..pts.len()).rev() {
-                for j in 0..len {
-                    pts[j] = pts[j].lerp(pts[j + 1], u);
-                }
-            }
-            pts[0]
         }
     }
 }

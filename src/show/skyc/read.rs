@@ -71,7 +71,6 @@ impl Archive<'_> {
 
     /// Entry `name` parsed as JSON.
     fn json(&mut self, name: &str, key: &str) -> Result<Value> {
-        let names: Vec<String> = self.zip.file_names().take(8).map(String::from).collect();
         let mut text = String::new();
         let read = match self.zip.by_name(name) {
             Ok(mut f) => Some(f.read_to_string(&mut text).map_err(|e| e.to_string())),
@@ -83,10 +82,11 @@ impl Archive<'_> {
                 return Err(self.fail(key, format!("entry {name:?} cannot be read: {e}")))
             }
             None => {
+                let names: Vec<&str> = self.zip.file_names().take(8).collect();
                 return Err(self.fail(
                     key,
                     format!("names entry {name:?}, which the archive lacks (it holds {names:?})"),
-                ))
+                ));
             }
         }
         serde_json::from_str(&text).map_err(|e| {
