@@ -102,6 +102,8 @@ pub fn probe() -> Option<AdapterSummary> {
 
 /// A device and queue on the best adapter, with the adapter's own limits (lavapipe's
 /// storage bindings reach 128 MiB, real GPUs more). Uncaptured errors are kept in `errors`.
+/// A clone shares the device (flights that take turns on one GPU).
+#[derive(Clone)]
 pub struct GpuContext {
     /// The device.
     pub device: wgpu::Device,

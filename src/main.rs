@@ -194,7 +194,8 @@ struct ShowArgs {
     #[arg(long)]
     quiet: bool,
     /// The verdict over seeds: fly N seeds of the world (the show's seed and the next N - 1)
-    /// on every core instead of one flight; writes DIR/verdict.json, verdict.md, verdict.png.
+    /// instead of one flight, on --backend (on the CPU one seed per core, on the GPU one at a
+    /// time); writes DIR/verdict.json, verdict.md, verdict.png.
     #[arg(long)]
     seeds: Option<usize>,
 }
@@ -213,9 +214,13 @@ struct SweepArgs {
     /// Runs per slice K (default 1).
     #[arg(long, default_value_t = 1)]
     chunk: usize,
-    /// Runs at a time (default: one per core).
+    /// CPU runs at a time (default: one per core); GPU runs fly one at a time beside them.
     #[arg(long)]
     jobs: Option<usize>,
+    /// Sets the base's sim.backend for every run (a "sim.backend" parameter still sets its
+    /// own runs'); without it each run flies on the backend its file names.
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
     /// Collect DIR's finished runs into DIR/summary.csv, summary.md and summary.png.
     #[arg(long, value_name = "DIR")]
     collect: Option<PathBuf>,
@@ -633,9 +638,10 @@ fn show_seeds(
     let sc = show::fly::scenario(sh, plan)?;
     print_warnings(&a.show, &sc.warnings);
     let threads = std::thread::available_parallelism().map_or(1, |k| k.get());
+    let backend = a.backend.map_or(sh.backend.as_str(), |b| b.choice().name());
     let t0 = Instant::now();
     let quiet = a.quiet;
-    let v = show::verdict::fly_seeds(sh, plan, sh.seed, n, threads, &|line| {
+    let v = show::verdict::fly_seeds(sh, plan, sh.seed, n, threads, backend, &|line| {
         if !quiet {
             eprintln!("{line}");
         }
@@ -643,8 +649,12 @@ fn show_seeds(
     show::verdict::write(&v, &a.out)?;
     show::write_reports(&a.out, sh, plan, &[plan_rep])?;
     println!("{}", v.line());
+    let on = match &v.adapter {
+        Some(ad) => format!("the GPU backend ({ad}), one at a time"),
+        None => format!("the CPU backend, {} at a time", threads.min(n)),
+    };
     println!(
-        "{n} seeds in {:.1} s on {threads} threads; wrote {1}/verdict.json, {1}/verdict.md and {1}/verdict.png",
+        "{n} seeds in {:.1} s on {on}; wrote {1}/verdict.json, {1}/verdict.md and {1}/verdict.png",
         t0.elapsed().as_secs_f64(),
         a.out.display()
     );
@@ -681,7 +691,10 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
         ));
     };
     let start = Instant::now();
-    let sw = swarmlight::sweep::Sweep::from_file(file)?;
+    let mut sw = swarmlight::sweep::Sweep::from_file(file)?;
+    if let Some(b) = a.backend {
+        sw.with_backend(b.choice().name())?;
+    }
     sw.write_manifest(out)?;
     let runs = sw.runs();
     let (range, threads) = match swarmlight::sweep::slice(a.index, a.chunk, runs)? {

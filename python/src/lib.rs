@@ -385,20 +385,23 @@ fn sweep(py: Python<'_>, path: &str, out: &str, jobs: Option<usize>) -> PyResult
 }
 
 /// The verdict over seeds, as `swarmlight show --seeds N`: plans and checks the show, then
-/// flies `seeds` seeds of its world (the show's seed and the next) `workers` at a time;
+/// flies `seeds` seeds of its world (the show's seed and the next) on `backend`, on the CPU
+/// `workers` at a time, on the GPU one at a time;
 /// returns (plan summary, plan report, verdict) as JSON.
 #[pyfunction]
-#[pyo3(signature = (text, path, seeds, workers=None))]
+#[pyo3(signature = (text, path, seeds, backend="auto", workers=None))]
 fn verdict(
     py: Python<'_>,
     text: &str,
     path: &str,
     seeds: usize,
+    backend: &str,
     workers: Option<usize>,
 ) -> PyResult<(String, String, String)> {
     if seeds == 0 {
         return Err(PyValueError::new_err("seeds = 0: fly at least one seed"));
     }
+    choice(backend)?;
     let path = PathBuf::from(path);
     let r = py.allow_threads(|| -> Result<_, Stop> {
         let sh = swarmlight::show::file::Show::from_toml(text, &path)?;
@@ -413,6 +416,7 @@ fn verdict(
             sh.seed,
             seeds,
             workers.unwrap_or(cores),
+            backend,
             &log,
         )?;
         Ok((summary(&sh, &plan).to_string(), json(&plan_rep)?, json(&v)?))

@@ -289,12 +289,13 @@ def show(show_file: Union[Scenario, PathLike], seeds: int = 1, backend: str = "a
     result holds the plan's and the flight's reports and the flight's metrics.
 
     With ``seeds > 1`` it gives the verdict over seeds instead, as ``show --seeds N``: the
-    show's seed and the next ``seeds - 1`` of its world, ``workers`` at a time (CPU), in
+    show's seed and the next ``seeds - 1`` of its world on ``backend`` (``workers`` at a
+    time on the CPU, one at a time on the GPU), in
     ``result.verdict`` (closest approach over seeds, breaches, collisions, every seed); the
     result is ok when the plan holds and no seed fails."""
     sc = _scenario(show_file)
     if seeds > 1:
-        plan, prep, v = _ext.verdict(sc.text, sc.path, seeds, workers)
+        plan, prep, v = _ext.verdict(sc.text, sc.path, seeds, backend, workers)
         res = ShowResult(json.loads(plan), [Report(json.loads(prep))])
         res.verdict = json.loads(v)
         return _raise_if(res, raise_unsafe)

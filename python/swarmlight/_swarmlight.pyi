@@ -42,7 +42,7 @@ def compare(
     sizes: Optional[List[int]] = None,
 ) -> str: ...
 def verdict(
-    text: str, path: str, seeds: int, workers: Optional[int] = None
+    text: str, path: str, seeds: int, backend: str = "auto", workers: Optional[int] = None
 ) -> Tuple[str, str, str]: ...
 def frames(
     text: str,

@@ -1,5 +1,6 @@
 //! The verdict over seeds: `show SHOW.toml --seeds N` plans once and flies N seeds of the
-//! world (wind, turbulence, position error, faults), one per core at a time, and answers the
+//! world (wind, turbulence, position error, faults) on the backend asked for (a
+//! [`Fleet`]: one seed per core at a time on the CPU, one at a time on the GPU), and answers the
 //! designer's question: how close do drones come (min, 1st percentile, median of each seed's
 //! closest approach), how often below the minimum distance and how often do two collide
 //! (centres within `drones.size_m` at a sample), the worst tracking error and the limits the
@@ -12,11 +13,11 @@ use super::safety::{FlightMonitor, Report};
 use crate::compare::plot::{err, png, tidy};
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
+use crate::sim::fleet::{Fleet, Lane};
 use crate::sim::{run_monitored, RunOptions};
 use plotters::prelude::*;
 use serde::Serialize;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// One seed's flight.
 #[derive(Clone, Debug, Serialize)]
@@ -55,6 +56,10 @@ pub struct Verdict {
     pub world: String,
     /// Seeds flown.
     pub seeds: usize,
+    /// The backend that flew them (`cpu-serial`, `cpu`, `gpu`).
+    pub backend: String,
+    /// The GPU adapter, when the GPU flew them.
+    pub adapter: Option<String>,
     /// The minimum distance, m.
     pub min_distance_m: f64,
     /// The drone's size (collision distance), m.
@@ -136,12 +141,19 @@ fn percentile(v: &[f64], p: f64) -> f64 {
     v[k - 1]
 }
 
-/// Flies seed `seed` of `show` (planned as `plan`) on one core.
-fn fly_seed(show: &Show, plan: &Plan, seed: u64) -> Result<SeedFlight> {
+/// Flies seed `seed` of `show` (planned as `plan`) in `lane` of `fleet`; also returns the
+/// backend's name and adapter.
+fn fly_seed(
+    show: &Show,
+    plan: &Plan,
+    seed: u64,
+    fleet: &Fleet,
+    lane: Lane,
+) -> Result<(SeedFlight, String, Option<String>)> {
     let mut sh = show.clone();
     sh.seed = seed;
     let sc = super::fly::scenario(&sh, plan)?;
-    let mut be = sc.cpu_backend(Some(false));
+    let mut be = fleet.backend(&sc, lane)?;
     let mut mon = FlightMonitor::with_drone(sh.limits, &sh.drone);
     let mut trace = Vec::new();
     let opts = RunOptions {
@@ -158,7 +170,7 @@ fn fly_seed(show: &Show, plan: &Plan, seed: u64) -> Result<SeedFlight> {
     let rep: Report = mon.report(&out.metrics.collisions);
     let dist = &rep.items[0];
     let m = &out.metrics;
-    Ok(SeedFlight {
+    let flight = SeedFlight {
         seed,
         closest_m: dist.worst,
         closest_at_s: dist.time_s,
@@ -177,16 +189,20 @@ fn fly_seed(show: &Show, plan: &Plan, seed: u64) -> Result<SeedFlight> {
         fails: !rep.passes(),
         filtered: m.filter_periods,
         trace,
-    })
+    };
+    Ok((flight, m.backend.clone(), m.adapter.clone()))
 }
 
-/// Flies seeds `first..first + n` of `show`, `threads` at a time; `log` gets a line a seed.
+/// Flies seeds `first..first + n` of `show` on `backend` (`cpu`, `cpu-serial`, `gpu`,
+/// `auto`): on the CPU `threads` at a time, on the GPU one at a time. `log` gets a line a
+/// seed.
 pub fn fly_seeds(
     show: &Show,
     plan: &Plan,
     first: u64,
     n: usize,
     threads: usize,
+    backend: &str,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<Verdict> {
     if n == 0 {
@@ -197,31 +213,25 @@ pub fn fly_seeds(
             message: "= 0: fly at least one seed".into(),
         });
     }
-    let next = AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<Result<SeedFlight>>>> =
-        (0..n).map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|sc| {
-        for _ in 0..threads.clamp(1, n) {
-            sc.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                if k >= n {
-                    return;
-                }
-                let r = fly_seed(show, plan, first + k as u64);
-                if let Ok(f) = &r {
-                    log(&format!(
-                        "seed {}: closest {:.3} m at t = {:.1} s, worst error {:.3} m",
-                        f.seed, f.closest_m, f.closest_at_s, f.worst_error_m
-                    ));
-                }
-                *slots[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
-            });
+    let fleet = Fleet::new(threads.clamp(1, n));
+    let lane = fleet.lane(backend, show.drones, crate::control::Law::Ph);
+    let lanes = vec![lane; n];
+    let runs = fleet.run(&lanes, &|k, lane| {
+        let r = fly_seed(show, plan, first + k as u64, &fleet, lane);
+        if let Ok((f, name, _)) = &r {
+            log(&format!(
+                "seed {} on {name}: closest {:.3} m at t = {:.1} s, worst error {:.3} m",
+                f.seed, f.closest_m, f.closest_at_s, f.worst_error_m
+            ));
         }
+        r
     });
     let mut flights = Vec::with_capacity(n);
-    for s in slots {
-        let r = s.into_inner().unwrap_or_else(|e| e.into_inner());
-        flights.push(r.unwrap_or_else(|| Err(Error::Backend("a seed did not run".into())))?);
+    let (mut name, mut adapter) = (String::new(), None);
+    for r in runs {
+        let (f, b, a) = r?;
+        (name, adapter) = (b, a);
+        flights.push(f);
     }
     let mut closest: Vec<f64> = flights.iter().map(|f| f.closest_m).collect();
     closest.sort_by(f64::total_cmp);
@@ -230,6 +240,8 @@ pub fn fly_seeds(
         show: show.name.clone(),
         world: sc.world.summary(),
         seeds: n,
+        backend: name,
+        adapter,
         min_distance_m: show.limits.min_distance_m,
         size_m: show.drone.envelope.size_m,
         closest_min_m: closest[0],

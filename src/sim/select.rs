@@ -31,6 +31,16 @@ impl BackendChoice {
             _ => return None,
         })
     }
+
+    /// Its name, as [`BackendChoice::parse`] reads it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cpu => "cpu",
+            Self::CpuSerial => "cpu-serial",
+            Self::Gpu => "gpu",
+            Self::Auto => "auto",
+        }
+    }
 }
 
 /// Smallest swarm `auto` puts on a hardware GPU. Below it a step is a few microseconds of
@@ -68,6 +78,10 @@ pub fn auto_pick(
     }
 }
 
+/// Why a DMPC flight cannot have the GPU.
+const DMPC_CPU: &str =
+    "controller.kind = \"dmpc\" runs on the CPU backend only (use --backend cpu)";
+
 fn gpu_backend<V: GpuVehicle + 'static>(
     swarm: Swarm<V>,
     ctx: GpuContext,
@@ -84,10 +98,7 @@ impl Scenario {
     /// A backend at t = 0. The second value is a notice for the user (the `auto` fallback).
     pub fn backend(&self, choice: BackendChoice) -> Result<(Box<dyn Backend>, Option<String>)> {
         if choice == BackendChoice::Gpu && self.law == crate::control::Law::Dmpc {
-            return Err(Error::Backend(
-                "controller.kind = \"dmpc\" runs on the CPU backend only (use --backend cpu)"
-                    .into(),
-            ));
+            return Err(Error::Backend(DMPC_CPU.into()));
         }
         let (ctx, note) = match choice {
             BackendChoice::Cpu => return Ok((self.cpu_backend(Some(true)), None)),
@@ -107,10 +118,17 @@ impl Scenario {
                 (ctx, Some(format!("auto: GPU backend ({why})")))
             }
         };
-        let be = match self.vehicle {
-            VehicleSpec::FixedWing(fw) => gpu_backend(self.swarm(fw), ctx)?,
-            VehicleSpec::Multirotor(m) => gpu_backend(self.swarm(m), ctx)?,
-        };
-        Ok((be, note))
+        Ok((self.gpu_backend_on(ctx)?, note))
+    }
+
+    /// The GPU backend at t = 0 on the device of `ctx` (flights taking turns share one).
+    pub fn gpu_backend_on(&self, ctx: GpuContext) -> Result<Box<dyn Backend>> {
+        if self.law == crate::control::Law::Dmpc {
+            return Err(Error::Backend(DMPC_CPU.into()));
+        }
+        match self.vehicle {
+            VehicleSpec::FixedWing(fw) => gpu_backend(self.swarm(fw), ctx),
+            VehicleSpec::Multirotor(m) => gpu_backend(self.swarm(m), ctx),
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! `sweep --collect DIR`: the finished runs' `result.json`s grouped by parameter point (every
 //! parameter but `seed`, whose runs are the point's samples) into `summary.csv`,
-//! `summary.md` and `summary.png`: runs, P(min distance < limit), the distance's median and
+//! `summary.md` and `summary.png`: runs, the backend that flew them, P(min distance < limit), the distance's median and
 //! worst, the tracking error's median and worst, t5's median. Wall times stay out, so two
 //! collections of the same runs are the same bytes however they were sharded.
 
@@ -23,6 +23,11 @@ pub struct Point {
     pub runs: usize,
     /// Runs finished.
     pub done: usize,
+    /// Runs that failed (their folder has `error.txt`, no `done`).
+    pub failed: usize,
+    /// The backends that flew them: `cpu`, `gpu`, or `cpu+gpu` (serial and parallel CPU
+    /// runs are the same flight, so both read `cpu`).
+    pub backend: String,
     /// Fraction of finished runs whose closest pair came below the limit.
     pub p_too_close: f64,
     /// Median of the runs' smallest distance, m.
@@ -44,7 +49,9 @@ pub fn points(dir: &Path) -> Result<(Vec<Point>, f64)> {
     let path = dir.join("manifest.jsonl");
     let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
     let mut order: Vec<String> = Vec::new();
-    let mut groups: std::collections::HashMap<String, (usize, Vec<RunResult>)> = Default::default();
+    // Per point: runs in the manifest, finished results, failed runs.
+    type Group = (usize, Vec<RunResult>, usize);
+    let mut groups: std::collections::HashMap<String, Group> = Default::default();
     let mut limit = f64::NAN;
     for (k, line) in text.lines().enumerate() {
         let e: Entry = serde_json::from_str(line).map_err(|er| Error::Parse {
@@ -65,10 +72,13 @@ pub fn points(dir: &Path) -> Result<(Vec<Point>, f64)> {
         };
         let g = groups.entry(label.clone()).or_insert_with(|| {
             order.push(label.clone());
-            (0, Vec::new())
+            (0, Vec::new(), 0)
         });
         g.0 += 1;
         let run = dir.join(&e.dir);
+        if !run.join(DONE).is_file() && run.join("error.txt").is_file() {
+            g.2 += 1;
+        }
         if run.join(DONE).is_file() {
             let rp = run.join("result.json");
             let t = std::fs::read_to_string(&rp).map_err(|er| Error::io(&rp, er))?;
@@ -84,7 +94,7 @@ pub fn points(dir: &Path) -> Result<(Vec<Point>, f64)> {
     let pts = order
         .into_iter()
         .map(|label| {
-            let (runs, rs) = &groups[&label];
+            let (runs, rs, failed) = &groups[&label];
             let done = rs.len();
             let d = Summary::of(rs.iter().filter_map(|r| r.min_distance_m).collect());
             let close = rs
@@ -98,6 +108,8 @@ pub fn points(dir: &Path) -> Result<(Vec<Point>, f64)> {
                 label,
                 runs: *runs,
                 done,
+                failed: *failed,
+                backend: backends(rs),
                 p_too_close: close as f64 / done.max(1) as f64,
                 min_distance_median_m: d.median,
                 min_distance_worst_m: d.min,
@@ -112,19 +124,37 @@ pub fn points(dir: &Path) -> Result<(Vec<Point>, f64)> {
     Ok((pts, limit))
 }
 
+/// The backend kinds of `rs`, in the order `cpu`, `gpu`, joined by `+`.
+fn backends(rs: &[RunResult]) -> String {
+    let kind = |r: &RunResult| {
+        if r.backend.starts_with("gpu") {
+            "gpu"
+        } else {
+            "cpu"
+        }
+    };
+    let kinds: Vec<&str> = ["cpu", "gpu"]
+        .into_iter()
+        .filter(|k| rs.iter().any(|r| kind(r) == *k))
+        .collect();
+    kinds.join("+")
+}
+
 /// Writes `summary.csv`, `summary.md` and `summary.png` into `dir`; returns the points.
 pub fn collect(dir: &Path) -> Result<Vec<Point>> {
     let (pts, limit) = points(dir)?;
     let opt = |x: Option<f64>, p: usize| x.map_or(String::new(), |v| format!("{v:.p$}"));
-    let mut csv = String::from("point,runs,done,p_min_distance_below_limit,min_distance_median_m,min_distance_worst_m,worst_error_median_m,worst_error_worst_m,t5_median_s,flight_ok_fraction\n");
-    let mut md = format!("| point | runs done | P(min distance < {limit} m) | min distance median / worst (m) | worst tracking error median / worst (m) | t5 median (s) | flights within every limit |\n|---|---:|---:|---:|---:|---:|---:|\n");
+    let mut csv = String::from("point,runs,done,failed,backend,p_min_distance_below_limit,min_distance_median_m,min_distance_worst_m,worst_error_median_m,worst_error_worst_m,t5_median_s,flight_ok_fraction\n");
+    let mut md = format!("| point | runs done | backend | P(min distance < {limit} m) | min distance median / worst (m) | worst tracking error median / worst (m) | t5 median (s) | flights within every limit |\n|---|---:|:-:|---:|---:|---:|---:|---:|\n");
     for p in &pts {
         let _ = writeln!(
             csv,
-            "\"{}\",{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{},{}",
-            p.label,
+            "\"{}\",{},{},{},{},{:.4},{:.4},{:.4},{:.4},{:.4},{},{}",
+            p.label.replace('"', "\"\""),
             p.runs,
             p.done,
+            p.failed,
+            p.backend,
             p.p_too_close,
             p.min_distance_median_m,
             p.min_distance_worst_m,
@@ -135,10 +165,20 @@ pub fn collect(dir: &Path) -> Result<Vec<Point>> {
         );
         let _ = writeln!(
             md,
-            "| {} | {} / {} | {:.2} | {:.2} / {:.2} | {:.3} / {:.3} | {} | {} |",
+            "| {} | {} / {}{} | {} | {:.2} | {:.2} / {:.2} | {:.3} / {:.3} | {} | {} |",
             p.label,
             p.done,
             p.runs,
+            if p.failed > 0 {
+                format!(", {} failed (runs/*/error.txt)", p.failed)
+            } else {
+                String::new()
+            },
+            if p.backend.is_empty() {
+                "—"
+            } else {
+                &p.backend
+            },
             p.p_too_close,
             p.min_distance_median_m,
             p.min_distance_worst_m,

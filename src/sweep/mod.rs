@@ -140,6 +140,21 @@ impl Sweep {
         Ok(sw)
     }
 
+    /// Sets the base's `sim.backend` to `backend` (`sweep --backend`); a `sim.backend`
+    /// parameter still sets its own runs'.
+    pub fn with_backend(&mut self, backend: &str) -> Result<()> {
+        let mut doc: toml_edit::DocumentMut = self
+            .base_text
+            .parse()
+            .map_err(|e| Error::Backend(format!("{}: {e}", self.base.display())))?;
+        if doc.get("sim").is_none() {
+            doc["sim"] = toml_edit::table();
+        }
+        doc["sim"]["backend"] = toml_edit::value(backend);
+        self.base_text = doc.to_string();
+        Ok(())
+    }
+
     /// Runs in the manifest.
     pub fn runs(&self) -> usize {
         self.parameters.iter().map(|p| p.1.len()).product()

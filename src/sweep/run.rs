@@ -1,15 +1,16 @@
-//! One run of a sweep, and a slice of them: the edited base flown on the CPU backend
-//! (serially when several runs share the cores), its outputs written atomically into its
-//! own folder, `result.json` with the figures the summary needs, then the `done` marker.
+//! One run of a sweep, and a slice of them: the edited base flown on the backend its
+//! `sim.backend` asks for (a [`Fleet`]: CPU runs serially on the cores, GPU runs one at a
+//! time on the GPU), its outputs written atomically into its own folder, `result.json` with
+//! the figures the summary needs, then the `done` marker.
 
 use super::{Entry, Sweep};
 use crate::error::Result;
 use crate::io::write_atomic;
 use crate::show::{file::Show, fly, plan, safety};
+use crate::sim::fleet::{Fleet, Lane};
 use crate::sim::{run_monitored, RunOptions, Scenario};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// The marker a finished run leaves, written last.
@@ -36,6 +37,10 @@ pub struct RunResult {
     pub filter_periods: u64,
     /// Shows: whether the flight kept every limit.
     pub flight_ok: Option<bool>,
+    /// The backend that flew it (`cpu-serial`, `cpu`, `gpu`; empty in results written
+    /// before sweeps honoured `sim.backend`, which flew `cpu-serial`).
+    #[serde(default)]
+    pub backend: String,
     /// Wall time of the run, s (the only field that differs between two runs).
     pub wall_s: f64,
 }
@@ -49,8 +54,30 @@ pub fn check(sw: &Sweep, text: &str) -> Result<()> {
     }
 }
 
-/// Flies run `entry` into `dir` (`parallel`: on every core).
-pub fn run_one(sw: &Sweep, entry: &Entry, dir: &Path, parallel: bool) -> Result<RunResult> {
+/// The lane run `index` asks for (the CPU where its file does not parse: the run then
+/// fails with the parser's message).
+pub fn lane(sw: &Sweep, fleet: &Fleet, index: usize) -> Lane {
+    let Ok(text) = sw.edited(&sw.pick(index)) else {
+        return Lane::Cpu;
+    };
+    if sw.show {
+        Show::from_toml(&text, &sw.base).map_or(Lane::Cpu, |sh| {
+            fleet.lane(&sh.backend, sh.drones, crate::control::Law::Ph)
+        })
+    } else {
+        Scenario::from_toml(&text, &sw.base)
+            .map_or(Lane::Cpu, |sc| fleet.lane(&sc.backend, sc.drones(), sc.law))
+    }
+}
+
+/// Flies run `entry` into `dir` in `lane` of `fleet`.
+pub fn run_one(
+    sw: &Sweep,
+    entry: &Entry,
+    dir: &Path,
+    fleet: &Fleet,
+    lane: Lane,
+) -> Result<RunResult> {
     let start = Instant::now();
     let _lock = crate::lock::lock_dir(dir)?;
     let _ = std::fs::remove_file(dir.join(DONE));
@@ -65,7 +92,7 @@ pub fn run_one(sw: &Sweep, entry: &Entry, dir: &Path, parallel: bool) -> Result<
         let p = plan::plan(&sh)?;
         let plan_rep = safety::check_plan(&p, &sh.limits);
         let sc = fly::scenario(&sh, &p)?;
-        let mut be = sc.cpu_backend(Some(parallel));
+        let mut be = fleet.backend(&sc, lane)?;
         let mut mon = safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
         let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s))?;
         let rep = mon.report(&out.metrics.collisions);
@@ -79,7 +106,7 @@ pub fn run_one(sw: &Sweep, entry: &Entry, dir: &Path, parallel: bool) -> Result<
         (out, sh.limits.min_distance_m, Some(rep.ok()), min_d)
     } else {
         let sc = Scenario::from_toml(&text, &sw.base)?;
-        let mut be = sc.cpu_backend(Some(parallel));
+        let mut be = fleet.backend(&sc, lane)?;
         let out = run_monitored(&sc, be.as_mut(), &opts, &mut |_| {})?;
         let d = out.metrics.min_separation_m;
         (out, sw.min_distance_m, None, d)
@@ -96,6 +123,7 @@ pub fn run_one(sw: &Sweep, entry: &Entry, dir: &Path, parallel: bool) -> Result<
         failed_drones: m.failed_drones.len(),
         filter_periods: m.filter_periods,
         flight_ok,
+        backend: m.backend.clone(),
         wall_s: start.elapsed().as_secs_f64(),
     };
     write_atomic(
@@ -117,8 +145,9 @@ pub struct SliceReport {
     pub failed: Vec<(usize, String)>,
 }
 
-/// Runs `indices` into `out/runs/`, `threads` at a time (each run serial when more than one
-/// thread; on every core when one), skipping runs already done. `log` gets a line a run.
+/// Runs `indices` into `out/runs/`, skipping runs already done: CPU runs `threads` at a
+/// time (each serial when more than one thread; on every core when one), GPU runs one at a
+/// time beside them. `log` gets a line a run.
 pub fn run_slice(
     sw: &Sweep,
     out: &Path,
@@ -131,46 +160,38 @@ pub fn run_slice(
         .filter(|&i| !out.join(sw.entry(i).dir).join(DONE).is_file())
         .collect();
     let skipped = indices.len() - todo.len();
-    let next = AtomicUsize::new(0);
-    let threads = threads.clamp(1, todo.len().max(1));
-    let results = std::sync::Mutex::new((0usize, Vec::new()));
-    std::thread::scope(|sc| {
-        for _ in 0..threads {
-            sc.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&i) = todo.get(k) else { return };
-                let e = sw.entry(i);
-                let dir = out.join(&e.dir);
-                let params: Vec<String> =
-                    e.params.iter().map(|(n, v)| format!("{n}={v}")).collect();
-                match run_one(sw, &e, &dir, threads == 1) {
-                    Ok(r) => {
-                        log(&format!(
-                            "run {i} ({}): min distance {}, worst error {:.3} m, {:.1} s",
-                            params.join(", "),
-                            r.min_distance_m
-                                .map_or("n/a".into(), |d| format!("{d:.2} m")),
-                            r.worst_error_m,
-                            r.wall_s
-                        ));
-                        results.lock().unwrap_or_else(|e| e.into_inner()).0 += 1;
-                    }
-                    Err(err) => {
-                        let _ = write_atomic(&dir.join("error.txt"), format!("{err}\n").as_bytes());
-                        log(&format!("run {i} ({}) failed: {err}", params.join(", ")));
-                        results
-                            .lock()
-                            .unwrap_or_else(|e| e.into_inner())
-                            .1
-                            .push((i, err.to_string()));
-                    }
-                }
-            });
+    let lanes: Vec<Lane> = {
+        let probe = Fleet::new(1);
+        todo.iter().map(|&i| lane(sw, &probe, i)).collect()
+    };
+    let cpu_runs = lanes.iter().filter(|&&l| l == Lane::Cpu).count();
+    let fleet = Fleet::new(threads.clamp(1, cpu_runs.max(1)));
+    let results = fleet.run(&lanes, &|k, lane| {
+        let i = todo[k];
+        let e = sw.entry(i);
+        let dir = out.join(&e.dir);
+        let params: Vec<String> = e.params.iter().map(|(n, v)| format!("{n}={v}")).collect();
+        let r = run_one(sw, &e, &dir, &fleet, lane);
+        match &r {
+            Ok(r) => log(&format!(
+                "run {i} ({}) on {}: min distance {}, worst error {:.3} m, {:.1} s",
+                params.join(", "),
+                r.backend,
+                r.min_distance_m
+                    .map_or("n/a".into(), |d| format!("{d:.2} m")),
+                r.worst_error_m,
+                r.wall_s
+            )),
+            Err(err) => {
+                let _ = write_atomic(&dir.join("error.txt"), format!("{err}\n").as_bytes());
+                log(&format!("run {i} ({}) failed: {err}", params.join(", ")));
+            }
         }
+        r.map_err(|e| (i, e.to_string()))
     });
-    let (ran, failed) = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    let failed: Vec<(usize, String)> = results.into_iter().filter_map(|r| r.err()).collect();
     Ok(SliceReport {
-        ran,
+        ran: todo.len() - failed.len(),
         skipped,
         failed,
     })
