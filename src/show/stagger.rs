@@ -98,8 +98,16 @@ pub fn closest_timed(
     stop_below: Option<f64>,
 ) -> (f64, f64) {
     let (v1, a1) = seg.level(0).peaks();
-    let (di, dj) = (lines.d[i].length(), lines.d[j].length());
-    let (vr, ar) = (v1 * (di + dj), a1 * (di + dj));
+    // r' = s_i' d_i - s_j' d_j, with |s'| <= v1 and |s''| <= a1 at every level (a level is
+    // level 0 delayed). On one level s_i = s_j, so r' = s' (d_i - d_j): drones flying in
+    // lockstep have r' = 0, and their pair is settled at once instead of bisected down to
+    // the tolerance (24 drones crossing as a grid took 11.7 s of closest approach).
+    let reach = if li == lj {
+        (lines.d[i] - lines.d[j]).length()
+    } else {
+        lines.d[i].length() + lines.d[j].length()
+    };
+    let (vr, ar) = (v1 * reach, a1 * reach);
     let r = |t: f64| lines.at(seg, i, li, t) - lines.at(seg, j, lj, t);
     let f = |t: f64| r(t).length_squared();
     let (t0, t1) = (seg.t0, seg.t1);
