@@ -181,6 +181,10 @@ def test_the_verdict_over_seeds(tmp_path):
     assert v["seeds"] == 3 and len(v["flights"]) == 3
     assert v["closest_min_m"] <= v["closest_median_m"]
     assert res.ok == (v["failed"] == 0 and res.reports[0].ok)
+    # auto for 64 drones: the CPU on any machine (below AUTO_GPU_MIN_DRONES), one a worker.
+    assert v["backend"] == "cpu-serial" and v["adapter"] is None
+    with pytest.raises(ValueError, match="allowed: auto, cpu, cpu-serial, gpu"):
+        sl.show(windy, seeds=2, backend="cuda", progress=False)
 
 
 def test_frames_are_pngs_or_one_array(tmp_path):
