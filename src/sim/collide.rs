@@ -64,6 +64,15 @@ impl Collisions {
     /// The positions `pos` at time `t` (s): the new collisions since the previous sample,
     /// and the drones that must fall now (each once, in index order).
     pub fn check(&mut self, t: f64, pos: &[DVec3]) -> Vec<usize> {
+        self.check_near(t, pos, None)
+    }
+
+    /// [`Collisions::check`] knowing the closest pair of `pos` is `closest_now` m apart (the
+    /// sample's exact closest pair, failed drones included): when that is at least
+    /// `size + 2 max |d_k|` no pair can have come within the size since the previous sample
+    /// (a pair now `r` apart came no closer than `r - |d_i| - |d_j|`), and no pair is
+    /// searched for. Same collisions as without it.
+    pub fn check_near(&mut self, t: f64, pos: &[DVec3], closest_now: Option<f64>) -> Vec<usize> {
         let Some((t0, p0)) = self.prev.replace((t, pos.to_vec())) else {
             return Vec::new();
         };
@@ -82,6 +91,9 @@ impl Collisions {
             .map(|(a, b)| a.distance(*b))
             .fold(0.0, f64::max);
         let query = self.size_m + 2.0 * reach;
+        if closest_now.is_some_and(|d| d >= query) {
+            return Vec::new();
+        }
         let mut pairs = if query <= GRID_QUERY_SIZES * self.size_m {
             crate::spatial::pairs_within(pos, query)
         } else {
@@ -202,5 +214,69 @@ mod tests {
                 assert!((c.events[0].distance_m - gap.abs()).abs() < 1e-9);
             }
         }
+    }
+
+    /// The closest pair now lets a sample skip the search only when no pair can have hit:
+    /// on random swarms moving up to 1.5 m between samples, `check_near` with the exact
+    /// closest pair finds the same collisions as `check`, and a pair that touched at the
+    /// previous sample and flew apart is still found (a skip bound one drone size too loose,
+    /// `2 max |d_k|`, misses it: the test fails for it).
+    #[test]
+    fn the_closest_pair_skips_only_searches_that_find_nothing() {
+        let mut rng = 0x9E37_79B9_7F4A_7C15u64;
+        let mut u = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut hits = 0;
+        for round in 0..200 {
+            let n = 40;
+            let p0: Vec<DVec3> = (0..n)
+                .map(|_| DVec3::new(40.0 * u(), 40.0 * u(), 10.0 * u()))
+                .collect();
+            let mut p1: Vec<DVec3> = p0
+                .iter()
+                .map(|p| *p + 1.5 * DVec3::new(u() - 0.5, u() - 0.5, u() - 0.5))
+                .collect();
+            if round % 2 == 0 {
+                // Two drones swap places 2 m apart: they meet halfway, both samples far apart.
+                p1[0] = p0[0] + DVec3::new(2.0, 0.0, 0.0);
+                p1[1] = p0[0];
+                let mut q = p0.clone();
+                q[1] = p0[0] + DVec3::new(2.0, 0.0, 0.0);
+                let (mut a, mut b) = (Collisions::new(0.38, n), Collisions::new(0.38, n));
+                a.check(0.0, &q);
+                b.check_near(0.0, &q, None);
+                let closest = (0..n)
+                    .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+                    .map(|(i, j)| p1[i].distance(p1[j]))
+                    .fold(f64::INFINITY, f64::min);
+                let (ha, hb) = (a.check(0.1, &p1), b.check_near(0.1, &p1, Some(closest)));
+                assert_eq!(ha, hb, "round {round}");
+                assert_eq!(a.events, b.events);
+                hits += ha.len();
+                continue;
+            }
+            let closest = (0..n)
+                .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+                .map(|(i, j)| p1[i].distance(p1[j]))
+                .fold(f64::INFINITY, f64::min);
+            let (mut a, mut b) = (Collisions::new(0.38, n), Collisions::new(0.38, n));
+            a.check(0.0, &p0);
+            b.check_near(0.0, &p0, None);
+            assert_eq!(a.check(0.1, &p1), b.check_near(0.1, &p1, Some(closest)));
+            assert_eq!(a.events, b.events);
+            hits += a.events.len();
+        }
+        assert!(hits >= 200, "the swaps collide: {hits}");
+        // Two drones that touched at the previous sample (0.19 m) and flew 1.5 m apart each
+        // since: now 3.19 m apart, inside size + 2 max |d_k| = 3.38 m, so still searched.
+        let p0 = [DVec3::ZERO, DVec3::new(0.19, 0.0, 0.0)];
+        let p1 = [DVec3::new(-1.5, 0.0, 0.0), DVec3::new(1.69, 0.0, 0.0)];
+        let mut c = Collisions::new(0.38, 2);
+        c.check_near(0.0, &p0, None);
+        assert_eq!(c.check_near(0.1, &p1, Some(3.19)), vec![0, 1]);
     }
 }

@@ -247,8 +247,9 @@ pub fn collision_size(sc: &Scenario) -> Option<f64> {
     }
 }
 
-/// The collisions since the previous sample, at time `t` with positions `pos`: both drones
-/// of each fall from the next step on, and the failure monitor learns of them.
+/// The collisions since the previous sample, at time `t` with positions `pos` (closest
+/// pair `closest` m apart): both drones of each fall from the next step on, and the failure
+/// monitor learns of them.
 fn collide(
     sc: &Scenario,
     backend: &mut dyn Backend,
@@ -256,6 +257,7 @@ fn collide(
     live: &mut Live,
     t: f64,
     pos: &[glam::DVec3],
+    closest: Option<f64>,
 ) -> Result<()> {
     let step = (t * sc.control_rate).round() as u64;
     for &(i, at, mode) in &live.faults {
@@ -263,7 +265,7 @@ fn collide(
             c.fell(i);
         }
     }
-    let hit = c.check(t, pos);
+    let hit = c.check_near(t, pos, closest);
     if !hit.is_empty() {
         backend.fail(&hit, FaultMode::Fall)?;
         live.on = true;
@@ -317,7 +319,8 @@ pub fn run_recorded(
         if live.on || collisions.is_some() {
             let pos = backend.positions()?;
             if let Some(c) = collisions.as_mut() {
-                collide(sc, backend, c, &mut live, s.t, &pos)?;
+                let closest = s.closest.map(|c| c.0);
+                collide(sc, backend, c, &mut live, s.t, &pos, closest)?;
             }
             if live.on {
                 live.sample(sc, backend, &pos)?;
