@@ -50,7 +50,7 @@ struct Params {
     cbf_a: f32, cbf_gamma: f32, grid_mask: u32, mr_tan_tilt: f32,
     mr_t_min: f32, mr_xy_p: f32, mr_z_p: f32, mr_xy_vel_p: f32,
     mr_xy_vel_i: f32, mr_xy_vel_d: f32, mr_z_vel_p: f32, mr_z_vel_i: f32,
-    mr_z_vel_d: f32, _pad1: f32, _pad2: f32, _pad3: f32,
+    mr_z_vel_d: f32, ki_range: f32, _pad2: f32, _pad3: f32,
 }
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).

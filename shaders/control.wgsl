@@ -534,11 +534,13 @@ fn control(i: u32) -> Partial {
     part.h_round = 4.0 * P.eps * (length(grad) * err.eb.w + length(m) * err.hddot_d.w);
     // Input map, then the integrator: its rate held over the period (z continuous,
     // piecewise linear), and held still (conditional integration, no wind-up) while the
-    // command saturates or the drone rests on the ground.
+    // command saturates or is filtered, the stiffness demand is beyond the vehicle's integral
+    // range (src/model `integral_range`), or the drone rests on the ground.
     // The multirotor's control point is its body: e - eb is the estimate's error.
     let cmd = input_map(s, trig, u, err.e.xyz - err.eb.xyz, ws.wind.xyz, grounded || filtered);
     if (P.ki > 0.0) {
-        let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated || filtered);
+        let beyond = length(grad) > P.ki_range;
+        let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated || filtered || beyond);
         ws.z = vec4<f32>(z + P.dt * rate, ws.z.w);
         ws.z_rate = vec4<f32>(rate, 0.0);
         world[i] = ws;

@@ -143,7 +143,8 @@ fn shared_structs_match_naga_layouts() {
             mr_xy_vel_d,
             mr_z_vel_p,
             mr_z_vel_i,
-            mr_z_vel_d
+            mr_z_vel_d,
+            ki_range
         ]
     );
     check!(

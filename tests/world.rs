@@ -131,6 +131,19 @@ fn the_windy_demo_show_names_its_failed_drone_and_time() {
     );
     assert!(summary.contains("wind 6.0 m/s") && summary.contains("rtk_float"));
     assert!(!m.hamiltonian_judged);
+    // The filter acts all show long here (its distance, kept at 3.25 m, under the logo's
+    // 3.30 m spacing, with RTK float's 0.3 m of error) and pushes drones off their places;
+    // the law's integrator holds beyond the drone's integral range, so none winds up.
+    // Measured 8.3 m worst (drone 99's climb off the takeoff grid at t = 4.7 s). Planted
+    // (no hold beyond the range): one drone swings through the wall's plane with a growing
+    // amplitude, 150 m.
+    assert!(m.filter_periods > 100, "{}", m.filter_periods);
+    assert!(m.worst_error_m < 15.0, "worst error {} m", m.worst_error_m);
+    assert!(
+        m.final_max_error_m < 5.0,
+        "final error {} m",
+        m.final_max_error_m
+    );
 }
 
 /// A show of 300 drones (sphere, then HELLO) in a 5 m/s wind with integral action, flown by

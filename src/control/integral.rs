@@ -36,7 +36,13 @@
 //! Where a limit clips the command the loop is no longer this one, and an integrator that
 //! keeps integrating winds up (a 300-drone show in 5 m/s wind with `ki = 0.8` diverged). The
 //! integrator is held still (conditional integration) in every period whose command
-//! saturated, and while the drone rests on the ground; those periods are not judged anyway.
+//! saturated or was filtered, while the drone rests on the ground, and while its stiffness
+//! demand `|[K e]_i|` exceeds the vehicle's integral range (`Vehicle::integral_range`: the
+//! multirotor's horizontal acceleration at its tilt limit). The last is for a drone the
+//! safety filter pushed far off its place: its error is a transient the drone closes at
+//! its limit, and integrating it wound the integrator up into a growing swing (the windy
+//! demo, RTK float and `ki = 0.5`: one drone swinging 200 m through the formation's plane
+//! in calm air, now 8.3 m worst). Those periods are not judged anyway.
 //!
 //! # Zero-order hold
 //! The integrator is advanced like the plant: its rate `beta [K e]_k` is held over the

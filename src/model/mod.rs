@@ -121,6 +121,13 @@ pub trait Vehicle: Send + Sync {
     fn ground_contact(&self, _s: &mut Self::State, _ground_z: f64) -> bool {
         false
     }
+    /// The largest formation stiffness demand `|[K e]_i|` (m/s²) at which the integral
+    /// action integrates (default: any). Beyond it the error is a transient the vehicle
+    /// cannot close faster, not a steady offset for the integrator to remove, and an
+    /// integrator that kept integrating would wind up (see control/integral.rs).
+    fn integral_range(&self) -> f64 {
+        f64::INFINITY
+    }
     /// Whether the drone rests on the ground (the integral action holds still there: no
     /// wind-up while a drone waits for its takeoff).
     fn on_ground(&self, _s: &Self::State, _ground_z: f64) -> bool {

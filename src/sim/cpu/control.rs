@@ -172,8 +172,9 @@ pub fn control<V: Vehicle>(
         part.h_round += 4.0 * p.eps * (grad.length() * h.length() + m.length() * hdot.length());
         // Input map (the autopilot), then the integrator: its rate held over the period (z
         // continuous, piecewise linear), and held still (conditional integration, no
-        // wind-up) while the command saturates or is filtered, or the drone rests on the
-        // ground; the autopilot's own integrators hold on the same conditions.
+        // wind-up) while the command saturates or is filtered, the stiffness demand is beyond
+        // the vehicle's integral range, or the drone rests on the ground; the autopilot's own
+        // integrators hold on the first conditions.
         let ctx = InputCtx {
             // The multirotor's control point is its body: e - eb is the estimate's error.
             position_error: err.e - err.eb,
@@ -183,7 +184,8 @@ pub fn control<V: Vehicle>(
         };
         let cmd = p.vehicle.input_map(s, &pre, u_cmd, &ctx);
         if g.ki > 0.0 {
-            d.integ.rate = if grounded || cmd.saturated || filtered {
+            let beyond = grad.length() > p.vehicle.integral_range();
+            d.integ.rate = if grounded || cmd.saturated || filtered || beyond {
                 DVec3::ZERO
             } else {
                 g.ki * grad

@@ -145,8 +145,10 @@ pub struct GpuParams {
     pub mr_z_vel_i: f32,
     /// Multirotor vertical velocity D, s.
     pub mr_z_vel_d: f32,
+    /// The vehicle's integral range, m/s² (`Vehicle::integral_range`; f32::MAX for any).
+    pub ki_range: f32,
     /// Padding to 16 bytes.
-    pub _pad: [f32; 3],
+    pub _pad: [f32; 2],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.

@@ -667,6 +667,7 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
     p.link_gb = l.gb;
     p.link_bg = l.bg;
     p.ki = sw.gains.ki as f32;
+    p.ki_range = sw.vehicle.integral_range().min(f32::MAX as f64) as f32;
     p.ground_z = (sw.ground_z - origin.z) as f32;
     p.fall_drag = (crate::world::GRAVITY / crate::world::FALL_TERMINAL_MPS) as f32;
     let sh = sw.shift();
