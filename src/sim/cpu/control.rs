@@ -81,6 +81,8 @@ pub fn control<V: Vehicle>(
     let lk = p.faults.links;
     let base = p.graph.row_ptr[first] as usize;
     let mut cands = Vec::new();
+    // Once per pass: the multirotor's takes a tangent.
+    let integral_range = p.vehicle.integral_range();
     for (k, (s, d)) in states.iter_mut().zip(dw.iter_mut()).enumerate() {
         let i = first + k;
         let err = &p.errs[i];
@@ -184,7 +186,7 @@ pub fn control<V: Vehicle>(
         };
         let cmd = p.vehicle.input_map(s, &pre, u_cmd, &ctx);
         if g.ki > 0.0 {
-            let beyond = grad.length() > p.vehicle.integral_range();
+            let beyond = grad.length() > integral_range;
             d.integ.rate = if grounded || cmd.saturated || filtered || beyond {
                 DVec3::ZERO
             } else {
