@@ -4,9 +4,8 @@
 //! ones skipped; unknown parameters and empty lists are refused.
 
 mod common;
-use common::asset;
+use common::{asset, sweep};
 use std::path::Path;
-use std::process::Command;
 
 /// 3 seeds × 2 winds of the seed's hexagon, 20 s each.
 fn sweep_file(dir: &Path) -> std::path::PathBuf {
@@ -20,22 +19,6 @@ fn sweep_file(dir: &Path) -> std::path::PathBuf {
     )
     .unwrap();
     f
-}
-
-fn sweep(args: &[&str], env: &[(&str, &str)]) -> (String, String, Option<i32>) {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_swarmlight"));
-    c.arg("sweep").args(args);
-    c.env_remove("SLURM_ARRAY_TASK_ID")
-        .env_remove("JOB_COMPLETION_INDEX");
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    let o = c.output().unwrap();
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-        o.status.code(),
-    )
 }
 
 fn ok(args: &[&str], env: &[(&str, &str)]) -> String {

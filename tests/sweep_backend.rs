@@ -22,23 +22,10 @@ fn sweep_file(dir: &Path) -> std::path::PathBuf {
     f
 }
 
+/// `swarmlight sweep ARGS`: (stdout and stderr, exit code).
 fn sweep(args: &[&str], env: &[(&str, &str)]) -> (String, Option<i32>) {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_swarmlight"));
-    c.arg("sweep").args(args);
-    c.env_remove("SLURM_ARRAY_TASK_ID")
-        .env_remove("JOB_COMPLETION_INDEX");
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    let o = c.output().unwrap();
-    (
-        format!(
-            "{}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        ),
-        o.status.code(),
-    )
+    let (out, err, code) = common::sweep(args, env);
+    (out + &err, code)
 }
 
 fn summary_rows(dir: &Path) -> Vec<Vec<String>> {

@@ -213,7 +213,7 @@ pub fn fly_seeds(
             message: "= 0: fly at least one seed".into(),
         });
     }
-    let fleet = Fleet::new(threads.clamp(1, n));
+    let fleet = Fleet::new(threads).for_cpu_runs(n);
     let lane = fleet.lane(backend, show.drones, crate::control::Law::Ph);
     let lanes = vec![lane; n];
     let runs = fleet.run(&lanes, &|k, lane| {

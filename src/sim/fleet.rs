@@ -67,12 +67,17 @@ impl Fleet {
         self.adapter.get_or_init(crate::gpu::probe).as_ref()
     }
 
-    /// The lane of a flight (see [`Lane::of`]).
+    /// The lane of a flight (see [`Lane::of`]); the adapter is probed only for `auto`.
     pub fn lane(&self, backend: &str, drones: usize, law: crate::control::Law) -> Lane {
-        match BackendChoice::parse(backend) {
-            Some(BackendChoice::Auto) => Lane::of(backend, drones, law, self.adapter()),
-            _ => Lane::of(backend, drones, law, None),
-        }
+        let adapter = (backend == "auto").then(|| self.adapter()).flatten();
+        Lane::of(backend, drones, law, adapter)
+    }
+
+    /// The same fleet (its probed adapter kept) with CPU runs `cpu_runs` at most at a time:
+    /// fewer CPU runs than threads each get every core.
+    pub fn for_cpu_runs(mut self, cpu_runs: usize) -> Self {
+        self.cpu_threads = self.cpu_threads.clamp(1, cpu_runs.max(1));
+        self
     }
 
     /// A backend at t = 0 for `sc` in `lane`: the CPU reference (serial when the CPU lane has

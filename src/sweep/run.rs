@@ -160,12 +160,9 @@ pub fn run_slice(
         .filter(|&i| !out.join(sw.entry(i).dir).join(DONE).is_file())
         .collect();
     let skipped = indices.len() - todo.len();
-    let lanes: Vec<Lane> = {
-        let probe = Fleet::new(1);
-        todo.iter().map(|&i| lane(sw, &probe, i)).collect()
-    };
-    let cpu_runs = lanes.iter().filter(|&&l| l == Lane::Cpu).count();
-    let fleet = Fleet::new(threads.clamp(1, cpu_runs.max(1)));
+    let fleet = Fleet::new(threads);
+    let lanes: Vec<Lane> = todo.iter().map(|&i| lane(sw, &fleet, i)).collect();
+    let fleet = fleet.for_cpu_runs(lanes.iter().filter(|&&l| l == Lane::Cpu).count());
     let results = fleet.run(&lanes, &|k, lane| {
         let i = todo[k];
         let e = sw.entry(i);

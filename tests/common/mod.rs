@@ -96,6 +96,25 @@ where
     out
 }
 
+/// Runs `swarmlight sweep ARGS` with `env` set and the schedulers' index variables unset:
+/// (stdout, stderr, exit code).
+#[allow(dead_code)]
+pub fn sweep(args: &[&str], env: &[(&str, &str)]) -> (String, String, Option<i32>) {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"));
+    c.arg("sweep").args(args);
+    c.env_remove("SLURM_ARRAY_TASK_ID")
+        .env_remove("JOB_COMPLETION_INDEX");
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    let o = c.output().unwrap();
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+        o.status.code(),
+    )
+}
+
 /// A JSON file's value.
 #[allow(dead_code)]
 pub fn json(path: impl AsRef<std::path::Path>) -> serde_json::Value {
