@@ -15,15 +15,28 @@ fn without_timings(mut v: serde_json::Value) -> serde_json::Value {
 
 #[test]
 fn parallel_equals_serial_bit_for_bit() {
-    // Several chunks (CHUNK = 512) so the parallel path really splits the work.
-    for sc in [
-        scenario("fixed_wing_1k"),
-        parse(&multirotor_lattice(2500, 8.0)).unwrap(),
+    // Several chunks (CHUNK = 512) so the parallel path really splits the work; the
+    // filtered lattice (3 m apart, 1 m initial error) rebuilds its neighbour lists on both
+    // threads, block by block.
+    let filtered = multirotor_lattice(2500, 4.0) + "[safety]\nfilter = \"cbf\"\n";
+    for (sc, filter) in [
+        (scenario("fixed_wing_1k"), false),
+        (parse(&multirotor_lattice(2500, 8.0)).unwrap(), false),
+        (parse(&filtered).unwrap(), true),
     ] {
         let a = fly(&sc, false);
         let b = fly(&sc, true);
         assert_eq!(a.records.len(), b.records.len());
+        if filter {
+            assert!(
+                a.metrics.filter_drone_periods > 100,
+                "the filter must act: {}",
+                a.metrics.filter_drone_periods
+            );
+        }
         for (x, y) in a.records.iter().zip(&b.records) {
+            assert_eq!(x.filtered, y.filtered, "drones filtered at t = {}", x.t);
+            assert_eq!(x.barrier_min.to_bits(), y.barrier_min.to_bits());
             assert_eq!(x.h_d.to_bits(), y.h_d.to_bits(), "H_d at t = {}", x.t);
             assert_eq!(x.e_max.to_bits(), y.e_max.to_bits());
             assert_eq!(x.e_rms.to_bits(), y.e_rms.to_bits());

@@ -59,6 +59,24 @@ pub struct Listed<'a> {
     pub skin: f64,
 }
 
+/// Drones per block of lists: a block is built by one thread, so the lists of a parallel
+/// rebuild are the serial ones (each drone's list depends on the grid alone). Equal to the
+/// CPU backend's chunk, so a thread's chunks are whole blocks.
+pub const VERLET_BLOCK: usize = 512;
+
+/// The lists of drones `b * VERLET_BLOCK ..` (at most [`VERLET_BLOCK`] of them).
+#[derive(Clone, Debug, Default)]
+pub struct Block {
+    /// `list[start[k]..start[k + 1]]`: the block's drone `k`'s neighbours, nearest first.
+    start: Vec<u32>,
+    /// The lists.
+    list: Vec<u32>,
+    /// Each entry's distance at the build, m.
+    r0: Vec<f64>,
+    /// Each drone's largest relative speed over its list at the build, m/s.
+    w0: Vec<f64>,
+}
+
 /// The lists (see the module header).
 #[derive(Clone, Debug, Default)]
 pub struct Neighbours {
@@ -66,47 +84,74 @@ pub struct Neighbours {
     pub skin: f64,
     /// Positions and velocities at the last build.
     at: Vec<Sensed>,
-    /// `list[start[i]..start[i + 1]]`: drone `i`'s listed neighbours, nearest first.
-    pub start: Vec<u32>,
-    /// The lists.
-    pub list: Vec<u32>,
-    /// Each entry's distance at the build, m.
-    r0: Vec<f64>,
-    /// Each drone's largest relative speed over its list at the build, m/s.
-    w0: Vec<f64>,
-    /// The grid they were built from.
+    /// The lists, block by block.
+    blocks: Vec<Block>,
+    /// The grid they were built from (cells of radius + skin).
     grid: CellGrid,
     /// Builds so far.
     pub builds: u64,
 }
 
 impl Neighbours {
-    /// Rebuilds the lists when a drone has moved more than half the skin or changed its
-    /// velocity by more than [`VERLET_DV_MPS`] since the last build; returns whether it
-    /// rebuilt.
-    pub fn update(&mut self, sense: &[Sensed], radius: f64) -> bool {
-        if self.skin <= 0.0 {
-            self.skin = VERLET_SKIN_M;
-        }
-        let half2 = 0.25 * self.skin * self.skin;
+    /// Whether drones `d0..d0 + mine.len()` (`mine`, of `n` in all) have moved more than
+    /// half the skin or changed their velocity by more than [`VERLET_DV_MPS`] since the
+    /// last build (or there was none): a rebuild is then due.
+    pub fn stale(&self, n: usize, d0: usize, mine: &[Sensed]) -> bool {
+        let skin = self.skin_m();
+        let half2 = 0.25 * skin * skin;
         let dv2 = VERLET_DV_MPS * VERLET_DV_MPS;
-        if self.at.len() == sense.len()
-            && sense.iter().zip(&self.at).all(|(s, a)| {
+        self.at.len() != n
+            || !mine.iter().zip(&self.at[d0..]).all(|(s, a)| {
                 s.p.distance_squared(a.p) <= half2 && s.v.distance_squared(a.v) <= dv2
             })
-        {
-            return false;
+    }
+
+    fn skin_m(&self) -> f64 {
+        if self.skin > 0.0 {
+            self.skin
+        } else {
+            VERLET_SKIN_M
         }
-        let reach = radius + self.skin;
-        self.grid.build(sense, reach);
-        self.start.clear();
-        self.list.clear();
-        self.r0.clear();
-        self.w0.clear();
-        self.start.push(0);
+    }
+
+    /// The first half of a rebuild: the grid of `sense` and the positions it is taken at
+    /// (one thread). The lists of every block must then be filled ([`Neighbours::fill`]).
+    pub fn regrid(&mut self, sense: &[Sensed], radius: f64) {
+        self.skin = self.skin_m();
+        self.grid.build(sense, radius + self.skin);
+        self.blocks
+            .resize_with(sense.len().div_ceil(VERLET_BLOCK), Block::default);
+        self.at.clear();
+        self.at.extend_from_slice(sense);
+        self.builds += 1;
+    }
+
+    /// The blocks, to be filled in parallel after [`Neighbours::regrid`] (their count is
+    /// `n.div_ceil(VERLET_BLOCK)` after [`Neighbours::size_for`] or a regrid).
+    pub fn blocks_mut(&mut self) -> &mut [Block] {
+        &mut self.blocks
+    }
+
+    /// Makes room for `n` drones' blocks, so that a team can share them before the first
+    /// rebuild.
+    pub fn size_for(&mut self, n: usize) {
+        self.blocks
+            .resize_with(n.div_ceil(VERLET_BLOCK), Block::default);
+    }
+
+    /// The second half of a rebuild: block `b`'s lists from the grid (any thread, any
+    /// order). Every pair within the grid's reach, nearest first, ties by index.
+    pub fn fill(&self, block: &mut Block, b: usize) {
+        let (grid, sense) = (&self.grid, &self.at);
+        let reach = grid.cell;
+        let (d0, d1) = (b * VERLET_BLOCK, ((b + 1) * VERLET_BLOCK).min(sense.len()));
+        block.start.clear();
+        block.list.clear();
+        block.r0.clear();
+        block.w0.clear();
+        block.start.push(0);
         let mut mine: Vec<(f64, u32)> = Vec::new();
-        for (i, me) in sense.iter().enumerate() {
-            let grid = &self.grid;
+        for (i, me) in sense.iter().enumerate().take(d1).skip(d0) {
             let mut w2 = 0.0f64;
             mine.clear();
             grid.near(me.p, |q| {
@@ -118,29 +163,43 @@ impl Neighbours {
                 }
             });
             mine.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            self.list.extend(mine.iter().map(|m| m.1));
-            self.r0.extend(mine.iter().map(|m| m.0.sqrt()));
-            self.w0.push(w2.sqrt());
-            self.start.push(self.list.len() as u32);
+            block.list.extend(mine.iter().map(|m| m.1));
+            block.r0.extend(mine.iter().map(|m| m.0.sqrt()));
+            block.w0.push(w2.sqrt());
+            block.start.push(block.list.len() as u32);
         }
-        self.at.clear();
-        self.at.extend_from_slice(sense);
-        self.builds += 1;
+    }
+
+    /// Rebuilds the lists on this thread when they are stale ([`Neighbours::stale`]);
+    /// returns whether it rebuilt.
+    pub fn update(&mut self, sense: &[Sensed], radius: f64) -> bool {
+        if !self.stale(sense.len(), 0, sense) {
+            return false;
+        }
+        self.regrid(sense, radius);
+        let mut blocks = std::mem::take(&mut self.blocks);
+        for (b, block) in blocks.iter_mut().enumerate() {
+            self.fill(block, b);
+        }
+        self.blocks = blocks;
         true
     }
 
     /// Drone `i`'s listed neighbours, nearest first.
     pub fn of(&self, i: usize) -> &[u32] {
-        &self.list[self.start[i] as usize..self.start[i + 1] as usize]
+        let (block, k) = (&self.blocks[i / VERLET_BLOCK], i % VERLET_BLOCK);
+        &block.list[block.start[k] as usize..block.start[k + 1] as usize]
     }
 
     /// Drone `i`'s part of the lists for the filter.
+    #[inline(always)]
     pub fn listed(&self, i: usize) -> Listed<'_> {
-        let (a, b) = (self.start[i] as usize, self.start[i + 1] as usize);
+        let (block, k) = (&self.blocks[i / VERLET_BLOCK], i % VERLET_BLOCK);
+        let (a, b) = (block.start[k] as usize, block.start[k + 1] as usize);
         Listed {
-            list: &self.list[a..b],
-            r0: &self.r0[a..b],
-            w_max: self.w0[i] + 2.0 * VERLET_DV_MPS,
+            list: &block.list[a..b],
+            r0: &block.r0[a..b],
+            w_max: block.w0[k] + 2.0 * VERLET_DV_MPS,
             skin: self.skin,
         }
     }
@@ -150,6 +209,56 @@ impl Neighbours {
 mod tests {
     use super::*;
     use glam::DVec3;
+
+    /// Staleness is per range: a drone that moved more than half the skin makes its own
+    /// block's range stale and no other, and a rebuild lists the pairs it brought in range.
+    #[test]
+    fn a_moved_drone_makes_its_own_range_stale() {
+        let n = 3 * VERLET_BLOCK;
+        let mut sense: Vec<Sensed> = (0..n)
+            .map(|i| Sensed {
+                p: DVec3::new(4.0 * (i % 40) as f64, 4.0 * (i / 40) as f64, 50.0),
+                v: DVec3::ZERO,
+            })
+            .collect();
+        let mut nb = Neighbours::default();
+        assert!(nb.update(&sense, 12.0), "the first call builds");
+        assert!(!nb.update(&sense, 12.0), "nothing moved");
+        let moved = VERLET_BLOCK + 7;
+        sense[moved].p.z += 0.51 * VERLET_SKIN_M;
+        let ranges = [
+            0..VERLET_BLOCK,
+            VERLET_BLOCK..2 * VERLET_BLOCK,
+            2 * VERLET_BLOCK..n,
+        ];
+        let stale: Vec<bool> = ranges
+            .iter()
+            .map(|r| nb.stale(n, r.start, &sense[r.clone()]))
+            .collect();
+        assert_eq!(stale, [false, true, false]);
+        sense[moved].p.z -= 0.51 * VERLET_SKIN_M;
+        sense[moved].v.x = 1.01 * VERLET_DV_MPS;
+        assert!(
+            nb.stale(n, VERLET_BLOCK, &sense[ranges[1].clone()]),
+            "a new velocity"
+        );
+        // Moved 10.2 m: some old neighbours leave its list, new ones come in.
+        let before = nb.of(moved).to_vec();
+        sense[moved].p += DVec3::new(-10.0, 2.0, 0.0);
+        assert!(nb.update(&sense, 12.0));
+        let mine = nb.of(moved);
+        for j in 0..n {
+            let d = sense[j].p.distance(sense[moved].p);
+            let listed = mine.contains(&(j as u32));
+            assert_eq!(listed, j != moved && d < 14.0, "drone {j} at {d} m");
+            assert_eq!(
+                nb.of(j).contains(&(moved as u32)),
+                listed,
+                "symmetric for {j}"
+            );
+        }
+        assert!(mine.len() > 20 && before.iter().any(|j| !mine.contains(j)));
+    }
 
     /// The reach's promise, checked on pairs just beyond it: the violation is at most
     /// `-CBF_SLACK` and the barrier at least the bound, whatever the direction of `dv`.

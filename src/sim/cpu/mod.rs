@@ -25,6 +25,7 @@ use glam::DVec3;
 /// Drones per work item. Fixed (not derived from the thread count) so reductions are the
 /// same whatever the parallelism.
 pub const CHUNK: usize = 512;
+const _: () = assert!(CHUNK == crate::control::verlet::VERLET_BLOCK);
 
 /// Unit roundoff of f64 (the rounding allowance of `H_d`).
 const EPS_F64: f64 = f64::EPSILON / 2.0;
@@ -226,11 +227,19 @@ impl<V: Vehicle> CpuBackend<V> {
         let links_on = !self.links.is_empty();
         let filter_on = !self.sense.is_empty();
         let sense = team::Shared::new(&mut self.sense);
+        if filter_on {
+            self.nbrs.size_for(n);
+        }
+        let stale: Vec<std::sync::atomic::AtomicBool> = (0..threads)
+            .map(|_| std::sync::atomic::AtomicBool::new(false))
+            .collect();
+        let blocks = team::Shared::new(self.nbrs.blocks_mut());
         let nbrs = team::Shared::new(std::slice::from_mut(&mut self.nbrs));
         let mut h_prev = self.h_prev;
         let mut result: Result<()> = Ok(());
         let mut done = 0u64;
         let work = |t: usize, reduce: &mut dyn FnMut(u64) -> bool| {
+            let _poison = barrier.poison_on_panic();
             let (c0, c1) = (chunks * t / threads, chunks * (t + 1) / threads);
             let (d0, d1) = (c0 * CHUNK, (c1 * CHUNK).min(n));
             for k in 0..steps as u64 {
@@ -257,16 +266,34 @@ impl<V: Vehicle> CpuBackend<V> {
                             sense.part(0..0)
                         },
                     );
+                    if filter_on {
+                        // Whether this thread's drones make the neighbour lists stale (the
+                        // lists are written only between the barriers below).
+                        let due = nbrs.all()[0].stale(n, d0, sense.part(d0..d1));
+                        stale[t].store(due, std::sync::atomic::Ordering::Relaxed);
+                    }
                 }
                 barrier.wait();
                 if stop.load(std::sync::atomic::Ordering::Acquire) {
                     return;
                 }
-                if filter_on {
-                    // The filter's neighbour lists, by thread 0 while the others wait.
+                if filter_on
+                    && stale
+                        .iter()
+                        .any(|s| s.load(std::sync::atomic::Ordering::Relaxed))
+                {
+                    // The filter's neighbour lists: the grid by thread 0, then each thread
+                    // its own chunks' blocks (a chunk is a block).
                     if t == 0 {
                         let radius = sw.filter.as_ref().map_or(1.0, |f| f.radius);
-                        unsafe { nbrs.part(0..1)[0].update(sense.all(), radius) };
+                        unsafe { nbrs.part(0..1)[0].regrid(sense.all(), radius) };
+                    }
+                    barrier.wait();
+                    unsafe {
+                        let nb = &nbrs.all()[0];
+                        for (b, block) in (c0..c1).zip(blocks.part(c0..c1).iter_mut()) {
+                            nb.fill(block, b);
+                        }
                     }
                     barrier.wait();
                 }

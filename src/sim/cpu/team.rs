@@ -10,6 +10,20 @@ pub struct SpinBarrier {
     n: usize,
     count: AtomicUsize,
     generation: AtomicUsize,
+    /// Set when a thread of the team panicked: it will never arrive, so the others stop
+    /// waiting and panic too (instead of spinning for ever).
+    poisoned: AtomicBool,
+}
+
+/// Poisons its barrier when dropped during a panic (see [`SpinBarrier::poison_on_panic`]).
+pub struct PoisonOnPanic<'a>(&'a SpinBarrier);
+
+impl Drop for PoisonOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.poisoned.store(true, Ordering::Release);
+        }
+    }
 }
 
 impl SpinBarrier {
@@ -19,7 +33,14 @@ impl SpinBarrier {
             n,
             count: AtomicUsize::new(0),
             generation: AtomicUsize::new(0),
+            poisoned: AtomicBool::new(false),
         }
+    }
+
+    /// A guard for a team thread's work: if the thread panics, the barrier is poisoned and
+    /// every thread waiting at it panics in turn, so the team unwinds instead of hanging.
+    pub fn poison_on_panic(&self) -> PoisonOnPanic<'_> {
+        PoisonOnPanic(self)
     }
 
     /// Blocks until all `n` threads have called `wait` (Acquire/Release: what one thread
@@ -33,6 +54,9 @@ impl SpinBarrier {
         }
         let mut spins = 0u32;
         while self.generation.load(Ordering::Acquire) == g {
+            if self.poisoned.load(Ordering::Acquire) {
+                panic!("another thread of the CPU backend's team panicked");
+            }
             if spins < 1 << 16 {
                 std::hint::spin_loop();
                 spins += 1;
