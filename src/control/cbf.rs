@@ -319,11 +319,18 @@ impl Gather {
     }
 }
 
+/// Relative speed below which a listed neighbour is tested for the quiet skip, m/s: in a
+/// hold or a lockstep transition neighbours move this slowly relative to each other.
+pub const CBF_QUIET_MPS: f64 = 0.25;
+
 /// Drone `i`'s filtered command under its measured disturbance `dist` (m/s²), over its
 /// Verlet list `nb` (nearest first). Named like the shader's `cbf`, which scans its grid's
 /// 27 cells each step instead: the same decisions, since the neighbours this scan stops
-/// before provably cannot come within [`CBF_SLACK`] of binding (`verlet.rs`), and the same
-/// smallest barrier, since those are read too whenever one of them might hold it.
+/// before or skips provably cannot come within [`CBF_SLACK`] of binding (`verlet.rs`).
+///
+/// The smallest barrier is exact wherever it is below `h_floor` (m/s; the smallest the
+/// caller has already seen, `+inf` for none): `min(h_min, h_floor)` is the full scan's
+/// `min(h_min, h_floor)`, so a running minimum over drones stays exact.
 #[allow(clippy::too_many_arguments)]
 pub fn cbf(
     i: usize,
@@ -333,9 +340,24 @@ pub fn cbf(
     nb: Listed,
     failed: impl Fn(usize) -> bool,
     k: &CbfParams,
+    h_floor: f64,
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Filtered {
-    gather_listed(i, u_nom, dist, sense, nb, failed, k, cands).finish(u_nom, dist, k, cands)
+    gather_listed(i, u_nom, dist, sense, nb, failed, k, h_floor, cands)
+        .finish(u_nom, dist, k, cands)
+}
+
+/// The quiet skip's distance for a drone whose command plus disturbance is `a` (m/s²): a
+/// neighbour at least this far (m) and slower than [`CBF_QUIET_MPS`] relative to it can
+/// neither come within [`CBF_SLACK`] of binding (beyond the reach at that speed) nor have a
+/// barrier below `h_floor` (`h >= sqrt(2 a_s (r - D_s)) - w`); `+inf` when `h_floor` is.
+fn quiet_reach(a: f64, h_floor: f64, k: &CbfParams) -> f64 {
+    if !h_floor.is_finite() {
+        return f64::INFINITY;
+    }
+    let r_slack = reach(CBF_QUIET_MPS, a, k).map_or(f64::INFINITY, |r| r.0);
+    let s = h_floor.max(0.0) + CBF_QUIET_MPS + 1e-9;
+    r_slack.max(k.d_s + s * s / (2.0 * k.a_s)) * (1.0 + 1e-12)
 }
 
 /// What [`cbf`] gathers over drone `i`'s list before its projection.
@@ -348,27 +370,37 @@ fn gather_listed(
     nb: Listed,
     failed: impl Fn(usize) -> bool,
     k: &CbfParams,
+    h_floor: f64,
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Gather {
     let me = &sense[i];
     let mut g = Gather::new(u_nom, dist, k, cands);
+    let a = g.a_nom.length();
     // Entries from `stop` on are at least R apart all period, at relative speed <= w_max.
-    let (stop_r0, h_least) = reach(nb.w_max, g.a_nom.length(), k)
+    let (stop_r0, h_least) = reach(nb.w_max, a, k)
         .map_or((f64::INFINITY, f64::NEG_INFINITY), |(r, h)| {
             (r + nb.skin, h)
         });
+    // Before it, the quiet skip on the pair's own distance and relative speed (squares: no
+    // square root for a skipped pair).
+    let quiet = quiet_reach(a, h_floor, k);
+    let (quiet2, w2) = (quiet * quiet, CBF_QUIET_MPS * CBF_QUIET_MPS);
     // A forward scan, not a binary search: the few entries before the stop are read anyway.
     let mut stop = 0;
     while stop < nb.r0.len() && nb.r0[stop] < stop_r0 {
         let j = nb.list[stop];
-        g.add(me, j, &sense[j as usize], failed(j as usize), k, cands);
+        let other = &sense[j as usize];
         stop += 1;
+        if me.p.distance_squared(other.p) >= quiet2 && me.v.distance_squared(other.v) <= w2 {
+            continue;
+        }
+        g.add(me, j, other, failed(j as usize), k, cands);
     }
-    if g.h_min > h_least - 1e-9 {
+    if g.h_min.min(h_floor) > h_least - 1e-9 {
         // The smallest barrier may lie beyond: entry e's barrier is at least
         // sqrt(2 a_s (r0 - skin - D_s)) - w_max, increasing along the list.
         for (&j, &r0) in nb.list[stop..].iter().zip(&nb.r0[stop..]) {
-            let need = g.h_min + nb.w_max;
+            let need = g.h_min.min(h_floor) + nb.w_max;
             if need <= 0.0 || r0 - nb.skin >= k.d_s + need * need / (2.0 * k.a_s) + 1e-9 {
                 break;
             }
@@ -513,34 +545,63 @@ mod tests {
         let failed = |j: usize| j % 17 == 0;
         let mut nb = Neighbours::default();
         nb.update(&sense, k.radius);
-        let (mut cands, mut acted, mut stopped) = (Vec::new(), 0, 0);
+        let (mut cands, mut acted, mut stopped, mut quiet) = (Vec::new(), 0, 0, 0);
+        // The caller's running minimum, restarted every 50 drones (as at a chunk's start).
+        let mut running = f64::INFINITY;
         for i in 0..sense.len() {
             let dist = DVec3::new(0.3, -0.2, 0.0);
+            if i % 50 == 0 {
+                running = f64::INFINITY;
+            }
             let mut c2 = Vec::new();
-            let g1 = gather_listed(i, u[i], dist, &sense, nb.listed(i), failed, &k, &mut cands);
             let mut g2 = Gather::new(u[i], dist, &k, &mut c2);
             for j in (0..sense.len()).filter(|&j| j != i) {
                 g2.add(&sense[i], j as u32, &sense[j], failed(j), &k, &mut c2);
             }
-            let mut c1 = cands.clone();
-            c1.sort_by_key(|c| c.0);
             c2.sort_by_key(|c| c.0);
-            assert_eq!(c1, c2, "drone {i}'s half-spaces");
-            assert_eq!(g1.h_min, g2.h_min, "drone {i}'s smallest barrier");
-            assert_eq!(
-                g1.worst <= 0.0,
-                g2.worst <= 0.0,
-                "drone {i}: whether one binds"
-            );
-            let got = g1.finish(u[i], dist, &k, &mut cands);
-            let want = g2.finish(u[i], dist, &k, &mut c2);
-            assert_eq!(got, want, "drone {i}");
+            let want = Gather { ..g2 }.finish(u[i], dist, &k, &mut c2.clone());
+            for floor in [f64::INFINITY, running] {
+                let l = nb.listed(i);
+                let g1 = gather_listed(i, u[i], dist, &sense, l, failed, &k, floor, &mut cands);
+                let mut c1 = cands.clone();
+                c1.sort_by_key(|c| c.0);
+                assert_eq!(c1, c2, "drone {i}'s half-spaces (floor {floor})");
+                assert_eq!(
+                    g1.h_min.min(floor),
+                    g2.h_min.min(floor),
+                    "drone {i}'s smallest barrier (floor {floor})"
+                );
+                assert_eq!(
+                    g1.worst <= 0.0,
+                    g2.worst <= 0.0,
+                    "drone {i}: whether one binds"
+                );
+                let got = g1.finish(u[i], dist, &k, &mut cands);
+                assert_eq!((got.u, got.acted), (want.u, want.acted), "drone {i}");
+                if floor.is_infinite() {
+                    assert_eq!(got.h_min, want.h_min, "drone {i}: exact with no floor");
+                }
+            }
             acted += want.acted as usize;
             let l = nb.listed(i);
             let a = (u[i].clamp_length_max(k.a_s) + dist).length();
             let r = super::reach(l.w_max, a, &k).map_or(f64::INFINITY, |r| r.0 + l.skin);
             stopped += l.r0.iter().any(|&r0| r0 >= r) as usize;
+            let q = quiet_reach(a, running, &k);
+            quiet += l
+                .list
+                .iter()
+                .zip(l.r0)
+                .filter(|&(&j, &r0)| {
+                    let o = &sense[j as usize];
+                    r0 < r
+                        && o.p.distance(sense[i].p) >= q
+                        && o.v.distance(sense[i].v) <= CBF_QUIET_MPS
+                })
+                .count();
+            running = running.min(want.h_min);
         }
+        assert!(quiet > 1000, "and pairs the quiet skip drops: {quiet}");
         assert!(
             acted > 100,
             "the test needs drones the filter acts on: {acted}"

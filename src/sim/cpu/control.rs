@@ -147,6 +147,7 @@ pub fn control<V: Vehicle>(
                     nbrs.listed(i),
                     failed_j,
                     params,
+                    part.barrier_min.unwrap_or(f64::INFINITY),
                     &mut cands,
                 );
                 if f.h_min.is_finite() {
