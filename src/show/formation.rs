@@ -273,6 +273,18 @@ impl std::hash::Hasher for CellHasher {
     }
 }
 
+/// The spacing of `n` points spread evenly over a box of extent `e` (m), counting only the
+/// dimensions it spans (a plane's thickness, under 1e-6 of the largest extent, is none).
+fn spacing_per_drone(e: DVec3, n: usize) -> f64 {
+    let big = e.max_element();
+    let dims: Vec<f64> = [e.x, e.y, e.z]
+        .into_iter()
+        .filter(|&x| x > 1e-6 * big)
+        .collect();
+    let room: f64 = dims.iter().product::<f64>() / n.max(1) as f64;
+    room.powf(1.0 / dims.len().max(1) as f64)
+}
+
 /// Indices of `n` evenly spread points of `pts`: a Poisson-disk selection (points taken in a
 /// fixed pseudo-random order, each kept when no kept point is within `r`) with the largest
 /// `r` that still keeps `n` (bisection), thinned evenly to exactly `n` — so the kept points
@@ -321,9 +333,41 @@ pub fn even_subset(pts: &[DVec3], n: usize) -> Result<Vec<usize>, usize> {
         }
         kept
     };
-    let (mut a, mut b) = (0.0f64, (hi - lo).length().max(1e-9));
-    let mut best = (0..pts.len()).collect::<Vec<_>>();
-    for _ in 0..40 {
+    // Bracketed from the room per drone: the points' extent over n, in as many dimensions
+    // as the points span (a Poisson-disk set at least r apart holds at most ~1.15 A / r² in
+    // an area A, so twice that spacing keeps fewer than n); then widened until it holds.
+    let diag = (hi - lo).length().max(1e-9);
+    let mut b = 2.0 * spacing_per_drone(hi - lo, n).clamp(1e-9, diag);
+    let (mut a, mut best) = (0.0, Vec::new());
+    while b < diag {
+        let kept = select(b);
+        if kept.len() < n {
+            break;
+        }
+        (a, best) = (b, kept);
+        b *= 2.0;
+    }
+    b = b.min(diag);
+    if best.is_empty() {
+        // Halved until it holds; r = 0 keeps every point.
+        a = 0.5 * b;
+        loop {
+            let kept = select(a);
+            if kept.len() >= n {
+                best = kept;
+                break;
+            }
+            if a < 1e-12 * diag {
+                (a, best) = (0.0, (0..pts.len()).collect());
+                break;
+            }
+            b = a;
+            a *= 0.5;
+        }
+    }
+    // Bisection to 1e-4 of the spacing (0.5 mm at 5 m; about 13 steps from the bracket,
+    // where the search from [0, diagonal] took 40).
+    while b - a > 1e-4 * b {
         let mid = 0.5 * (a + b);
         let kept = select(mid);
         if kept.len() >= n {
@@ -393,5 +437,45 @@ mod tests {
         let d = min_separation(&sel).unwrap().0;
         assert!(d >= 0.6 / 500f64.sqrt(), "min spacing {d}");
         assert_eq!(even_subset(&pts[..10], 11), Err(10));
+    }
+
+    /// The search bracketed from the box's room per drone still finds a wide spacing where
+    /// the shape fills a sliver of its box (a thin ring, as text fills its box), in 3-D, on
+    /// a line, and for two drones (which go to opposite sides of the ring).
+    #[test]
+    fn the_bracketed_search_spreads_every_shape() {
+        let mut rng = crate::rng::SplitMix64::new(9);
+        let mut ring = |k: usize| -> Vec<DVec3> {
+            (0..k)
+                .map(|_| {
+                    let (a, r) = (
+                        std::f64::consts::TAU * rng.uniform(),
+                        0.45 + 0.05 * rng.uniform(),
+                    );
+                    DVec3::new(r * a.cos(), r * a.sin(), 0.0)
+                })
+                .collect()
+        };
+        let ring_pts = ring(40_000);
+        let ring_area = std::f64::consts::PI * (0.25 - 0.2025);
+        let mut cube = crate::rng::SplitMix64::new(10);
+        let cube_pts: Vec<DVec3> = (0..30_000)
+            .map(|_| DVec3::new(cube.uniform(), cube.uniform(), cube.uniform()))
+            .collect();
+        let line_pts: Vec<DVec3> = (0..10_000)
+            .map(|i| DVec3::new(i as f64 * 1e-4, 0.0, 5.0))
+            .collect();
+        for (name, pts, n, least) in [
+            ("ring", &ring_pts, 300, 0.6 * (ring_area / 300.0f64).sqrt()),
+            ("cube", &cube_pts, 400, 0.6 * (1.0 / 400.0f64).cbrt()),
+            ("line", &line_pts, 100, 0.6 / 100.0),
+            ("two on the ring", &ring_pts, 2, 0.9),
+        ] {
+            let keep = even_subset(pts, n).unwrap();
+            assert_eq!(keep.len(), n, "{name}");
+            let sel: Vec<DVec3> = keep.iter().map(|&k| pts[k]).collect();
+            let d = min_separation(&sel).unwrap().0;
+            assert!(d >= least, "{name}: min spacing {d} < {least}");
+        }
     }
 }
