@@ -184,19 +184,33 @@ pub struct Multirotor {
     /// Planning acceleration, m/s² (default 4, Skybrush's): the safety filter's braking
     /// assumption and DMPC's box. Not a physical limit: the envelope is.
     pub a_max: f64,
+    /// `tan(envelope.tilt_max_deg)`, taken once by [`Multirotor::new`] (the cascade needs
+    /// it for every drone and step; build a new `Multirotor` to change the envelope).
+    tilt_tan: f64,
 }
 
 impl Default for Multirotor {
     fn default() -> Self {
-        Self {
-            envelope: Envelope::default(),
-            gains: AutopilotGains::default(),
-            a_max: Self::default_a_max(),
-        }
+        Self::new(
+            Envelope::default(),
+            AutopilotGains::default(),
+            Self::default_a_max(),
+        )
     }
 }
 
 impl Multirotor {
+    /// A multirotor with this envelope, these autopilot gains and this planning
+    /// acceleration (m/s²).
+    pub fn new(envelope: Envelope, gains: AutopilotGains, a_max: f64) -> Self {
+        Self {
+            envelope,
+            gains,
+            a_max,
+            tilt_tan: envelope.tilt_max_deg.to_radians().tan(),
+        }
+    }
+
     /// The default planning acceleration, m/s² (Skybrush's 4).
     pub const fn default_a_max() -> f64 {
         4.0
@@ -242,7 +256,8 @@ impl Multirotor {
         let tz = t.z.clamp(en.thrust_min * t_max, t_max);
         clipped |= tz != t.z;
         t.z = tz;
-        let h_max = (tz * en.tilt_max_deg.to_radians().tan()).min((t_max * t_max - tz * tz).sqrt());
+        debug_assert_eq!(self.tilt_tan, en.tilt_max_deg.to_radians().tan());
+        let h_max = (tz * self.tilt_tan).min((t_max * t_max - tz * tz).sqrt());
         let th = (t.x * t.x + t.y * t.y).sqrt();
         if th > h_max {
             t.x *= h_max / th;

@@ -178,11 +178,7 @@ pub(crate) fn drone(ck: &Check, section: &str, k: &Keys, a_max: f64) -> Result<M
         z_vel_i: ck.non_negative(&key("z_vel_i"), k.z_vel_i, g.z_vel_i)?,
         z_vel_d: ck.non_negative(&key("z_vel_d"), k.z_vel_d, g.z_vel_d)?,
     };
-    Ok(Multirotor {
-        envelope,
-        gains,
-        a_max,
-    })
+    Ok(Multirotor::new(envelope, gains, a_max))
 }
 
 /// Planning limits above the drone's envelope: the first one, as an error on the limit's
