@@ -49,8 +49,15 @@ pub fn timings(m: &Metrics, read_s: f64) -> String {
 /// or a run that starts on its reference, the worst tracking error and when, and the peak
 /// of `H_d` with the passivity check — a percentage drop from a zero start means nothing.
 fn error_lines(m: &Metrics, during: Option<&str>, mono: &str) -> String {
+    // With violations, how far over the bound the worst one went (H_d's own units): a
+    // rounding-sized excess reads differently from an energy that rises.
+    let excess = if m.hamiltonian_violations > 0 {
+        format!(", largest excess {:.2e}", m.hamiltonian_max_excess)
+    } else {
+        String::new()
+    };
     let checks = format!(
-        "monotone within the ZOH bound: {mono} ({} violations, {} saturated periods)",
+        "monotone within the ZOH bound: {mono} ({} violations{excess}, {} saturated periods)",
         m.hamiltonian_violations, m.hamiltonian_saturated_steps
     );
     if during.is_none() && crate::sim::metrics::converging(m) {
