@@ -78,7 +78,7 @@ pub struct Block {
 }
 
 /// The lists (see the module header).
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Neighbours {
     /// Skin, m (default [`VERLET_SKIN_M`]).
     pub skin: f64,
@@ -92,13 +92,24 @@ pub struct Neighbours {
     pub builds: u64,
 }
 
+impl Default for Neighbours {
+    fn default() -> Self {
+        Self {
+            skin: VERLET_SKIN_M,
+            at: Vec::new(),
+            blocks: Vec::new(),
+            grid: CellGrid::default(),
+            builds: 0,
+        }
+    }
+}
+
 impl Neighbours {
     /// Whether drones `d0..d0 + mine.len()` (`mine`, of `n` in all) have moved more than
     /// half the skin or changed their velocity by more than [`VERLET_DV_MPS`] since the
     /// last build (or there was none): a rebuild is then due.
     pub fn stale(&self, n: usize, d0: usize, mine: &[Sensed]) -> bool {
-        let skin = self.skin_m();
-        let half2 = 0.25 * skin * skin;
+        let half2 = 0.25 * self.skin * self.skin;
         let dv2 = VERLET_DV_MPS * VERLET_DV_MPS;
         self.at.len() != n
             || !mine.iter().zip(&self.at[d0..]).all(|(s, a)| {
@@ -106,21 +117,11 @@ impl Neighbours {
             })
     }
 
-    fn skin_m(&self) -> f64 {
-        if self.skin > 0.0 {
-            self.skin
-        } else {
-            VERLET_SKIN_M
-        }
-    }
-
     /// The first half of a rebuild: the grid of `sense` and the positions it is taken at
     /// (one thread). The lists of every block must then be filled ([`Neighbours::fill`]).
     pub fn regrid(&mut self, sense: &[Sensed], radius: f64) {
-        self.skin = self.skin_m();
         self.grid.build(sense, radius + self.skin);
-        self.blocks
-            .resize_with(sense.len().div_ceil(VERLET_BLOCK), Block::default);
+        self.size_for(sense.len());
         self.at.clear();
         self.at.extend_from_slice(sense);
         self.builds += 1;

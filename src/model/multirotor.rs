@@ -489,7 +489,7 @@ impl Vehicle for Multirotor {
     /// The horizontal acceleration at the tilt limit (`a_max_h`, 9.81 m/s² at the default
     /// 45°): an error that asks for more is one the drone closes at its limit.
     fn integral_range(&self) -> f64 {
-        self.envelope.a_max_h()
+        GRAVITY * self.tilt_tan
     }
 
     fn on_ground(&self, s: &MultirotorState, ground_z: f64) -> bool {

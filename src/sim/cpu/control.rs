@@ -81,7 +81,6 @@ pub fn control<V: Vehicle>(
     let lk = p.faults.links;
     let base = p.graph.row_ptr[first] as usize;
     let mut cands = Vec::new();
-    // Once per pass: the multirotor's takes a tangent.
     let integral_range = p.vehicle.integral_range();
     for (k, (s, d)) in states.iter_mut().zip(dw.iter_mut()).enumerate() {
         let i = first + k;
@@ -172,7 +171,8 @@ pub fn control<V: Vehicle>(
         }
         // Rounding allowance of H_d: its gradient times the rounding of the control point.
         let (h, hdot) = p.vehicle.control_point(s, &pre);
-        part.h_round += 4.0 * p.eps * (grad.length() * h.length() + m.length() * hdot.length());
+        let grad_len = grad.length();
+        part.h_round += 4.0 * p.eps * (grad_len * h.length() + m.length() * hdot.length());
         // Input map (the autopilot), then the integrator: its rate held over the period (z
         // continuous, piecewise linear), and held still (conditional integration, no
         // wind-up) while the command saturates or is filtered, the stiffness demand is beyond
@@ -187,7 +187,7 @@ pub fn control<V: Vehicle>(
         };
         let cmd = p.vehicle.input_map(s, &pre, u_cmd, &ctx);
         if g.ki > 0.0 {
-            let beyond = grad.length() > integral_range;
+            let beyond = grad_len > integral_range;
             d.integ.rate = if grounded || cmd.saturated || filtered || beyond {
                 DVec3::ZERO
             } else {
