@@ -243,9 +243,10 @@ mod tests {
             nb.stale(n, VERLET_BLOCK, &sense[ranges[1].clone()]),
             "a new velocity"
         );
-        // Moved 10.2 m: some old neighbours leave its list, new ones come in.
+        // Moved 10 m: some old neighbours leave its list, new ones come in, some of them
+        // beyond the 12 m radius but within the skin.
         let before = nb.of(moved).to_vec();
-        sense[moved].p += DVec3::new(-10.0, 2.0, 0.0);
+        sense[moved].p += DVec3::new(-10.0, 1.0, 0.0);
         assert!(nb.update(&sense, 12.0));
         let mine = nb.of(moved);
         for j in 0..n {
@@ -259,6 +260,11 @@ mod tests {
             );
         }
         assert!(mine.len() > 20 && before.iter().any(|j| !mine.contains(j)));
+        let far = |&j: &u32| sense[j as usize].p.distance(sense[moved].p) > 12.0;
+        assert!(
+            mine.iter().any(far),
+            "the skin lists neighbours beyond the radius"
+        );
     }
 
     /// The reach's promise, checked on pairs just beyond it: the violation is at most
