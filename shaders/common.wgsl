@@ -126,8 +126,8 @@ struct Counter { k: u32, first: u32, _pad0: u32, _pad1: u32 }
 struct State { a: vec4<f32>, b: vec4<f32>, c: vec4<f32>, lo: vec4<f32>, eps_p: vec4<f32>, eps_v: vec4<f32>, vel_int: vec4<f32> }
 
 // One drone's errors (src/control DroneError) and, in e.w / edot.w, sin / cos psi (the
-// prepared trig the control pass reuses); eb.w and hddot_d.w hold |h| and |hdot| (leader-
-// relative control point), the scales of the rounding allowance.
+// prepared trig the control pass reuses); eb.w and hddot_d.w hold round_h and round_hdot:
+// |h| and |hdot| (leader-relative control point) plus the reference's rounding scales.
 struct DroneError { e: vec4<f32>, edot: vec4<f32>, eb: vec4<f32>, hddot_d: vec4<f32> }
 
 // A share of a step's reductions (src/sim StepPartial).
@@ -180,6 +180,16 @@ fn reference(f: Frame, o: vec3<f32>, d: vec3<f32>, b: vec4<f32>) -> RefState {
     r.a = r.a + 2.0 * b.y * e1 + b.z * e0;
     r.j = r.j + 3.0 * b.y * e2 + 3.0 * b.z * e1 + b.w * e0;
     return r;
+}
+
+// Scales of the rounding of a drone's reference (src/reference `rounding`), m and m/s. Here
+// the time scaling b comes from the host in f64, rounded once to f32, and the time is not
+// rounded in f32 at all, so the scaling's rounding is 2 (the cast and the product b.x d)
+// where the CPU's f64 polynomials carry SCALING_ROUNDING = 32, and there is no time term.
+const BLEND_ROUNDING: f32 = 2.0;
+fn rounding(o: vec3<f32>, d: vec3<f32>, b: vec4<f32>) -> vec2<f32> {
+    let dl = length(d);
+    return vec2<f32>(length(o) + BLEND_ROUNDING * dl, BLEND_ROUNDING * dl * abs(b.y));
 }
 
 // The hand-point reference (src/model/fixed_wing.rs `control_reference`).

@@ -529,8 +529,9 @@ fn control(i: u32) -> Partial {
             part.edot_delta = part.edot_delta + sqrt(dot(hz, hz) * dot(dz, dz));
         }
     }
-    // Rounding allowance of H_d: its gradient times the rounding of the control point
-    // (|h| and |hdot| relative to the leader, from the errors pass).
+    // Rounding allowance of H_d: its gradient times the rounding of the errors (round_h in
+    // eb.w, round_hdot in hddot_d.w: the control point's, relative to the leader, and the
+    // reference's, scaled in the errors pass).
     part.h_round = 4.0 * P.eps * (length(grad) * err.eb.w + length(m) * err.hddot_d.w);
     // Input map, then the integrator: its rate held over the period (z continuous,
     // piecewise linear), and held still (conditional integration, no wind-up) while the

@@ -75,7 +75,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let f = frames[counter.k];
     let o = offsets[f.keys.x + i].xyz;
     let goal = offsets[f.keys.y + i];
-    let r = reference(f, o, goal.xyz - o, frames[counter.k].blend[u32(goal.w)]);
+    let b = frames[counter.k].blend[u32(goal.w)];
+    let r = reference(f, o, goal.xyz - o, b);
     let cr = control_reference(P, r);
     let s = states[i];
     // prepare: the fixed-wing's sin / cos psi
@@ -120,10 +121,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if (VEHICLE == VEHICLE_FIXED_WING) {
         hp[1] = hp[1] + wind;
     }
+    let ref_round = rounding(o, goal.xyz - o, b);
     errs[i] = DroneError(
         vec4<f32>(hp[0] + est - cr.h, trig.x),
         vec4<f32>(hp[1] - cr.hdot, trig.y),
-        vec4<f32>(p - r.p, length(hp[0])),
-        vec4<f32>(cr.hddot, length(hp[1])),
+        vec4<f32>(p - r.p, length(hp[0]) + ref_round.x),
+        vec4<f32>(cr.hddot, length(hp[1]) + ref_round.y),
     );
 }

@@ -26,9 +26,13 @@
 //!
 //! The last two terms are floating-point rounding, with `eps` the unit roundoff of the
 //! backend (1.1e-16 in f64 on the CPU, 6e-8 in f32 on the GPU): `h_round =
-//! 4 eps sum_i (|grad_i H| |h_i| + |edot_i| |hdot_i|)` is the first-order effect on `H_d` of
-//! rounding the control points and their velocities (positions of magnitude |h| carry an
-//! error of eps |h|, at both ends of the period and in the integration), and `1024 eps H`
+//! 4 eps sum_i (|grad_i H| round_h_i + |edot_i| round_hdot_i)` is the first-order effect on
+//! `H_d` of rounding the errors: the control points and their velocities (positions of
+//! magnitude |h| carry an error of eps |h|, at both ends of the period and in the
+//! integration) and the references they are compared with (`crate::reference::rounding`:
+//! the offset, the move scaled by its time scaling's rounding, and the time's rounding
+//! times the reference's speed; a show's km-long transitions need it, the control point's
+//! |h| alone fell short of the record show's rounding floor by ~10x), and `1024 eps H`
 //! covers the rounding of the sum over drones. `hamiltonian_monotone`
 //! means: on every period whose commands did not saturate, `H(t_{k+1}) - H(t_k) <= dh_bound_k`.
 //! A saturated period breaks the matching (the hold is no longer an exact inversion), so

@@ -83,6 +83,11 @@ pub struct DroneError {
     pub eb: DVec3,
     /// Feed-forward `hddot_d`, m/s².
     pub hddot_d: DVec3,
+    /// Scale of the rounding of `e`, m: `|h|` plus the reference's
+    /// ([`crate::reference::rounding`]); `eps` times it bounds the error of `e`.
+    pub round_h: f64,
+    /// Scale of the rounding of `edot`, m/s: `|hdot|` plus the reference's.
+    pub round_hdot: f64,
 }
 
 /// Sums over the neighbours `j` of drone `i`, gathered by the coupling loop.

@@ -211,6 +211,8 @@ pub const QUINTIC_PEAK_ACCEL: f64 = 5.773_502_691_896_258;
 /// Computed once per step, so the per-drone reference costs no trigonometry.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Frame {
+    /// Time, s.
+    pub t: f64,
     /// Leader state.
     pub leader: RefState,
     /// cos of the offset rotation angle.
@@ -312,6 +314,7 @@ impl Reference {
             },
         };
         Frame {
+            t,
             leader,
             cos: theta.cos(),
             sin: theta.sin(),
@@ -377,6 +380,28 @@ pub fn reference(f: &Frame, o: DVec3, d: DVec3, b: &[f64; 4]) -> RefState {
         out.j += 3.0 * s1 * e[2] + 3.0 * s2 * e[1] + s3 * (e[0] + z);
     }
     out
+}
+
+/// The time scaling's rounding, in units of the unit roundoff per unit of `s` (and `s'`):
+/// the largest sum of its polynomials' coefficient magnitudes (the quintic's 10 + 15 + 6; the
+/// S-curve's pieces sum to at most 4) plus one for the product `s d`. The quintic cancels
+/// terms up to 15 into `s` in [0, 1], so `s` of a 2.7 km move is rounded by ~1e-11 m, well
+/// above the `eps |r|` of its endpoints.
+pub const SCALING_ROUNDING: f64 = 32.0;
+
+/// Scales of the rounding of a drone's reference `r` (`reference(f, o, d, b)`), m and m/s:
+/// the error of the evaluated `r.p` is at most about `eps` times the first, of `r.v` the
+/// second. The terms: the offset `|o|`, the move `|d|` scaled by [`SCALING_ROUNDING`] (and
+/// by `|s'|` for the velocity), and the rounding of the time `t` itself (`eps t` of time
+/// moves the reference by `|r.v| eps t`). The leader's and the endpoints' own rounding,
+/// `eps |r.p|`, is in the control point's `|h|`, which the allowance adds.
+pub fn rounding(f: &Frame, o: DVec3, d: DVec3, b: &[f64; 4], r: &RefState) -> (f64, f64) {
+    let dl = d.length();
+    let t = f.t.abs();
+    (
+        o.length() + SCALING_ROUNDING * dl + r.v.length() * t,
+        SCALING_ROUNDING * dl * b[1].abs() + r.a.length() * t,
+    )
 }
 
 #[cfg(test)]

@@ -169,10 +169,10 @@ pub fn control<V: Vehicle>(
                 part.edot_delta += (hz.length_squared() * dz.length_squared()).sqrt();
             }
         }
-        // Rounding allowance of H_d: its gradient times the rounding of the control point.
-        let (h, hdot) = p.vehicle.control_point(s, &pre);
+        // Rounding allowance of H_d: its gradient times the rounding of the errors (the
+        // control point's and the reference's, scaled in the errors pass).
         let grad_len = grad.length();
-        part.h_round += 4.0 * p.eps * (grad_len * h.length() + m.length() * hdot.length());
+        part.h_round += 4.0 * p.eps * (grad_len * err.round_h + m.length() * err.round_hdot);
         // Input map (the autopilot), then the integrator: its rate held over the period (z
         // continuous, piecewise linear), and held still (conditional integration, no
         // wind-up) while the command saturates or is filtered, the stiffness demand is beyond

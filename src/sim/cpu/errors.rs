@@ -5,7 +5,7 @@
 use crate::control::cbf::Sensed;
 use crate::control::DroneError;
 use crate::model::Vehicle;
-use crate::reference::{reference, Frame, Reference};
+use crate::reference::{reference, rounding, Frame, Reference};
 use crate::world::step::{DroneWorld, WorldStep};
 use crate::world::World;
 use glam::DVec3;
@@ -50,7 +50,8 @@ pub fn errors<V: Vehicle>(
     {
         let i = first + k;
         let (o, dd) = refs.offset_pair(frame, i);
-        let r = reference(frame, o, dd, &frame.blend[refs.level(frame, i)]);
+        let b = &frame.blend[refs.level(frame, i)];
+        let r = reference(frame, o, dd, b);
         let cr = vehicle.control_reference(&r);
         *pre = vehicle.prepare(s);
         let p = vehicle.body(s);
@@ -74,11 +75,14 @@ pub fn errors<V: Vehicle>(
         if V::WIND_IN_VELOCITY {
             hdot += d.wind;
         }
+        let (ref_h, ref_hdot) = rounding(frame, o, dd, b, &r);
         *err = DroneError {
             e: h + est - cr.h,
             edot: hdot - cr.hdot,
             eb: p - r.p,
             hddot_d: cr.hddot,
+            round_h: h.length() + ref_h,
+            round_hdot: hdot.length() + ref_hdot,
         };
     }
 }
