@@ -31,8 +31,8 @@
 //! magnitude |h| carry an error of eps |h|, at both ends of the period and in the
 //! integration) and the references they are compared with (`crate::reference::rounding`:
 //! the offset, the move scaled by its time scaling's rounding, and the time's rounding
-//! times the reference's speed; a show's km-long transitions need it, the control point's
-//! |h| alone fell short of the record show's rounding floor by ~10x), and `1024 eps H`
+//! times the reference's speed; a show's km-long transitions need it: with the control point's
+//! |h| alone the record show had 211 violations at its ~1e-20 floor), and `1024 eps H`
 //! covers the rounding of the sum over drones. `hamiltonian_monotone`
 //! means: on every period whose commands did not saturate, `H(t_{k+1}) - H(t_k) <= dh_bound_k`.
 //! A saturated period breaks the matching (the hold is no longer an exact inversion), so

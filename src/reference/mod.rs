@@ -384,9 +384,8 @@ pub fn reference(f: &Frame, o: DVec3, d: DVec3, b: &[f64; 4]) -> RefState {
 
 /// The time scaling's rounding, in units of the unit roundoff per unit of `s` (and `s'`):
 /// the largest sum of its polynomials' coefficient magnitudes (the quintic's 10 + 15 + 6; the
-/// S-curve's pieces sum to at most 4) plus one for the product `s d`. The quintic cancels
-/// terms up to 15 into `s` in [0, 1], so `s` of a 2.7 km move is rounded by ~1e-11 m, well
-/// above the `eps |r|` of its endpoints.
+/// S-curve's pieces sum to at most 4) plus one for the product `s d`: the quintic cancels
+/// terms up to 15 into `s` in [0, 1].
 pub const SCALING_ROUNDING: f64 = 32.0;
 
 /// Scales of the rounding of a drone's reference `r` (`reference(f, o, d, b)`), m and m/s:
