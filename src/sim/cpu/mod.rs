@@ -211,6 +211,7 @@ impl<V: Vehicle> CpuBackend<V> {
         let n = self.states.len();
         let chunks = n.div_ceil(CHUNK);
         let barrier = team::SpinBarrier::new(threads);
+        let dealer = team::Dealer::new(chunks, threads);
         let stop = team::StopFlag::new(false);
         let mut parts_v = vec![StepPartial::default(); chunks];
         let states = team::Shared::new(&mut self.states);
@@ -240,15 +241,17 @@ impl<V: Vehicle> CpuBackend<V> {
         let mut done = 0u64;
         let work = |t: usize, reduce: &mut dyn FnMut(u64) -> bool| {
             let _poison = barrier.poison_on_panic();
-            let (c0, c1) = (chunks * t / threads, chunks * (t + 1) / threads);
+            let std::ops::Range { start: c0, end: c1 } = dealer.range(t);
             let (d0, d1) = (c0 * CHUNK, (c1 * CHUNK).min(n));
             for k in 0..steps as u64 {
                 let step = first_step + k;
                 let frame = sw.reference.frame(step as f64 * sw.dt);
                 let wd = errors_world(sw, worlds[k as usize]);
                 // SAFETY (all blocks below): between barriers, thread t writes only its own
-                // drones d0..d1, their CSR entries and chunks c0..c1; the control pass reads
-                // `errs`/`pres` of all drones only after the barrier that ends the errors pass.
+                // drones d0..d1 and blocks c0..c1 (errors, lists), or in the control pass the
+                // chunks the dealer gave it alone, their drones and CSR entries; the control
+                // pass reads `errs`/`pres` of all drones only after the barrier that ends
+                // the errors pass.
                 unsafe {
                     errors(
                         &sw.vehicle,
@@ -297,18 +300,21 @@ impl<V: Vehicle> CpuBackend<V> {
                     }
                     barrier.wait();
                 }
+                // The control pass: each thread its own chunks, then the others' left over
+                // (the dealer hands each chunk out once: the thread that draws it alone
+                // writes it).
                 unsafe {
                     let sensed = (sense.all(), &nbrs.all()[0]);
                     let params = control_params(sw, errs.all(), pres.all(), step, None, sensed);
-                    let my_parts = parts.part(c0..c1);
-                    for (c, part) in (c0..c1).zip(my_parts.iter_mut()) {
+                    while let Some(c) = dealer.deal(k, t) {
                         let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                         let lk = if links_on {
                             links.part(sw.graph.row_ptr[a] as usize..sw.graph.row_ptr[b] as usize)
                         } else {
                             links.part(0..0)
                         };
-                        *part = control(&params, a, states.part(a..b), dw.part(a..b), lk);
+                        parts.part(c..c + 1)[0] =
+                            control(&params, a, states.part(a..b), dw.part(a..b), lk);
                     }
                 }
                 barrier.wait();

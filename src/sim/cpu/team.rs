@@ -1,6 +1,7 @@
 //! A persistent team of threads for the parallel CPU path: each thread owns a fixed range of
-//! chunks for a whole batch of steps and meets the others at a spinning barrier twice a step
-//! (after `errors`, after `control`), instead of forking and joining a pool twice a step.
+//! drones for a whole batch of steps' `errors` passes, draws the `control` pass's chunks
+//! from a [`Dealer`], and meets the others at a spinning barrier twice a step (after
+//! `errors`, after `control`), instead of forking and joining a pool twice a step.
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -64,6 +65,52 @@ impl SpinBarrier {
                 std::thread::yield_now();
             }
         }
+    }
+}
+
+/// Hands out a step's chunks, so a thread that fell behind (a busier part of the swarm, or
+/// its core taken away for a moment) does not hold up the others at the barrier. Each
+/// thread first takes its own range of chunks (`chunks * t / threads ..`, the drones its
+/// `errors` pass wrote, still in its cache), then helps the others with theirs. Which thread
+/// runs a chunk does not change what it computes: each chunk writes only its own drones and
+/// partial, and partials combine in chunk order.
+///
+/// Two sets of counters in turn: step `k` draws from set `k % 2` while each thread resets
+/// its own counter in set `(k + 1) % 2`, last drawn from in step `k - 1`, before the barrier
+/// that ended it; step `k + 1` draws from it only after the barrier that ends step `k`.
+pub struct Dealer {
+    chunks: usize,
+    threads: usize,
+    next: [Vec<AtomicUsize>; 2],
+}
+
+impl Dealer {
+    /// A dealer of `chunks` chunks a step to `threads` threads.
+    pub fn new(chunks: usize, threads: usize) -> Self {
+        let set = || (0..threads).map(|_| AtomicUsize::new(0)).collect();
+        Self {
+            chunks,
+            threads,
+            next: [set(), set()],
+        }
+    }
+
+    /// Thread `t`'s own chunks.
+    pub fn range(&self, t: usize) -> std::ops::Range<usize> {
+        self.chunks * t / self.threads..self.chunks * (t + 1) / self.threads
+    }
+
+    /// The next chunk of step `k` for thread `t`: its own first, then the others' in turn;
+    /// `None` when all are taken.
+    pub fn deal(&self, k: u64, t: usize) -> Option<usize> {
+        self.next[((k + 1) % 2) as usize][t].store(0, Ordering::Relaxed);
+        let set = &self.next[(k % 2) as usize];
+        (0..self.threads).find_map(|o| {
+            let u = (t + o) % self.threads;
+            let r = self.range(u);
+            let c = r.start + set[u].fetch_add(1, Ordering::Relaxed);
+            (c < r.end).then_some(c)
+        })
     }
 }
 
@@ -257,5 +304,58 @@ impl Drop for Pool {
         for h in self.handles.drain(..) {
             let _ = h.join();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Over many steps, three threads that meet at a barrier after each step draw every
+    /// chunk of the step exactly once, and the fast ones help the slow one.
+    #[test]
+    fn the_dealer_deals_each_chunk_of_a_step_once() {
+        let (chunks, threads, steps) = (11, 3, 50u64);
+        let dealer = Dealer::new(chunks, threads);
+        let barrier = SpinBarrier::new(threads);
+        let drawn: Vec<Vec<(u64, usize)>> = std::thread::scope(|sc| {
+            let hs: Vec<_> = (0..threads)
+                .map(|t| {
+                    let (dealer, barrier) = (&dealer, &barrier);
+                    sc.spawn(move || {
+                        let _poison = barrier.poison_on_panic();
+                        let mut mine = Vec::new();
+                        for k in 0..steps {
+                            let before = mine.len();
+                            while let Some(c) = dealer.deal(k, t) {
+                                mine.push((k, c));
+                                let drawn = mine.len() - before;
+                                assert!(drawn <= chunks, "thread {t} drew {drawn} in step {k}");
+                                // Uneven work: thread 0 is slow, so the others help it.
+                                if t == 0 {
+                                    std::thread::sleep(std::time::Duration::from_micros(50));
+                                }
+                            }
+                            barrier.wait();
+                        }
+                        mine
+                    })
+                })
+                .collect();
+            hs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        let mut helped = 0;
+        for k in 0..steps {
+            let mut got: Vec<usize> = Vec::new();
+            for (t, mine) in drawn.iter().enumerate() {
+                for &(_, c) in mine.iter().filter(|(s, _)| *s == k) {
+                    got.push(c);
+                    helped += !dealer.range(t).contains(&c) as usize;
+                }
+            }
+            got.sort_unstable();
+            assert_eq!(got, (0..chunks).collect::<Vec<_>>(), "step {k}");
+        }
+        assert!(helped > 0, "no thread ever helped the slow one");
     }
 }
