@@ -15,16 +15,24 @@ fn main(@builtin(local_invocation_index) li: u32) {
     for (var g = li; g < P.n_groups; g = g + WG) {
         acc = combine(acc, partials[g]);
     }
+    // Two levels, as in `control`: two barriers, not a tree's eight (each barrier costs a
+    // full pass over the workgroup on CPU implementations such as lavapipe).
     wg[li] = acc;
     workgroupBarrier();
-    for (var stride = WG / 2u; stride > 0u; stride = stride >> 1u) {
-        if (li < stride) {
-            wg[li] = combine(wg[li], wg[li + stride]);
+    if (li < 32u) {
+        var a = wg[li];
+        for (var k = li + 32u; k < WG; k = k + 32u) {
+            a = combine(a, wg[k]);
         }
-        workgroupBarrier();
+        wg[li] = a;
     }
+    workgroupBarrier();
     if (li == 0u) {
-        records[counter.k] = wg[0];
+        var a = wg[0];
+        for (var k = 1u; k < 32u; k = k + 1u) {
+            a = combine(a, wg[k]);
+        }
+        records[counter.k] = a;
         counter.k = counter.k + 1u;
     }
 }

@@ -335,35 +335,75 @@ pub fn assign(sizes: &[usize]) -> Vec<AssignRow> {
         .collect()
 }
 
+/// One step's kernels as timed: which step (`gpu`, `gpu-plain`, `gpu-mr`, `gpu-mr+cbf`), each
+/// kernel's device time, and the wall time of the timed steps, s.
+pub struct KernelGroup {
+    /// The step's name in the table.
+    pub step: &'static str,
+    /// Device time per kernel.
+    pub times: Vec<crate::sim::gpu::timing::KernelTime>,
+    /// Wall time of the timed steps (a pass per dispatch), s.
+    pub wall: f64,
+}
+
 /// Device time per kernel of the full GPU step (timestamp queries) and of nothing else: `n`
-/// drones of the bench scenario, `steps` control steps after a short warm-up. Returns the
-/// kernels' times and the wall time of the timed steps, s.
-pub fn kernels(n: usize, steps: usize) -> Result<(Vec<crate::sim::gpu::timing::KernelTime>, f64)> {
-    use crate::sim::gpu::GpuBackend;
+/// drones, `steps` control steps after a short warm-up. Without `filter`: the fixed-wing
+/// bench scenario's step, then the plain step on the same drones; with it, the multirotor
+/// lattice of [`filter_scenario`] without and with the CBF filter.
+pub fn kernels(n: usize, steps: usize, filter: bool) -> Result<Vec<KernelGroup>> {
+    use crate::sim::gpu::{GpuBackend, GpuVehicle};
+    fn timed<V: GpuVehicle>(
+        step: &'static str,
+        mut be: GpuBackend<V>,
+        steps: usize,
+    ) -> Result<KernelGroup> {
+        let mut recs = Vec::new();
+        be.advance(steps.min(20), &mut recs)?;
+        be.time_kernels()?;
+        recs.clear();
+        let t0 = Instant::now();
+        be.advance(steps, &mut recs)?;
+        let wall = t0.elapsed().as_secs_f64();
+        Ok(KernelGroup {
+            step,
+            times: be.kernel_times(),
+            wall,
+        })
+    }
+    let ctx = || -> Result<crate::gpu::GpuContext> {
+        crate::gpu::GpuContext::new()
+            .map_err(crate::Error::Backend)?
+            .ok_or_else(|| crate::Error::Backend("no GPU adapter".into()))
+    };
+    if filter {
+        let mut out = Vec::new();
+        for (cbf, step) in [(false, "gpu-mr"), (true, "gpu-mr+cbf")] {
+            let sc = filter_scenario(n, cbf)?;
+            let crate::sim::VehicleSpec::Multirotor(mr) = sc.vehicle else {
+                unreachable!("the filter bench flies multirotors")
+            };
+            out.push(timed(step, GpuBackend::new(sc.swarm(mr), ctx()?)?, steps)?);
+        }
+        return Ok(out);
+    }
     let sc = scenario(n, None)?;
     let crate::sim::VehicleSpec::FixedWing(fw) = sc.vehicle else {
         unreachable!("the bench flies fixed-wings")
     };
-    let ctx = crate::gpu::GpuContext::new()
-        .map_err(crate::Error::Backend)?
-        .ok_or_else(|| crate::Error::Backend("no GPU adapter".into()))?;
-    let mut be = GpuBackend::new(sc.swarm(fw), ctx)?;
-    let mut recs = Vec::new();
-    be.advance(steps.min(20), &mut recs)?;
-    be.time_kernels()?;
-    recs.clear();
-    let t0 = Instant::now();
-    be.advance(steps, &mut recs)?;
-    let wall = t0.elapsed().as_secs_f64();
-    let mut times = be.kernel_times();
-    drop(be);
+    let mut out = vec![timed("gpu", GpuBackend::new(sc.swarm(fw), ctx()?)?, steps)?];
     // The plain step on the same drones, for the comparison.
     if let Some(p) = plain::PlainStep::new_for(&sc) {
         let mut p = p?;
         p.advance(steps.min(20))?;
         p.time_kernels()?;
+        let t0 = Instant::now();
         p.advance(steps)?;
-        times.extend(p.kernel_times());
+        let wall = t0.elapsed().as_secs_f64();
+        out.push(KernelGroup {
+            step: "gpu-plain",
+            times: p.kernel_times(),
+            wall,
+        });
     }
-    Ok((times, wall))
+    Ok(out)
 }

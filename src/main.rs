@@ -280,7 +280,7 @@ struct BenchArgs {
     #[arg(long, default_value_t = 30)]
     frames: usize,
     /// Instead, time each kernel of the GPU step on the device (timestamp queries) at each
-    /// --drones.
+    /// --drones (with --filter: the multirotor lattice's step with the CBF filter on).
     #[arg(long)]
     kernels: bool,
     /// Instead, time the exact show assignment (takeoff grid → sphere) at --drones.
@@ -847,15 +847,10 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         println!("| drones | kernel | dispatches | device s | µs per step | share |\n|---:|---|---:|---:|---:|---:|");
         for &n in &a.drones {
             let steps = ((a.work / n as f64).ceil() as usize).max(a.min_steps);
-            let (times, wall) = bench::kernels(n, steps)?;
-            // The full step's kernels, then the plain step's (`plain_*`), each with its sum.
-            for plain in [false, true] {
-                let part: Vec<_> = times
-                    .iter()
-                    .filter(|t| t.kernel.starts_with("plain_") == plain)
-                    .collect();
-                let total: f64 = part.iter().map(|t| t.seconds).sum();
-                for t in &part {
+            // Each step's kernels, then its sum.
+            for g in bench::kernels(n, steps, a.filter)? {
+                let total: f64 = g.times.iter().map(|t| t.seconds).sum();
+                for t in &g.times {
                     println!(
                         "| {n} | {} | {} | {:.4} | {:.1} | {:.1} % |",
                         t.kernel,
@@ -865,16 +860,17 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
                         100.0 * t.seconds / total.max(1e-300)
                     );
                 }
-                let what = if plain { "gpu-plain" } else { "gpu" };
                 println!(
-                    "| {n} | **{what} step** ({steps} steps) | | {total:.4} | {:.1} | 100 % |",
+                    "| {n} | **{} step** ({steps} steps) | | {total:.4} | {:.1} | 100 % |",
+                    g.step,
                     total / steps as f64 * 1e6
                 );
+                println!(
+                    "({} at {n}: wall of the timed steps {:.1} µs/step; a pass per dispatch)",
+                    g.step,
+                    g.wall / steps as f64 * 1e6
+                );
             }
-            println!(
-                "(wall of the timed gpu steps at {n}: {:.1} µs/step; a pass per dispatch)",
-                wall / steps as f64 * 1e6
-            );
         }
         return Ok(());
     }

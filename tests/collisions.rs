@@ -106,3 +106,35 @@ fn the_gpu_backend_sees_the_same_collisions() {
     );
     assert_eq!(fc, fg);
 }
+
+/// The collision check takes the positions its sample has just read (no second read-back);
+/// once the backend has stepped on, `positions` reads the state again (the stack's top drone
+/// has fallen by then).
+#[test]
+fn the_gpu_backend_positions_follow_the_state_after_a_sample() {
+    let Some(ctx) = gpu("positions after a sample") else {
+        return;
+    };
+    let sc = parse(&stack()).unwrap();
+    let VehicleSpec::Multirotor(mr) = sc.vehicle else {
+        unreachable!()
+    };
+    let mut g = GpuBackend::new(sc.swarm(mr), ctx).unwrap();
+    let mut recs = Vec::new();
+    g.advance(3, &mut recs).unwrap();
+    g.sample(false).unwrap();
+    let body = |g: &mut GpuBackend<swarmlight::model::Multirotor>| -> Vec<glam::DVec3> {
+        g.states().unwrap().iter().map(|s| s.p).collect()
+    };
+    let at_sample = g.positions().unwrap();
+    assert_eq!(at_sample, body(&mut g));
+    g.advance(150, &mut recs).unwrap();
+    let later = g.positions().unwrap();
+    assert_eq!(later, body(&mut g));
+    assert!(
+        later[0].z < at_sample[0].z - 1.0,
+        "drone 0 fell from {} to {}",
+        at_sample[0].z,
+        later[0].z
+    );
+}

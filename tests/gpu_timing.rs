@@ -7,20 +7,25 @@ mod common;
 use swarmlight::sim::gpu::GpuBackend;
 use swarmlight::sim::{Backend, VehicleSpec};
 
-#[test]
-fn timed_steps_equal_untimed_ones_and_every_kernel_is_counted() {
-    let Some(ctx) = common::gpu("timed_steps_equal_untimed_ones_and_every_kernel_is_counted")
-    else {
-        return;
-    };
+/// The GPU, when it has timestamp queries (a visible skip otherwise).
+fn timing_gpu(label: &str) -> Option<swarmlight::gpu::GpuContext> {
+    let ctx = common::gpu(label)?;
     if !ctx
         .device
         .features()
         .contains(wgpu::Features::TIMESTAMP_QUERY)
     {
-        eprintln!("SKIPPED kernel timing: the adapter has no timestamp queries");
-        return;
+        eprintln!("SKIPPED {label}: the adapter has no timestamp queries");
+        return None;
     }
+    Some(ctx)
+}
+
+#[test]
+fn timed_steps_equal_untimed_ones_and_every_kernel_is_counted() {
+    let Some(ctx) = timing_gpu("timed_steps_equal_untimed_ones_and_every_kernel_is_counted") else {
+        return;
+    };
     let sc = swarmlight::bench::scenario(700, None).unwrap();
     let VehicleSpec::FixedWing(fw) = sc.vehicle else {
         unreachable!()
@@ -49,5 +54,37 @@ fn timed_steps_equal_untimed_ones_and_every_kernel_is_counted() {
             t.kernel,
             t.seconds
         );
+    }
+}
+
+/// `bench --kernels --filter` times the multirotor step without and with the filter: the
+/// filtered one runs the grid's kernels too, every kernel once a step.
+#[test]
+fn the_filter_kernels_bench_times_both_show_steps() {
+    if timing_gpu("the_filter_kernels_bench_times_both_show_steps").is_none() {
+        return;
+    }
+    let groups = swarmlight::bench::kernels(300, 30, true).unwrap();
+    let steps: Vec<&str> = groups.iter().map(|g| g.step).collect();
+    assert_eq!(steps, ["gpu-mr", "gpu-mr+cbf"]);
+    let names =
+        |k: usize| -> Vec<String> { groups[k].times.iter().map(|t| t.kernel.clone()).collect() };
+    assert_eq!(names(0), ["errors", "control", "reduce"]);
+    assert_eq!(
+        names(1),
+        [
+            "errors",
+            "control",
+            "reduce",
+            "grid_clear",
+            "grid_scan",
+            "grid_scatter"
+        ]
+    );
+    for g in &groups {
+        assert!(g.wall > 0.0, "{}: wall {}", g.step, g.wall);
+        for t in &g.times {
+            assert_eq!(t.dispatches, 30, "{} {}", g.step, t.kernel);
+        }
     }
 }

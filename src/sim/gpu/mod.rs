@@ -58,6 +58,9 @@ pub struct GpuBackend<V: GpuVehicle> {
     timing: Option<timing::KernelTiming>,
     /// The closest pair at the last sample (the next search's bound).
     last_pair: Option<[usize; 2]>,
+    /// The body positions the last sample read and its step: `positions` at that step (the
+    /// collision check right after the sample) takes them instead of reading them again.
+    sampled: Option<(u64, Vec<DVec3>)>,
     /// The parameters as uploaded (a collision switches the failures on).
     params_host: GpuParams,
     params: wgpu::Buffer,
@@ -343,6 +346,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         }
         Ok(Self {
             last_pair: None,
+            sampled: None,
             params_host,
             params,
             faults,
@@ -417,6 +421,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
 
     /// Replaces the states (equivalence tests start both backends from the same states).
     pub fn set_states(&mut self, states: &[V::State]) {
+        self.sampled = None;
         let g: Vec<GpuState> = states.iter().map(|s| V::to_gpu(s, self.origin)).collect();
         self.ctx
             .queue
@@ -698,6 +703,11 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     }
 
     fn positions(&mut self) -> Result<Vec<DVec3>> {
+        if let Some((step, pos)) = &self.sampled {
+            if *step == self.step {
+                return Ok(pos.clone());
+            }
+        }
         let v = self.swarm.vehicle.clone();
         Ok(self.states()?.iter().map(|s| v.body(s)).collect())
     }
@@ -724,6 +734,7 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         let healthy = |i: usize| crate::world::faults::failed(faults.word(i), step).is_none();
         let s = super::Sample::of_kinematics(self.time(), &k, healthy, self.last_pair);
         self.last_pair = s.closest.map(|(_, i, j)| [i, j]);
+        self.sampled = Some((self.step, k.pos));
         Ok(s)
     }
 
