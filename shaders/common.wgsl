@@ -293,3 +293,84 @@ fn state_not_finite(s: State) -> bool {
         || not_finite(s.c.x) || not_finite(s.c.y) || not_finite(s.c.z)
         || not_finite(s.lo.x) || not_finite(s.lo.y) || not_finite(s.lo.z) || not_finite(s.lo.w);
 }
+
+// `T - g ez - k |v - w| (v - w)` (src/model/multirotor.rs `mr_accel`).
+fn mr_accel(v: vec3<f32>, t: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
+    let air = v - w;
+    return t - vec3<f32>(0.0, 0.0, GRAVITY) - P.mr_drag * length(air) * air;
+}
+
+// What a sample asks (src/sim/gpu/sampler.rs): the previous sample's closest pair, whose
+// distance now bounds the search; the most the search radius may be, m; whether the speed
+// and acceleration maxima are wanted (multirotors); the step (failed drones are left out
+// of the extremes).
+struct SampleParams {
+    hint_i: u32, hint_j: u32, cap: f32, kinematics: u32,
+    step: u32, _pad0: u32, _pad1: u32, _pad2: u32,
+}
+
+// One pick of a sample: a value as the double-float hi + lo, its drone i (NONE: none) and,
+// for the closest pair (hi: the squared distance), the second drone j > i.
+struct Pick { hi: f32, lo: f32, i: u32, j: u32 }
+
+// A share of a sample (src/sim/sample.rs Sample): the closest pair and the extremes over
+// the drones still flying.
+struct SamplePartial {
+    pair: Pick, top: Pick, bottom: Pick, speed_h: Pick, climb: Pick, descent: Pick, accel: Pick,
+}
+
+fn no_pick() -> Pick {
+    return Pick(0.0, 0.0, NONE, NONE);
+}
+
+fn empty_sample() -> SamplePartial {
+    let e = no_pick();
+    return SamplePartial(e, e, e, e, e, e, e);
+}
+
+// The larger pick (ties: the lower drone, as src/sim/sample.rs keeps the earlier one).
+fn pick_max(a: Pick, b: Pick) -> Pick {
+    if (b.i == NONE) {
+        return a;
+    }
+    if (a.i == NONE || b.hi > a.hi || (b.hi == a.hi && (b.lo > a.lo || (b.lo == a.lo && b.i < a.i)))) {
+        return b;
+    }
+    return a;
+}
+
+// The smaller pick (ties: the lower drones).
+fn pick_min(a: Pick, b: Pick) -> Pick {
+    if (b.i == NONE) {
+        return a;
+    }
+    if (a.i == NONE || b.hi < a.hi || (b.hi == a.hi && (b.lo < a.lo
+        || (b.lo == a.lo && (b.i < a.i || (b.i == a.i && b.j < a.j)))))) {
+        return b;
+    }
+    return a;
+}
+
+fn combine_sample(a: SamplePartial, b: SamplePartial) -> SamplePartial {
+    return SamplePartial(pick_min(a.pair, b.pair), pick_max(a.top, b.top),
+        pick_min(a.bottom, b.bottom), pick_max(a.speed_h, b.speed_h), pick_max(a.climb, b.climb),
+        pick_max(a.descent, b.descent), pick_max(a.accel, b.accel));
+}
+
+// The search radius of a sample, m: the previous closest pair's distance now (an actual
+// pair, so the closest is at most that), widened by its f32 rounding, at most `cap`.
+fn sample_radius(a: State, b: State, cap: f32) -> f32 {
+    let dp = (a.a.xyz - b.a.xyz) + (a.lo.xyz - b.lo.xyz);
+    return min(length(dp) * (1.0 + 1e-5) + 1e-6, cap);
+}
+
+// The sample grid's side for search radius r, m: every pair closer than r lies in the same
+// or adjacent cells, though cells are taken of the f32 sum a + lo (its rounding is below
+// 1e-3 m within 16 km of the origin); 1 cm at least (cell indices stay in i32).
+fn sample_side(r: f32) -> f32 {
+    return max(r * (1.0 + 1e-5) + 2e-3, 0.01);
+}
+
+fn sample_cell(s: State, side: f32) -> vec3<i32> {
+    return vec3<i32>(floor((s.a.xyz + s.lo.xyz) / side));
+}

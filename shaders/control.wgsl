@@ -70,12 +70,6 @@ fn fw_omega_dot(dpsi: f32, omega: f32, psi_dot_c: f32) -> f32 {
     return P.fw_k_psi * dpsi + P.fw_k_omega * (psi_dot_c - omega);
 }
 
-// `T - g ez - k |v - w| (v - w)` (src/model/multirotor.rs `mr_accel`).
-fn mr_accel(v: vec3<f32>, t: vec3<f32>, w: vec3<f32>) -> vec3<f32> {
-    let air = v - w;
-    return t - vec3<f32>(0.0, 0.0, GRAVITY) - P.mr_drag * length(air) * air;
-}
-
 // Control-point acceleration the held commands produce now (`held_accel`): the
 // multirotor's actual acceleration in the wind.
 fn held_accel(s: State, trig: vec2<f32>, wind: vec3<f32>) -> vec3<f32> {

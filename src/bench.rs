@@ -407,3 +407,58 @@ pub fn kernels(n: usize, steps: usize, filter: bool) -> Result<Vec<KernelGroup>>
     }
     Ok(out)
 }
+
+/// One row of `bench --sample`.
+pub struct SampleRow {
+    /// Drones.
+    pub drones: usize,
+    /// Median ms of a sample reduced on the host (every state read back).
+    pub host_ms: f64,
+    /// Median ms of a sample reduced on the GPU.
+    pub gpu_ms: f64,
+    /// The closest pair each found, m.
+    pub closest_m: [f64; 2],
+}
+
+/// A sample's cost on the GPU backend, reduced on the host and on the GPU: `n` drones of the
+/// filter bench's lattice (multirotors, without the filter; speeds and accelerations too,
+/// as a show's flight asks) after 20 steps, the median of `reps` samples each way.
+pub fn sample(sizes: &[usize], reps: usize) -> Result<Vec<SampleRow>> {
+    use crate::sim::gpu::{GpuBackend, SampleOn};
+    use crate::sim::Backend;
+    let mut rows = Vec::new();
+    for &n in sizes {
+        let sc = filter_scenario(n, false)?;
+        let crate::sim::VehicleSpec::Multirotor(mr) = sc.vehicle else {
+            unreachable!("the filter bench flies multirotors")
+        };
+        let ctx = crate::gpu::GpuContext::new()
+            .map_err(crate::Error::Backend)?
+            .ok_or_else(|| crate::Error::Backend("no GPU adapter".into()))?;
+        let mut be = GpuBackend::new(sc.swarm(mr), ctx)?;
+        be.advance(20, &mut Vec::new())?;
+        let mut ms = [0.0; 2];
+        let mut closest = [f64::NAN; 2];
+        for (k, on) in [SampleOn::Host, SampleOn::Gpu].into_iter().enumerate() {
+            be.set_sample_on(on);
+            // The first sample of each way also gives the next one its bound.
+            be.sample(true)?;
+            let mut t = Vec::with_capacity(reps);
+            for _ in 0..reps.max(1) {
+                let t0 = Instant::now();
+                let s = be.sample(true)?;
+                t.push(t0.elapsed().as_secs_f64() * 1e3);
+                closest[k] = s.closest.map_or(f64::NAN, |c| c.0);
+            }
+            t.sort_by(f64::total_cmp);
+            ms[k] = t[t.len() / 2];
+        }
+        rows.push(SampleRow {
+            drones: n,
+            host_ms: ms[0],
+            gpu_ms: ms[1],
+            closest_m: closest,
+        });
+    }
+    Ok(rows)
+}

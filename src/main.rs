@@ -286,6 +286,10 @@ struct BenchArgs {
     /// Instead, time the exact show assignment (takeoff grid → sphere) at --drones.
     #[arg(long)]
     assign: bool,
+    /// Instead, time a GPU flight's sample (closest pair, altitude, speed and acceleration
+    /// extremes) reduced on the host and on the GPU at --drones, --reps samples each.
+    #[arg(long)]
+    sample: bool,
     /// Instead, the multirotor show step without and with the CBF safety filter (rows
     /// BACKEND and BACKEND+cbf).
     #[arg(long)]
@@ -838,6 +842,17 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
             println!(
                 "| {} | {:.3} | {} | {} | {:.6e} |",
                 r.drones, r.seconds, r.rounds, r.pairs, r.cost_m2
+            );
+        }
+        return Ok(());
+    }
+    if a.sample {
+        print_adapter();
+        println!("| drones | host ms | gpu ms | closest (host) m | closest (gpu) m |\n|---:|---:|---:|---:|---:|");
+        for r in bench::sample(&a.drones, a.reps)? {
+            println!(
+                "| {} | {:.3} | {:.3} | {:.6} | {:.6} |",
+                r.drones, r.host_ms, r.gpu_ms, r.closest_m[0], r.closest_m[1]
             );
         }
         return Ok(());

@@ -204,4 +204,27 @@ fn shared_structs_match_naga_layouts() {
             barrier_min
         ]
     );
+    // The sample's structs (src/sim/gpu/sampler.rs).
+    use swarmlight::sim::gpu::sampler::*;
+    let near = module("sample_near");
+    check!(
+        &near,
+        "SampleParams",
+        GpuSampleParams,
+        [hint_i, hint_j, cap, kinematics, step]
+    );
+    check!(&near, "Pick", GpuPick, [hi, lo, i, j]);
+    check!(
+        &near,
+        "SamplePartial",
+        GpuSamplePartial,
+        [pair, top, bottom, speed_h, climb, descent, accel]
+    );
+    let reduce = module("sample_reduce");
+    check!(
+        &reduce,
+        "SampleResult",
+        GpuSampleResult,
+        [part, states, winds]
+    );
 }

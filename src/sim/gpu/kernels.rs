@@ -5,7 +5,7 @@
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
 /// The kernels, by the name of the CPU function each mirrors.
-pub const KERNELS: [(&str, &str); 6] = [
+pub const KERNELS: [(&str, &str); 10] = [
     ("errors", include_str!("../../../shaders/errors.wgsl")),
     ("control", include_str!("../../../shaders/control.wgsl")),
     ("reduce", include_str!("../../../shaders/reduce.wgsl")),
@@ -17,6 +17,22 @@ pub const KERNELS: [(&str, &str); 6] = [
     (
         "grid_scatter",
         include_str!("../../../shaders/grid_scatter.wgsl"),
+    ),
+    (
+        "sample_count",
+        include_str!("../../../shaders/sample_count.wgsl"),
+    ),
+    (
+        "sample_scatter",
+        include_str!("../../../shaders/sample_scatter.wgsl"),
+    ),
+    (
+        "sample_near",
+        include_str!("../../../shaders/sample_near.wgsl"),
+    ),
+    (
+        "sample_reduce",
+        include_str!("../../../shaders/sample_reduce.wgsl"),
     ),
 ];
 

@@ -5,6 +5,7 @@
 pub mod kernels;
 pub mod layout;
 pub mod plain;
+pub mod sampler;
 pub mod timing;
 mod vehicle;
 
@@ -56,8 +57,14 @@ pub struct GpuBackend<V: GpuVehicle> {
     n_groups: u32,
     /// Device time per kernel, while it is on (`time_kernels`).
     timing: Option<timing::KernelTiming>,
-    /// The closest pair at the last sample (the next search's bound).
-    last_pair: Option<[usize; 2]>,
+    /// The closest pair at the last sample, (distance m, drones): the next search's bound.
+    last_closest: Option<(f64, [usize; 2])>,
+    /// The sample on the GPU (None for fewer than two drones).
+    sampler: Option<sampler::Sampler>,
+    /// Where samples are reduced.
+    sample_on: SampleOn,
+    /// Samples reduced on the GPU so far (the rest on the host).
+    gpu_samples: u64,
     /// The body positions the last sample read and its step: `positions` at that step (the
     /// collision check right after the sample) takes them instead of reading them again.
     sampled: Option<(u64, Vec<DVec3>)>,
@@ -66,6 +73,38 @@ pub struct GpuBackend<V: GpuVehicle> {
     params: wgpu::Buffer,
     /// One fault word per drone (`NO_FAULT` where none is scheduled).
     faults: wgpu::Buffer,
+}
+
+/// A bind group of `p`'s group 0 binding `bufs` in order.
+fn bind_group(
+    dev: &wgpu::Device,
+    p: &wgpu::ComputePipeline,
+    label: &str,
+    bufs: &[&wgpu::Buffer],
+) -> wgpu::BindGroup {
+    let entries: Vec<wgpu::BindGroupEntry> = bufs
+        .iter()
+        .enumerate()
+        .map(|(i, b)| wgpu::BindGroupEntry {
+            binding: i as u32,
+            resource: b.as_entire_binding(),
+        })
+        .collect();
+    dev.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some(label),
+        layout: &p.get_bind_group_layout(0),
+        entries: &entries,
+    })
+}
+
+/// A zeroed buffer of `size` bytes (16 at least: wgpu refuses zero-sized bindings).
+fn zeroed(dev: &wgpu::Device, label: &str, size: usize, usage: wgpu::BufferUsages) -> wgpu::Buffer {
+    dev.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: size.max(16) as u64,
+        usage,
+        mapped_at_creation: false,
+    })
 }
 
 fn storage(
@@ -188,14 +227,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             bytemuck::cast_slice(&offsets),
             wgpu::BufferUsages::empty(),
         );
-        let zeros = |label: &str, size: usize, usage: wgpu::BufferUsages| {
-            dev.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size: size.max(16) as u64,
-                usage,
-                mapped_at_creation: false,
-            })
-        };
+        let zeros = |label: &str, size: usize, usage| zeroed(dev, label, size, usage);
         let st = wgpu::BufferUsages::STORAGE;
         let errs = zeros("errs", n * std::mem::size_of::<GpuDroneError>(), st);
         let frames = zeros(
@@ -284,19 +316,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         ]
         .map(|k| kernels::pipeline(dev, k, &constants));
         let bind = |p: &wgpu::ComputePipeline, label: &str, bufs: &[&wgpu::Buffer]| {
-            let entries: Vec<wgpu::BindGroupEntry> = bufs
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-            dev.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some(label),
-                layout: &p.get_bind_group_layout(0),
-                entries: &entries,
-            })
+            bind_group(dev, p, label, bufs)
         };
         // groups[kernel][cur]: `cur` is the state buffer read this step.
         let groups = [
@@ -341,11 +361,25 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 (table as u32).div_ceil(WORKGROUP),
             )
         });
+        let sampler = (n >= 2).then(|| {
+            let inputs = sampler::Inputs {
+                params: &params,
+                states: [&states[0], &states[1]],
+                faults: &faults,
+                world: &world,
+                clear: &pipelines[3],
+                scan: &pipelines[4],
+            };
+            sampler::Sampler::new(dev, &params_host, inputs, &constants)
+        });
         if let Some(e) = ctx.take_error() {
             return Err(Error::Backend(format!("{}: {e}", ctx.adapter)));
         }
         Ok(Self {
-            last_pair: None,
+            last_closest: None,
+            sampler,
+            sample_on: SampleOn::default_for(&ctx.adapter),
+            gpu_samples: 0,
             sampled: None,
             params_host,
             params,
@@ -417,6 +451,16 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// The adapter the backend runs on.
     pub fn adapter(&self) -> String {
         self.ctx.adapter.to_string()
+    }
+
+    /// Where samples are reduced from now on (default: [`SampleOn::default_for`] the adapter).
+    pub fn set_sample_on(&mut self, on: SampleOn) {
+        self.sample_on = on;
+    }
+
+    /// How many samples were reduced on the GPU so far.
+    pub fn gpu_samples(&self) -> u64 {
+        self.gpu_samples
     }
 
     /// Replaces the states (equivalence tests start both backends from the same states).
@@ -664,9 +708,10 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
         p.cbf_r = f.radius as f32;
         p.cbf_a = f.a_s as f32;
         p.cbf_gamma = f.gamma as f32;
-        p.grid_mask = crate::control::cbf::table_size(sw.len()) as u32 - 1;
     }
     p.world = bits;
+    // The filter's grid and the sample's have this many slots.
+    p.grid_mask = crate::control::cbf::table_size(sw.len()) as u32 - 1;
     p.seed = w.seed;
     p.link_p = l.p;
     p.link_gb = l.gb;
@@ -721,20 +766,28 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     }
 
     fn sample(&mut self, kinematics: bool) -> Result<super::Sample> {
-        let k = if kinematics {
-            self.kinematics()?
-        } else {
-            super::Kinematics {
-                pos: self.positions()?,
-                ..Default::default()
+        // On the GPU where the last sample gave a bound (and, with kinematics, for the
+        // multirotor, whose speeds the kernels know); the host's sample otherwise.
+        let on_gpu = !kinematics || V::KIND == <crate::model::Multirotor as GpuVehicle>::KIND;
+        let s = match self.last_closest {
+            Some((d, pair))
+                if self.sample_on == SampleOn::Gpu
+                    && on_gpu
+                    && d >= MIN_GPU_SAMPLE_M
+                    && self.sampler.is_some() =>
+            {
+                let mut s = self.gpu_sample(kinematics, pair, d)?;
+                self.gpu_samples += 1;
+                if s.closest.is_none() {
+                    // Nothing within the search radius: the host's exact search.
+                    let pos = self.positions()?;
+                    s.closest = crate::spatial::closest_pair(&pos, Some(pair));
+                }
+                s
             }
+            _ => self.host_sample(kinematics)?,
         };
-        let step = self.step.min(u32::MAX as u64) as u32;
-        let faults = &self.swarm.world.faults;
-        let healthy = |i: usize| crate::world::faults::failed(faults.word(i), step).is_none();
-        let s = super::Sample::of_kinematics(self.time(), &k, healthy, self.last_pair);
-        self.last_pair = s.closest.map(|(_, i, j)| [i, j]);
-        self.sampled = Some((self.step, k.pos));
+        self.last_closest = s.closest.map(|(d, i, j)| (d, [i, j]));
         Ok(s)
     }
 
@@ -768,7 +821,143 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     }
 }
 
+/// Where the GPU backend reduces a sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SampleOn {
+    /// Read every drone's state back and reduce on the host.
+    Host,
+    /// Reduce on the GPU and read back the picks and the few drones they name
+    /// (`sampler.rs`); the host's where no bound is known yet (the first sample, or the
+    /// closest pair under 1 cm) or no pair lies within the search radius.
+    Gpu,
+}
+
+impl SampleOn {
+    /// On the GPU, but on a CPU adapter (lavapipe), where the kernels run on the same cores
+    /// as the host's reduction and cost more than it (`bench --sample`).
+    pub fn default_for(adapter: &crate::gpu::AdapterSummary) -> Self {
+        if adapter.device_type == "Cpu" {
+            SampleOn::Host
+        } else {
+            SampleOn::Gpu
+        }
+    }
+}
+
+/// Closest distance (m) below which a sample is taken on the host: the GPU grid's side is at
+/// least 1 cm (its cell indices stay within i32).
+const MIN_GPU_SAMPLE_M: f64 = 0.01;
+
 impl<V: GpuVehicle> GpuBackend<V> {
+    /// The sample from the state read back, reduced on the host.
+    fn host_sample(&mut self, kinematics: bool) -> Result<super::Sample> {
+        let k = if kinematics {
+            self.kinematics()?
+        } else {
+            super::Kinematics {
+                pos: self.positions()?,
+                ..Default::default()
+            }
+        };
+        let step = self.step.min(u32::MAX as u64) as u32;
+        let faults = &self.swarm.world.faults;
+        let healthy = |i: usize| crate::world::faults::failed(faults.word(i), step).is_none();
+        let hint = self.last_closest.map(|c| c.1);
+        let s = super::Sample::of_kinematics(self.time(), &k, healthy, hint);
+        self.sampled = Some((self.step, k.pos));
+        Ok(s)
+    }
+
+    /// The sample reduced on the GPU (`sampler.rs`) with the search bounded by the pair
+    /// `hint`, `d` m apart at the last sample; its `closest` is None when no pair lies
+    /// within the radius (at most `2 d + 1` m).
+    fn gpu_sample(&mut self, kinematics: bool, hint: [usize; 2], d: f64) -> Result<super::Sample> {
+        let Some(sm) = &self.sampler else {
+            return Err(Error::Backend(
+                "no GPU sample for fewer than two drones".into(),
+            ));
+        };
+        let sp = sampler::GpuSampleParams {
+            hint_i: hint[0] as u32,
+            hint_j: hint[1] as u32,
+            cap: (2.0 * d + 1.0) as f32,
+            kinematics: kinematics as u32,
+            step: self.step.min(u32::MAX as u64) as u32,
+            _pad: [0; 3],
+        };
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        let clear_scan = [&self.pipelines[3], &self.pipelines[4]];
+        let read = sm.record(&self.ctx.queue, &mut enc, clear_scan, self.cur, &sp);
+        self.ctx.queue.submit([enc.finish()]);
+        let size = std::mem::size_of::<sampler::GpuSampleResult>() as u64;
+        let r: Vec<sampler::GpuSampleResult> = self.read(read, size)?;
+        let r = r[0];
+        let v = &self.swarm.vehicle;
+        let state = |k: usize| V::from_gpu(&r.states[k], self.origin);
+        let wind = |k: usize| {
+            DVec3::new(
+                r.winds[k][0] as f64,
+                r.winds[k][1] as f64,
+                r.winds[k][2] as f64,
+            )
+        };
+        let drone = |p: &sampler::GpuPick| (p.i != u32::MAX).then_some(p.i as usize);
+        let pair = &r.part.pair;
+        let closest = drone(pair).map(|i| {
+            let (a, b) = (v.body(&state(0)), v.body(&state(1)));
+            (a.distance(b), i, pair.j as usize)
+        });
+        let mut x = super::sample::Extremes::default();
+        let p = &r.part;
+        let picks = [(&p.top, 2), (&p.bottom, 3)];
+        for ((pick, k), e) in picks.into_iter().zip([&mut x.top, &mut x.bottom]) {
+            if let Some(i) = drone(pick) {
+                *e = super::sample::Extreme {
+                    value: v.body(&state(k)).z,
+                    drone: Some(i),
+                };
+            }
+        }
+        if kinematics {
+            let kin = |k: usize| {
+                let s = state(k);
+                let pre = v.prepare(&s);
+                (
+                    v.velocity(&s, &pre, wind(k)),
+                    v.acceleration(&s, &pre, wind(k)),
+                )
+            };
+            // (pick, its slot among the named drones, its value from (velocity, acceleration))
+            type Measure<'a> = (&'a sampler::GpuPick, usize, fn(DVec3, DVec3) -> f64);
+            let values: [Measure; 4] = [
+                (&p.speed_h, 4, |v, _| (v.x * v.x + v.y * v.y).sqrt()),
+                (&p.climb, 5, |v, _| v.z),
+                (&p.descent, 6, |v, _| -v.z),
+                (&p.accel, 7, |_, a| a.length()),
+            ];
+            let slots = [&mut x.speed_h, &mut x.climb, &mut x.descent, &mut x.accel];
+            for ((pick, k, f), e) in values.into_iter().zip(slots) {
+                // Kept above the maxima's start (0), as the host's sample keeps them.
+                if let Some(i) = drone(pick) {
+                    let (vel, acc) = kin(k);
+                    let value = f(vel, acc);
+                    if value > 0.0 {
+                        *e = super::sample::Extreme {
+                            value,
+                            drone: Some(i),
+                        };
+                    }
+                }
+            }
+        }
+        Ok(super::Sample {
+            t: self.time(),
+            closest,
+            extremes: x,
+            dmpc: None,
+        })
+    }
+
     /// Positions, velocities and accelerations now, read back from the state.
     pub fn kinematics(&mut self) -> Result<super::Kinematics> {
         let states = self.states()?;
