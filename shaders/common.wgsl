@@ -313,10 +313,11 @@ struct SampleParams {
 // for the closest pair (hi: the squared distance), the second drone j > i.
 struct Pick { hi: f32, lo: f32, i: u32, j: u32 }
 
-// A share of a sample (src/sim/sample.rs Sample): the closest pair and the extremes over
-// the drones still flying.
+// A share of a sample (src/sim/sample.rs Sample): the closest pair, the extremes over the
+// drones still flying, and the largest move since the previous sample (squared).
 struct SamplePartial {
     pair: Pick, top: Pick, bottom: Pick, speed_h: Pick, climb: Pick, descent: Pick, accel: Pick,
+    moved: Pick,
 }
 
 fn no_pick() -> Pick {
@@ -325,7 +326,7 @@ fn no_pick() -> Pick {
 
 fn empty_sample() -> SamplePartial {
     let e = no_pick();
-    return SamplePartial(e, e, e, e, e, e, e);
+    return SamplePartial(e, e, e, e, e, e, e, e);
 }
 
 // The larger pick (ties: the lower drone, as src/sim/sample.rs keeps the earlier one).
@@ -354,7 +355,7 @@ fn pick_min(a: Pick, b: Pick) -> Pick {
 fn combine_sample(a: SamplePartial, b: SamplePartial) -> SamplePartial {
     return SamplePartial(pick_min(a.pair, b.pair), pick_max(a.top, b.top),
         pick_min(a.bottom, b.bottom), pick_max(a.speed_h, b.speed_h), pick_max(a.climb, b.climb),
-        pick_max(a.descent, b.descent), pick_max(a.accel, b.accel));
+        pick_max(a.descent, b.descent), pick_max(a.accel, b.accel), pick_max(a.moved, b.moved));
 }
 
 // The search radius of a sample, m: the previous closest pair's distance now (an actual

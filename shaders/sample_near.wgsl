@@ -1,6 +1,7 @@
 // A sample on the GPU, step 4: each drone's closest partner of higher index within the
 // search radius (the 27 cells around it), its altitude and (multirotors, when asked) its
-// speeds and acceleration, folded into the workgroup's share (src/sim/sample.rs).
+// speeds and acceleration, and its move since the previous sample's position (`prev_in`;
+// this sample's goes to `prev_out`), folded into the workgroup's share (src/sim/sample.rs).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> sp: SampleParams;
@@ -10,6 +11,9 @@
 @group(0) @binding(5) var<storage, read> faults: array<u32>;
 @group(0) @binding(6) var<storage, read> world: array<WorldState>;
 @group(0) @binding(7) var<storage, read_write> partials: array<SamplePartial>;
+// Positions at the previous sample and at this one, as (a, 0), (lo, 0).
+@group(0) @binding(8) var<storage, read> prev_in: array<vec4<f32>>;
+@group(0) @binding(9) var<storage, read_write> prev_out: array<vec4<f32>>;
 
 var<workgroup> wg: array<SamplePartial, 256>;
 
@@ -58,6 +62,11 @@ fn near(i: u32) -> SamplePartial {
             }
         }
     }
+    // Every drone's move (failed ones too: they collide), the double-float difference.
+    let dm = (s.a.xyz - prev_in[2u * i].xyz) + (s.lo.xyz - prev_in[2u * i + 1u].xyz);
+    part.moved = Pick(dot(dm, dm), 0.0, i, NONE);
+    prev_out[2u * i] = vec4<f32>(s.a.xyz, 0.0);
+    prev_out[2u * i + 1u] = vec4<f32>(s.lo.xyz, 0.0);
     let failures = (P.world & WORLD_FAILURES) != 0u;
     if (failures && has_failed(faults[i], sp.step)) {
         return part;

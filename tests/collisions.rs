@@ -4,7 +4,7 @@
 
 mod common;
 use common::{fly, gpu, parse};
-use swarmlight::sim::gpu::GpuBackend;
+use swarmlight::sim::gpu::{GpuBackend, SampleOn};
 use swarmlight::sim::{run, Backend, RunOptions, VehicleSpec};
 
 /// Three show drones stacked 6 m apart (z = 72, 66, 60 m) and a fourth 20 m to the side;
@@ -78,10 +78,15 @@ fn the_gpu_backend_sees_the_same_collisions() {
     let VehicleSpec::Multirotor(mr) = sc.vehicle else {
         unreachable!()
     };
-    let mut g: Box<dyn Backend> = Box::new(GpuBackend::new(sc.swarm(mr), ctx).unwrap());
-    let gm = run(&sc, g.as_mut(), &RunOptions::default())
-        .unwrap()
-        .metrics;
+    for on in [SampleOn::Host, SampleOn::Gpu] {
+        let mut g = GpuBackend::new(sc.swarm(mr), ctx.clone()).unwrap();
+        g.set_sample_on(on);
+        let gm = run(&sc, &mut g, &RunOptions::default()).unwrap().metrics;
+        same_collisions(&c, &gm);
+    }
+}
+
+fn same_collisions(c: &swarmlight::sim::Metrics, gm: &swarmlight::sim::Metrics) {
     assert_eq!(
         c.collisions.len(),
         gm.collisions.len(),

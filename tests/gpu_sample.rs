@@ -122,8 +122,10 @@ fn a_show_reports_the_same_flight_with_either_sample() {
         let mut samples = Vec::new();
         let out = run_monitored(&sc, &mut g, &opts, &mut |s| samples.push(*s)).unwrap();
         if on == SampleOn::Gpu {
-            // All but the first (which gives the bound) on the GPU.
+            // All but the first (which gives the bound) on the GPU, and the collision
+            // check reads the state back only at the first two (no move known yet).
             assert_eq!(g.gpu_samples() as usize, samples.len() - 1);
+            assert!(g.state_reads() <= 2, "{} read-backs", g.state_reads());
         }
         flights.push((out, samples));
     }
@@ -142,4 +144,48 @@ fn a_show_reports_the_same_flight_with_either_sample() {
             "the sample changes no step"
         );
     }
+}
+
+/// The GPU's sample reports the largest move since the previous GPU sample (an upper bound
+/// within 1e-5 m of the true one) and keeps that sample's positions for the collision check;
+/// after a host sample it knows no move.
+#[test]
+fn the_gpu_sample_bounds_the_moves_and_keeps_the_previous_positions() {
+    let Some(ctx) = common::gpu("the_gpu_sample_bounds_the_moves") else {
+        return;
+    };
+    let sc = swarmlight::bench::filter_scenario(2000, false).unwrap();
+    let VehicleSpec::Multirotor(mr) = sc.vehicle else {
+        unreachable!()
+    };
+    let mut g = GpuBackend::new(sc.swarm(mr), ctx).unwrap();
+    g.set_sample_on(SampleOn::Gpu);
+    let mut recs = Vec::new();
+    let mut step_and_sample = |g: &mut GpuBackend<_>| {
+        g.advance(5, &mut recs).unwrap();
+        g.sample(true).unwrap()
+    };
+    // The first sample is the host's (no bound yet), the second has no GPU sample before.
+    assert_eq!(step_and_sample(&mut g).moved, None);
+    assert_eq!(step_and_sample(&mut g).moved, None);
+    let p1 = g.positions().unwrap();
+    let s2 = step_and_sample(&mut g);
+    let p2 = g.positions().unwrap();
+    let largest = p1
+        .iter()
+        .zip(&p2)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0, f64::max);
+    let moved = s2.moved.unwrap();
+    assert!(
+        largest > 0.01 && moved >= largest && moved <= largest + 1e-5,
+        "moved {moved}, largest {largest}"
+    );
+    assert_eq!(g.previous_sample_positions().unwrap().unwrap(), p1);
+    // A host sample in between: the GPU's next sample cannot know the moves.
+    g.set_sample_on(SampleOn::Host);
+    step_and_sample(&mut g);
+    g.set_sample_on(SampleOn::Gpu);
+    assert_eq!(step_and_sample(&mut g).moved, None);
+    assert!(step_and_sample(&mut g).moved.is_some());
 }

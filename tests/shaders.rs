@@ -218,7 +218,7 @@ fn shared_structs_match_naga_layouts() {
         &near,
         "SamplePartial",
         GpuSamplePartial,
-        [pair, top, bottom, speed_h, climb, descent, accel]
+        [pair, top, bottom, speed_h, climb, descent, accel, moved]
     );
     let reduce = module("sample_reduce");
     check!(

@@ -36,7 +36,9 @@ pub struct CollisionEvent {
 pub struct Collisions {
     /// Collision distance (the drone's size), m.
     pub size_m: f64,
-    prev: Option<(f64, Vec<DVec3>)>,
+    /// The previous sample's time, s, and its positions unless its check ended early
+    /// without them ([`Collisions::quiet`]).
+    prev: Option<(f64, Option<Vec<DVec3>>)>,
     fallen: Vec<bool>,
     /// Every collision so far, in time order of detection.
     pub events: Vec<CollisionEvent>,
@@ -64,16 +66,47 @@ impl Collisions {
     /// The positions `pos` at time `t` (s): the new collisions since the previous sample,
     /// and the drones that must fall now (each once, in index order).
     pub fn check(&mut self, t: f64, pos: &[DVec3]) -> Vec<usize> {
-        self.check_near(t, pos, None)
+        self.check_near(t, pos, None, None)
+    }
+
+    /// Whether the next check needs the previous sample's positions from the backend (its
+    /// check ended early without them).
+    pub fn needs_before(&self) -> bool {
+        matches!(self.prev, Some((_, None)))
+    }
+
+    /// The check at time `t` (s) ended without positions, where the backend knows the
+    /// sample's closest pair (`closest` m apart) and the largest move of any drone since the
+    /// previous sample, `moved` m (an upper bound): when the pair is at least `size + 2
+    /// moved` apart, no pair can have come within the size, and true is returned (the next
+    /// check then takes this sample's positions from the backend). False: check as usual.
+    pub fn quiet(&mut self, t: f64, closest: Option<f64>, moved: f64) -> bool {
+        let first = self.prev.is_none();
+        if first || closest.is_some_and(|d| d >= self.size_m + 2.0 * moved) {
+            self.prev = Some((t, None));
+            return true;
+        }
+        false
     }
 
     /// [`Collisions::check`] knowing the closest pair of `pos` is `closest_now` m apart (the
     /// sample's exact closest pair, failed drones included): when that is at least
     /// `size + 2 max |d_k|` no pair can have come within the size since the previous sample
     /// (a pair now `r` apart came no closer than `r - |d_i| - |d_j|`), and no pair is
-    /// searched for. Same collisions as without it.
-    pub fn check_near(&mut self, t: f64, pos: &[DVec3], closest_now: Option<f64>) -> Vec<usize> {
-        let Some((t0, p0)) = self.prev.replace((t, pos.to_vec())) else {
+    /// searched for. Same collisions as without it. `before`: the previous sample's
+    /// positions where its check ended early ([`Collisions::needs_before`]); without them
+    /// this check starts afresh, as the first does (the run loop refuses to go on instead).
+    pub fn check_near(
+        &mut self,
+        t: f64,
+        pos: &[DVec3],
+        closest_now: Option<f64>,
+        before: Option<Vec<DVec3>>,
+    ) -> Vec<usize> {
+        let Some((t0, p0)) = self.prev.replace((t, Some(pos.to_vec()))) else {
+            return Vec::new();
+        };
+        let Some(p0) = p0.or(before) else {
             return Vec::new();
         };
         if p0.len() != pos.len() || pos.len() < 2 {
@@ -134,6 +167,45 @@ impl Collisions {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A check that ends early on the closest pair and the largest move (the GPU's sample)
+    /// finds the collisions of checking every sample: two drones closing at 2 m a sample,
+    /// 0.5 m apart at one sample and 1.5 m apart (crossed) at the next, where only
+    /// `size + 2 moved` (2.38 m), not `size + moved`, keeps the check.
+    #[test]
+    fn quiet_checks_miss_no_collision() {
+        let (mut every, mut quiet) = (Collisions::new(0.38, 3), Collisions::new(0.38, 3));
+        let far = DVec3::new(100.0, 0.0, 10.0);
+        let at = |d: f64| {
+            vec![
+                DVec3::new(-d / 2.0, 0.0, 10.0),
+                DVec3::new(d / 2.0, 0.0, 10.0),
+                far,
+            ]
+        };
+        let mut kept: Option<Vec<DVec3>> = None;
+        let (mut skipped, mut checked) = (0, 0);
+        for k in 0..9 {
+            let (t, d) = (0.1 * k as f64, 10.5 - 2.0 * k as f64);
+            let pos = at(d);
+            every.check(t, &pos);
+            // The backend's view: the closest pair now and the move since the last sample.
+            if quiet.quiet(t, Some(d.abs()), 1.0) {
+                skipped += 1;
+            } else {
+                let before = quiet.needs_before().then(|| kept.clone().unwrap());
+                quiet.check_near(t, &pos, Some(d.abs()), before);
+                checked += 1;
+            }
+            kept = Some(pos);
+        }
+        assert_eq!(every.events.len(), 1, "{:?}", every.events);
+        assert_eq!(quiet.events, every.events);
+        assert!(
+            skipped >= 4 && checked >= 2,
+            "{skipped} skipped, {checked} checked"
+        );
+    }
 
     #[test]
     fn crossing_drones_collide_between_samples() {
@@ -248,12 +320,15 @@ mod tests {
                 q[1] = p0[0] + DVec3::new(2.0, 0.0, 0.0);
                 let (mut a, mut b) = (Collisions::new(0.38, n), Collisions::new(0.38, n));
                 a.check(0.0, &q);
-                b.check_near(0.0, &q, None);
+                b.check_near(0.0, &q, None, None);
                 let closest = (0..n)
                     .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
                     .map(|(i, j)| p1[i].distance(p1[j]))
                     .fold(f64::INFINITY, f64::min);
-                let (ha, hb) = (a.check(0.1, &p1), b.check_near(0.1, &p1, Some(closest)));
+                let (ha, hb) = (
+                    a.check(0.1, &p1),
+                    b.check_near(0.1, &p1, Some(closest), None),
+                );
                 assert_eq!(ha, hb, "round {round}");
                 assert_eq!(a.events, b.events);
                 hits += ha.len();
@@ -265,8 +340,11 @@ mod tests {
                 .fold(f64::INFINITY, f64::min);
             let (mut a, mut b) = (Collisions::new(0.38, n), Collisions::new(0.38, n));
             a.check(0.0, &p0);
-            b.check_near(0.0, &p0, None);
-            assert_eq!(a.check(0.1, &p1), b.check_near(0.1, &p1, Some(closest)));
+            b.check_near(0.0, &p0, None, None);
+            assert_eq!(
+                a.check(0.1, &p1),
+                b.check_near(0.1, &p1, Some(closest), None)
+            );
             assert_eq!(a.events, b.events);
             hits += a.events.len();
         }
@@ -276,7 +354,7 @@ mod tests {
         let p0 = [DVec3::ZERO, DVec3::new(0.19, 0.0, 0.0)];
         let p1 = [DVec3::new(-1.5, 0.0, 0.0), DVec3::new(1.69, 0.0, 0.0)];
         let mut c = Collisions::new(0.38, 2);
-        c.check_near(0.0, &p0, None);
-        assert_eq!(c.check_near(0.1, &p1, Some(3.19)), vec![0, 1]);
+        c.check_near(0.0, &p0, None, None);
+        assert_eq!(c.check_near(0.1, &p1, Some(3.19), None), vec![0, 1]);
     }
 }

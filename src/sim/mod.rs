@@ -264,6 +264,12 @@ pub trait Backend {
             mode.name()
         )))
     }
+    /// The body positions at the previous sample, when the backend kept them (a backend
+    /// whose samples report `moved` must: the collision check asks for them when the
+    /// previous sample's check ended without positions).
+    fn previous_sample_positions(&mut self) -> Result<Option<Vec<DVec3>>> {
+        Ok(None)
+    }
     /// Which CSR entries' links are down now (None when links never drop).
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok(None)

@@ -265,7 +265,18 @@ fn collide(
             c.fell(i);
         }
     }
-    let hit = c.check_near(t, pos, closest);
+    let before = if c.needs_before() {
+        let p = backend.previous_sample_positions()?.ok_or_else(|| {
+            crate::error::Error::Backend(format!(
+                "the {} backend skipped a collision check but kept no positions of that sample",
+                backend.name()
+            ))
+        })?;
+        Some(p)
+    } else {
+        None
+    };
+    let hit = c.check_near(t, pos, closest, before);
     if !hit.is_empty() {
         backend.fail(&hit, FaultMode::Fall)?;
         live.on = true;
@@ -316,7 +327,13 @@ pub fn run_recorded(
         let s = backend.sample(opts.kinematics)?;
         monitor(&s);
         dmpc = s.dmpc;
-        if live.on || collisions.is_some() {
+        // A collision check that can end on the sample's closest pair and largest move
+        // needs no positions (the live graph always does).
+        let quiet = match (collisions.as_mut(), s.moved) {
+            (Some(c), Some(moved)) if !live.on => c.quiet(s.t, s.closest.map(|c| c.0), moved),
+            _ => false,
+        };
+        if live.on || (collisions.is_some() && !quiet) {
             let pos = backend.positions()?;
             if let Some(c) = collisions.as_mut() {
                 let closest = s.closest.map(|c| c.0);

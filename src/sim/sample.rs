@@ -108,6 +108,9 @@ pub struct Sample {
     pub closest: Option<(f64, usize, usize)>,
     /// Extremes over the drones still flying.
     pub extremes: Extremes,
+    /// The largest move of any drone since the previous sample, m, an upper bound, when the
+    /// backend knows it without handing positions over (the GPU's sample; None otherwise).
+    pub moved: Option<f64>,
     /// What the DMPC planners have done so far, when the law is DMPC (their solves are
     /// the backend's work like the step's).
     pub dmpc: Option<crate::control::dmpc::DmpcStats>,
@@ -133,6 +136,7 @@ impl Sample {
             t,
             closest: crate::spatial::closest_pair(&k.pos, hint),
             extremes,
+            moved: None,
             dmpc: None,
         }
     }

@@ -524,6 +524,7 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
             t: self.time(),
             closest,
             extremes,
+            moved: None,
             dmpc: self.dmpc.as_ref().map(|d| d.stats()),
         })
     }

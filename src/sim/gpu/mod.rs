@@ -65,6 +65,12 @@ pub struct GpuBackend<V: GpuVehicle> {
     sample_on: SampleOn,
     /// Samples reduced on the GPU so far (the rest on the host).
     gpu_samples: u64,
+    /// The step at which a GPU sample last wrote each of the sampler's position buffers.
+    prev_written: [Option<u64>; 2],
+    /// The steps of the last sample and of the one before (any kind).
+    sample_steps: [Option<u64>; 2],
+    /// Read-backs of every drone's state so far.
+    state_reads: u64,
     /// The body positions the last sample read and its step: `positions` at that step (the
     /// collision check right after the sample) takes them instead of reading them again.
     sampled: Option<(u64, Vec<DVec3>)>,
@@ -380,6 +386,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
             sampler,
             sample_on: SampleOn::default_for(&ctx.adapter),
             gpu_samples: 0,
+            prev_written: [None; 2],
+            sample_steps: [None; 2],
+            state_reads: 0,
             sampled: None,
             params_host,
             params,
@@ -458,6 +467,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
         self.sample_on = on;
     }
 
+    /// How many times every drone's state was read back so far.
+    pub fn state_reads(&self) -> u64 {
+        self.state_reads
+    }
+
     /// How many samples were reduced on the GPU so far.
     pub fn gpu_samples(&self) -> u64 {
         self.gpu_samples
@@ -466,6 +480,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// Replaces the states (equivalence tests start both backends from the same states).
     pub fn set_states(&mut self, states: &[V::State]) {
         self.sampled = None;
+        self.prev_written = [None; 2];
         let g: Vec<GpuState> = states.iter().map(|s| V::to_gpu(s, self.origin)).collect();
         self.ctx
             .queue
@@ -486,6 +501,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         );
         self.ctx.queue.submit([enc.finish()]);
         let g: Vec<GpuState> = self.read(&self.states_read, size)?;
+        self.state_reads += 1;
         Ok(g.iter().map(|s| V::from_gpu(s, self.origin)).collect())
     }
 
@@ -788,6 +804,7 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
             _ => self.host_sample(kinematics)?,
         };
         self.last_closest = s.closest.map(|(d, i, j)| (d, [i, j]));
+        self.sample_steps = [Some(self.step), self.sample_steps[0]];
         Ok(s)
     }
 
@@ -802,6 +819,29 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
             q.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params_host));
         }
         Ok(())
+    }
+
+    fn previous_sample_positions(&mut self) -> Result<Option<Vec<DVec3>>> {
+        let before = self.sample_steps[1];
+        let Some(side) = (0..2).find(|&k| before.is_some() && self.prev_written[k] == before)
+        else {
+            return Ok(None);
+        };
+        let Some(sm) = &self.sampler else {
+            return Ok(None);
+        };
+        let size = (self.swarm.len() * 32) as u64;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(sm.prev(side), 0, &self.states_read, 0, size);
+        self.ctx.queue.submit([enc.finish()]);
+        let v: Vec<[f32; 4]> = self.read(&self.states_read, size)?;
+        let d3 = |a: &[f32; 4]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+        // As `from_gpu` adds them: a + lo + origin.
+        Ok(Some(
+            v.chunks_exact(2)
+                .map(|p| d3(&p[0]) + d3(&p[1]) + self.origin)
+                .collect(),
+        ))
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
@@ -885,13 +925,25 @@ impl<V: GpuVehicle> GpuBackend<V> {
             step: self.step.min(u32::MAX as u64) as u32,
             _pad: [0; 3],
         };
+        // The moves are from the positions the previous sample wrote, when it was a GPU
+        // sample; this one writes the other buffer (the previous stays for the collision
+        // check, `previous_sample_positions`).
+        let last = self.sample_steps[0];
+        let from = (0..2).find(|&k| last.is_some() && self.prev_written[k] == last);
+        let out = from.map_or(0, |k| 1 - k);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         let clear_scan = [&self.pipelines[3], &self.pipelines[4]];
-        let read = sm.record(&self.ctx.queue, &mut enc, clear_scan, self.cur, &sp);
+        let read = sm.record(&self.ctx.queue, &mut enc, clear_scan, self.cur, out, &sp);
         self.ctx.queue.submit([enc.finish()]);
         let size = std::mem::size_of::<sampler::GpuSampleResult>() as u64;
         let r: Vec<sampler::GpuSampleResult> = self.read(read, size)?;
         let r = r[0];
+        self.prev_written[out] = Some(self.step);
+        // An upper bound: the f32 rounding of the squared double-float difference is far
+        // below the margin.
+        let moved = from
+            .filter(|_| r.part.moved.i != u32::MAX)
+            .map(|_| (r.part.moved.hi as f64).sqrt() * (1.0 + 1e-5) + 1e-6);
         let v = &self.swarm.vehicle;
         let state = |k: usize| V::from_gpu(&r.states[k], self.origin);
         let wind = |k: usize| {
@@ -954,6 +1006,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             t: self.time(),
             closest,
             extremes: x,
+            moved,
             dmpc: None,
         })
     }

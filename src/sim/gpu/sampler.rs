@@ -64,6 +64,8 @@ pub struct GpuSamplePartial {
     pub descent: GpuPick,
     /// Largest acceleration (squared).
     pub accel: GpuPick,
+    /// Largest move since the previous sample (squared), failed drones included.
+    pub moved: GpuPick,
 }
 
 /// What comes back (`SampleResult` in WGSL): the picks and the state and wind of each drone
@@ -81,8 +83,8 @@ pub struct GpuSampleResult {
 
 const _: () = {
     assert!(std::mem::size_of::<GpuSampleParams>() == 32);
-    assert!(std::mem::size_of::<GpuSamplePartial>() == 112);
-    assert!(std::mem::size_of::<GpuSampleResult>() == 112 + 8 * 112 + 8 * 16);
+    assert!(std::mem::size_of::<GpuSamplePartial>() == 128);
+    assert!(std::mem::size_of::<GpuSampleResult>() == 128 + 8 * 112 + 8 * 16);
 };
 
 /// The sample kernels, in dispatch order after `grid_clear`: count, (`grid_scan`), scatter,
@@ -100,8 +102,13 @@ pub struct Sampler {
     result: wgpu::Buffer,
     result_read: wgpu::Buffer,
     pipelines: [wgpu::ComputePipeline; 4],
-    /// [kernel][cur]: count, scatter, near, reduce over `states[cur]`.
-    groups: [[wgpu::BindGroup; 2]; 4],
+    /// [kernel][cur]: count, scatter, reduce over `states[cur]`.
+    groups: [[wgpu::BindGroup; 2]; 3],
+    /// The near kernel's [cur][out]: over `states[cur]`, writing `prev[out]`.
+    near: [[wgpu::BindGroup; 2]; 2],
+    /// Positions at two samples, n (a, 0), (lo, 0) pairs each: each sample reads one and
+    /// writes the other.
+    prev: [wgpu::Buffer; 2],
     /// `grid_clear` and `grid_scan` over the sample's grid.
     grid_groups: [wgpu::BindGroup; 2],
     table_groups: u32,
@@ -150,6 +157,7 @@ impl Sampler {
             wgpu::BufferUsages::MAP_READ | dst,
         );
         let pipelines = SAMPLE_KERNELS.map(|k| kernels::pipeline(dev, k, constants));
+        let prev = [0, 1].map(|_| zeros("sample prev", 32 * n, st | wgpu::BufferUsages::COPY_SRC));
         let bind = |pl: &wgpu::ComputePipeline, label: &str, bufs: &[&wgpu::Buffer]| {
             bind_group(dev, pl, label, bufs)
         };
@@ -170,6 +178,15 @@ impl Sampler {
             }),
             [0, 1].map(|c| {
                 bind(
+                    &pipelines[3],
+                    "sample_reduce",
+                    &[inp.params, &partials, inp.states[c], inp.world, &result],
+                )
+            }),
+        ];
+        let near = [0, 1].map(|c| {
+            [0, 1].map(|out| {
+                bind(
                     &pipelines[2],
                     "sample_near",
                     &[
@@ -181,17 +198,12 @@ impl Sampler {
                         inp.faults,
                         inp.world,
                         &partials,
+                        &prev[1 - out],
+                        &prev[out],
                     ],
                 )
-            }),
-            [0, 1].map(|c| {
-                bind(
-                    &pipelines[3],
-                    "sample_reduce",
-                    &[inp.params, &partials, inp.states[c], inp.world, &result],
-                )
-            }),
-        ];
+            })
+        });
         let grid_groups = [
             bind(inp.clear, "sample grid_clear", &[inp.params, &grid]),
             bind(inp.scan, "sample grid_scan", &[inp.params, &grid]),
@@ -202,21 +214,26 @@ impl Sampler {
             result_read,
             pipelines,
             groups,
+            near,
+            prev,
             grid_groups,
             table_groups: (table as u32).div_ceil(WORKGROUP),
             n_groups: p.n_groups,
         }
     }
 
-    /// Writes `sp` and records the sample of `states[cur]` and the copy of its result for
-    /// reading (`clear`, `scan`: the backend's `grid_clear` and `grid_scan` pipelines);
-    /// returns the buffer to read once submitted.
+    /// Writes `sp` and records the sample of `states[cur]`, its positions into `prev[out]`
+    /// (the moves are taken from the other), and the copy of its result for reading
+    /// (`clear`, `scan`: the backend's `grid_clear` and `grid_scan` pipelines); returns the
+    /// buffer to read once submitted.
+    #[allow(clippy::too_many_arguments)]
     pub fn record(
         &self,
         queue: &wgpu::Queue,
         enc: &mut wgpu::CommandEncoder,
         [clear, scan]: [&wgpu::ComputePipeline; 2],
         cur: usize,
+        out: usize,
         sp: &GpuSampleParams,
     ) -> &wgpu::Buffer {
         queue.write_buffer(&self.params, 0, bytemuck::bytes_of(sp));
@@ -230,8 +247,8 @@ impl Sampler {
                 (&self.pipelines[0], &self.groups[0][cur], self.n_groups),
                 (scan, &self.grid_groups[1], 1),
                 (&self.pipelines[1], &self.groups[1][cur], self.n_groups),
-                (&self.pipelines[2], &self.groups[2][cur], self.n_groups),
-                (&self.pipelines[3], &self.groups[3][cur], 1),
+                (&self.pipelines[2], &self.near[cur][out], self.n_groups),
+                (&self.pipelines[3], &self.groups[2][cur], 1),
             ];
             for (pl, g, n) in steps {
                 pass.set_pipeline(pl);
@@ -242,5 +259,13 @@ impl Sampler {
         let size = std::mem::size_of::<GpuSampleResult>() as u64;
         enc.copy_buffer_to_buffer(&self.result, 0, &self.result_read, 0, size);
         &self.result_read
+    }
+}
+
+impl Sampler {
+    /// The positions buffer `side` (written by the sample that wrote it): n pairs of vec4,
+    /// (a, 0) then (lo, 0).
+    pub fn prev(&self, side: usize) -> &wgpu::Buffer {
+        &self.prev[side]
     }
 }
