@@ -116,12 +116,19 @@ pub struct GpuContext {
 }
 
 impl GpuContext {
-    /// Opens the adapter wgpu prefers; `None` when the machine has none.
+    /// Opens the adapter wgpu prefers, with timestamp queries and subgroup operations where
+    /// it has them; `None` when the machine has none.
     pub fn new() -> Result<Option<Self>, String> {
+        Self::with_features(wgpu::Features::TIMESTAMP_QUERY | wgpu::Features::SUBGROUP)
+    }
+
+    /// [`GpuContext::new`] asking for no more than `wanted` of the adapter's features (the
+    /// kernels take subgroup operations where the device has them).
+    pub fn with_features(wanted: wgpu::Features) -> Result<Option<Self>, String> {
         let Some((adapter, summary)) = request_adapter() else {
             return Ok(None);
         };
-        let features = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let features = adapter.features() & wanted;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("swarmlight"),
             required_features: features,

@@ -281,3 +281,55 @@ fn whole_runs_agree_lattice_1k() {
         None,
     );
 }
+
+/// The `control` kernel's workgroup fold with subgroup operations (where the device has
+/// them) and without gives the same step: states bit for bit (the fold touches only the
+/// records), maxima, minima and counts exactly, and sums to f32 summation order (1e-5
+/// relative).
+#[test]
+fn the_subgroup_fold_gives_the_same_records() {
+    let Some(ctx) = gpu("the_subgroup_fold_gives_the_same_records") else {
+        return;
+    };
+    if !ctx.device.features().contains(wgpu::Features::SUBGROUP) {
+        eprintln!("SKIPPED the subgroup fold: the adapter has no subgroup operations");
+        return;
+    }
+    let plain_ctx = swarmlight::gpu::GpuContext::with_features(wgpu::Features::empty())
+        .unwrap()
+        .unwrap();
+    assert!(!plain_ctx
+        .device
+        .features()
+        .contains(wgpu::Features::SUBGROUP));
+    let sc = swarmlight::bench::filter_scenario(1500, true).unwrap();
+    let VehicleSpec::Multirotor(mr) = sc.vehicle else {
+        unreachable!()
+    };
+    let (mut a, mut b) = (
+        GpuBackend::new(sc.swarm(mr), ctx).unwrap(),
+        GpuBackend::new(sc.swarm(mr), plain_ctx).unwrap(),
+    );
+    let (mut ra, mut rb) = (Vec::new(), Vec::new());
+    a.advance(60, &mut ra).unwrap();
+    b.advance(60, &mut rb).unwrap();
+    assert_eq!(a.positions().unwrap(), b.positions().unwrap());
+    let rel = |x: f64, y: f64| (x - y).abs() <= 1e-5 * x.abs().max(y.abs()) + 1e-30;
+    for (x, y) in ra.iter().zip(&rb) {
+        assert!(
+            rel(x.h_d, y.h_d),
+            "H_d at t = {}: {} vs {}",
+            x.t,
+            x.h_d,
+            y.h_d
+        );
+        assert!(rel(x.e_rms, y.e_rms), "e_rms at t = {}", x.t);
+        assert_eq!(x.e_max, y.e_max, "e_max at t = {}", x.t);
+        assert_eq!(x.cohesion, y.cohesion, "cohesion at t = {}", x.t);
+        assert_eq!(x.saturated, y.saturated, "saturated at t = {}", x.t);
+        assert_eq!(x.filtered, y.filtered, "filtered at t = {}", x.t);
+        assert_eq!(x.barrier_min, y.barrier_min, "barrier at t = {}", x.t);
+    }
+    // The drones were pulling in from their 1 m errors, with the filter's barriers taken.
+    assert!(ra[0].e_max > 0.1 && ra.iter().all(|r| r.barrier_min < 1e30));
+}

@@ -23,6 +23,27 @@ fn module(name: &str) -> naga::Module {
     m
 }
 
+/// `control`'s entry point for devices with subgroup operations validates with them.
+#[test]
+fn the_subgroup_control_kernel_validates() {
+    let src = swarmlight::sim::gpu::kernels::source_for("control", true).unwrap();
+    assert!(
+        src.contains("subgroupAdd"),
+        "the subgroup entry point is in"
+    );
+    assert_eq!(src.matches("fn main(").count(), 1, "one entry point");
+    let m = naga::front::wgsl::parse_str(&src)
+        .unwrap_or_else(|e| panic!("control (subgroups): {}", e.emit_to_string(&src)));
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::SUBGROUP,
+    )
+    .subgroup_stages(naga::valid::ShaderStages::COMPUTE)
+    .subgroup_operations(naga::valid::SubgroupOperationSet::ARITHMETIC)
+    .validate(&m)
+    .unwrap_or_else(|e| panic!("control (subgroups) does not validate: {e:?}"));
+}
+
 #[test]
 fn every_kernel_validates() {
     for (name, _) in KERNELS {
