@@ -335,6 +335,13 @@ pub fn assign(sizes: &[usize]) -> Vec<AssignRow> {
         .collect()
 }
 
+/// The GPU the benches that need one open (an error when there is none).
+fn gpu_context() -> Result<crate::gpu::GpuContext> {
+    crate::gpu::GpuContext::new()
+        .map_err(crate::Error::Backend)?
+        .ok_or_else(|| crate::Error::Backend("no GPU adapter".into()))
+}
+
 /// One step's kernels as timed: which step (`gpu`, `gpu-plain`, `gpu-mr`, `gpu-mr+cbf`), each
 /// kernel's device time, and the wall time of the timed steps, s.
 pub struct KernelGroup {
@@ -370,11 +377,6 @@ pub fn kernels(n: usize, steps: usize, filter: bool) -> Result<Vec<KernelGroup>>
             wall,
         })
     }
-    let ctx = || -> Result<crate::gpu::GpuContext> {
-        crate::gpu::GpuContext::new()
-            .map_err(crate::Error::Backend)?
-            .ok_or_else(|| crate::Error::Backend("no GPU adapter".into()))
-    };
     if filter {
         let mut out = Vec::new();
         for (cbf, step) in [(false, "gpu-mr"), (true, "gpu-mr+cbf")] {
@@ -382,7 +384,11 @@ pub fn kernels(n: usize, steps: usize, filter: bool) -> Result<Vec<KernelGroup>>
             let crate::sim::VehicleSpec::Multirotor(mr) = sc.vehicle else {
                 unreachable!("the filter bench flies multirotors")
             };
-            out.push(timed(step, GpuBackend::new(sc.swarm(mr), ctx()?)?, steps)?);
+            out.push(timed(
+                step,
+                GpuBackend::new(sc.swarm(mr), gpu_context()?)?,
+                steps,
+            )?);
         }
         return Ok(out);
     }
@@ -390,7 +396,11 @@ pub fn kernels(n: usize, steps: usize, filter: bool) -> Result<Vec<KernelGroup>>
     let crate::sim::VehicleSpec::FixedWing(fw) = sc.vehicle else {
         unreachable!("the bench flies fixed-wings")
     };
-    let mut out = vec![timed("gpu", GpuBackend::new(sc.swarm(fw), ctx()?)?, steps)?];
+    let mut out = vec![timed(
+        "gpu",
+        GpuBackend::new(sc.swarm(fw), gpu_context()?)?,
+        steps,
+    )?];
     // The plain step on the same drones, for the comparison.
     if let Some(p) = plain::PlainStep::new_for(&sc) {
         let mut p = p?;
@@ -432,10 +442,7 @@ pub fn sample(sizes: &[usize], reps: usize) -> Result<Vec<SampleRow>> {
         let crate::sim::VehicleSpec::Multirotor(mr) = sc.vehicle else {
             unreachable!("the filter bench flies multirotors")
         };
-        let ctx = crate::gpu::GpuContext::new()
-            .map_err(crate::Error::Backend)?
-            .ok_or_else(|| crate::Error::Backend("no GPU adapter".into()))?;
-        let mut be = GpuBackend::new(sc.swarm(mr), ctx)?;
+        let mut be = GpuBackend::new(sc.swarm(mr), gpu_context()?)?;
         be.advance(20, &mut Vec::new())?;
         let mut ms = [0.0; 2];
         let mut closest = [f64::NAN; 2];
