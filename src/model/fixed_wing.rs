@@ -269,6 +269,20 @@ impl Vehicle for FixedWing {
         clamped
     }
 
+    /// In groups of [`super::lanes::LANES`] (`model/groups.rs`), bit for bit `integrate`'s.
+    fn integrate_many(
+        &self,
+        states: &mut [FixedWingState],
+        pres: &[(f64, f64)],
+        dt: f64,
+        winds: &[DVec3],
+        live: &[bool],
+        clamped: &mut [bool],
+    ) {
+        let simd = super::lanes::Simd::detect();
+        self.integrate_lanes(states, pres, dt, winds, live, clamped, simd);
+    }
+
     const WIND_IN_VELOCITY: bool = true;
 
     #[inline(always)]

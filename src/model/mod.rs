@@ -3,6 +3,8 @@
 //! the vehicle's own commands (DESIGN §1).
 
 pub mod fixed_wing;
+mod groups;
+pub mod lanes;
 pub mod multirotor;
 
 pub use fixed_wing::{FixedWing, FixedWingState};
@@ -89,10 +91,48 @@ pub trait Vehicle: Send + Sync {
     /// Sets the held commands so the control point accelerates at `u` now (saturated where
     /// a limit forbids it; the multirotor's autopilot tracks `u` through its cascade).
     fn input_map(&self, s: &mut Self::State, pre: &Self::Pre, u: DVec3, ctx: &InputCtx) -> Command;
+    /// [`Vehicle::input_map`] for each drone `k` of `states` with `live[k]` (command
+    /// `us[k]`, context `ctxs[k]`), its result in `cmds[k]`; the others are left as they
+    /// are. Bit for bit `input_map`'s; this default is that loop, the multirotor runs its
+    /// cascade in lanes ([`lanes`]).
+    fn input_map_many(
+        &self,
+        states: &mut [Self::State],
+        pres: &[Self::Pre],
+        us: &[DVec3],
+        ctxs: &[InputCtx],
+        live: &[bool],
+        cmds: &mut [Command],
+    ) {
+        for k in 0..states.len() {
+            if live[k] {
+                cmds[k] = self.input_map(&mut states[k], &pres[k], us[k], &ctxs[k]);
+            }
+        }
+    }
     /// Integrates one period `dt` (s) with RK4 under the held commands and the wind `wind`
     /// (m/s, held over the period), then applies the state clamps; returns whether a clamp
     /// was active.
     fn integrate(&self, s: &mut Self::State, pre: &Self::Pre, dt: f64, wind: DVec3) -> bool;
+    /// [`Vehicle::integrate`] for each drone `k` of `states` with `live[k]` (under
+    /// `winds[k]`), its result in `clamped[k]`; the others are left as they are. Every drone
+    /// ends bit for bit where `integrate` would take it. This default is that loop; the
+    /// vehicles run groups of drones in lanes ([`lanes`]).
+    fn integrate_many(
+        &self,
+        states: &mut [Self::State],
+        pres: &[Self::Pre],
+        dt: f64,
+        winds: &[DVec3],
+        live: &[bool],
+        clamped: &mut [bool],
+    ) {
+        for k in 0..states.len() {
+            if live[k] {
+                clamped[k] = self.integrate(&mut states[k], &pres[k], dt, winds[k]);
+            }
+        }
+    }
     /// Whether the wind adds to the control point's ground velocity (fixed-wing: the
     /// kinematics carry it, `pdot = V e1 + w`); multirotors measure their ground velocity
     /// in the state itself.

@@ -186,7 +186,7 @@ pub struct Multirotor {
     pub a_max: f64,
     /// `tan(envelope.tilt_max_deg)`, taken once by [`Multirotor::new`] (the cascade needs
     /// it for every drone and step; build a new `Multirotor` to change the envelope).
-    tilt_tan: f64,
+    pub(super) tilt_tan: f64,
 }
 
 impl Default for Multirotor {
@@ -409,6 +409,39 @@ impl Vehicle for Multirotor {
             s.eps_v += dt * u - (s.v - v0);
         }
         false
+    }
+
+    /// In groups of [`super::lanes::LANES`] (`model/groups.rs`), bit for bit `input_map`'s.
+    fn input_map_many(
+        &self,
+        states: &mut [MultirotorState],
+        _pres: &[()],
+        us: &[DVec3],
+        ctxs: &[InputCtx],
+        live: &[bool],
+        cmds: &mut [Command],
+    ) {
+        self.input_map_lanes(states, us, ctxs, live, cmds, super::lanes::Simd::detect());
+    }
+
+    /// In groups of [`super::lanes::LANES`] (`model/groups.rs`), bit for bit `integrate`'s.
+    fn integrate_many(
+        &self,
+        states: &mut [MultirotorState],
+        _pres: &[()],
+        dt: f64,
+        winds: &[DVec3],
+        live: &[bool],
+        clamped: &mut [bool],
+    ) {
+        self.integrate_lanes(
+            states,
+            dt,
+            winds,
+            live,
+            clamped,
+            super::lanes::Simd::detect(),
+        );
     }
 
     const WIND_IN_VELOCITY: bool = false;

@@ -8,7 +8,7 @@ use crate::control::cbf::{cbf, CbfParams, Neighbours, Sensed};
 use crate::control::integral::Shift;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
-use crate::model::{InputCtx, Vehicle};
+use crate::model::{Command, InputCtx, Vehicle};
 use crate::sim::StepPartial;
 use crate::world::faults::{failed, Faults};
 use crate::world::step::DroneWorld;
@@ -65,9 +65,46 @@ pub fn coupling(law: Law, graph: &Csr, errs: &[DroneError], i: usize) -> Couplin
     c
 }
 
+/// What the first part of [`control`] leaves for the last about one healthy drone, after
+/// the plant has moved: its terms of the step's reductions, added then in the order the
+/// shader adds them.
+#[derive(Clone, Copy, Default)]
+struct Held {
+    /// The formation's command, m/s².
+    u: DVec3,
+    /// `|m|`, the momentum error's norm, m/s.
+    m_len: f64,
+    /// `|a - u|` at the period's start, m/s².
+    delta0: f64,
+    /// The ZOH mismatch terms (the command's, the integrator's) of `edot_delta`.
+    edot_delta: [f64; 2],
+    /// The rounding allowance term.
+    h_round: f64,
+    /// The integrator's term of `H_d`.
+    h_z: f64,
+    /// The drone's own and its edges' terms of `H_d`.
+    h_own: f64,
+    /// Largest squared body-error difference to a live neighbour, m².
+    cohesion_sq: f64,
+    /// The integral action holds still this period: on the ground, filtered, or the
+    /// stiffness demand beyond the vehicle's integral range (and where the autopilot
+    /// saturates, which the input map tells later).
+    integ_held: bool,
+    /// Otherwise its rate `K_i grad`, m/s².
+    integ_rate: DVec3,
+    /// The safety filter changed it.
+    filtered: bool,
+}
+
 /// Steps the drones `first..first + states.len()` and returns their partial reductions;
 /// `dw` are their world states and `links` the down flags of their CSR entries (empty when
 /// links never drop).
+///
+/// In three parts, where the shader does one drone start to end: each drone's coupling,
+/// law and filter; then the input map and the plant over the period for all of them at
+/// once ([`Vehicle::input_map_many`], [`Vehicle::integrate_many`], in lanes); then each
+/// drone's integrator, ground contact and reductions. Each drone's arithmetic and the order
+/// of the sums are the one-pass order, so the results are the one-pass results bit for bit.
 #[inline(always)]
 pub fn control<V: Vehicle>(
     p: &ControlParams<V>,
@@ -82,6 +119,13 @@ pub fn control<V: Vehicle>(
     let base = p.graph.row_ptr[first] as usize;
     let mut cands = Vec::new();
     let integral_range = p.vehicle.integral_range();
+    let n = states.len();
+    let mut held = vec![Held::default(); n];
+    let mut winds = vec![DVec3::ZERO; n];
+    let mut live = vec![false; n];
+    let mut clamped = vec![false; n];
+    let mut ctxs = vec![InputCtx::default(); n];
+    let mut u_cmds = vec![DVec3::ZERO; n];
     for (k, (s, d)) in states.iter_mut().zip(dw.iter_mut()).enumerate() {
         let i = first + k;
         let err = &p.errs[i];
@@ -115,9 +159,6 @@ pub fn control<V: Vehicle>(
         }
         if let Some(mode) = fault {
             p.vehicle.failed_step(s, mode, d.wind, p.ground_z, p.dt);
-            if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
-                part.nonfinite = Some(i);
-            }
             continue;
         }
         part.healthy += 1;
@@ -156,23 +197,23 @@ pub fn control<V: Vehicle>(
             }
             _ => (u, false),
         };
+        let h = &mut held[k];
         let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
         let m = err.edot + g.ki * z - p.shift.s;
-        let mut delta0 = 0.0;
         if p.judged {
             let delta = p.vehicle.held_accel(s, &pre, d.wind) - u;
-            delta0 = delta.length();
-            part.edot_delta += (m.length_squared() * delta.length_squared()).sqrt();
+            h.delta0 = delta.length();
+            h.edot_delta[0] = (m.length_squared() * delta.length_squared()).sqrt();
             if g.ki > 0.0 {
                 let dz = d.integ.rate - g.ki * grad;
                 let hz = g.ki * m + (z - p.shift.z);
-                part.edot_delta += (hz.length_squared() * dz.length_squared()).sqrt();
+                h.edot_delta[1] = (hz.length_squared() * dz.length_squared()).sqrt();
             }
         }
         // Rounding allowance of H_d: its gradient times the rounding of the errors (the
         // control point's and the reference's, scaled in the errors pass).
         let grad_len = grad.length();
-        part.h_round += 4.0 * p.eps * (grad_len * err.round_h + m.length() * err.round_hdot);
+        h.h_round = 4.0 * p.eps * (grad_len * err.round_h + m.length() * err.round_hdot);
         // Input map (the autopilot), then the integrator: its rate held over the period (z
         // continuous, piecewise linear), and held still (conditional integration, no
         // wind-up) while the command saturates or is filtered, the stiffness demand is beyond
@@ -185,42 +226,81 @@ pub fn control<V: Vehicle>(
             hold: grounded || filtered,
             dt: p.dt,
         };
-        let cmd = p.vehicle.input_map(s, &pre, u_cmd, &ctx);
+        ctxs[k] = ctx;
+        u_cmds[k] = u_cmd;
         if g.ki > 0.0 {
-            let beyond = grad_len > integral_range;
-            d.integ.rate = if grounded || cmd.saturated || filtered || beyond {
+            h.integ_held = grounded || filtered || grad_len > integral_range;
+            h.integ_rate = g.ki * grad;
+            h.h_z = 0.5 * (z - p.shift.z).length_squared();
+        }
+        let es = err.e - p.shift.e;
+        h.h_own = hamiltonian::own(g, es, m) + h_edges;
+        h.u = u;
+        h.m_len = m.length();
+        h.cohesion_sq = cohesion_sq;
+        h.filtered = filtered;
+        winds[k] = d.wind;
+        live[k] = true;
+    }
+    // The input map (the autopilot), then the plant over one period under each drone's
+    // wind.
+    let pres = &p.pres[first..first + n];
+    let mut cmds = vec![Command::default(); n];
+    p.vehicle
+        .input_map_many(states, pres, &u_cmds, &ctxs, &live, &mut cmds);
+    p.vehicle
+        .integrate_many(states, pres, p.dt, &winds, &live, &mut clamped);
+    for (k, s) in states.iter_mut().enumerate() {
+        let i = first + k;
+        if !live[k] {
+            if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
+                part.nonfinite = Some(i);
+            }
+            continue;
+        }
+        let (h, err, pre, wind, cmd) = (&held[k], &p.errs[i], &p.pres[i], winds[k], cmds[k]);
+        // The integrator's rate, held over the period.
+        if g.ki > 0.0 {
+            let d = &mut dw[k];
+            d.integ.rate = if h.integ_held || cmd.saturated {
                 DVec3::ZERO
             } else {
-                g.ki * grad
+                h.integ_rate
             };
-            d.integ.z = z + p.dt * d.integ.rate;
-            part.h_d += 0.5 * (z - p.shift.z).length_squared();
+            d.integ.z += p.dt * d.integ.rate;
         }
-        // The plant over one period under the drone's wind.
-        let clamped = p.vehicle.integrate(s, &pre, p.dt, d.wind);
-        let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped;
+        if p.judged {
+            part.edot_delta += h.edot_delta[0];
+            if g.ki > 0.0 {
+                part.edot_delta += h.edot_delta[1];
+            }
+        }
+        part.h_round += h.h_round;
+        if g.ki > 0.0 {
+            part.h_d += h.h_z;
+        }
+        let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped[k];
         // A lagged actuator's mismatch moves within the period: the bound takes the larger
         // of its values at the period's ends (the thrust moves on a near-straight line, so
         // |a - u| is largest at an end), and |m| grown by at most dt (|u - hddot_d| + |a - u|)
         // over the period.
         if p.judged && V::LAGGED {
-            let delta1 = (p.vehicle.held_accel(s, &pre, d.wind) - u).length();
-            let dmax = delta0.max(delta1);
-            let m_max = m.length() + p.dt * ((u - err.hddot_d).length() + dmax);
-            part.edot_delta += m_max * dmax - m.length() * delta0;
+            let delta1 = (p.vehicle.held_accel(s, pre, wind) - h.u).length();
+            let dmax = h.delta0.max(delta1);
+            let m_max = h.m_len + p.dt * ((h.u - err.hddot_d).length() + dmax);
+            part.edot_delta += m_max * dmax - h.m_len * h.delta0;
         }
         // Reductions.
-        let es = err.e - p.shift.e;
-        part.h_d += hamiltonian::own(g, es, m) + h_edges;
+        part.h_d += h.h_own;
         let eb2 = err.eb.length_squared();
         part.e_max_sq = part.e_max_sq.max(eb2);
         part.e_sq_sum += eb2;
-        part.cohesion_sq = part.cohesion_sq.max(cohesion_sq);
+        part.cohesion_sq = part.cohesion_sq.max(h.cohesion_sq);
         let rate = cmd.change / p.dt;
         part.cmd_rate_sum += rate;
         part.cmd_rate_sq_sum += rate * rate;
-        part.saturated += (cmd.saturated || clamped || filtered) as u32;
-        part.filtered += filtered as u32;
+        part.saturated += (cmd.saturated || clamped || h.filtered) as u32;
+        part.filtered += h.filtered as u32;
         if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
             part.nonfinite = Some(i);
         }
