@@ -16,6 +16,16 @@ fn lane<S>(s: &[S], f: impl Fn(&S) -> f64) -> Lane {
     std::array::from_fn(|l| f(&s[l]))
 }
 
+/// The three components of a vector of each state of a group.
+#[inline(always)]
+fn lane3<S>(s: &[S], f: impl Fn(&S) -> DVec3) -> [Lane; 3] {
+    [
+        lane(s, |s| f(s).x),
+        lane(s, |s| f(s).y),
+        lane(s, |s| f(s).z),
+    ]
+}
+
 /// A vehicle's plant in groups: `group` integrates [`LANES`] drones, `one` a single one
 /// (the remainder). Methods, not closures, so that their `#[inline(always)]` bodies are
 /// compiled inside the AVX2 entry points.
@@ -56,38 +66,53 @@ fn in_groups<G: Grouped>(
     }
 }
 
-/// [`in_groups`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn in_groups_avx2<G: Grouped>(
-    v: &G,
-    states: &mut [G::S],
-    pres: &[G::P],
-    winds: &[DVec3],
-    live: &[bool],
-    clamped: &mut [bool],
-) {
-    in_groups(v, states, pres, winds, live, clamped)
+/// Work on a chunk of drones whose `#[inline(always)]` body is compiled into the caller's
+/// code: the baseline's in [`run_in`], AVX2's in its AVX2 entry point.
+trait Kernel {
+    fn run(self);
 }
 
-/// [`in_groups`] in `simd`'s code (the baseline where the processor lacks it).
-fn in_groups_for<G: Grouped>(
-    simd: Simd,
-    v: &G,
-    states: &mut [G::S],
-    pres: &[G::P],
-    winds: &[DVec3],
-    live: &[bool],
-    clamped: &mut [bool],
-) {
+/// [`Kernel::run`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<K: Kernel>(k: K) {
+    k.run()
+}
+
+/// [`Kernel::run`] in `simd`'s code (the baseline where the processor lacks it).
+fn run_in<K: Kernel>(simd: Simd, k: K) {
     #[cfg(target_arch = "x86_64")]
     if simd == Simd::Avx2 && simd.available() {
         // SAFETY: the processor has AVX2, checked just now.
-        unsafe { in_groups_avx2(v, states, pres, winds, live, clamped) };
+        unsafe { run_avx2(k) };
         return;
     }
     let _ = simd;
-    in_groups(v, states, pres, winds, live, clamped)
+    k.run()
+}
+
+/// [`in_groups`] as a [`Kernel`].
+struct Integrate<'a, G: Grouped> {
+    v: &'a G,
+    states: &'a mut [G::S],
+    pres: &'a [G::P],
+    winds: &'a [DVec3],
+    live: &'a [bool],
+    clamped: &'a mut [bool],
+}
+
+impl<G: Grouped> Kernel for Integrate<'_, G> {
+    #[inline(always)]
+    fn run(self) {
+        in_groups(
+            self.v,
+            self.states,
+            self.pres,
+            self.winds,
+            self.live,
+            self.clamped,
+        )
+    }
 }
 
 /// The multirotor's `pdot = v`, `vdot = T - g ez - k |v - w| (v - w)`, `Tdot = (T_sp - T) /
@@ -132,23 +157,9 @@ fn mr_group(
     clamped: &mut [bool],
 ) {
     let (k, tau) = (m.envelope.drag_k(), m.envelope.tau_s);
-    let tsp = [
-        lane(s, |s| s.thrust_sp.x),
-        lane(s, |s| s.thrust_sp.y),
-        lane(s, |s| s.thrust_sp.z),
-    ];
-    let wind = [lane(w, |w| w.x), lane(w, |w| w.y), lane(w, |w| w.z)];
-    let y = [
-        lane(s, |s| s.p.x),
-        lane(s, |s| s.p.y),
-        lane(s, |s| s.p.z),
-        lane(s, |s| s.v.x),
-        lane(s, |s| s.v.y),
-        lane(s, |s| s.v.z),
-        lane(s, |s| s.thrust.x),
-        lane(s, |s| s.thrust.y),
-        lane(s, |s| s.thrust.z),
-    ];
+    let (tsp, wind) = (lane3(s, |s| s.thrust_sp), lane3(w, |w| *w));
+    let [p, v, t] = [lane3(s, |s| s.p), lane3(s, |s| s.v), lane3(s, |s| s.thrust)];
+    let y = [p[0], p[1], p[2], v[0], v[1], v[2], t[0], t[1], t[2]];
     let y = rk4_lanes(&y, dt, &MrRates { k, tau, tsp, wind });
     for l in 0..LANES {
         if !live[l] {
@@ -206,8 +217,19 @@ impl Multirotor {
         simd: Simd,
     ) {
         let pres = vec![(); states.len()];
-        let m = MrGroups { m: self, dt };
-        in_groups_for(simd, &m, states, &pres, winds, live, clamped)
+        let v = &MrGroups { m: self, dt };
+        let (pres, states) = (&pres[..], states);
+        run_in(
+            simd,
+            Integrate {
+                v,
+                states,
+                pres,
+                winds,
+                live,
+                clamped,
+            },
+        )
     }
 }
 
@@ -281,7 +303,7 @@ fn fw_group(
     );
     let psi0 = lane(s, |s| s.psi);
     let (s0, c0) = (lane(pres, |p| p.0), lane(pres, |p| p.1));
-    let wind = [lane(w, |w| w.x), lane(w, |w| w.y), lane(w, |w| w.z)];
+    let wind = lane3(w, |w| *w);
     let y = [
         lane(s, |s| s.x),
         lane(s, |s| s.y),
@@ -363,8 +385,18 @@ impl FixedWing {
         clamped: &mut [bool],
         simd: Simd,
     ) {
-        let f = FwGroups { f: self, dt };
-        in_groups_for(simd, &f, states, pres, winds, live, clamped)
+        let v = &FwGroups { f: self, dt };
+        run_in(
+            simd,
+            Integrate {
+                v,
+                states,
+                pres,
+                winds,
+                live,
+                clamped,
+            },
+        )
     }
 }
 
@@ -387,18 +419,15 @@ fn mr_cascade_group(
     let t_min = en.thrust_min * t_max;
     let grav = [0.0, 0.0, GRAVITY];
     // The group's inputs, component by component across the drones.
-    let comp = |f: &dyn Fn(usize) -> DVec3| -> [Lane; 3] {
-        let a: [DVec3; LANES] = std::array::from_fn(f);
-        [lane(&a, |v| v.x), lane(&a, |v| v.y), lane(&a, |v| v.z)]
-    };
-    let v = comp(&|l| s[l].v);
-    let eps_v = comp(&|l| s[l].eps_v);
-    let eps_p = comp(&|l| s[l].eps_p);
-    let pe = comp(&|l| ctxs[l].position_error);
-    let w = comp(&|l| ctxs[l].wind);
-    let thrust = comp(&|l| s[l].thrust);
-    let u = comp(&|l| us[l]);
-    let vel_int = comp(&|l| s[l].vel_int);
+    let (v, eps_v, eps_p) = (
+        lane3(s, |s| s.v),
+        lane3(s, |s| s.eps_v),
+        lane3(s, |s| s.eps_p),
+    );
+    let pe = lane3(ctxs, |c| c.position_error);
+    let w = lane3(ctxs, |c| c.wind);
+    let (thrust, vel_int) = (lane3(s, |s| s.thrust), lane3(s, |s| s.vel_int));
+    let u = lane3(us, |u| *u);
     // Position P on the sensed position, plus the setpoint velocity.
     let mut vc = [[0.0; LANES]; 3];
     for c in 0..3 {
@@ -491,47 +520,45 @@ fn mr_cascade_group(
 }
 
 /// [`mr_cascade_group`] over every whole group, `Multirotor::input_map` for the rest.
-#[inline(always)]
-fn mr_cascade_all(
-    m: &Multirotor,
-    states: &mut [MultirotorState],
-    us: &[DVec3],
-    ctxs: &[InputCtx],
-    live: &[bool],
-    cmds: &mut [Command],
-) {
-    let n = states.len();
-    let whole = n - n % LANES;
-    for g in (0..whole).step_by(LANES) {
-        let r = g..g + LANES;
-        mr_cascade_group(
-            m,
-            &mut states[r.clone()],
-            &us[r.clone()],
-            &ctxs[r.clone()],
-            &live[r.clone()],
-            &mut cmds[r],
-        );
-    }
-    for k in whole..n {
-        if live[k] {
-            cmds[k] = m.input_map(&mut states[k], &(), us[k], &ctxs[k]);
-        }
-    }
+struct Cascade<'a> {
+    m: &'a Multirotor,
+    states: &'a mut [MultirotorState],
+    us: &'a [DVec3],
+    ctxs: &'a [InputCtx],
+    live: &'a [bool],
+    cmds: &'a mut [Command],
 }
 
-/// [`mr_cascade_all`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn mr_cascade_avx2(
-    m: &Multirotor,
-    states: &mut [MultirotorState],
-    us: &[DVec3],
-    ctxs: &[InputCtx],
-    live: &[bool],
-    cmds: &mut [Command],
-) {
-    mr_cascade_all(m, states, us, ctxs, live, cmds)
+impl Kernel for Cascade<'_> {
+    #[inline(always)]
+    fn run(self) {
+        let Cascade {
+            m,
+            states,
+            us,
+            ctxs,
+            live,
+            cmds,
+        } = self;
+        let n = states.len();
+        let whole = n - n % LANES;
+        for g in (0..whole).step_by(LANES) {
+            let r = g..g + LANES;
+            mr_cascade_group(
+                m,
+                &mut states[r.clone()],
+                &us[r.clone()],
+                &ctxs[r.clone()],
+                &live[r.clone()],
+                &mut cmds[r],
+            );
+        }
+        for k in whole..n {
+            if live[k] {
+                cmds[k] = m.input_map(&mut states[k], &(), us[k], &ctxs[k]);
+            }
+        }
+    }
 }
 
 impl Multirotor {
@@ -546,13 +573,17 @@ impl Multirotor {
         cmds: &mut [Command],
         simd: Simd,
     ) {
-        #[cfg(target_arch = "x86_64")]
-        if simd == Simd::Avx2 && simd.available() {
-            // SAFETY: the processor has AVX2, checked just now.
-            unsafe { mr_cascade_avx2(self, states, us, ctxs, live, cmds) };
-            return;
-        }
-        let _ = simd;
-        mr_cascade_all(self, states, us, ctxs, live, cmds)
+        let m = self;
+        run_in(
+            simd,
+            Cascade {
+                m,
+                states,
+                us,
+                ctxs,
+                live,
+                cmds,
+            },
+        )
     }
 }
