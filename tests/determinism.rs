@@ -100,3 +100,56 @@ fn the_backends_sample_equals_the_serial_and_the_brute_force_reduction() {
     // A second sample (bounded by the first's pair) finds the same pair again.
     assert_eq!(par.sample(true).unwrap().closest, a.closest);
 }
+
+/// Sample after sample (the closest pair kept from one to the next while the lattice
+/// converges, and searched afresh as drone 7 falls through it), the CPU backend's sample is
+/// the serial one's and the brute force's, its `moved` bounds every drone's move since the
+/// previous sample, and it keeps that sample's positions for the collision check.
+#[test]
+fn the_kept_closest_pair_is_exact_sample_after_sample() {
+    let text = multirotor_lattice(1500, 6.0).replace(
+        "[initial]",
+        "[faults]\ndrones = [{ id = 7, at_s = 1.0, mode = \"fall\" }]\n[initial]",
+    );
+    let sc = parse(&text).unwrap();
+    let mut par = sc.cpu_backend(Some(true));
+    let mut ser = sc.cpu_backend(Some(false));
+    let (mut recs, mut before): (_, Option<Vec<glam::DVec3>>) = (Vec::new(), None);
+    for k in 0..60 {
+        let a = par.sample(false).unwrap();
+        assert_eq!(
+            a,
+            ser.sample(false).unwrap(),
+            "sample {k}: parallel and serial"
+        );
+        let pos = par.positions().unwrap();
+        let brute = swarmlight::spatial::min_separation_brute(&pos).unwrap();
+        let (d, i, j) = a.closest.unwrap();
+        assert_eq!(d, brute.0, "sample {k}: the closest distance");
+        assert_eq!(pos[i].distance(pos[j]), d, "sample {k}: the pair named");
+        let moved = a.moved.expect("the CPU sample bounds the move");
+        match &before {
+            Some(b) => {
+                let most = pos
+                    .iter()
+                    .zip(b)
+                    .map(|(p, q)| p.distance(*q))
+                    .fold(0.0, f64::max);
+                assert!(
+                    most <= moved && moved < most + 1e-6,
+                    "sample {k}: {most} vs {moved}"
+                );
+                assert_eq!(par.previous_sample_positions().unwrap().as_ref(), Some(b));
+            }
+            None => assert!(
+                moved.is_infinite(),
+                "nothing to move from at the first sample"
+            ),
+        }
+        before = Some(pos);
+        // Five steps between samples early (the kept list), then fifteen.
+        let steps = if k < 30 { 5 } else { 15 };
+        par.advance(steps, &mut recs).unwrap();
+        ser.advance(steps, &mut recs).unwrap();
+    }
+}

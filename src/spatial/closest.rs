@@ -64,6 +64,20 @@ fn spacing(points: &[DVec3]) -> f64 {
     (measure / points.len().max(1) as f64).powf(1.0 / dims as f64)
 }
 
+/// An actual pair to start from (`points.len() >= 2`): `hint`, a pair that was closest a
+/// moment ago, when it is still close (within four typical spacings); otherwise the coarse
+/// grid's windows.
+pub(crate) fn first_bound(points: &[DVec3], hint: Option<[usize; 2]>) -> Pair {
+    let n = points.len();
+    let hinted = hint
+        .filter(|[i, j]| i != j && *i < n && *j < n)
+        .map(|[i, j]| (points[i].distance(points[j]), i.min(j), i.max(j)));
+    match hinted {
+        Some(h) if h.0 <= 4.0 * spacing(points) => h,
+        _ => window_bound(points),
+    }
+}
+
 impl<'a> ClosestSearch<'a> {
     /// Prepares the search (None for fewer than two points). `hint`, a pair that was
     /// closest a moment ago, gives the bound when it is still close (within four typical
@@ -73,13 +87,7 @@ impl<'a> ClosestSearch<'a> {
         if n < 2 {
             return None;
         }
-        let hinted = hint
-            .filter(|[i, j]| i != j && *i < n && *j < n)
-            .map(|[i, j]| (points[i].distance(points[j]), i.min(j), i.max(j)));
-        let bound = match hinted {
-            Some(h) if h.0 <= 4.0 * spacing(points) => h,
-            _ => window_bound(points),
-        };
+        let bound = first_bound(points, hint);
         // Every pair closer than the bound lies in the same or adjacent cells of this side
         // (the margin keeps the bound's own pair there despite rounding).
         let cell = if bound.0 > 0.0 {

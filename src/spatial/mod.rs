@@ -2,6 +2,7 @@
 //! O(N) expected time, never O(N²).
 
 pub mod closest;
+pub mod kept;
 pub mod motion;
 
 pub use closest::{closest_pair, ClosestSearch};

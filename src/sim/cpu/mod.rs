@@ -4,20 +4,20 @@
 
 mod control;
 mod errors;
+mod sampling;
 mod team;
 
 pub use control::{control, ControlParams};
 pub use errors::{errors, ErrorsWorld};
 
-use super::sample::{Extremes, Sample};
+use super::sample::Sample;
 use super::{Backend, StepPartial, StepRecord, Swarm};
 use crate::control::cbf::{Neighbours, Sensed};
 use crate::control::dmpc::Dmpc;
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
-use crate::spatial::{closest::least, ClosestSearch};
-use crate::world::faults::failed;
+use crate::spatial::kept::CloseList;
 use crate::world::position::{CommonTrack, PositionError};
 use crate::world::step::{DroneWorld, WorldStep};
 use glam::DVec3;
@@ -112,6 +112,10 @@ pub struct CpuBackend<V: Vehicle> {
     pool: Option<team::Pool>,
     /// Body positions at the last sample (reused buffer), m.
     pos: Vec<DVec3>,
+    /// Body positions at the sample before (empty before the second sample), m.
+    prev_pos: Vec<DVec3>,
+    /// The closest pair's kept list.
+    kept: CloseList,
     /// The closest pair at the last sample (the next search's bound).
     last_pair: Option<[usize; 2]>,
 }
@@ -144,6 +148,8 @@ impl<V: Vehicle> CpuBackend<V> {
             h_prev: 0.0,
             pool: None,
             pos: Vec::new(),
+            prev_pos: Vec::new(),
+            kept: CloseList::default(),
             last_pair: None,
         }
     }
@@ -468,65 +474,11 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
     }
 
     fn sample(&mut self, kinematics: bool) -> Result<Sample> {
-        let n = self.states.len();
-        let chunks = n.div_ceil(CHUNK);
-        self.pool();
-        let pool = self.pool.as_ref().expect("started above");
-        let threads = pool.threads();
-        self.pos.resize(n, DVec3::ZERO);
-        let mut parts_v = vec![Extremes::default(); chunks];
-        let (sw, states, dw) = (&self.swarm, &self.states, &self.dw);
-        let step = self.step.min(u32::MAX as u64) as u32;
-        let pos = team::Shared::new(&mut self.pos);
-        let parts = team::Shared::new(&mut parts_v);
-        // Positions and, over the drones still flying, the extremes: chunk by chunk.
-        let extremes = |t: usize| {
-            for c in chunks * t / threads..chunks * (t + 1) / threads {
-                let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
-                // SAFETY: thread t alone writes its chunks' positions and partials.
-                let (p, part) = unsafe { (pos.part(a..b), &mut parts.part(c..c + 1)[0]) };
-                for (k, s) in states[a..b].iter().enumerate() {
-                    let i = a + k;
-                    p[k] = sw.vehicle.body(s);
-                    if failed(sw.world.faults.word(i), step).is_none() {
-                        let kin = kinematics.then(|| {
-                            let pre = sw.vehicle.prepare(s);
-                            let w = dw[i].wind;
-                            let v = sw.vehicle.velocity(s, &pre, w);
-                            (v, sw.vehicle.acceleration(s, &pre, w))
-                        });
-                        part.add(i, p[k], kin);
-                    }
-                }
-            }
-        };
-        pool.scope(&extremes, || extremes(0));
-        let extremes = parts_v.iter().fold(Extremes::default(), |a, b| a.then(b));
-        // The closest pair: the grid built here, its cells searched by the team in parts
-        // fixed by the cell count (any split gives the same pair).
-        let closest = match ClosestSearch::new(&self.pos, self.last_pair) {
-            None => None,
-            Some(search) => {
-                let cells = search.cells();
-                let mut best_v = vec![search.bound(); threads];
-                let best = team::Shared::new(&mut best_v);
-                let find = |t: usize| {
-                    let r = cells * t / threads..cells * (t + 1) / threads;
-                    // SAFETY: thread t alone writes element t.
-                    unsafe { best.part(t..t + 1)[0] = search.part(r) };
-                };
-                pool.scope(&find, || find(0));
-                Some(best_v.into_iter().fold(search.bound(), least))
-            }
-        };
-        self.last_pair = closest.map(|(_, i, j)| [i, j]);
-        Ok(Sample {
-            t: self.time(),
-            closest,
-            extremes,
-            moved: None,
-            dmpc: self.dmpc.as_ref().map(|d| d.stats()),
-        })
+        self.sample_now(kinematics)
+    }
+
+    fn previous_sample_positions(&mut self) -> Result<Option<Vec<DVec3>>> {
+        Ok(self.prev_sample_positions())
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
