@@ -2,9 +2,13 @@
 //! the closest at the last full search are listed with the positions then; at a later
 //! sample the least listed pair is the closest of all while no unlisted pair can have come
 //! nearer. An unlisted pair was at least `reach` apart, and two drones' relative position
-//! changed by `|d_i - d_j|` (`d_k`: drone k's displacement since the list), which is at most
-//! the diagonal of the box of all displacements: a swarm that drifts, holds or flies in
-//! lockstep keeps its list however far it travels.
+//! changed by `|d_i - d_j|` (`d_k`: drone k's displacement since the list). That is bounded
+//! region by region: the drones are grouped in cells of a few reaches, then of twice that
+//! side, and so on up; for two drones whose cells are first neighbours at some level, by
+//! the diagonal of the box of both cells' displacements, while they were more than the
+//! level below's side apart. A swarm that holds, drifts, flies in lockstep or moves
+//! smoothly (a transition's neighbours move alike) keeps its list far longer than one
+//! bound for the whole swarm would let it.
 
 use super::closest::{first_bound, least, Pair};
 use super::Grid;
@@ -70,8 +74,86 @@ impl Drift {
     }
 }
 
+/// The finest regions are cubes of this many times the list's reach (or the closest
+/// distance); each level above doubles the side.
+const REGION_REACHES: f64 = 2.0;
+
+/// One level of the regions: cells of side `side` (the finest level's cells, whose indices
+/// are shifted right by the level).
+struct Level {
+    /// m.
+    side: f64,
+    /// Each finest cell's cell at this level (an index into this level's cells).
+    of_fine: Vec<u32>,
+    /// Cells at this level.
+    cells: usize,
+    /// Pairs of this level's cells that are the same or adjacent.
+    adjacent: Vec<[u32; 2]>,
+}
+
+/// The list's positions grouped by regions at every scale, from cells of a few reaches up
+/// to the level where every two cells are neighbours. Two drones whose cells are not
+/// neighbours at level `k` were more than level `k`'s side apart.
+struct Regions {
+    /// The finest cells (its runs) and the drones in each.
+    grid: Grid,
+    levels: Vec<Level>,
+}
+
+/// The packed key of `c`'s cell `k` levels up.
+fn key_up(c: [i64; 3], k: u32) -> u64 {
+    let [x, y, z] = c.map(|v| (v >> k) as u64);
+    (x << (2 * super::AXIS_BITS)) | (y << super::AXIS_BITS) | z
+}
+
+impl Regions {
+    fn new(points: &[DVec3], side: f64) -> Self {
+        let grid = Grid::new(points, side);
+        let fine: Vec<[i64; 3]> = grid.runs().iter().map(|r| Grid::key_coords(r.0)).collect();
+        let mut levels = Vec::new();
+        for k in 0..super::AXIS_BITS {
+            let mut keys: Vec<u64> = fine.iter().map(|&c| key_up(c, k)).collect();
+            keys.sort_unstable();
+            keys.dedup();
+            let index = |key: u64| keys.binary_search(&key).ok();
+            let of_fine = fine
+                .iter()
+                .map(|&c| index(key_up(c, k)).expect("listed") as u32);
+            let of_fine: Vec<u32> = of_fine.collect();
+            let mut adjacent = Vec::new();
+            let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+            for (a, &key) in keys.iter().enumerate() {
+                adjacent.push([a as u32, a as u32]);
+                let c = Grid::key_coords(key);
+                for d in 0..3 {
+                    (lo[d], hi[d]) = (lo[d].min(c[d]), hi[d].max(c[d]));
+                }
+                for o in super::closest::FORWARD {
+                    let n = [c[0] + o[0], c[1] + o[1], c[2] + o[2]];
+                    if n.iter().all(|v| (0..=super::AXIS_MAX).contains(v)) {
+                        if let Some(b) = index(key_up(n, 0)) {
+                            adjacent.push([a as u32, b as u32]);
+                        }
+                    }
+                }
+            }
+            levels.push(Level {
+                side: grid.cell * (1u64 << k) as f64,
+                of_fine,
+                cells: keys.len(),
+                adjacent,
+            });
+            // Every two cells of this level are neighbours: no level above adds a pair.
+            if (0..3).all(|d| hi[d] - lo[d] <= 1) {
+                break;
+            }
+        }
+        Self { grid, levels }
+    }
+}
+
 /// The kept list (empty until the first search).
-#[derive(Clone, Debug, Default)]
+#[derive(Default)]
 pub struct CloseList {
     /// Positions at the last search, m (empty before the first).
     base: Vec<DVec3>,
@@ -81,14 +163,11 @@ pub struct CloseList {
     pairs: Vec<[u32; 2]>,
     /// m (0: nothing listed, the last search was a plain one).
     reach: f64,
+    /// The positions' regions.
+    regions: Option<Regions>,
 }
 
 impl CloseList {
-    /// The positions the displacements are measured from, when a search of `n` points ran.
-    pub fn base(&self, n: usize) -> Option<&[DVec3]> {
-        (self.base.len() == n && n > 0).then_some(&self.base[..])
-    }
-
     /// The listed pairs.
     pub fn pairs(&self) -> usize {
         self.pairs.len()
@@ -108,36 +187,85 @@ impl CloseList {
         best
     }
 
-    /// Whether `best`, the least listed pair now, is the closest pair of all, the drones
-    /// having drifted by `drift` since the list: every unlisted pair is now at least
-    /// `reach - spread` apart (less a margin for the rounding of both measurements), and
-    /// `best` is strictly closer. Counts the sample when it holds.
-    pub fn holds(&mut self, best: Option<Pair>, drift: &Drift) -> bool {
-        let floor = self.reach - drift.spread() * (1.0 + 1e-12) - 1e-9 * (1.0 + self.reach);
+    /// How much nearer than `reach` an unlisted pair can be at `points` (m; `+inf` before
+    /// the first search or for other points). Two drones' relative position changed by
+    /// `|d_i - d_j|` (`d_k`: drone k's displacement since the list); for drones in the same
+    /// or neighbouring regions that is at most the diagonal of the box of both regions'
+    /// displacements; drones in other regions were more than a region's side apart, and
+    /// moved by at most the diagonal of the box of all displacements.
+    pub fn excess(&self, points: &[DVec3]) -> f64 {
+        let Some(r) = self
+            .regions
+            .as_ref()
+            .filter(|_| self.base.len() == points.len())
+        else {
+            return f64::INFINITY;
+        };
+        let fine: Vec<Drift> = r
+            .grid
+            .runs()
+            .iter()
+            .map(|&(_, s, e)| {
+                let mut b = Drift::default();
+                for i in r.grid.entry_points(s as usize..e as usize) {
+                    b.add(points[i] - self.base[i]);
+                }
+                b
+            })
+            .collect();
+        // A pair first in neighbouring cells at level k was more than level k - 1's side
+        // apart (less rounding: a point near a cell's face may be filed in the next cell),
+        // and at least the reach when unlisted.
+        let mut excess = 0.0f64;
+        let mut apart = self.reach;
+        for level in &r.levels {
+            let mut boxes = vec![Drift::default(); level.cells];
+            for (f, &c) in fine.iter().zip(&level.of_fine) {
+                boxes[c as usize] = boxes[c as usize].then(*f);
+            }
+            let moved = level
+                .adjacent
+                .iter()
+                .map(|&[a, b]| boxes[a as usize].then(boxes[b as usize]).spread())
+                .fold(0.0, f64::max);
+            excess = excess.max(moved - (apart - self.reach));
+            apart = apart.max(level.side * (1.0 - 1e-9));
+        }
+        excess
+    }
+
+    /// Whether `best`, the least listed pair now, is the closest pair of all, where an
+    /// unlisted pair may be `excess` nearer than the reach ([`CloseList::excess`]): every
+    /// unlisted pair is now at least `reach - excess` apart (less a margin for the rounding
+    /// of both measurements), and `best` is strictly closer. Counts the sample when it holds.
+    pub fn holds(&mut self, best: Option<Pair>, excess: f64) -> bool {
+        let floor = self.reach - excess * (1.0 + 1e-12) - 1e-9 * (1.0 + self.reach);
         let ok = best.is_some_and(|b| b.0 < floor);
         self.age += ok as u32;
         ok
     }
 
-    /// Whether a search should list pairs again: the drift per sample since the last search
-    /// (`drift`, over `age + 1` samples) would keep a list of the closest distance `near`
+    /// Whether a search should list pairs again: the excess per sample since the last search
+    /// (`excess`, over `age + 1` samples) would keep a list of the closest distance `near`
     /// (m) for [`HOLD_SAMPLES`] samples. True before the first search.
-    pub fn worth_listing(&self, drift: &Drift, near: f64) -> bool {
+    pub fn worth_listing(&self, excess: f64, near: f64) -> bool {
         if self.base.is_empty() {
             return true;
         }
-        let per_sample = drift.spread() / (self.age + 1) as f64;
+        let per_sample = excess / (self.age + 1) as f64;
         HOLD_SAMPLES * per_sample < CLOSE_SKIN * near
     }
 
-    /// After a search at `points`: the pairs it listed within `reach` (m; none and 0 for a
-    /// plain search).
-    pub fn set(&mut self, points: &[DVec3], pairs: Vec<[u32; 2]>, reach: f64) {
+    /// After a search at `points` that found the closest pair `near` m apart: the pairs it
+    /// listed within `reach` (m; none and 0 for a plain search).
+    pub fn set(&mut self, points: &[DVec3], pairs: Vec<[u32; 2]>, reach: f64, near: f64) {
         self.base.clear();
         self.base.extend_from_slice(points);
         self.pairs = pairs;
         self.reach = reach;
         self.age = 0;
+        let side = REGION_REACHES * reach.max(near);
+        self.regions = Some(Regions::new(points, if side > 0.0 { side } else { 1.0 }));
     }
 }
 
@@ -212,29 +340,26 @@ mod tests {
 
     /// The serial use of the list, as the CPU backend's sample does it in parts.
     fn kept(list: &mut CloseList, pts: &[DVec3], last: Option<Pair>) -> (Pair, bool) {
-        let mut drift = Drift::default();
-        if let Some(base) = list.base(pts.len()) {
-            for (p, b) in pts.iter().zip(base) {
-                drift.add(*p - *b);
-            }
-        }
+        let excess = list.excess(pts);
         let best = list.least_in(pts, 0..list.pairs());
-        if list.holds(best, &drift) {
+        if list.holds(best, excess) {
             return (best.unwrap(), true);
         }
         let hint = last.map(|p| [p.1, p.2]);
-        if list.worth_listing(&drift, last.map_or(0.0, |p| p.0)) {
+        if list.worth_listing(excess, last.map_or(0.0, |p| p.0)) {
             let s = ListSearch::new(pts, hint).unwrap();
             let mut pairs = Vec::new();
             let k = s.cells();
             // Two parts, as two threads would take them.
             let a = s.part(0..k / 2, &mut pairs);
             let b = s.part(k / 2..k, &mut pairs);
-            list.set(pts, pairs, s.reach);
-            (least(a, b), false)
+            let best = least(a, b);
+            list.set(pts, pairs, s.reach, best.0);
+            (best, false)
         } else {
-            list.set(pts, Vec::new(), 0.0);
-            (closest_pair(pts, hint).unwrap(), false)
+            let best = closest_pair(pts, hint).unwrap();
+            list.set(pts, Vec::new(), 0.0, best.0);
+            (best, false)
         }
     }
 
@@ -370,6 +495,70 @@ mod tests {
                 assert!(s.reach >= best.0 * (1.0 + CLOSE_SKIN));
             }
         }
+    }
+
+    /// A 10,000-drone lattice expanding as in a transition (0.1 % a sample, so drones 300 m
+    /// apart part by 0.4 m a sample while neighbours hardly move apart) keeps its list on
+    /// most samples, where one bound for the whole swarm would hold about two; two sheets
+    /// 60 m apart that close and pass through each other never do while they meet; the
+    /// pair is the exact one at every sample.
+    #[test]
+    fn regions_keep_a_smooth_transitions_list_and_catch_sheets_that_meet() {
+        let mut rng = SplitMix64::new(5);
+        let sheet = |k: usize, rng: &mut SplitMix64| {
+            let (a, b) = ((k % 100) as f64, (k / 100) as f64);
+            DVec3::new(3.0 * a, 3.0 * b, 0.0)
+                + 0.3 * DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric())
+        };
+        let lattice: Vec<DVec3> = (0..10_000).map(|k| sheet(k, &mut rng)).collect();
+        let mut list = CloseList::default();
+        let (mut last, mut used) = (None, 0);
+        for s in 0..40 {
+            let f = 1.0 + 0.001 * s as f64;
+            let pts: Vec<DVec3> = lattice
+                .iter()
+                .map(|p| *p * f + DVec3::new(0.5 * s as f64, 0.0, 0.0))
+                .collect();
+            let (got, listed) = kept(&mut list, &pts, last);
+            assert_eq!(
+                got,
+                closest_pair(&pts, None).unwrap(),
+                "expanding, sample {s}"
+            );
+            used += listed as usize;
+            last = Some(got);
+        }
+        assert!(
+            used >= 30,
+            "the expanding lattice's list held {used} of 40 samples"
+        );
+        // Two 30 x 30 sheets 60 m apart in z, closing at 0.5 m a sample, offset by half a
+        // spacing so that they pass between each other's drones.
+        let one: Vec<DVec3> = (0..900)
+            .map(|k| sheet(k % 30 + 100 * (k / 30), &mut rng))
+            .collect();
+        let (mut list, mut last, mut used) = (CloseList::default(), None, 0);
+        for s in 0..100 {
+            let z = 30.0 - 0.5 * s as f64;
+            let pts: Vec<DVec3> = one
+                .iter()
+                .map(|p| *p + DVec3::new(0.0, 0.0, z))
+                .chain(one.iter().map(|p| *p + DVec3::new(1.5, 1.5, -z)))
+                .collect();
+            let (got, listed) = kept(&mut list, &pts, last);
+            assert_eq!(
+                got,
+                min_separation_brute(&pts).unwrap(),
+                "sheets, sample {s}"
+            );
+            assert_eq!(got, closest_pair(&pts, None).unwrap(), "sheets, sample {s}");
+            used += listed as usize;
+            last = Some(got);
+        }
+        assert!(
+            used < 100,
+            "the sheets' list cannot hold throughout: {used}"
+        );
     }
 
     #[test]

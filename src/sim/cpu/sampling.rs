@@ -10,7 +10,7 @@ use crate::error::Result;
 use crate::model::Vehicle;
 use crate::sim::sample::{Extremes, Sample};
 use crate::spatial::closest::{least, Pair};
-use crate::spatial::kept::{Drift, ListSearch};
+use crate::spatial::kept::ListSearch;
 use crate::spatial::ClosestSearch;
 use crate::world::faults::failed;
 use glam::DVec3;
@@ -22,8 +22,6 @@ const SERIAL_PAIRS: usize = 1 << 15;
 #[derive(Clone, Copy, Default)]
 struct ChunkSample {
     extremes: Extremes,
-    /// Displacements since the kept list's positions.
-    drift: Drift,
     /// The largest squared move since the previous sample, m².
     moved2: f64,
 }
@@ -61,7 +59,7 @@ impl<V: Vehicle> CpuBackend<V> {
         self.pos.resize(n, DVec3::ZERO);
         let mut parts_v = vec![ChunkSample::default(); chunks];
         let (sw, states, dw) = (&self.swarm, &self.states, &self.dw);
-        let (prev, base) = (had_prev.then_some(&self.prev_pos[..]), self.kept.base(n));
+        let prev = had_prev.then_some(&self.prev_pos[..]);
         let step = self.step.min(u32::MAX as u64) as u32;
         let pos = team::Shared::new(&mut self.pos);
         let parts = team::Shared::new(&mut parts_v);
@@ -73,9 +71,6 @@ impl<V: Vehicle> CpuBackend<V> {
                 for (k, s) in states[a..b].iter().enumerate() {
                     let i = a + k;
                     p[k] = sw.vehicle.body(s);
-                    if let Some(base) = base {
-                        part.drift.add(p[k] - base[i]);
-                    }
                     if let Some(prev) = prev {
                         part.moved2 = part.moved2.max(p[k].distance_squared(prev[i]));
                     }
@@ -96,10 +91,9 @@ impl<V: Vehicle> CpuBackend<V> {
             .iter()
             .fold(ChunkSample::default(), |a, b| ChunkSample {
                 extremes: a.extremes.then(&b.extremes),
-                drift: a.drift.then(b.drift),
                 moved2: a.moved2.max(b.moved2),
             });
-        let closest = self.closest_now(&whole.drift);
+        let closest = self.closest_now();
         self.last_pair = closest.map(|(_, i, j)| [i, j]);
         Ok(Sample {
             t: self.time(),
@@ -116,9 +110,9 @@ impl<V: Vehicle> CpuBackend<V> {
     }
 
     /// The closest pair of this sample's positions: the kept list's least pair when it
-    /// holds, else a search that lists pairs again (when the drift per sample would let a
+    /// holds, else a search that lists pairs again (when the excess per sample would let a
     /// list hold) or a plain one.
-    fn closest_now(&mut self, drift: &Drift) -> Option<Pair> {
+    fn closest_now(&mut self) -> Option<Pair> {
         let pool = self.pool.as_ref().expect("started by the sample");
         let (pts, list) = (&self.pos[..], &mut self.kept);
         let m = list.pairs();
@@ -134,11 +128,12 @@ impl<V: Vehicle> CpuBackend<V> {
             .flatten()
             .reduce(least)
         };
-        if list.holds(best, drift) {
+        let excess = list.excess(pts);
+        if list.holds(best, excess) {
             return best;
         }
         let near = self.last_pair.map_or(0.0, |[i, j]| pts[i].distance(pts[j]));
-        if list.worth_listing(drift, near) {
+        if list.worth_listing(excess, near) {
             let search = ListSearch::new(pts, self.last_pair)?;
             let (cells, t) = (search.cells(), pool.threads());
             let found = each_thread(pool, (search.bound(), Vec::new()), |k| {
@@ -154,7 +149,7 @@ impl<V: Vehicle> CpuBackend<V> {
                 best = least(best, b);
                 pairs.extend(p);
             }
-            list.set(pts, pairs, reach);
+            list.set(pts, pairs, reach, best.0);
             Some(best)
         } else {
             let search = ClosestSearch::new(pts, self.last_pair)?;
@@ -164,7 +159,7 @@ impl<V: Vehicle> CpuBackend<V> {
             })
             .into_iter()
             .fold(search.bound(), least);
-            list.set(pts, Vec::new(), 0.0);
+            list.set(pts, Vec::new(), 0.0, best.0);
             Some(best)
         }
     }
