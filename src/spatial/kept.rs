@@ -11,6 +11,7 @@
 //! bound for the whole swarm would let it.
 
 use super::closest::{first_bound, least, Pair};
+use super::regions::{Drift, Regions};
 use super::Grid;
 use glam::DVec3;
 use std::ops::Range;
@@ -24,133 +25,9 @@ pub const CLOSE_SKIN: f64 = 0.3;
 /// `(1 + CLOSE_SKIN)³` as many pairs as a plain one.
 const HOLD_SAMPLES: f64 = 3.0;
 
-/// The box of the drones' displacements since the list's positions, m.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Drift {
-    lo: DVec3,
-    hi: DVec3,
-    /// Whether a displacement was not finite.
-    bad: bool,
-}
-
-impl Default for Drift {
-    fn default() -> Self {
-        Self {
-            lo: DVec3::INFINITY,
-            hi: DVec3::NEG_INFINITY,
-            bad: false,
-        }
-    }
-}
-
-impl Drift {
-    /// One drone's displacement `d`, m.
-    #[inline(always)]
-    pub fn add(&mut self, d: DVec3) {
-        self.lo = self.lo.min(d);
-        self.hi = self.hi.max(d);
-        self.bad |= !d.is_finite();
-    }
-
-    /// Both boxes (the same whatever the order).
-    pub fn then(self, o: Drift) -> Drift {
-        Drift {
-            lo: self.lo.min(o.lo),
-            hi: self.hi.max(o.hi),
-            bad: self.bad || o.bad,
-        }
-    }
-
-    /// An upper bound on `|d_i - d_j|` over every two drones, m: the box's diagonal (0 for
-    /// no drone; `+inf` if a displacement was not finite).
-    pub fn spread(&self) -> f64 {
-        if self.bad {
-            return f64::INFINITY;
-        }
-        if self.lo.x > self.hi.x {
-            return 0.0;
-        }
-        (self.hi - self.lo).length()
-    }
-}
-
 /// The finest regions are cubes of this many times the list's reach (or the closest
 /// distance); each level above doubles the side.
 const REGION_REACHES: f64 = 2.0;
-
-/// One level of the regions: cells of side `side` (the finest level's cells, whose indices
-/// are shifted right by the level).
-struct Level {
-    /// m.
-    side: f64,
-    /// Each finest cell's cell at this level (an index into this level's cells).
-    of_fine: Vec<u32>,
-    /// Cells at this level.
-    cells: usize,
-    /// Pairs of this level's cells that are the same or adjacent.
-    adjacent: Vec<[u32; 2]>,
-}
-
-/// The list's positions grouped by regions at every scale, from cells of a few reaches up
-/// to the level where every two cells are neighbours. Two drones whose cells are not
-/// neighbours at level `k` were more than level `k`'s side apart.
-struct Regions {
-    /// The finest cells (its runs) and the drones in each.
-    grid: Grid,
-    levels: Vec<Level>,
-}
-
-/// The packed key of `c`'s cell `k` levels up.
-fn key_up(c: [i64; 3], k: u32) -> u64 {
-    let [x, y, z] = c.map(|v| (v >> k) as u64);
-    (x << (2 * super::AXIS_BITS)) | (y << super::AXIS_BITS) | z
-}
-
-impl Regions {
-    fn new(points: &[DVec3], side: f64) -> Self {
-        let grid = Grid::new(points, side);
-        let fine: Vec<[i64; 3]> = grid.runs().iter().map(|r| Grid::key_coords(r.0)).collect();
-        let mut levels = Vec::new();
-        for k in 0..super::AXIS_BITS {
-            let mut keys: Vec<u64> = fine.iter().map(|&c| key_up(c, k)).collect();
-            keys.sort_unstable();
-            keys.dedup();
-            let index = |key: u64| keys.binary_search(&key).ok();
-            let of_fine = fine
-                .iter()
-                .map(|&c| index(key_up(c, k)).expect("listed") as u32);
-            let of_fine: Vec<u32> = of_fine.collect();
-            let mut adjacent = Vec::new();
-            let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
-            for (a, &key) in keys.iter().enumerate() {
-                adjacent.push([a as u32, a as u32]);
-                let c = Grid::key_coords(key);
-                for d in 0..3 {
-                    (lo[d], hi[d]) = (lo[d].min(c[d]), hi[d].max(c[d]));
-                }
-                for o in super::closest::FORWARD {
-                    let n = [c[0] + o[0], c[1] + o[1], c[2] + o[2]];
-                    if n.iter().all(|v| (0..=super::AXIS_MAX).contains(v)) {
-                        if let Some(b) = index(key_up(n, 0)) {
-                            adjacent.push([a as u32, b as u32]);
-                        }
-                    }
-                }
-            }
-            levels.push(Level {
-                side: grid.cell * (1u64 << k) as f64,
-                of_fine,
-                cells: keys.len(),
-                adjacent,
-            });
-            // Every two cells of this level are neighbours: no level above adds a pair.
-            if (0..3).all(|d| hi[d] - lo[d] <= 1) {
-                break;
-            }
-        }
-        Self { grid, levels }
-    }
-}
 
 /// The kept list (empty until the first search).
 #[derive(Default)]
@@ -201,37 +78,11 @@ impl CloseList {
         else {
             return f64::INFINITY;
         };
-        let fine: Vec<Drift> = r
-            .grid
-            .runs()
-            .iter()
-            .map(|&(_, s, e)| {
-                let mut b = Drift::default();
-                for i in r.grid.entry_points(s as usize..e as usize) {
-                    b.add(points[i] - self.base[i]);
-                }
-                b
-            })
-            .collect();
-        // A pair first in neighbouring cells at level k was more than level k - 1's side
-        // apart (less rounding: a point near a cell's face may be filed in the next cell),
-        // and at least the reach when unlisted.
-        let mut excess = 0.0f64;
-        let mut apart = self.reach;
-        for level in &r.levels {
-            let mut boxes = vec![Drift::default(); level.cells];
-            for (f, &c) in fine.iter().zip(&level.of_fine) {
-                boxes[c as usize] = boxes[c as usize].then(*f);
-            }
-            let moved = level
-                .adjacent
-                .iter()
-                .map(|&[a, b]| boxes[a as usize].then(boxes[b as usize]).spread())
-                .fold(0.0, f64::max);
-            excess = excess.max(moved - (apart - self.reach));
-            apart = apart.max(level.side * (1.0 - 1e-9));
+        let mut fine = vec![Drift::default(); r.cells()];
+        for (i, &c) in r.cell_of().iter().enumerate() {
+            fine[c as usize].add(points[i] - self.base[i]);
         }
-        excess
+        r.bound(&fine, self.reach).1
     }
 
     /// Whether `best`, the least listed pair now, is the closest pair of all, where an
@@ -559,26 +410,5 @@ mod tests {
             used < 100,
             "the sheets' list cannot hold throughout: {used}"
         );
-    }
-
-    #[test]
-    fn the_drift_bounds_every_relative_move() {
-        let mut rng = SplitMix64::new(4);
-        let d: Vec<DVec3> = (0..200)
-            .map(|_| 3.0 * DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()))
-            .collect();
-        let mut drift = Drift::default();
-        d.iter().for_each(|x| drift.add(*x));
-        let worst = d
-            .iter()
-            .flat_map(|a| d.iter().map(move |b| a.distance(*b)))
-            .fold(0.0, f64::max);
-        assert!(worst <= drift.spread() && drift.spread() <= 2.0 * worst);
-        assert_eq!(Drift::default().spread(), 0.0);
-        let mut bad = Drift::default();
-        bad.add(DVec3::new(1.0, 0.0, 0.0));
-        bad.add(DVec3::new(f64::NAN, 0.0, 0.0));
-        assert_eq!(bad.spread(), f64::INFINITY);
-        assert_eq!(drift.then(bad).spread(), f64::INFINITY);
     }
 }
