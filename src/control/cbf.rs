@@ -379,7 +379,7 @@ fn gather_listed(
     // Entries from `stop` on are at least R apart all period, at relative speed <= w_max.
     let (stop_r0, h_least) = reach(nb.w_max, a, k)
         .map_or((f64::INFINITY, f64::NEG_INFINITY), |(r, h)| {
-            (r + nb.skin, h)
+            (r + nb.nearer, h)
         });
     // Before it, the quiet skip on the pair's own distance and relative speed (squares: no
     // square root for a skipped pair).
@@ -398,10 +398,10 @@ fn gather_listed(
     }
     if g.h_min.min(h_floor) > h_least - 1e-9 {
         // The smallest barrier may lie beyond: entry e's barrier is at least
-        // sqrt(2 a_s (r0 - skin - D_s)) - w_max, increasing along the list.
+        // sqrt(2 a_s (r0 - nearer - D_s)) - w_max, increasing along the list.
         for (&j, &r0) in nb.list[stop..].iter().zip(&nb.r0[stop..]) {
             let need = g.h_min.min(h_floor) + nb.w_max;
-            if need <= 0.0 || r0 - nb.skin >= k.d_s + need * need / (2.0 * k.a_s) + 1e-9 {
+            if need <= 0.0 || r0 - nb.nearer >= k.d_s + need * need / (2.0 * k.a_s) + 1e-9 {
                 break;
             }
             if let Some((_, _, h)) = cbf_pair(me, &sense[j as usize], false, k) {
@@ -585,7 +585,7 @@ mod tests {
             acted += want.acted as usize;
             let l = nb.listed(i);
             let a = (u[i].clamp_length_max(k.a_s) + dist).length();
-            let r = super::reach(l.w_max, a, &k).map_or(f64::INFINITY, |r| r.0 + l.skin);
+            let r = super::reach(l.w_max, a, &k).map_or(f64::INFINITY, |r| r.0 + l.nearer);
             stopped += l.r0.iter().any(|&r0| r0 >= r) as usize;
             let q = quiet_reach(a, running, &k);
             quiet += l

@@ -2,12 +2,19 @@
 //! list sorted by distance at the build, so a step reads a drone's neighbours nearest first
 //! and stops where none left can matter.
 //!
-//! **Validity.** The lists are rebuilt when a drone has moved more than `skin / 2` or its
-//! velocity has changed by more than [`VERLET_DV_MPS`] since the build (both sensed). Until
-//! then every pair within the sensing radius is listed, each pair is at least
-//! `r0 - skin` apart (`r0`: its distance at the build), and its relative speed is at most
-//! `w_i + 2 VERLET_DV_MPS`, with `w_i` the largest relative speed over drone `i`'s list at
-//! the build.
+//! **Validity.** The lists hold while no unlisted pair can have come within the sensing
+//! radius: each unlisted pair was at least `radius + skin` apart at the build, so they hold
+//! while no two drones' relative position can have changed by the skin. That is bounded
+//! first by twice the largest move of any drone since the build (both sensed), and where
+//! that exceeds the skin, region by region (`spatial/regions.rs`: drones in neighbouring
+//! cells of `radius + skin` by the box of both cells' displacements, drones farther apart
+//! by the wider levels'), so a swarm that drifts or flies a smooth transition, neighbours
+//! moving alike, keeps its lists. They are rebuilt too when a drone's velocity has changed
+//! by more than [`VERLET_DV_MPS`]. Until then every pair within the sensing radius is
+//! listed, each listed pair is at least `r0 - nearer` apart (`r0`: its distance at the
+//! build; `nearer`: the bound for neighbouring cells, at most the skin), and its relative
+//! speed is at most `w_i + 2 VERLET_DV_MPS`, with `w_i` the largest relative speed over
+//! drone `i`'s list at the build.
 //!
 //! **The broad phase** (`cbf.rs`, [`reach`]): a neighbour at `|dp| >= R` with `|dv| <= W`
 //! provably cannot bring its half-space within `CBF_SLACK` of binding, so the filter's
@@ -15,6 +22,7 @@
 //! with `r0 - skin >= R(W, |a_nom|)`.
 
 use super::cbf::{CbfParams, CellGrid, Sensed, CBF_SLACK};
+use crate::spatial::regions::{Drift, Regions};
 
 /// Skin of the Verlet lists, m: rebuilt when a drone has moved 1 m (at 8 m/s, every 6
 /// control steps at 50 Hz; a hold, far less often).
@@ -55,8 +63,8 @@ pub struct Listed<'a> {
     pub r0: &'a [f64],
     /// The largest relative speed it can have to any of them until the next build, m/s.
     pub w_max: f64,
-    /// The lists' skin, m.
-    pub skin: f64,
+    /// How much nearer than at the build any of them can be now, m (at most the skin).
+    pub nearer: f64,
 }
 
 /// Drones per block of lists: a block is built by one thread, so the lists of a parallel
@@ -77,8 +85,18 @@ pub struct Block {
     w0: Vec<f64>,
 }
 
+/// One thread's look at its drones since the last build ([`Neighbours::moves`]).
+#[derive(Clone, Debug, Default)]
+pub struct Moves {
+    /// A velocity changed by more than [`VERLET_DV_MPS`], or no lists of this size exist.
+    pub due: bool,
+    /// The largest squared move, m².
+    pub most2: f64,
+    /// Each region's box of displacements (over this thread's drones).
+    pub boxes: Vec<Drift>,
+}
+
 /// The lists (see the module header).
-#[derive(Clone, Debug)]
 pub struct Neighbours {
     /// Skin, m (default [`VERLET_SKIN_M`]).
     pub skin: f64,
@@ -90,6 +108,10 @@ pub struct Neighbours {
     grid: CellGrid,
     /// Builds so far.
     pub builds: u64,
+    /// The build's regions (cells of radius + skin).
+    regions: Option<Regions>,
+    /// The bound of the last [`Neighbours::update`], m.
+    nearer: f64,
 }
 
 impl Default for Neighbours {
@@ -100,21 +122,59 @@ impl Default for Neighbours {
             blocks: Vec::new(),
             grid: CellGrid::default(),
             builds: 0,
+            regions: None,
+            nearer: 0.0,
         }
     }
 }
 
 impl Neighbours {
-    /// Whether drones `d0..d0 + mine.len()` (`mine`, of `n` in all) have moved more than
-    /// half the skin or changed their velocity by more than [`VERLET_DV_MPS`] since the
-    /// last build (or there was none): a rebuild is then due.
-    pub fn stale(&self, n: usize, d0: usize, mine: &[Sensed]) -> bool {
-        let half2 = 0.25 * self.skin * self.skin;
+    /// Drones `d0..d0 + mine.len()` (`mine`, of `n` in all) since the last build, into `m`.
+    pub fn moves(&self, n: usize, d0: usize, mine: &[Sensed], m: &mut Moves) {
+        m.boxes.clear();
+        m.most2 = 0.0;
+        let Some(regions) = self.regions.as_ref().filter(|_| self.at.len() == n) else {
+            m.due = true;
+            return;
+        };
+        m.boxes.resize(regions.cells(), Drift::default());
         let dv2 = VERLET_DV_MPS * VERLET_DV_MPS;
-        self.at.len() != n
-            || !mine.iter().zip(&self.at[d0..]).all(|(s, a)| {
-                s.p.distance_squared(a.p) <= half2 && s.v.distance_squared(a.v) <= dv2
-            })
+        let (mut due, mut most2) = (false, 0.0f64);
+        let cells = &regions.cell_of()[d0..];
+        for ((s, a), &c) in mine.iter().zip(&self.at[d0..]).zip(cells) {
+            let d = s.p - a.p;
+            let d2 = d.length_squared();
+            most2 = most2.max(d2);
+            // A non-finite state rebuilds (and the step's own check names the drone).
+            due |= !(s.v.distance_squared(a.v) <= dv2 && d2 < f64::INFINITY);
+            m.boxes[c as usize].add(d);
+        }
+        m.due = due;
+        m.most2 = most2;
+    }
+
+    /// Whether the lists still hold, from every thread's [`Moves`] (any order): None when
+    /// they must be rebuilt, else how much nearer than at the build a listed pair can be
+    /// now, m ([`Listed::nearer`]).
+    pub fn verdict<'m>(&self, parts: impl Iterator<Item = &'m Moves> + Clone) -> Option<f64> {
+        if parts.clone().any(|m| m.due) {
+            return None;
+        }
+        let regions = self.regions.as_ref()?;
+        // Rounding: moves measured in f64 from positions of this size.
+        let margin = |x: f64| x * (1.0 + 1e-12) + 1e-9;
+        let most = margin(parts.clone().map(|m| m.most2).fold(0.0, f64::max).sqrt());
+        if 2.0 * most <= self.skin {
+            return Some(2.0 * most);
+        }
+        let mut fine = vec![Drift::default(); regions.cells()];
+        for m in parts {
+            for (f, b) in fine.iter_mut().zip(&m.boxes) {
+                *f = f.then(*b);
+            }
+        }
+        let (near, excess) = regions.bound(&fine, self.grid.cell);
+        (margin(excess) <= self.skin).then(|| margin(near).min(2.0 * most))
     }
 
     /// The first half of a rebuild: the grid of `sense` and the positions it is taken at
@@ -124,6 +184,9 @@ impl Neighbours {
         self.size_for(sense.len());
         self.at.clear();
         self.at.extend_from_slice(sense);
+        // Pairs closer than the lists' reach lie in neighbouring regions, rounding aside.
+        let at: Vec<glam::DVec3> = sense.iter().map(|s| s.p).collect();
+        self.regions = Some(Regions::new(&at, self.grid.cell * (1.0 + 1e-9)));
         self.builds += 1;
     }
 
@@ -171,12 +234,16 @@ impl Neighbours {
         }
     }
 
-    /// Rebuilds the lists on this thread when they are stale ([`Neighbours::stale`]);
-    /// returns whether it rebuilt.
+    /// Rebuilds the lists on this thread when they no longer hold ([`Neighbours::verdict`]
+    /// over all drones); returns whether it rebuilt.
     pub fn update(&mut self, sense: &[Sensed], radius: f64) -> bool {
-        if !self.stale(sense.len(), 0, sense) {
+        let mut m = Moves::default();
+        self.moves(sense.len(), 0, sense, &mut m);
+        if let Some(nearer) = self.verdict(std::iter::once(&m)) {
+            self.nearer = nearer;
             return false;
         }
+        self.nearer = 0.0;
         self.regrid(sense, radius);
         let mut blocks = std::mem::take(&mut self.blocks);
         for (b, block) in blocks.iter_mut().enumerate() {
@@ -192,16 +259,28 @@ impl Neighbours {
         &block.list[block.start[k] as usize..block.start[k + 1] as usize]
     }
 
-    /// Drone `i`'s part of the lists for the filter.
+    /// The bound of the last [`Neighbours::update`]: how much nearer than at the build a
+    /// listed pair can be now, m.
+    pub fn nearer(&self) -> f64 {
+        self.nearer
+    }
+
+    /// Drone `i`'s part of the lists for the filter, after [`Neighbours::update`].
     #[inline(always)]
     pub fn listed(&self, i: usize) -> Listed<'_> {
+        self.listed_at(i, self.nearer)
+    }
+
+    /// The same where [`Neighbours::verdict`] gave `nearer` (0 right after a build).
+    #[inline(always)]
+    pub fn listed_at(&self, i: usize, nearer: f64) -> Listed<'_> {
         let (block, k) = (&self.blocks[i / VERLET_BLOCK], i % VERLET_BLOCK);
         let (a, b) = (block.start[k] as usize, block.start[k + 1] as usize);
         Listed {
             list: &block.list[a..b],
             r0: &block.r0[a..b],
             w_max: block.w0[k] + 2.0 * VERLET_DV_MPS,
-            skin: self.skin,
+            nearer,
         }
     }
 }
@@ -211,10 +290,14 @@ mod tests {
     use super::*;
     use glam::DVec3;
 
-    /// Staleness is per range: a drone that moved more than half the skin makes its own
-    /// block's range stale and no other, and a rebuild lists the pairs it brought in range.
+    /// The verdict, from the moves of three ranges (as three threads would report them):
+    /// the lists hold while drones move by less than half the skin, while the whole swarm
+    /// moves in lockstep however far, and while one drone moves by less than the skin
+    /// relative to its neighbours; they do not once it moves by more, or once a velocity
+    /// changes. The bound on listed pairs is never below the true change of any listed pair's
+    /// distance. A rebuild lists the pairs a drone brought in range.
     #[test]
-    fn a_moved_drone_makes_its_own_range_stale() {
+    fn the_lists_hold_while_no_pair_can_have_come_within_the_radius() {
         let n = 3 * VERLET_BLOCK;
         let mut sense: Vec<Sensed> = (0..n)
             .map(|i| Sensed {
@@ -225,24 +308,74 @@ mod tests {
         let mut nb = Neighbours::default();
         assert!(nb.update(&sense, 12.0), "the first call builds");
         assert!(!nb.update(&sense, 12.0), "nothing moved");
-        let moved = VERLET_BLOCK + 7;
-        sense[moved].p.z += 0.51 * VERLET_SKIN_M;
+        let at = sense.clone();
         let ranges = [
             0..VERLET_BLOCK,
             VERLET_BLOCK..2 * VERLET_BLOCK,
             2 * VERLET_BLOCK..n,
         ];
-        let stale: Vec<bool> = ranges
-            .iter()
-            .map(|r| nb.stale(n, r.start, &sense[r.clone()]))
-            .collect();
-        assert_eq!(stale, [false, true, false]);
-        sense[moved].p.z -= 0.51 * VERLET_SKIN_M;
-        sense[moved].v.x = 1.01 * VERLET_DV_MPS;
+        let verdict = |nb: &Neighbours, sense: &[Sensed]| {
+            let parts: Vec<Moves> = ranges
+                .iter()
+                .map(|r| {
+                    let mut m = Moves::default();
+                    nb.moves(n, r.start, &sense[r.clone()], &mut m);
+                    m
+                })
+                .collect();
+            let got = nb.verdict(parts.iter());
+            // The bound covers every listed pair's change of distance.
+            if let Some(nearer) = got {
+                for i in 0..n {
+                    for &j in nb.of(i) {
+                        let (j, was) = (j as usize, at[i].p.distance(at[j as usize].p));
+                        let now = sense[i].p.distance(sense[j].p);
+                        assert!(
+                            was - now <= nearer,
+                            "pair {i} {j}: {was} -> {now}, {nearer}"
+                        );
+                    }
+                }
+            }
+            got
+        };
+        let moved = VERLET_BLOCK + 7;
+        // Towards its neighbour 4 m away in x (the last of its row).
+        sense[moved].p.x -= 0.49 * VERLET_SKIN_M;
+        let small = verdict(&nb, &sense).expect("moved less than half the skin");
         assert!(
-            nb.stale(n, VERLET_BLOCK, &sense[ranges[1].clone()]),
-            "a new velocity"
+            (0.98 * VERLET_SKIN_M..VERLET_SKIN_M).contains(&small),
+            "{small}"
         );
+        sense[moved].p.x -= 0.4 * VERLET_SKIN_M;
+        assert!(
+            verdict(&nb, &sense).is_some(),
+            "0.89 skins from its neighbours"
+        );
+        sense[moved].p.x -= 0.2 * VERLET_SKIN_M;
+        assert!(
+            verdict(&nb, &sense).is_none(),
+            "1.09 skins from its neighbours"
+        );
+        sense[moved].p.x = at[moved].p.x;
+        let lockstep: Vec<Sensed> = sense
+            .iter()
+            .map(|s| Sensed {
+                p: s.p + DVec3::new(35.0, -12.0, 3.0),
+                ..*s
+            })
+            .collect();
+        let far = verdict(&nb, &lockstep).expect("the whole swarm moved alike");
+        assert!(far < 1e-6, "{far}");
+        sense[moved].v.x = 1.01 * VERLET_DV_MPS;
+        assert!(verdict(&nb, &sense).is_none(), "a new velocity");
+        sense[moved].v.x = 0.0;
+        sense[3].p.x = f64::NAN;
+        assert!(
+            verdict(&nb, &sense).is_none(),
+            "a position that is not a number"
+        );
+        sense[3].p.x = at[3].p.x;
         // Moved 10 m: some old neighbours leave its list, new ones come in, some of them
         // beyond the 12 m radius but within the skin.
         let before = nb.of(moved).to_vec();

@@ -49,13 +49,19 @@ impl Drift {
     /// An upper bound on `|d_i - d_j|` over every two drones, m: the box's diagonal (0 for
     /// no drone; `+inf` if a displacement was not finite).
     pub fn spread(&self) -> f64 {
+        self.spread2().sqrt()
+    }
+
+    /// The square of [`Drift::spread`], m².
+    #[inline(always)]
+    pub fn spread2(&self) -> f64 {
         if self.bad {
             return f64::INFINITY;
         }
         if self.lo.x > self.hi.x {
             return 0.0;
         }
-        (self.hi - self.lo).length()
+        (self.hi - self.lo).length_squared()
     }
 }
 
@@ -175,8 +181,9 @@ impl Regions {
             let moved = level
                 .adjacent
                 .iter()
-                .map(|&[a, b]| boxes[a as usize].then(boxes[b as usize]).spread())
-                .fold(0.0, f64::max);
+                .map(|&[a, b]| boxes[a as usize].then(boxes[b as usize]).spread2())
+                .fold(0.0, f64::max)
+                .sqrt();
             if k == 0 {
                 near = moved;
             }

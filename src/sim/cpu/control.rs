@@ -47,8 +47,9 @@ pub struct ControlParams<'a, V: Vehicle> {
     pub shift: Shift,
     /// Height of the ground, m.
     pub ground_z: f64,
-    /// The safety filter, what every drone senses and their neighbour lists (None: off).
-    pub filter: Option<(&'a CbfParams, &'a [Sensed], &'a Neighbours)>,
+    /// The safety filter, what every drone senses, their neighbour lists and how much
+    /// nearer than at the lists' build a listed pair can be now, m (None: off).
+    pub filter: Option<(&'a CbfParams, &'a [Sensed], &'a Neighbours, f64)>,
 }
 
 /// Drone `i`'s coupling sums alone (what [`control`] gathers beside its metric terms).
@@ -176,7 +177,7 @@ pub fn control<V: Vehicle>(
         // filter's braking bound would only keep it from lifting off.
         let grounded = p.vehicle.on_ground(s, p.ground_z);
         let (u_cmd, filtered) = match p.filter {
-            Some((params, sense, nbrs)) if !grounded => {
+            Some((params, sense, nbrs, nearer)) if !grounded => {
                 let dist = p.vehicle.disturbance(d.wind);
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
                 let f = cbf(
@@ -184,7 +185,7 @@ pub fn control<V: Vehicle>(
                     u,
                     dist,
                     sense,
-                    nbrs.listed(i),
+                    nbrs.listed_at(i, nearer),
                     failed_j,
                     params,
                     part.barrier_min.unwrap_or(f64::INFINITY),

@@ -14,6 +14,7 @@ use super::sample::Sample;
 use super::{Backend, StepPartial, StepRecord, Swarm};
 use crate::control::cbf::{Neighbours, Sensed};
 use crate::control::dmpc::Dmpc;
+use crate::control::verlet::Moves;
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
@@ -37,7 +38,7 @@ fn control_params<'a, V: Vehicle>(
     pres: &'a [V::Pre],
     step: u64,
     commands: Option<&'a [DVec3]>,
-    sensed: (&'a [Sensed], &'a Neighbours),
+    sensed: (&'a [Sensed], &'a Neighbours, f64),
 ) -> ControlParams<'a, V> {
     ControlParams {
         vehicle: &sw.vehicle,
@@ -55,7 +56,10 @@ fn control_params<'a, V: Vehicle>(
         step: step.min(u32::MAX as u64) as u32,
         shift: sw.shift(),
         ground_z: sw.ground_z,
-        filter: sw.filter.as_ref().map(|f| (f, sensed.0, sensed.1)),
+        filter: sw
+            .filter
+            .as_ref()
+            .map(|f| (f, sensed.0, sensed.1, sensed.2)),
     }
 }
 
@@ -237,9 +241,8 @@ impl<V: Vehicle> CpuBackend<V> {
         if filter_on {
             self.nbrs.size_for(n);
         }
-        let stale: Vec<std::sync::atomic::AtomicBool> = (0..threads)
-            .map(|_| std::sync::atomic::AtomicBool::new(false))
-            .collect();
+        let mut moves_v = vec![Moves::default(); threads];
+        let moves = team::Shared::new(&mut moves_v);
         let blocks = team::Shared::new(self.nbrs.blocks_mut());
         let nbrs = team::Shared::new(std::slice::from_mut(&mut self.nbrs));
         let mut h_prev = self.h_prev;
@@ -276,21 +279,24 @@ impl<V: Vehicle> CpuBackend<V> {
                         },
                     );
                     if filter_on {
-                        // Whether this thread's drones make the neighbour lists stale (the
-                        // lists are written only between the barriers below).
-                        let due = nbrs.all()[0].stale(n, d0, sense.part(d0..d1));
-                        stale[t].store(due, std::sync::atomic::Ordering::Relaxed);
+                        // How this thread's drones moved since the neighbour lists' build
+                        // (the lists are written only between the barriers below).
+                        let m = &mut moves.part(t..t + 1)[0];
+                        nbrs.all()[0].moves(n, d0, sense.part(d0..d1), m);
                     }
                 }
                 barrier.wait();
                 if stop.load(std::sync::atomic::Ordering::Acquire) {
                     return;
                 }
-                if filter_on
-                    && stale
-                        .iter()
-                        .any(|s| s.load(std::sync::atomic::Ordering::Relaxed))
-                {
+                // Every thread reaches the same verdict from the same moves.
+                // SAFETY: the moves are written only before the barrier above.
+                let held = if filter_on {
+                    unsafe { nbrs.all()[0].verdict(moves.all().iter()) }
+                } else {
+                    Some(0.0)
+                };
+                if held.is_none() {
                     // The filter's neighbour lists: the grid by thread 0, then each thread
                     // its own chunks' blocks (a chunk is a block).
                     if t == 0 {
@@ -310,7 +316,7 @@ impl<V: Vehicle> CpuBackend<V> {
                 // (the dealer hands each chunk out once: the thread that draws it alone
                 // writes it).
                 unsafe {
-                    let sensed = (sense.all(), &nbrs.all()[0]);
+                    let sensed = (sense.all(), &nbrs.all()[0], held.unwrap_or(0.0));
                     let params = control_params(sw, errs.all(), pres.all(), step, None, sensed);
                     while let Some(c) = dealer.deal(k, t) {
                         let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
@@ -406,7 +412,7 @@ impl<V: Vehicle> CpuBackend<V> {
             &self.pres,
             self.step,
             commands,
-            (&self.sense, &self.nbrs),
+            (&self.sense, &self.nbrs, self.nbrs.nearer()),
         );
         let links_on = !self.links.is_empty();
         let mut links: &mut [bool] = &mut self.links;
