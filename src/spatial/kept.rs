@@ -23,7 +23,7 @@ pub const CLOSE_SKIN: f64 = 0.3;
 /// A list is rebuilt (rather than a plain search run) only when the drift per sample since
 /// the last search would let it hold this many samples: a search for the list tests
 /// `(1 + CLOSE_SKIN)³` as many pairs as a plain one.
-const HOLD_SAMPLES: f64 = 3.0;
+pub const HOLD_SAMPLES: f64 = 3.0;
 
 /// The finest regions are cubes of this many times the list's reach (or the closest
 /// distance); each level above doubles the side.
