@@ -218,13 +218,12 @@ impl Multirotor {
     ) {
         let pres = vec![(); states.len()];
         let v = &MrGroups { m: self, dt };
-        let (pres, states) = (&pres[..], states);
         run_in(
             simd,
             Integrate {
                 v,
                 states,
-                pres,
+                pres: &pres,
                 winds,
                 live,
                 clamped,
