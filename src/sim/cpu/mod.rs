@@ -290,7 +290,8 @@ impl<V: Vehicle> CpuBackend<V> {
                     return;
                 }
                 // Every thread reaches the same verdict from the same moves.
-                // SAFETY: the moves are written only before the barrier above.
+                // SAFETY: the moves are written only before the barrier above, the lists and
+                // their regions only after the barrier that follows every verdict.
                 let held = if filter_on {
                     unsafe { nbrs.all()[0].verdict(moves.all().iter()) }
                 } else {
@@ -298,7 +299,10 @@ impl<V: Vehicle> CpuBackend<V> {
                 };
                 if held.is_none() {
                     // The filter's neighbour lists: the grid by thread 0, then each thread
-                    // its own chunks' blocks (a chunk is a block).
+                    // its own chunks' blocks (a chunk is a block). Thread 0 rebuilds the
+                    // regions the other threads' verdicts read: it waits until every
+                    // verdict is done.
+                    barrier.wait();
                     if t == 0 {
                         let radius = sw.filter.as_ref().map_or(1.0, |f| f.radius);
                         unsafe { nbrs.part(0..1)[0].regrid(sense.all(), radius) };
