@@ -3,21 +3,13 @@
 //! tools import; sampled from the plan every `dt` seconds and at every segment boundary.
 
 use super::plan::Plan;
+use super::rows::{push_milli, push_rgb, push_uint, Rows, TimeColumn};
+pub use super::srgb::srgb8;
+use super::srgb::{Level, Srgb8Steps};
 use crate::error::Result;
 use crate::io::write_dir_atomic;
-use crate::reference::{segment_at, Segment};
+use crate::reference::{blend_level, segment_at, Segment};
 use std::path::Path;
-
-/// A linear light level in 0..1 as an 8-bit sRGB value.
-pub fn srgb8(x: f32) -> u8 {
-    let x = x.clamp(0.0, 1.0);
-    let s = if x <= 0.003_130_8 {
-        12.92 * x
-    } else {
-        1.055 * x.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0).round() as u8
-}
 
 /// Sample times: every `dt` s and every segment start and end, sorted.
 fn times(segments: &[Segment], end: f64, dt: f64) -> Vec<f64> {
@@ -36,87 +28,93 @@ fn times(segments: &[Segment], end: f64, dt: f64) -> Vec<f64> {
     t
 }
 
-/// Appends `x` with three decimals (what `{:.3}` writes, without its exact-decimal
-/// slow path: the value is rounded to an integer of thousandths first).
-fn push_milli(s: &mut Vec<u8>, x: f64) {
-    let m = (x * 1000.0).round();
-    if !m.is_finite() || m.abs() >= 9e15 {
-        s.extend_from_slice(format!("{x:.3}").as_bytes());
-        return;
-    }
-    let m = m as i64;
-    if m < 0 {
-        s.push(b'-');
-    }
-    let a = m.unsigned_abs();
-    push_uint(s, a / 1000);
-    let f = a % 1000;
-    let digit = |d: u64| b'0' + d as u8;
-    let digits = [b'.', digit(f / 100), digit(f / 10 % 10), digit(f % 10)];
-    s.extend_from_slice(&digits);
+/// The time scaling of every sample instant at every start-delay level of its segment:
+/// the same for all the drones of a level, so computed once for the whole export (by
+/// `blend_level`, as `plan.position` computes it).
+struct Scalings {
+    /// Each instant's segment (empty where the plan has none).
+    seg: Vec<u32>,
+    /// `s[start[k]..start[k + 1]]`: instant `k`'s scaling at each level of its segment.
+    start: Vec<u32>,
+    s: Vec<f64>,
 }
 
-/// Appends `x` in decimal (what `{}` writes, without the formatter's machinery: the
-/// export's rows are most of its time).
-fn push_uint(s: &mut Vec<u8>, mut x: u64) {
-    let mut buf = [0u8; 20];
-    let mut k = buf.len();
-    loop {
-        k -= 1;
-        buf[k] = b'0' + (x % 10) as u8;
-        x /= 10;
-        if x == 0 {
-            break;
+impl Scalings {
+    fn new(plan: &Plan, ts: &[f64]) -> Self {
+        let segs = &plan.segments;
+        let mut sc = Scalings {
+            seg: Vec::new(),
+            start: vec![0],
+            s: Vec::new(),
+        };
+        if segs.is_empty() {
+            return sc;
         }
-    }
-    s.extend_from_slice(&buf[k..]);
-}
-
-/// Appends the 8-bit colour `c` as `r,g,b`.
-fn push_rgb(s: &mut Vec<u8>, c: [u8; 3]) {
-    for (k, x) in c.into_iter().enumerate() {
-        if k > 0 {
-            s.push(b',');
+        for &t in ts {
+            let k = segs.partition_point(|s| s.t0 <= t).saturating_sub(1);
+            let seg = &segs[k];
+            sc.seg.push(k as u32);
+            sc.s.extend((0..seg.levels.max(1)).map(|l| blend_level(seg, t, l)[0]));
+            sc.start.push(sc.s.len() as u32);
         }
-        push_uint(s, x as u64);
+        sc
     }
 }
 
-/// Drone `i`'s planned position and light along its track, one segment lookup and one time
-/// scaling per instant (as `plan.position` and [`light8`] give them, bit for bit); a hold's
-/// light is converted to sRGB once, not at every row.
+/// Drone `i`'s planned position and light along its track, from the instants' shared
+/// scalings (as `plan.position` and [`light8`] give them, bit for bit); a hold's light is
+/// converted to sRGB once, a blend's by the table of sRGB steps.
 struct Track<'a> {
     plan: &'a Plan,
+    scalings: &'a Scalings,
+    steps: &'static Srgb8Steps,
     i: usize,
     /// The last light: its segment, its blend's bits and the 8-bit colour.
     last: Option<(usize, u32, [u8; 3])>,
+    /// Each channel's last byte and its range.
+    levels: [Level; 3],
 }
 
 impl<'a> Track<'a> {
-    fn new(plan: &'a Plan, i: usize) -> Self {
+    fn new(plan: &'a Plan, scalings: &'a Scalings, i: usize) -> Self {
         Self {
             plan,
+            scalings,
+            steps: Srgb8Steps::get(),
             i,
             last: None,
+            levels: [Level::default(); 3],
         }
     }
 
-    /// Position (m) and 8-bit sRGB light at `t` (s); None where the plan has no segment.
-    fn at(&mut self, t: f64) -> Option<(glam::DVec3, [u8; 3])> {
-        let (plan, i) = (self.plan, self.i);
-        let segs = &plan.segments;
-        if segs.is_empty() {
-            return None;
-        }
-        let k = segs.partition_point(|s| s.t0 <= t).saturating_sub(1);
-        let seg = &segs[k];
-        let (p, s) = plan.position_on(seg, i, t);
+    /// Position (m) and 8-bit sRGB light at instant `k`, time `t` (s); None where the plan
+    /// has no segment.
+    fn at(&mut self, k: usize, t: f64) -> Option<(glam::DVec3, [u8; 3])> {
+        let (plan, sc, i, n) = (self.plan, self.scalings, self.i, self.plan.n);
+        let segk = *sc.seg.get(k)? as usize;
+        let seg = &plan.segments[segk];
+        let level = plan.level(seg, i);
+        let (a, b) = (sc.start[k] as usize, sc.start[k + 1] as usize);
+        let s = if level < b - a {
+            sc.s[a + level]
+        } else {
+            blend_level(seg, t, level)[0]
+        };
+        let from = plan.keyframes[seg.from * n + i];
+        let p = from + s * (plan.keyframes[seg.to * n + i] - from);
         let q = s as f32;
         let c = match self.last {
-            Some((k0, bits, c)) if k0 == k && bits == q.to_bits() => c,
+            Some((k0, bits, c)) if k0 == segk && bits == q.to_bits() => c,
             _ => {
-                let c = blend8(plan, seg, i, q);
-                self.last = Some((k, q.to_bits(), c));
+                let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
+                let (steps, levels) = (self.steps, &mut self.levels);
+                let [l0, l1, l2] = levels;
+                let c = [
+                    steps.byte(ca[0] + q * (cb[0] - ca[0]), l0),
+                    steps.byte(ca[1] + q * (cb[1] - ca[1]), l1),
+                    steps.byte(ca[2] + q * (cb[2] - ca[2]), l2),
+                ];
+                self.last = Some((segk, q.to_bits(), c));
                 c
             }
         };
@@ -140,31 +138,44 @@ fn blend8(plan: &Plan, seg: &Segment, i: usize, q: f32) -> [u8; 3] {
     [0, 1, 2].map(|k| srgb8(ca[k] + q * (cb[k] - ca[k])))
 }
 
-/// Drone `i`'s CSV at the times `ts`.
-fn drone_csv(plan: &Plan, i: usize, ts: &[f64], wind: Option<&WindAlong>) -> Vec<u8> {
-    let mut s = Vec::with_capacity(72 * ts.len() + 40);
+/// Drone `i`'s CSV at the times `ts` (their text in `tcol`, None where a time is too large
+/// for a row).
+fn drone_csv(
+    plan: &Plan,
+    i: usize,
+    ts: &[f64],
+    tcol: Option<&TimeColumn>,
+    scalings: &Scalings,
+    wind: Option<&WindAlong>,
+) -> Vec<u8> {
+    let mut s = Vec::with_capacity(64 * ts.len() + 40);
     s.extend_from_slice(if wind.is_some() {
         b"t,x,y,z,r,g,b,wind_x,wind_y,wind_z\n"
     } else {
         b"t,x,y,z,r,g,b\n"
     });
-    let mut track = Track::new(plan, i);
-    for &t in ts {
-        let Some((p, c)) = track.at(t) else {
+    let mut track = Track::new(plan, scalings, i);
+    let mut rows = Rows::default();
+    for (k, &t) in ts.iter().enumerate() {
+        let Some((p, c)) = track.at(k, t) else {
             continue;
         };
-        for x in [t, p.x, p.y, p.z] {
-            push_milli(&mut s, x);
-            s.push(b',');
-        }
-        push_rgb(&mut s, c);
-        if let Some(w) = wind {
-            for x in w.at(plan, i, t).to_array() {
-                s.push(b',');
-                push_milli(&mut s, x);
+        let w = wind.map(|w| w.at(plan, i, t));
+        match tcol {
+            Some(tcol) if rows.push(&mut s, tcol.padded(k), p, c, w) => {}
+            _ => {
+                for x in [t, p.x, p.y, p.z] {
+                    push_milli(&mut s, x);
+                    s.push(b',');
+                }
+                push_rgb(&mut s, c);
+                for x in w.iter().flat_map(|w| w.to_array()) {
+                    s.push(b',');
+                    push_milli(&mut s, x);
+                }
+                s.push(b'\n');
             }
         }
-        s.push(b'\n');
     }
     s
 }
@@ -205,8 +216,10 @@ impl WindAlong<'_> {
 /// returns how many files.
 pub fn write_csv(plan: &Plan, dir: &Path, dt: f64, wind: Option<&WindAlong>) -> Result<usize> {
     let ts = times(&plan.segments, plan.duration_s, dt);
+    let (tcol, scalings) = (TimeColumn::seconds(&ts), Scalings::new(plan, &ts));
     write_dir_atomic(dir, plan.n, |i| {
-        (format!("drone_{i:05}.csv"), drone_csv(plan, i, &ts, wind))
+        let text = drone_csv(plan, i, &ts, tcol.as_ref(), &scalings, wind);
+        (format!("drone_{i:05}.csv"), text)
     })?;
     Ok(plan.n)
 }
@@ -214,17 +227,22 @@ pub fn write_csv(plan: &Plan, dir: &Path, dt: f64, wind: Option<&WindAlong>) -> 
 /// Skybrush's per-drone CSV header.
 pub const SKYBRUSH_HEADER: &str = "Time_msec,x_m,y_m,z_m,Red,Green,Blue";
 
-/// Drone `i` in Skybrush's per-drone CSV form at the whole milliseconds `ms`.
-fn drone_skybrush(plan: &Plan, i: usize, ms: &[u64]) -> Vec<u8> {
-    let mut s = Vec::with_capacity(40 * ms.len() + 48);
+/// Drone `i` in Skybrush's per-drone CSV form at the whole milliseconds `ms` (their text
+/// in `tcol`).
+fn drone_skybrush(plan: &Plan, i: usize, ms: &[u64], tcol: &TimeColumn, sc: &Scalings) -> Vec<u8> {
+    let mut s = Vec::with_capacity(56 * ms.len() + 48);
     s.extend_from_slice(SKYBRUSH_HEADER.as_bytes());
     s.push(b'\n');
-    let mut track = Track::new(plan, i);
-    for &m in ms {
+    let mut track = Track::new(plan, sc, i);
+    let mut rows = Rows::default();
+    for (k, &m) in ms.iter().enumerate() {
         let t = m as f64 / 1000.0;
         let (p, c) = track
-            .at(t)
+            .at(k, t)
             .unwrap_or_else(|| (plan.keyframes[i], plan.colors[i].map(srgb8)));
+        if rows.push(&mut s, tcol.padded(k), p, c, None) {
+            continue;
+        }
         push_uint(&mut s, m);
         for x in [p.x, p.y, p.z] {
             s.push(b',');
@@ -247,64 +265,69 @@ pub fn write_skybrush_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
         .map(|t| (t * 1000.0).round().max(0.0) as u64)
         .collect();
     ms.dedup();
+    let tcol = TimeColumn::millis(&ms);
+    let secs: Vec<f64> = ms.iter().map(|&m| m as f64 / 1000.0).collect();
+    let sc = Scalings::new(plan, &secs);
     write_dir_atomic(dir, plan.n, |i| {
-        (format!("drone_{i:05}.csv"), drone_skybrush(plan, i, &ms))
+        (
+            format!("drone_{i:05}.csv"),
+            drone_skybrush(plan, i, &ms, &tcol, &sc),
+        )
     })?;
     Ok(plan.n)
 }
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn thousandths_read_as_the_formatter_writes_them() {
-        for x in [
-            0.0,
-            1.0,
-            -1.0,
-            0.0004,
-            -0.0004,
-            12.3456,
-            -987.654321,
-            1e6 + 0.25,
-            150.0,
-        ] {
-            let mut s = Vec::new();
-            super::push_milli(&mut s, x);
-            let want = format!("{x:.3}");
-            let s = String::from_utf8(s).unwrap();
-            let same = s == want || (s.parse::<f64>().unwrap() - x).abs() <= 5e-4;
-            assert!(same, "{x}: {s} vs {want}");
-        }
-        let mut s = Vec::new();
-        super::push_milli(&mut s, -0.0004);
-        assert_eq!(s, b"0.000", "no negative zero");
-    }
+    /// 200 drones into a helix too dense to enter in step: the landing starts its drones
+    /// on several start-delay levels; the lights blend between two gradients.
+    const STAGGERED: &str = r#"
+name = "staggered"
+[drones]
+count = 200
+[takeoff]
+spacing_m = 4.5
+[planning]
+profile = "scurve"
+method = "start_delays"
+[[scene]]
+name = "disc"
+formation = { kind = "disc", radius_m = 42.0 }
+center = [0.0, 0.0, 50.0]
+transition_s = "auto"
+hold_s = 3.0
+lights = { kind = "gradient", from = [0.1, 0.4, 1.0], to = [1.0, 0.2, 0.6], axis = "x" }
+[[scene]]
+name = "helix"
+formation = { kind = "helix", radius_m = 20.0, height_m = 60.0, turns = 6.0 }
+center = [0.0, 0.0, 60.0]
+transition_s = "auto"
+hold_s = 3.0
+lights = { kind = "gradient", from = [1.0, 0.9, 0.1], to = [0.0, 0.3, 0.2], axis = "z" }
+"#;
 
-    #[test]
-    fn integers_and_colours_read_as_the_formatter_writes_them() {
-        for x in [0u64, 7, 10, 99, 100, 255, 1000, 123_456_789, u64::MAX] {
-            let mut s = Vec::new();
-            super::push_uint(&mut s, x);
-            assert_eq!(s, x.to_string().as_bytes());
-        }
-        let mut s = Vec::new();
-        super::push_rgb(&mut s, [0, 128, 255]);
-        assert_eq!(s, b"0,128,255");
-    }
-
+    /// The demo show (start delays, S-curves, colour blends and holds) and the staggered
+    /// one: every drone's track at every instant is `plan.position` and `light8`.
     #[test]
     fn a_track_reads_as_position_and_light8_bit_for_bit() {
-        // The demo show: start delays, S-curves, colour blends and holds.
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/shows/demo_100.toml");
-        let sh = crate::show::file::Show::from_file(path).unwrap();
-        let plan = crate::show::plan::plan(&sh).unwrap();
-        let ts = super::times(&plan.segments, plan.duration_s, 0.1);
-        for i in [0, 17, 42, 99] {
-            let mut track = super::Track::new(&plan, i);
-            for &t in &ts {
-                let (p, c) = track.at(t).unwrap();
-                assert_eq!(p, plan.position(i, t).0, "drone {i} at {t}");
-                assert_eq!(c, super::light8(&plan, i, t), "drone {i} at {t}");
+        let demo = crate::show::file::Show::from_file(path).unwrap();
+        let staggered = crate::show::file::Show::from_toml(STAGGERED, path.as_ref()).unwrap();
+        for sh in [demo, staggered] {
+            let plan = crate::show::plan::plan(&sh).unwrap();
+            let ts = super::times(&plan.segments, plan.duration_s, 0.1);
+            let sc = super::Scalings::new(&plan, &ts);
+            let levels = plan.segments.iter().map(|s| s.levels).max().unwrap();
+            for i in 0..plan.n {
+                let mut track = super::Track::new(&plan, &sc, i);
+                for (k, &t) in ts.iter().enumerate() {
+                    let (p, c) = track.at(k, t).unwrap();
+                    assert_eq!(p, plan.position(i, t).0, "drone {i} at {t}");
+                    assert_eq!(c, super::light8(&plan, i, t), "drone {i} at {t}");
+                }
+            }
+            if sh.name == "staggered" {
+                assert!(levels >= 2, "the landing is staggered");
             }
         }
     }
