@@ -38,13 +38,14 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// Writes the files `name(k), bytes(k)` for `k < count` as the folder `dir`, atomically as
-/// a whole: they go to a temporary sibling folder (on every core, without a sync per file:
-/// thousands of drones' trajectories would spend seconds in fsync), which is synced once and
-/// renamed over `dir`; an interrupted export leaves the previous folder whole.
+/// Writes the files `k < count` as the folder `dir`, atomically as a whole: `file(k, bytes)`
+/// fills `bytes` (empty, a buffer each thread reuses) and names the file. They go to a
+/// temporary sibling folder (on every core, without a sync per file: thousands of drones'
+/// trajectories would spend seconds in fsync), which is synced once and renamed over `dir`;
+/// an interrupted export leaves the previous folder whole.
 pub fn write_dir_atomic<F>(dir: &Path, count: usize, file: F) -> Result<()>
 where
-    F: Fn(usize) -> (String, Vec<u8>) + Sync,
+    F: Fn(usize, &mut Vec<u8>) -> String + Sync,
 {
     let (parent, name) = parent_and_name(dir)?;
     let pid = std::process::id();
@@ -58,10 +59,11 @@ where
         for t in 0..threads {
             let (file, tmp, failed) = (&file, &tmp, &failed);
             sc.spawn(move || {
+                let mut bytes = Vec::new();
                 for k in (t..count).step_by(threads) {
-                    let (n, bytes) = file(k);
-                    let p = tmp.join(n);
-                    if let Err(e) = std::fs::write(&p, bytes) {
+                    bytes.clear();
+                    let p = tmp.join(file(k, &mut bytes));
+                    if let Err(e) = std::fs::write(&p, &bytes) {
                         *failed.lock().unwrap_or_else(|e| e.into_inner()) = Some((p, e));
                         return;
                     }
@@ -106,7 +108,13 @@ mod tests {
     fn a_folder_is_replaced_whole() {
         let root = tempfile::tempdir().unwrap();
         let dir = root.path().join("tr");
-        let files = |n: usize| move |k: usize| (format!("f{k}"), vec![n as u8; k + 1]);
+        let files = |n: usize| {
+            move |k: usize, b: &mut Vec<u8>| {
+                assert!(b.is_empty(), "each file starts from an empty buffer");
+                b.resize(k + 1, n as u8);
+                format!("f{k}")
+            }
+        };
         write_dir_atomic(&dir, 5, files(1)).unwrap();
         write_dir_atomic(&dir, 3, files(2)).unwrap();
         let mut names: Vec<_> = std::fs::read_dir(&dir)
@@ -116,6 +124,7 @@ mod tests {
         names.sort();
         assert_eq!(names, ["f0", "f1", "f2"], "the old folder's files are gone");
         assert_eq!(std::fs::read(dir.join("f2")).unwrap(), [2, 2, 2]);
+        assert_eq!(std::fs::read(dir.join("f0")).unwrap(), [2]);
         assert_eq!(
             std::fs::read_dir(root.path()).unwrap().count(),
             1,

@@ -147,8 +147,9 @@ fn drone_csv(
     tcol: Option<&TimeColumn>,
     scalings: &Scalings,
     wind: Option<&WindAlong>,
-) -> Vec<u8> {
-    let mut s = Vec::with_capacity(64 * ts.len() + 40);
+    s: &mut Vec<u8>,
+) {
+    s.reserve(64 * ts.len() + 40);
     s.extend_from_slice(if wind.is_some() {
         b"t,x,y,z,r,g,b,wind_x,wind_y,wind_z\n"
     } else {
@@ -162,22 +163,21 @@ fn drone_csv(
         };
         let w = wind.map(|w| w.at(plan, i, t));
         match tcol {
-            Some(tcol) if rows.push(&mut s, tcol.padded(k), p, c, w) => {}
+            Some(tcol) if rows.push(s, tcol.padded(k), p, c, w) => {}
             _ => {
                 for x in [t, p.x, p.y, p.z] {
-                    push_milli(&mut s, x);
+                    push_milli(s, x);
                     s.push(b',');
                 }
-                push_rgb(&mut s, c);
+                push_rgb(s, c);
                 for x in w.iter().flat_map(|w| w.to_array()) {
                     s.push(b',');
-                    push_milli(&mut s, x);
+                    push_milli(s, x);
                 }
                 s.push(b'\n');
             }
         }
     }
-    s
 }
 
 /// The wind each drone flies through, for the export: the world's own field as the flight
@@ -217,9 +217,9 @@ impl WindAlong<'_> {
 pub fn write_csv(plan: &Plan, dir: &Path, dt: f64, wind: Option<&WindAlong>) -> Result<usize> {
     let ts = times(&plan.segments, plan.duration_s, dt);
     let (tcol, scalings) = (TimeColumn::seconds(&ts), Scalings::new(plan, &ts));
-    write_dir_atomic(dir, plan.n, |i| {
-        let text = drone_csv(plan, i, &ts, tcol.as_ref(), &scalings, wind);
-        (format!("drone_{i:05}.csv"), text)
+    write_dir_atomic(dir, plan.n, |i, s| {
+        drone_csv(plan, i, &ts, tcol.as_ref(), &scalings, wind, s);
+        format!("drone_{i:05}.csv")
     })?;
     Ok(plan.n)
 }
@@ -229,8 +229,15 @@ pub const SKYBRUSH_HEADER: &str = "Time_msec,x_m,y_m,z_m,Red,Green,Blue";
 
 /// Drone `i` in Skybrush's per-drone CSV form at the whole milliseconds `ms` (their text
 /// in `tcol`).
-fn drone_skybrush(plan: &Plan, i: usize, ms: &[u64], tcol: &TimeColumn, sc: &Scalings) -> Vec<u8> {
-    let mut s = Vec::with_capacity(56 * ms.len() + 48);
+fn drone_skybrush(
+    plan: &Plan,
+    i: usize,
+    ms: &[u64],
+    tcol: &TimeColumn,
+    sc: &Scalings,
+    s: &mut Vec<u8>,
+) {
+    s.reserve(56 * ms.len() + 48);
     s.extend_from_slice(SKYBRUSH_HEADER.as_bytes());
     s.push(b'\n');
     let mut track = Track::new(plan, sc, i);
@@ -240,19 +247,18 @@ fn drone_skybrush(plan: &Plan, i: usize, ms: &[u64], tcol: &TimeColumn, sc: &Sca
         let (p, c) = track
             .at(k, t)
             .unwrap_or_else(|| (plan.keyframes[i], plan.colors[i].map(srgb8)));
-        if rows.push(&mut s, tcol.padded(k), p, c, None) {
+        if rows.push(s, tcol.padded(k), p, c, None) {
             continue;
         }
-        push_uint(&mut s, m);
+        push_uint(s, m);
         for x in [p.x, p.y, p.z] {
             s.push(b',');
-            push_milli(&mut s, x);
+            push_milli(s, x);
         }
         s.push(b',');
-        push_rgb(&mut s, c);
+        push_rgb(s, c);
         s.push(b'\n');
     }
-    s
 }
 
 /// Writes the folder `dir` of `drone_00000.csv`, ... in Skybrush Studio's CSV form
@@ -268,11 +274,9 @@ pub fn write_skybrush_csv(plan: &Plan, dir: &Path, dt: f64) -> Result<usize> {
     let tcol = TimeColumn::millis(&ms);
     let secs: Vec<f64> = ms.iter().map(|&m| m as f64 / 1000.0).collect();
     let sc = Scalings::new(plan, &secs);
-    write_dir_atomic(dir, plan.n, |i| {
-        (
-            format!("drone_{i:05}.csv"),
-            drone_skybrush(plan, i, &ms, &tcol, &sc),
-        )
+    write_dir_atomic(dir, plan.n, |i, s| {
+        drone_skybrush(plan, i, &ms, &tcol, &sc, s);
+        format!("drone_{i:05}.csv")
     })?;
     Ok(plan.n)
 }
