@@ -69,10 +69,27 @@ struct Track<'a> {
     scalings: &'a Scalings,
     steps: &'static Srgb8Steps,
     i: usize,
+    /// The segment of the last instant, as this drone flies it.
+    on: Option<OnSegment>,
     /// The last light: its segment, its blend's bits and the 8-bit colour.
     last: Option<(usize, u32, [u8; 3])>,
     /// Each channel's last byte and its range.
     levels: [Level; 3],
+}
+
+/// One drone on one segment: what its rows there share.
+#[derive(Clone, Copy)]
+struct OnSegment {
+    /// The segment.
+    segk: usize,
+    /// The drone's start-delay level on it.
+    level: usize,
+    /// Its keyframe at the start and the move to the end, m.
+    from: glam::DVec3,
+    d: glam::DVec3,
+    /// Its lights at the start and the end (linear).
+    ca: [f32; 3],
+    cb: [f32; 3],
 }
 
 impl<'a> Track<'a> {
@@ -82,6 +99,7 @@ impl<'a> Track<'a> {
             scalings,
             steps: Srgb8Steps::get(),
             i,
+            on: None,
             last: None,
             levels: [Level::default(); 3],
         }
@@ -92,21 +110,35 @@ impl<'a> Track<'a> {
     fn at(&mut self, k: usize, t: f64) -> Option<(glam::DVec3, [u8; 3])> {
         let (plan, sc, i, n) = (self.plan, self.scalings, self.i, self.plan.n);
         let segk = *sc.seg.get(k)? as usize;
-        let seg = &plan.segments[segk];
-        let level = plan.level(seg, i);
-        let (a, b) = (sc.start[k] as usize, sc.start[k + 1] as usize);
-        let s = if level < b - a {
-            sc.s[a + level]
-        } else {
-            blend_level(seg, t, level)[0]
+        let on = match self.on {
+            Some(on) if on.segk == segk => on,
+            _ => {
+                let seg = &plan.segments[segk];
+                let from = plan.keyframes[seg.from * n + i];
+                let on = OnSegment {
+                    segk,
+                    level: plan.level(seg, i),
+                    from,
+                    d: plan.keyframes[seg.to * n + i] - from,
+                    ca: plan.colors[seg.from * n + i],
+                    cb: plan.colors[seg.to * n + i],
+                };
+                self.on = Some(on);
+                on
+            }
         };
-        let from = plan.keyframes[seg.from * n + i];
-        let p = from + s * (plan.keyframes[seg.to * n + i] - from);
+        let (a, b) = (sc.start[k] as usize, sc.start[k + 1] as usize);
+        let s = if on.level < b - a {
+            sc.s[a + on.level]
+        } else {
+            blend_level(&plan.segments[segk], t, on.level)[0]
+        };
+        let p = on.from + s * on.d;
         let q = s as f32;
         let c = match self.last {
             Some((k0, bits, c)) if k0 == segk && bits == q.to_bits() => c,
             _ => {
-                let (ca, cb) = (plan.colors[seg.from * n + i], plan.colors[seg.to * n + i]);
+                let (ca, cb) = (on.ca, on.cb);
                 let (steps, levels) = (self.steps, &mut self.levels);
                 let [l0, l1, l2] = levels;
                 let c = [

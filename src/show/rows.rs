@@ -77,9 +77,16 @@ impl Row {
         self.len += b.len();
     }
 
-    /// Appends `x` in decimal, as [`push_uint`] does: three digits at a time.
+    /// Appends `x` in decimal, as [`push_uint`] does: below a thousand (most of a show's
+    /// numbers) from one table entry, else three digits at a time.
     #[inline(always)]
     pub fn uint(&mut self, mut x: u64) {
+        if x < 1000 {
+            let e = &LEFT[x as usize];
+            self.buf[self.len..self.len + 3].copy_from_slice(&e[..3]);
+            self.len += e[3] as usize;
+            return;
+        }
         let end = self.len + x.checked_ilog10().map_or(1, |l| l as usize + 1);
         let mut k = end;
         while x >= 1000 {
@@ -133,6 +140,25 @@ static TRIPLES: [[u8; 3]; 1000] = {
             b'0' + (k / 10 % 10) as u8,
             b'0' + (k % 10) as u8,
         ];
+        k += 1;
+    }
+    t
+};
+
+/// Every number below a thousand as its digits from the left, then how many there are:
+/// `"7\0\0", 1`, `"42\0", 2`, `"123", 3`.
+static LEFT: [[u8; 4]; 1000] = {
+    let mut t = [[0u8; 4]; 1000];
+    let mut k = 0;
+    while k < 1000 {
+        let d = TRIPLES[k];
+        t[k] = if k >= 100 {
+            [d[0], d[1], d[2], 3]
+        } else if k >= 10 {
+            [d[1], d[2], 0, 2]
+        } else {
+            [d[2], 0, 0, 1]
+        };
         k += 1;
     }
     t
@@ -339,7 +365,8 @@ mod tests {
 
     #[test]
     fn integers_and_colours_read_as_the_formatter_writes_them() {
-        for x in [0u64, 7, 10, 99, 100, 255, 1000, 123_456_789, u64::MAX] {
+        let every = (0u64..2000).chain((0..64).map(|k| 1u64 << k));
+        for x in every.chain([999_999, 1_000_000, 123_456_789, u64::MAX]) {
             let mut s = Vec::new();
             push_uint(&mut s, x);
             assert_eq!(s, x.to_string().as_bytes());
