@@ -430,15 +430,31 @@ impl FlightMonitor {
     }
 }
 
+/// `x` with at most three decimals and no trailing zeros (`3`, `3.085`, `0.38`).
+fn short(x: f64) -> String {
+    let s = format!("{x:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0" } else { s }.to_string()
+}
+
 /// `Error::Safety` naming every broken limit of `reports`, or Ok.
 pub fn verdict(reports: &[&Report]) -> crate::error::Result<()> {
     let broken: Vec<String> = reports
         .iter()
         .flat_map(|r| {
             r.items.iter().filter(|i| i.fails()).map(move |i| {
+                let by = if i.drones.is_empty() {
+                    String::new()
+                } else {
+                    format!(" by drone(s) {:?}", i.drones)
+                };
                 format!(
-                    "{} {}: {:.3} (limit {}) by drone(s) {:?} at t = {:.2} s",
-                    r.source, i.name, i.worst, i.limit, i.drones, i.time_s
+                    "{} {}: {:.3} (limit {}){by} at t = {:.2} s",
+                    r.source,
+                    i.name,
+                    i.worst,
+                    short(i.limit),
+                    i.time_s
                 )
             })
         })
@@ -464,4 +480,55 @@ pub fn filter_warning(
             p.worst, f.worst
         )
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn item(name: &str, limit: f64, worst: f64, drones: Vec<usize>) -> Item {
+        Item {
+            name: name.into(),
+            limit,
+            worst,
+            drones,
+            time_s: 82.4,
+            ok: false,
+            over_s: None,
+            envelope: None,
+        }
+    }
+
+    /// The verdict reads as the report's table does: limits to three decimals at most, and
+    /// no empty list of drones where the worst is a formation's own spacing.
+    #[test]
+    fn the_verdict_names_limits_and_drones_as_a_user_reads_them() {
+        let rep = Report {
+            source: "plan".into(),
+            items: vec![
+                item("min distance (m)", 3.0, 2.999, vec![414, 436]),
+                item(
+                    "min distance in this world (m)",
+                    3.0848528137423856,
+                    3.072,
+                    vec![],
+                ),
+                item("tilt in this wind (deg)", 45.0, 43.6, vec![1]),
+            ],
+        };
+        let mut rep = rep;
+        rep.items[2].ok = true;
+        let Err(crate::error::Error::Safety(msg)) = verdict(&[&rep]) else {
+            panic!("two limits are broken");
+        };
+        assert_eq!(
+            msg,
+            "plan min distance (m): 2.999 (limit 3) by drone(s) [414, 436] at t = 82.40 s; \
+             plan min distance in this world (m): 3.072 (limit 3.085) at t = 82.40 s"
+        );
+        assert_eq!(
+            (short(0.38), short(150.0), short(-0.0004)),
+            ("0.38".into(), "150".into(), "0".into())
+        );
+    }
 }
