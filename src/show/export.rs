@@ -5,7 +5,7 @@
 use super::plan::Plan;
 use super::rows::{push_milli, push_rgb, push_uint, Rows, TimeColumn};
 pub use super::srgb::srgb8;
-use super::srgb::{Level, Srgb8Steps};
+use super::srgb::{LastByte, Srgb8Steps};
 use crate::error::Result;
 use crate::io::write_dir_atomic;
 use crate::reference::{blend_level, segment_at, Segment};
@@ -74,7 +74,7 @@ struct Track<'a> {
     /// The last light: its segment, its blend's bits and the 8-bit colour.
     last: Option<(usize, u32, [u8; 3])>,
     /// Each channel's last byte and its range.
-    levels: [Level; 3],
+    last_bytes: [LastByte; 3],
 }
 
 /// One drone on one segment: what its rows there share.
@@ -101,7 +101,7 @@ impl<'a> Track<'a> {
             i,
             on: None,
             last: None,
-            levels: [Level::default(); 3],
+            last_bytes: [LastByte::default(); 3],
         }
     }
 
@@ -139,8 +139,7 @@ impl<'a> Track<'a> {
             Some((k0, bits, c)) if k0 == segk && bits == q.to_bits() => c,
             _ => {
                 let (ca, cb) = (on.ca, on.cb);
-                let (steps, levels) = (self.steps, &mut self.levels);
-                let [l0, l1, l2] = levels;
+                let (steps, [l0, l1, l2]) = (self.steps, &mut self.last_bytes);
                 let c = [
                     steps.byte(ca[0] + q * (cb[0] - ca[0]), l0),
                     steps.byte(ca[1] + q * (cb[1] - ca[1]), l1),

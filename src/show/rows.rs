@@ -273,6 +273,18 @@ impl TimeColumn {
     }
 }
 
+/// `x` rounded to thousandths, negative zero as zero: what `{}` writes of it is the shortest
+/// text with at most three decimals (`3`, `3.085`). The `.skyc` JSON's numbers and the
+/// safety verdict's limits are written so.
+pub fn thousandths(x: f64) -> f64 {
+    let r = (x * 1000.0).round() / 1000.0;
+    if r == 0.0 {
+        0.0
+    } else {
+        r
+    }
+}
+
 /// Appends `x` with three decimals (what `{:.3}` writes, without its exact-decimal
 /// slow path: the value is rounded to an integer of thousandths first).
 pub fn push_milli(s: &mut Vec<u8>, x: f64) {

@@ -5,6 +5,7 @@
 
 use super::file::Limits;
 use super::plan::Plan;
+use super::rows::thousandths;
 use crate::reference::profile::Profile;
 use crate::spatial::min_separation;
 use glam::DVec3;
@@ -430,13 +431,6 @@ impl FlightMonitor {
     }
 }
 
-/// `x` with at most three decimals and no trailing zeros (`3`, `3.085`, `0.38`).
-fn short(x: f64) -> String {
-    let s = format!("{x:.3}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0" } else { s }.to_string()
-}
-
 /// `Error::Safety` naming every broken limit of `reports`, or Ok.
 pub fn verdict(reports: &[&Report]) -> crate::error::Result<()> {
     let broken: Vec<String> = reports
@@ -453,7 +447,7 @@ pub fn verdict(reports: &[&Report]) -> crate::error::Result<()> {
                     r.source,
                     i.name,
                     i.worst,
-                    short(i.limit),
+                    thousandths(i.limit),
                     i.time_s
                 )
             })
@@ -526,8 +520,9 @@ mod tests {
             "plan min distance (m): 2.999 (limit 3) by drone(s) [414, 436] at t = 82.40 s; \
              plan min distance in this world (m): 3.072 (limit 3.085) at t = 82.40 s"
         );
+        let text = |x: f64| thousandths(x).to_string();
         assert_eq!(
-            (short(0.38), short(150.0), short(-0.0004)),
+            (text(0.38), text(150.0), text(-0.0004)),
             ("0.38".into(), "150".into(), "0".into())
         );
     }

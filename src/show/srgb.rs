@@ -48,7 +48,7 @@ impl Srgb8Steps {
     /// [`srgb8`]`(x)`, with the byte `last` and its range `[lo, hi)` remembered between calls
     /// (a colour blend moves little from one row to the next: the search walks from there).
     #[inline(always)]
-    pub fn byte(&self, x: f32, last: &mut Level) -> u8 {
+    pub fn byte(&self, x: f32, last: &mut LastByte) -> u8 {
         if x >= last.lo && x < last.hi {
             return last.v;
         }
@@ -72,23 +72,23 @@ impl Srgb8Steps {
         };
         let lo = if v == 0 { f32::NEG_INFINITY } else { st[v - 1] };
         let hi = st.get(v).copied().unwrap_or(f32::INFINITY);
-        *last = Level { v: v as u8, lo, hi };
+        *last = LastByte { v: v as u8, lo, hi };
         v as u8
     }
 }
 
 /// A byte [`Srgb8Steps::byte`] gave and the inputs that give it.
 #[derive(Clone, Copy, Debug)]
-pub struct Level {
+pub struct LastByte {
     v: u8,
     lo: f32,
     hi: f32,
 }
 
-impl Default for Level {
+impl Default for LastByte {
     /// Remembers nothing (an empty range).
     fn default() -> Self {
-        Level {
+        LastByte {
             v: 0,
             lo: f32::INFINITY,
             hi: f32::NEG_INFINITY,
@@ -101,7 +101,7 @@ mod tests {
     use super::*;
     use crate::rng::SplitMix64;
 
-    fn check(t: &Srgb8Steps, x: f32, last: &mut Level) {
+    fn check(t: &Srgb8Steps, x: f32, last: &mut LastByte) {
         assert_eq!(t.byte(x, last), srgb8(x), "x = {x:e} ({:#x})", x.to_bits());
     }
 
@@ -111,12 +111,12 @@ mod tests {
     #[test]
     fn the_table_is_the_formula() {
         let t = Srgb8Steps::get();
-        let mut last = Level::default();
+        let mut last = LastByte::default();
         for &s in &t.steps {
             let b = s.to_bits();
             for x in (b - 4096..b + 4096).map(f32::from_bits) {
                 check(t, x, &mut last);
-                check(t, x, &mut Level::default());
+                check(t, x, &mut LastByte::default());
             }
         }
         for x in [
@@ -130,7 +130,7 @@ mod tests {
             f32::NAN,
         ] {
             check(t, x, &mut last);
-            check(t, x, &mut Level::default());
+            check(t, x, &mut LastByte::default());
         }
         let mut rng = SplitMix64::new(11);
         for _ in 0..1_000_000 {
@@ -150,7 +150,7 @@ mod tests {
         std::thread::scope(|sc| {
             for part in 0..2u32 {
                 sc.spawn(move || {
-                    let mut last = Level::default();
+                    let mut last = LastByte::default();
                     for b in (part * stride..=end).step_by(2 * stride as usize) {
                         let x = f32::from_bits(b);
                         assert_eq!(t.byte(x, &mut last), srgb8(x), "{x:e}");

@@ -82,8 +82,6 @@ struct Level {
 pub struct Regions {
     /// Each point's finest cell (an index into the finest level's cells).
     cell_of: Vec<u32>,
-    /// Side of the finest cells, m.
-    side: f64,
     levels: Vec<Level>,
 }
 
@@ -143,11 +141,7 @@ impl Regions {
                 break;
             }
         }
-        Self {
-            cell_of,
-            side: grid.cell,
-            levels,
-        }
+        Self { cell_of, levels }
     }
 
     /// Each point's finest cell.
@@ -158,11 +152,6 @@ impl Regions {
     /// Finest cells.
     pub fn cells(&self) -> usize {
         self.levels.first().map_or(0, |l| l.cells)
-    }
-
-    /// The finest cells' side, m.
-    pub fn side(&self) -> f64 {
-        self.side
     }
 
     /// Given each finest cell's box of displacements (`fine`, indexed like

@@ -43,8 +43,7 @@ pub struct Written {
 
 /// Appends `x` rounded to the millimetre (or millisecond) as a JSON number.
 fn num(s: &mut String, x: f64) {
-    let r = (x * 1000.0).round() / 1000.0;
-    let _ = write!(s, "{}", if r == 0.0 { 0.0 } else { r });
+    let _ = write!(s, "{}", super::rows::thousandths(x));
 }
 
 fn vec3(s: &mut String, p: DVec3) {
