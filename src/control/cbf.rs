@@ -22,7 +22,7 @@
 //! the CPU keeps Verlet lists ([`Neighbours`]) built from one as wide as radius + skin.
 //! Mirrored by `cbf` in `shaders/control.wgsl` and `shaders/grid_*.wgsl`.
 
-use super::verlet::{reach, Listed};
+use super::verlet::{Listed, Reach};
 pub use super::verlet::{Neighbours, VERLET_SKIN_M};
 use glam::DVec3;
 
@@ -339,25 +339,29 @@ pub fn cbf(
     sense: &[Sensed],
     nb: Listed,
     failed: impl Fn(usize) -> bool,
-    k: &CbfParams,
+    rc: &Reach,
     h_floor: f64,
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Filtered {
-    gather_listed(i, u_nom, dist, sense, nb, failed, k, h_floor, cands)
-        .finish(u_nom, dist, k, cands)
+    gather_listed(i, u_nom, dist, sense, nb, failed, rc, h_floor, cands).finish(
+        u_nom,
+        dist,
+        rc.params(),
+        cands,
+    )
 }
 
 /// The quiet skip's distance for a drone whose command plus disturbance is `a` (m/s²): a
 /// neighbour at least this far (m) and slower than [`CBF_QUIET_MPS`] relative to it can
 /// neither come within [`CBF_SLACK`] of binding (beyond the reach at that speed) nor have a
 /// barrier below `h_floor` (`h >= sqrt(2 a_s (r - D_s)) - w`); `+inf` when `h_floor` is.
-fn quiet_reach(a: f64, h_floor: f64, k: &CbfParams) -> f64 {
+fn quiet_reach(a: f64, h_floor: f64, rc: &Reach) -> f64 {
     if !h_floor.is_finite() {
         return f64::INFINITY;
     }
-    let r_slack = reach(CBF_QUIET_MPS, a, k).map_or(f64::INFINITY, |r| r.0);
+    let r_slack = rc.at(CBF_QUIET_MPS, a).map_or(f64::INFINITY, |r| r.0);
     let s = h_floor.max(0.0) + CBF_QUIET_MPS + 1e-9;
-    r_slack.max(k.d_s + s * s / (2.0 * k.a_s)) * (1.0 + 1e-12)
+    r_slack.max(rc.d_s() + s * s * rc.inv_2as) * (1.0 + 1e-12)
 }
 
 /// What [`cbf`] gathers over drone `i`'s list before its projection.
@@ -369,21 +373,22 @@ fn gather_listed(
     sense: &[Sensed],
     nb: Listed,
     failed: impl Fn(usize) -> bool,
-    k: &CbfParams,
+    rc: &Reach,
     h_floor: f64,
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Gather {
-    let me = &sense[i];
+    let (me, k) = (&sense[i], rc.params());
     let mut g = Gather::new(u_nom, dist, k, cands);
     let a = g.a_nom.length();
     // Entries from `stop` on are at least R apart all period, at relative speed <= w_max.
-    let (stop_r0, h_least) = reach(nb.w_max, a, k)
+    let (stop_r0, h_least) = rc
+        .at(nb.w_max, a)
         .map_or((f64::INFINITY, f64::NEG_INFINITY), |(r, h)| {
             (r + nb.nearer, h)
         });
     // Before it, the quiet skip on the pair's own distance and relative speed (squares: no
     // square root for a skipped pair).
-    let quiet = quiet_reach(a, h_floor, k);
+    let quiet = quiet_reach(a, h_floor, rc);
     let (quiet2, w2) = (quiet * quiet, CBF_QUIET_MPS * CBF_QUIET_MPS);
     // A forward scan, not a binary search: the few entries before the stop are read anyway.
     let mut stop = 0;
@@ -401,7 +406,7 @@ fn gather_listed(
         // sqrt(2 a_s (r0 - nearer - D_s)) - w_max, increasing along the list.
         for (&j, &r0) in nb.list[stop..].iter().zip(&nb.r0[stop..]) {
             let need = g.h_min.min(h_floor) + nb.w_max;
-            if need <= 0.0 || r0 - nb.nearer >= k.d_s + need * need / (2.0 * k.a_s) + 1e-9 {
+            if need <= 0.0 || r0 - nb.nearer >= k.d_s + need * need * rc.inv_2as + 1e-9 {
                 break;
             }
             if let Some((_, _, h)) = cbf_pair(me, &sense[j as usize], false, k) {
@@ -562,7 +567,17 @@ mod tests {
             let want = Gather { ..g2 }.finish(u[i], dist, &k, &mut c2.clone());
             for floor in [f64::INFINITY, running] {
                 let l = nb.listed(i);
-                let g1 = gather_listed(i, u[i], dist, &sense, l, failed, &k, floor, &mut cands);
+                let g1 = gather_listed(
+                    i,
+                    u[i],
+                    dist,
+                    &sense,
+                    l,
+                    failed,
+                    &Reach::new(&k),
+                    floor,
+                    &mut cands,
+                );
                 let mut c1 = cands.clone();
                 c1.sort_by_key(|c| c.0);
                 assert_eq!(c1, c2, "drone {i}'s half-spaces (floor {floor})");
@@ -585,9 +600,10 @@ mod tests {
             acted += want.acted as usize;
             let l = nb.listed(i);
             let a = (u[i].clamp_length_max(k.a_s) + dist).length();
-            let r = super::reach(l.w_max, a, &k).map_or(f64::INFINITY, |r| r.0 + l.nearer);
+            let r = crate::control::verlet::reach(l.w_max, a, &k)
+                .map_or(f64::INFINITY, |r| r.0 + l.nearer);
             stopped += l.r0.iter().any(|&r0| r0 >= r) as usize;
-            let q = quiet_reach(a, running, &k);
+            let q = quiet_reach(a, running, &Reach::new(&k));
             quiet += l
                 .list
                 .iter()

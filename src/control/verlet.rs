@@ -46,13 +46,63 @@ const BROAD_MARGIN: f64 = 1e-6;
 /// quadratic `γ S² - (γ w + 2 K) S - a_s w >= 0`, `K = CBF_SLACK + a + margin`, whose root
 /// is `S* = ((γ w + 2 K) + sqrt((γ w + 2 K)² + 4 γ a_s w)) / 2γ`: `R = D_s + S*² / 2 a_s`.
 pub fn reach(w: f64, a: f64, k: &CbfParams) -> Option<(f64, f64)> {
-    let kk = CBF_SLACK + a + BROAD_MARGIN;
-    if !(k.gamma > 0.0 && k.a_s > 0.0 && kk.is_finite() && w.is_finite()) {
-        return None;
+    Reach::new(k).at(w, a)
+}
+
+/// [`reach`] with its constants worked out once per filter pass: the per-drone reach then
+/// costs one square root and no division (a division's latency is several
+/// multiplications', and each drone waits on it before it scans its list). The products by
+/// reciprocals round differently from the quotients by at most a few ulps of `R`, far
+/// inside what `BROAD_MARGIN` adds to it (about `1e-6 / a_s` m).
+#[derive(Clone, Copy, Debug)]
+pub struct Reach {
+    /// The filter's constants.
+    k: CbfParams,
+    /// `1 / (2 γ)`, s.
+    inv_2g: f64,
+    /// `1 / (2 a_s)`, s²/m.
+    pub inv_2as: f64,
+    /// `4 γ a_s`, m/s³.
+    c4: f64,
+    /// `γ > 0` and `a_s > 0`: some distance is enough.
+    some: bool,
+}
+
+impl Reach {
+    /// The constants of `k`.
+    pub fn new(k: &CbfParams) -> Reach {
+        Reach {
+            k: *k,
+            inv_2g: 1.0 / (2.0 * k.gamma),
+            inv_2as: 1.0 / (2.0 * k.a_s),
+            c4: 4.0 * k.gamma * k.a_s,
+            some: k.gamma > 0.0 && k.a_s > 0.0,
+        }
     }
-    let p = k.gamma * w + 2.0 * kk;
-    let s = (p + (p * p + 4.0 * k.gamma * k.a_s * w).sqrt()) / (2.0 * k.gamma);
-    Some((k.d_s + s * s / (2.0 * k.a_s), s - w))
+
+    /// The filter's constants.
+    #[inline(always)]
+    pub fn params(&self) -> &CbfParams {
+        &self.k
+    }
+
+    /// `D_s`, m.
+    #[inline(always)]
+    pub fn d_s(&self) -> f64 {
+        self.k.d_s
+    }
+
+    /// [`reach`]`(w, a, k)`.
+    #[inline(always)]
+    pub fn at(&self, w: f64, a: f64) -> Option<(f64, f64)> {
+        let kk = CBF_SLACK + a + BROAD_MARGIN;
+        if !(self.some && kk.is_finite() && w.is_finite()) {
+            return None;
+        }
+        let p = self.k.gamma * w + 2.0 * kk;
+        let s = (p + (p * p + self.c4 * w).sqrt()) * self.inv_2g;
+        Some((self.k.d_s + s * s * self.inv_2as, s - w))
+    }
 }
 
 /// Drone `i`'s part of the lists for one step.

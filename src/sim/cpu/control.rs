@@ -6,6 +6,7 @@
 
 use crate::control::cbf::{cbf, CbfParams, Neighbours, Sensed};
 use crate::control::integral::Shift;
+use crate::control::verlet::Reach;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
 use crate::model::{Command, InputCtx, Vehicle};
@@ -119,6 +120,8 @@ pub fn control<V: Vehicle>(
     let lk = p.faults.links;
     let base = p.graph.row_ptr[first] as usize;
     let mut cands = Vec::new();
+    // The broad phase's constants, once for the chunk.
+    let reach = p.filter.map(|f| Reach::new(f.0));
     let integral_range = p.vehicle.integral_range();
     let n = states.len();
     let mut held = vec![Held::default(); n];
@@ -176,8 +179,8 @@ pub fn control<V: Vehicle>(
         // A drone resting on the ground is not filtered: the ground holds it, and the
         // filter's braking bound would only keep it from lifting off.
         let grounded = p.vehicle.on_ground(s, p.ground_z);
-        let (u_cmd, filtered) = match p.filter {
-            Some((params, sense, nbrs, nearer)) if !grounded => {
+        let (u_cmd, filtered) = match (p.filter, &reach) {
+            (Some((_, sense, nbrs, nearer)), Some(rc)) if !grounded => {
                 let dist = p.vehicle.disturbance(d.wind);
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
                 let f = cbf(
@@ -187,7 +190,7 @@ pub fn control<V: Vehicle>(
                     sense,
                     nbrs.listed_at(i, nearer),
                     failed_j,
-                    params,
+                    rc,
                     part.barrier_min.unwrap_or(f64::INFINITY),
                     &mut cands,
                 );
