@@ -361,7 +361,7 @@ fn quiet_reach(a: f64, h_floor: f64, rc: &Reach) -> f64 {
     }
     let r_slack = rc.at(CBF_QUIET_MPS, a).map_or(f64::INFINITY, |r| r.0);
     let s = h_floor.max(0.0) + CBF_QUIET_MPS + 1e-9;
-    r_slack.max(rc.d_s() + s * s * rc.inv_2as) * (1.0 + 1e-12)
+    r_slack.max(rc.params().d_s + s * s * rc.inv_2as) * (1.0 + 1e-12)
 }
 
 /// What [`cbf`] gathers over drone `i`'s list before its projection.

@@ -86,12 +86,6 @@ impl Reach {
         &self.k
     }
 
-    /// `D_s`, m.
-    #[inline(always)]
-    pub fn d_s(&self) -> f64 {
-        self.k.d_s
-    }
-
     /// [`reach`]`(w, a, k)`.
     #[inline(always)]
     pub fn at(&self, w: f64, a: f64) -> Option<(f64, f64)> {

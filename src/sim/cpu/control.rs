@@ -4,7 +4,7 @@
 //! filter between the law and the input map when it is on.
 //! Mirrors `shaders/control.wgsl` (same names, same order).
 
-use crate::control::cbf::{cbf, CbfParams, Neighbours, Sensed};
+use crate::control::cbf::{cbf, Neighbours, Sensed};
 use crate::control::integral::Shift;
 use crate::control::verlet::Reach;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
@@ -48,9 +48,10 @@ pub struct ControlParams<'a, V: Vehicle> {
     pub shift: Shift,
     /// Height of the ground, m.
     pub ground_z: f64,
-    /// The safety filter, what every drone senses, their neighbour lists and how much
-    /// nearer than at the lists' build a listed pair can be now, m (None: off).
-    pub filter: Option<(&'a CbfParams, &'a [Sensed], &'a Neighbours, f64)>,
+    /// The safety filter (its constants and the broad phase's, worked out once), what every
+    /// drone senses, their neighbour lists and how much nearer than at the lists' build a
+    /// listed pair can be now, m (None: off).
+    pub filter: Option<(Reach, &'a [Sensed], &'a Neighbours, f64)>,
 }
 
 /// Drone `i`'s coupling sums alone (what [`control`] gathers beside its metric terms).
@@ -120,8 +121,6 @@ pub fn control<V: Vehicle>(
     let lk = p.faults.links;
     let base = p.graph.row_ptr[first] as usize;
     let mut cands = Vec::new();
-    // The broad phase's constants, once for the chunk.
-    let reach = p.filter.map(|f| Reach::new(f.0));
     let integral_range = p.vehicle.integral_range();
     let n = states.len();
     let mut held = vec![Held::default(); n];
@@ -179,8 +178,8 @@ pub fn control<V: Vehicle>(
         // A drone resting on the ground is not filtered: the ground holds it, and the
         // filter's braking bound would only keep it from lifting off.
         let grounded = p.vehicle.on_ground(s, p.ground_z);
-        let (u_cmd, filtered) = match (p.filter, &reach) {
-            (Some((_, sense, nbrs, nearer)), Some(rc)) if !grounded => {
+        let (u_cmd, filtered) = match &p.filter {
+            Some((rc, sense, nbrs, nearer)) if !grounded => {
                 let dist = p.vehicle.disturbance(d.wind);
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
                 let f = cbf(
@@ -188,7 +187,7 @@ pub fn control<V: Vehicle>(
                     u,
                     dist,
                     sense,
-                    nbrs.listed_at(i, nearer),
+                    nbrs.listed_at(i, *nearer),
                     failed_j,
                     rc,
                     part.barrier_min.unwrap_or(f64::INFINITY),

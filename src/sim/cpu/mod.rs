@@ -14,7 +14,7 @@ use super::sample::Sample;
 use super::{Backend, StepPartial, StepRecord, Swarm};
 use crate::control::cbf::{Neighbours, Sensed};
 use crate::control::dmpc::Dmpc;
-use crate::control::verlet::Moves;
+use crate::control::verlet::{Moves, Reach};
 use crate::control::DroneError;
 use crate::error::{Error, Result};
 use crate::model::Vehicle;
@@ -59,7 +59,7 @@ fn control_params<'a, V: Vehicle>(
         filter: sw
             .filter
             .as_ref()
-            .map(|f| (f, sensed.0, sensed.1, sensed.2)),
+            .map(|f| (Reach::new(f), sensed.0, sensed.1, sensed.2)),
     }
 }
 
