@@ -30,6 +30,10 @@ const GRAVITY: f32 = 9.81;
 // Params.law): the branches on them are resolved when the kernels are compiled.
 override VEHICLE: u32 = 0u;
 override LAW: u32 = 0u;
+// The world's bits (WORLD_*), fixed per pipeline the same way, so a world, fault or filter
+// branch the run does not take is compiled out of the kernels rather than tested per drone
+// (on a CPU implementation such as lavapipe a dead branch still costs its registers).
+override WORLD: u32 = 0u;
 
 // Everything the kernels read that is the same for every drone (a uniform).
 struct Params {

@@ -440,8 +440,8 @@ fn control(i: u32) -> Partial {
     var part = empty_partial();
     let err = errs[i];
     let step = counter.first + counter.k;
-    let failures = (P.world & WORLD_FAILURES) != 0u;
-    let links_on = (P.world & WORLD_LINKS) != 0u;
+    let failures = (WORLD & WORLD_FAILURES) != 0u;
+    let links_on = (WORLD & WORLD_LINKS) != 0u;
     let fault = select(NONE, faults[i], failures);
     let is_failed = has_failed(fault, step);
     // Coupling through the live CSR neighbours.
@@ -454,7 +454,7 @@ fn control(i: u32) -> Partial {
         var down = false;
         if (links_on) {
             let h = hash4(P.seed ^ SALT_LINK, min(i, j), max(i, j), step);
-            if ((P.world & WORLD_BURSTS) == 0u || step == 0u) {
+            if ((WORLD & WORLD_BURSTS) == 0u || step == 0u) {
                 down = h < P.link_p;
             } else if (links[k] != 0u) {
                 down = h >= P.link_bg;
@@ -500,7 +500,7 @@ fn control(i: u32) -> Partial {
     let u_law = u;
     // A drone resting on the ground is not filtered (src/sim/cpu/control.rs).
     let grounded = VEHICLE == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
-    if ((P.world & WORLD_FILTER) != 0u && !grounded) {
+    if ((WORLD & WORLD_FILTER) != 0u && !grounded) {
         // No matched disturbance: the autopilot's integrator cancels the wind.
         let f = cbf(i, u, vec3<f32>(0.0));
         u = f.u;

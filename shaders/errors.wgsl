@@ -87,7 +87,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     // (the turbulence sampled every turb_every steps, held in between).
     var ws = world[i];
     var turb = vec3<f32>(ws.wind.w, ws.noise.w, ws.z.w);
-    if ((P.world & WORLD_TURBULENCE) != 0u && step % P.turb_every == 0u) {
+    if ((WORLD & WORLD_TURBULENCE) != 0u && step % P.turb_every == 0u) {
         let p0 = s.a.xyz + s.lo.xyz;
         turb = turbulence(p0 - f.shift_uv.xyz, p0 - f.shift_w.xyz);
     }
@@ -97,7 +97,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     ws.z.w = turb.z;
     // The estimate the controller sees: its own error plus the common part.
     var est = vec3<f32>(0.0);
-    if ((P.world & WORLD_POSITION) != 0u) {
+    if ((WORLD & WORLD_POSITION) != 0u) {
         let xi = gauss3(P.seed, i, step, STREAM_NOISE);
         var noise = P.noise_sigma * xi;
         if (step > 0u) {
@@ -107,9 +107,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         est = noise + f.common_error.xyz;
     }
     world[i] = ws;
-    if ((P.world & WORLD_FILTER) != 0u) {
+    if ((WORLD & WORLD_FILTER) != 0u) {
         var own = vec3<f32>(0.0);
-        if ((P.world & WORLD_POSITION) != 0u) {
+        if ((WORLD & WORLD_POSITION) != 0u) {
             own = ws.noise.xyz;
         }
         let ps = s.a.xyz + s.lo.xyz + own;

@@ -19,7 +19,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let s = cbf_slot(cbf_cell(p.xyz));
     let k = atomicLoad(&grid[P.grid_mask + 1u + s]) + atomicAdd(&grid[s], 1u);
     let step = counter.first + counter.k;
-    let failed = (P.world & WORLD_FAILURES) != 0u && has_failed(faults[i], step);
+    let failed = (WORLD & WORLD_FAILURES) != 0u && has_failed(faults[i], step);
     sorted[2u * k] = vec4<f32>(p.xyz, bitcast<f32>(i));
     sorted[2u * k + 1u] = vec4<f32>(sense[2u * i + 1u].xyz, select(0.0, 1.0, failed));
 }

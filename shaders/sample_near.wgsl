@@ -67,6 +67,8 @@ fn near(i: u32) -> SamplePartial {
     part.moved = Pick(dot(dm, dm), 0.0, i, NONE);
     prev_out[2u * i] = vec4<f32>(s.a.xyz, 0.0);
     prev_out[2u * i + 1u] = vec4<f32>(s.lo.xyz, 0.0);
+    // The uniform's bit, not WORLD: a sample runs once per many steps, so its kernels are
+    // not compiled again when a collision switches the failures on (src/sim/gpu/step.rs).
     let failures = (P.world & WORLD_FAILURES) != 0u;
     if (failures && has_failed(faults[i], sp.step)) {
         return part;

@@ -16,6 +16,7 @@ mod common;
 use common::{gpu, multirotor_lattice, parse};
 use swarmlight::sim::gpu::GpuBackend;
 use swarmlight::sim::{run, Backend, RunOptions, VehicleSpec};
+use swarmlight::world::faults::FaultMode;
 
 fn world_lattice() -> String {
     multirotor_lattice(1000, 30.0).replace(
@@ -109,4 +110,47 @@ fn the_windy_demo_show_flies_alike() {
         "windy show: worst |E_gpu - E_cpu| {:.2e} m at step {}",
         worst.0, worst.1
     );
+}
+
+/// A collision fails drones mid-run in a world with no failures scheduled: the GPU's step
+/// kernels were compiled without the failure branches (`WORLD`, src/sim/gpu/step.rs) and
+/// must be compiled again with them. A drone that falls must fall on the GPU as on the CPU
+/// (it drops 13 m in the 2 s after, so a step kernel that still flew it would be
+/// metres off), one that hovers must hover, and the rest fly on alike: every position within
+/// 1 mm (the tolerance of the faulty run above), and the healthy counts equal.
+#[test]
+fn drones_failed_mid_run_fly_alike_after_the_kernels_are_compiled_again() {
+    let Some(ctx) = gpu("failed mid-run") else {
+        return;
+    };
+    let sc = parse(&multirotor_lattice(300, 4.0)).unwrap();
+    let VehicleSpec::Multirotor(m) = sc.vehicle else {
+        unreachable!()
+    };
+    let mut cpu = sc.cpu_backend(Some(true));
+    let mut g: Box<dyn Backend> = Box::new(GpuBackend::new(sc.swarm(m), ctx).unwrap());
+    let (mut rc, mut rg) = (Vec::new(), Vec::new());
+    let mut before = Vec::new();
+    for b in [&mut cpu, &mut g] {
+        b.advance(100, &mut Vec::new()).unwrap();
+        before.push(b.positions().unwrap());
+        b.fail(&[7], FaultMode::Fall).unwrap();
+        b.fail(&[150], FaultMode::Hover).unwrap();
+    }
+    cpu.advance(100, &mut rc).unwrap();
+    g.advance(100, &mut rg).unwrap();
+    for (k, (a, b)) in rc.iter().zip(&rg).enumerate() {
+        assert_eq!(a.healthy, b.healthy, "step {k}: healthy drones");
+    }
+    assert_eq!(rg.last().unwrap().healthy, 298);
+    let (pc, pg) = (cpu.positions().unwrap(), g.positions().unwrap());
+    let fell = before[1][7].z - pg[7].z;
+    assert!(fell > 3.0, "the failed drone fell {fell} m on the GPU");
+    let worst = pc
+        .iter()
+        .zip(&pg)
+        .map(|(a, b)| a.distance(*b))
+        .fold(0.0f64, f64::max);
+    println!("failed mid-run: drone 7 fell {fell:.2} m; worst |p_gpu - p_cpu| {worst:.2e} m");
+    assert!(worst < 1e-3, "positions differ by {worst} m");
 }

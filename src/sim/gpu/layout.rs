@@ -73,7 +73,8 @@ pub struct GpuParams {
     pub mr_drag: f32,
     /// Seed of the counter-based draws.
     pub seed: u32,
-    /// What the world switches on (`WORLD_*` bits in WGSL).
+    /// What the world switches on (`WORLD_*` bits in WGSL; the step's kernels are compiled
+    /// for them, as the override `WORLD`, and the sample's read them here).
     pub world: u32,
     /// Position error recursion `a`.
     pub noise_a: f32,

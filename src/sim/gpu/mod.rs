@@ -6,6 +6,7 @@ pub mod kernels;
 pub mod layout;
 pub mod plain;
 pub mod sampler;
+pub mod step;
 pub mod timing;
 mod vehicle;
 
@@ -19,6 +20,7 @@ use crate::world::faults::FaultMode;
 use glam::DVec3;
 use kernels::KERNELS;
 use layout::*;
+use step::{StepBuffers, StepKernels};
 use wgpu::util::DeviceExt;
 
 /// Threads per workgroup of every kernel (`WG` in WGSL).
@@ -44,13 +46,10 @@ pub struct GpuBackend<V: GpuVehicle> {
     world: wgpu::Buffer,
     world_read: wgpu::Buffer,
     common: crate::world::position::CommonTrack,
-    pipelines: [wgpu::ComputePipeline; 6],
-    /// errors[cur], control[cur], reduce.
-    groups: [[wgpu::BindGroup; 2]; 2],
-    reduce_group: wgpu::BindGroup,
-    /// The safety filter's grid kernels' groups (clear, scan, scatter) and workgroups of
-    /// the clear, when the filter is on.
-    grid_groups: Option<([wgpu::BindGroup; 3], u32)>,
+    /// The step's pipelines and bind groups, and the buffers they bind (to compile the
+    /// kernels again when a collision switches the failures on).
+    kernels: StepKernels,
+    bufs: StepBuffers,
     cur: usize,
     step: u64,
     h_prev: f64,
@@ -310,71 +309,39 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 ctx.adapter
             )));
         }
-        // The vehicle and the law as pipeline constants (the shaders' VEHICLE and LAW).
-        let constants = [("VEHICLE", V::KIND as f64), ("LAW", law as f64)];
-        let pipelines = [
-            "errors",
-            "control",
-            "reduce",
-            "grid_clear",
-            "grid_scan",
-            "grid_scatter",
-        ]
-        .map(|k| kernels::pipeline(dev, k, &constants));
-        let bind = |p: &wgpu::ComputePipeline, label: &str, bufs: &[&wgpu::Buffer]| {
-            bind_group(dev, p, label, bufs)
+        // The vehicle, the law and the world's bits as pipeline constants (the shaders'
+        // VEHICLE, LAW and WORLD).
+        let constants = step::constants(V::KIND, law, params_host.world);
+        let bufs = StepBuffers {
+            params: params.clone(),
+            counter: counter.clone(),
+            frames: frames.clone(),
+            offsets,
+            states: states.clone(),
+            errs,
+            world: world.clone(),
+            turb,
+            row_ptr,
+            col,
+            weight,
+            partials,
+            records: records.clone(),
+            faults: faults.clone(),
+            links: links.clone(),
+            sense,
+            grid,
+            sorted,
+            table: filter_on.then_some(table),
         };
-        // groups[kernel][cur]: `cur` is the state buffer read this step.
-        let groups = [
-            [0usize, 1].map(|c| {
-                bind(
-                    &pipelines[0],
-                    "errors",
-                    &[
-                        &params, &counter, &frames, &offsets, &states[c], &errs, &world, &turb,
-                        &sense, &grid,
-                    ],
-                )
-            }),
-            [0usize, 1].map(|c| {
-                let (src, dst) = (&states[c], &states[1 - c]);
-                bind(
-                    &pipelines[1],
-                    "control",
-                    &[
-                        &params, &counter, &errs, &row_ptr, &col, &weight, src, dst, &partials,
-                        &world, &faults, &links, &sense, &grid, &sorted,
-                    ],
-                )
-            }),
-        ];
-        let reduce_group = bind(
-            &pipelines[2],
-            "reduce",
-            &[&params, &counter, &partials, &records],
-        );
-        let grid_groups = filter_on.then(|| {
-            (
-                [
-                    bind(&pipelines[3], "grid_clear", &[&params, &grid]),
-                    bind(&pipelines[4], "grid_scan", &[&params, &grid]),
-                    bind(
-                        &pipelines[5],
-                        "grid_scatter",
-                        &[&params, &counter, &sense, &grid, &sorted, &faults],
-                    ),
-                ],
-                (table as u32).div_ceil(WORKGROUP),
-            )
-        });
+        let kernels = StepKernels::new(dev, &bufs, &constants);
         let sampler = (n >= 2).then(|| {
             let inputs = sampler::Inputs {
                 params: &params,
                 states: [&states[0], &states[1]],
                 faults: &faults,
                 world: &world,
-                clear: &pipelines[3],
-                scan: &pipelines[4],
+                clear: &kernels.pipelines[3],
+                scan: &kernels.pipelines[4],
             };
             sampler::Sampler::new(dev, &params_host, inputs, &constants)
         });
@@ -393,7 +360,6 @@ impl<V: GpuVehicle> GpuBackend<V> {
             params_host,
             params,
             faults,
-            grid_groups,
             swarm,
             origin,
             ctx,
@@ -408,9 +374,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
             world,
             world_read,
             common: Default::default(),
-            pipelines,
-            groups,
-            reduce_group,
+            kernels,
+            bufs,
             cur: 0,
             step: 0,
             h_prev: 0.0,
@@ -585,16 +550,17 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let mut list: Vec<(usize, &wgpu::BindGroup, u32)> = Vec::with_capacity(steps * 6);
         let mut cur = self.cur;
         for _ in 0..steps {
-            if let Some((g, clear_groups)) = &self.grid_groups {
+            let k = &self.kernels;
+            if let Some((g, clear_groups)) = &k.grid_groups {
                 list.push((3, &g[0], *clear_groups));
             }
-            list.push((0, &self.groups[0][cur], self.n_groups));
-            if let Some((g, _)) = &self.grid_groups {
+            list.push((0, &k.groups[0][cur], self.n_groups));
+            if let Some((g, _)) = &k.grid_groups {
                 list.push((4, &g[1], 1));
                 list.push((5, &g[2], self.n_groups));
             }
-            list.push((1, &self.groups[1][cur], self.n_groups));
-            list.push((2, &self.reduce_group, 1));
+            list.push((1, &k.groups[1][cur], self.n_groups));
+            list.push((2, &k.reduce_group, 1));
             cur = 1 - cur;
         }
         match &self.timing {
@@ -605,7 +571,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                         label: Some(KERNELS[*kernel].0),
                         timestamp_writes: Some(tm.writes(k)),
                     });
-                    pass.set_pipeline(&self.pipelines[*kernel]);
+                    pass.set_pipeline(&self.kernels.pipelines[*kernel]);
                     pass.set_bind_group(0, *group, &[]);
                     pass.dispatch_workgroups(*n, 1, 1);
                 }
@@ -617,7 +583,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     timestamp_writes: None,
                 });
                 for (kernel, group, n) in &list {
-                    pass.set_pipeline(&self.pipelines[*kernel]);
+                    pass.set_pipeline(&self.kernels.pipelines[*kernel]);
                     pass.set_bind_group(0, *group, &[]);
                     pass.dispatch_workgroups(*n, 1, 1);
                 }
@@ -815,8 +781,13 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         let q = &self.ctx.queue;
         q.write_buffer(&self.faults, 0, bytemuck::cast_slice(&w.faults.fault));
         if self.params_host.world & world_bits::FAILURES == 0 {
-            self.params_host.world |= world_bits::FAILURES;
-            q.write_buffer(&self.params, 0, bytemuck::bytes_of(&self.params_host));
+            // The kernels were compiled without the failures: compile them with.
+            let p = &mut self.params_host;
+            p.world |= world_bits::FAILURES;
+            q.write_buffer(&self.params, 0, bytemuck::bytes_of(p));
+            let constants = step::constants(p.vehicle, p.law, p.world);
+            self.kernels
+                .recompile(&self.ctx.device, &self.bufs, &constants);
         }
         Ok(())
     }
@@ -932,7 +903,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let from = (0..2).find(|&k| last.is_some() && self.prev_written[k] == last);
         let out = from.map_or(0, |k| 1 - k);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        let clear_scan = [&self.pipelines[3], &self.pipelines[4]];
+        let clear_scan = [&self.kernels.pipelines[3], &self.kernels.pipelines[4]];
         let read = sm.record(&self.ctx.queue, &mut enc, clear_scan, self.cur, out, &sp);
         self.ctx.queue.submit([enc.finish()]);
         let size = std::mem::size_of::<sampler::GpuSampleResult>() as u64;

@@ -1,0 +1,162 @@
+//! The step's pipelines and bind groups, compiled for the run's vehicle, law and world.
+//!
+//! The world's bits (`Params.world`: turbulence, position error, failures, links, bursts,
+//! the filter) are pipeline-overridable constants (`WORLD` in `shaders/common.wgsl`), as
+//! the vehicle and the law are: a branch the run never takes is compiled out of the
+//! kernels. On a CPU implementation such as lavapipe a branch that is not taken still costs
+//! its registers and spills: with the bits read from the uniform instead, the fixed-wing
+//! lattice of `bench` stepped at 100k in about twice the time (`bench --kernels`).
+//! A collision can switch the failures on mid-run; [`StepKernels::recompile`] then
+//! rebuilds the kernels that read the bits.
+
+use super::kernels;
+use super::WORKGROUP;
+
+/// The names of the step's kernels, in the order of [`StepKernels::pipelines`].
+pub const STEP_KERNELS: [&str; 6] = [
+    "errors",
+    "control",
+    "reduce",
+    "grid_clear",
+    "grid_scan",
+    "grid_scatter",
+];
+
+/// The kernels among [`STEP_KERNELS`] that read the world's bits (indices).
+const READ_WORLD: [usize; 3] = [0, 1, 5];
+
+/// The pipeline constants of a run: the vehicle (`VEHICLE_*`), the law (`LAW_*`) and the
+/// world's bits (`WORLD_*`, `super::world_bits`).
+pub fn constants(vehicle: u32, law: u32, world: u32) -> [(&'static str, f64); 3] {
+    [
+        ("VEHICLE", vehicle as f64),
+        ("LAW", law as f64),
+        ("WORLD", world as f64),
+    ]
+}
+
+/// The buffers the step's kernels bind (handles: cloning one does not copy it).
+#[derive(Clone)]
+pub struct StepBuffers {
+    pub params: wgpu::Buffer,
+    pub counter: wgpu::Buffer,
+    pub frames: wgpu::Buffer,
+    pub offsets: wgpu::Buffer,
+    pub states: [wgpu::Buffer; 2],
+    pub errs: wgpu::Buffer,
+    pub world: wgpu::Buffer,
+    pub turb: wgpu::Buffer,
+    pub row_ptr: wgpu::Buffer,
+    pub col: wgpu::Buffer,
+    pub weight: wgpu::Buffer,
+    pub partials: wgpu::Buffer,
+    pub records: wgpu::Buffer,
+    pub faults: wgpu::Buffer,
+    pub links: wgpu::Buffer,
+    /// The safety filter's: what each drone senses, the grid, the drones slot by slot.
+    pub sense: wgpu::Buffer,
+    pub grid: wgpu::Buffer,
+    pub sorted: wgpu::Buffer,
+    /// Slots of the filter's grid; None when the filter is off.
+    pub table: Option<usize>,
+}
+
+/// The step's pipelines (in [`STEP_KERNELS`] order) and their bind groups.
+pub struct StepKernels {
+    pub pipelines: [wgpu::ComputePipeline; 6],
+    /// errors[cur], control[cur]: `cur` is the state buffer read this step.
+    pub groups: [[wgpu::BindGroup; 2]; 2],
+    pub reduce_group: wgpu::BindGroup,
+    /// The safety filter's grid kernels' groups (clear, scan, scatter) and workgroups of
+    /// the clear, when the filter is on.
+    pub grid_groups: Option<([wgpu::BindGroup; 3], u32)>,
+}
+
+impl StepKernels {
+    /// Every step kernel compiled with `constants` and bound to `b`.
+    pub fn new(dev: &wgpu::Device, b: &StepBuffers, constants: &[(&str, f64)]) -> Self {
+        let pipelines = STEP_KERNELS.map(|k| kernels::pipeline(dev, k, constants));
+        Self::bind(dev, b, pipelines)
+    }
+
+    /// Compiles the kernels that read the world's bits again with `constants`, and binds
+    /// all again; the others are kept (a sampler's groups stay bound to `grid_clear` and
+    /// `grid_scan`).
+    pub fn recompile(&mut self, dev: &wgpu::Device, b: &StepBuffers, constants: &[(&str, f64)]) {
+        let mut pipelines = self.pipelines.clone();
+        for k in READ_WORLD {
+            pipelines[k] = kernels::pipeline(dev, STEP_KERNELS[k], constants);
+        }
+        *self = Self::bind(dev, b, pipelines);
+    }
+
+    fn bind(dev: &wgpu::Device, b: &StepBuffers, pipelines: [wgpu::ComputePipeline; 6]) -> Self {
+        let bind = |k: usize, bufs: &[&wgpu::Buffer]| {
+            super::bind_group(dev, &pipelines[k], STEP_KERNELS[k], bufs)
+        };
+        let groups = [
+            [0usize, 1].map(|c| {
+                bind(
+                    0,
+                    &[
+                        &b.params,
+                        &b.counter,
+                        &b.frames,
+                        &b.offsets,
+                        &b.states[c],
+                        &b.errs,
+                        &b.world,
+                        &b.turb,
+                        &b.sense,
+                        &b.grid,
+                    ],
+                )
+            }),
+            [0usize, 1].map(|c| {
+                let (src, dst) = (&b.states[c], &b.states[1 - c]);
+                bind(
+                    1,
+                    &[
+                        &b.params,
+                        &b.counter,
+                        &b.errs,
+                        &b.row_ptr,
+                        &b.col,
+                        &b.weight,
+                        src,
+                        dst,
+                        &b.partials,
+                        &b.world,
+                        &b.faults,
+                        &b.links,
+                        &b.sense,
+                        &b.grid,
+                        &b.sorted,
+                    ],
+                )
+            }),
+        ];
+        let reduce_group = bind(2, &[&b.params, &b.counter, &b.partials, &b.records]);
+        let grid_groups = b.table.map(|table| {
+            (
+                [
+                    bind(3, &[&b.params, &b.grid]),
+                    bind(4, &[&b.params, &b.grid]),
+                    bind(
+                        5,
+                        &[
+                            &b.params, &b.counter, &b.sense, &b.grid, &b.sorted, &b.faults,
+                        ],
+                    ),
+                ],
+                (table as u32).div_ceil(WORKGROUP),
+            )
+        });
+        Self {
+            pipelines,
+            groups,
+            reduce_group,
+            grid_groups,
+        }
+    }
+}
