@@ -436,6 +436,20 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     return Filtered(u - dist, acted, h_min);
 }
 
+// Writes drone i's next state. A fixed-wing's eps_p, eps_v and vel_int are zero in both
+// state buffers and never change, so only its a, b, c and lo are stored (and the loads of
+// the others drop out): on lavapipe each field stored costs a loop over the lanes.
+fn store_state(i: u32, s: State) {
+    if (VEHICLE == VEHICLE_FIXED_WING) {
+        states_out[i].a = s.a;
+        states_out[i].b = s.b;
+        states_out[i].c = s.c;
+        states_out[i].lo = s.lo;
+    } else {
+        states_out[i] = s;
+    }
+}
+
 fn control(i: u32) -> Partial {
     var part = empty_partial();
     let err = errs[i];
@@ -480,10 +494,12 @@ fn control(i: u32) -> Partial {
     }
     let s = states_in[i];
     let trig = vec2<f32>(err.e.w, err.edot.w);
-    var ws = world[i];
+    // The world's fields one by one (see errors.wgsl): the held wind, and the integrator
+    // only where there is integral action.
+    let wind = world[i].wind.xyz;
     if (is_failed) {
-        let next = failed_step(s, fault >> 30u, ws.wind.xyz, trig);
-        states_out[i] = next;
+        let next = failed_step(s, fault >> 30u, wind, trig);
+        store_state(i, next);
         if (state_not_finite(next)) {
             part.nonfinite = i;
         }
@@ -493,7 +509,10 @@ fn control(i: u32) -> Partial {
     // The law, and how far the held commands (and the integrator's held rate) had drifted
     // from it (the ZOH mismatch, see src/control/integral.rs).
     let e1 = along(trig);
-    let z = ws.z.xyz;
+    var z = vec3<f32>(0.0);
+    if (P.ki > 0.0) {
+        z = world[i].z.xyz;
+    }
     var u = law(err, de, dedot, e1, z);
     // The safety filter: the law's command where no barrier is threatened.
     var filtered = false;
@@ -514,11 +533,11 @@ fn control(i: u32) -> Partial {
     let m = err.edot.xyz + P.ki * z - shift_s;
     var delta0 = 0.0;
     if (step > 0u) {
-        let delta = held_accel(s, trig, ws.wind.xyz) - u_law;
+        let delta = held_accel(s, trig, wind) - u_law;
         delta0 = length(delta);
         part.edot_delta = sqrt(dot(m, m) * dot(delta, delta));
         if (P.ki > 0.0) {
-            let dz = ws.z_rate.xyz - P.ki * grad;
+            let dz = world[i].z_rate.xyz - P.ki * grad;
             let hz = P.ki * m + (z - shift_z);
             part.edot_delta = part.edot_delta + sqrt(dot(hz, hz) * dot(dz, dz));
         }
@@ -532,17 +551,16 @@ fn control(i: u32) -> Partial {
     // command saturates or is filtered, the stiffness demand is beyond the vehicle's integral
     // range (src/model `integral_range`), or the drone rests on the ground.
     // The multirotor's control point is its body: e - eb is the estimate's error.
-    let cmd = input_map(s, trig, u, err.e.xyz - err.eb.xyz, ws.wind.xyz, grounded || filtered);
+    let cmd = input_map(s, trig, u, err.e.xyz - err.eb.xyz, wind, grounded || filtered);
     if (P.ki > 0.0) {
         let beyond = length(grad) > P.ki_range;
         let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated || filtered || beyond);
-        ws.z = vec4<f32>(z + P.dt * rate, ws.z.w);
-        ws.z_rate = vec4<f32>(rate, 0.0);
-        world[i] = ws;
+        world[i].z = vec4<f32>(z + P.dt * rate, world[i].z.w);
+        world[i].z_rate = vec4<f32>(rate, 0.0);
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
     }
     // The plant over one period under the drone's wind.
-    var next = integrate(cmd.s, cmd.cmd, trig, ws.wind.xyz, u, cmd.saturated);
+    var next = integrate(cmd.s, cmd.cmd, trig, wind, u, cmd.saturated);
     // Ground contact (src/model `ground_contact`): a multirotor rests on the ground and its
     // setpoints restart from its estimate.
     if (VEHICLE == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {
@@ -555,12 +573,12 @@ fn control(i: u32) -> Partial {
     }
     // The lagged multirotor's mismatch at the period's end too (src/sim/cpu/control.rs).
     if (VEHICLE == VEHICLE_MULTIROTOR && step > 0u) {
-        let delta1 = length(held_accel(next.s, trig, ws.wind.xyz) - u_law);
+        let delta1 = length(held_accel(next.s, trig, wind) - u_law);
         let dmax = max(delta0, delta1);
         let m_max = length(m) + P.dt * (length(u_law - err.hddot_d.xyz) + dmax);
         part.edot_delta = part.edot_delta + m_max * dmax - length(m) * delta0;
     }
-    states_out[i] = next.s;
+    store_state(i, next.s);
     // Reductions.
     let es = err.e.xyz - shift_e;
     part.h_d = part.h_d + 0.5 * dot(es, kp() * es) + 0.5 * dot(m, m) + h_edges;

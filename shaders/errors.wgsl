@@ -83,35 +83,36 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let trig = sin_cos(P, s.a.w, s.lo.w);
     // Body position relative to the leader: the double-float difference, nearly exact.
     let p = (s.a.xyz - f.p.xyz) + (s.lo.xyz - f.p_lo.xyz);
-    // The wind at the true position (relative to the origin), held over the period.
-    // (the turbulence sampled every turb_every steps, held in between).
-    var ws = world[i];
-    var turb = vec3<f32>(ws.wind.w, ws.noise.w, ws.z.w);
-    if ((WORLD & WORLD_TURBULENCE) != 0u && step % P.turb_every == 0u) {
-        let p0 = s.a.xyz + s.lo.xyz;
-        turb = turbulence(p0 - f.shift_uv.xyz, p0 - f.shift_w.xyz);
+    // The wind at the true position (relative to the origin), held over the period (the
+    // turbulence sampled every turb_every steps, held in between in wind.w, noise.w and
+    // z.w). The world's fields are loaded and stored one by one, only where this world
+    // has them: on lavapipe each field a drone loads or stores costs a loop over the lanes.
+    var turb = vec3<f32>(0.0);
+    if ((WORLD & WORLD_TURBULENCE) != 0u) {
+        turb = vec3<f32>(world[i].wind.w, world[i].noise.w, world[i].z.w);
+        if (step % P.turb_every == 0u) {
+            let p0 = s.a.xyz + s.lo.xyz;
+            turb = turbulence(p0 - f.shift_uv.xyz, p0 - f.shift_w.xyz);
+        }
+        world[i].noise.w = turb.y;
+        world[i].z.w = turb.z;
     }
     let wind = f.wind.xyz + turb;
-    ws.wind = vec4<f32>(wind, turb.x);
-    ws.noise.w = turb.y;
-    ws.z.w = turb.z;
+    world[i].wind = vec4<f32>(wind, turb.x);
     // The estimate the controller sees: its own error plus the common part.
     var est = vec3<f32>(0.0);
+    var own = vec3<f32>(0.0);
     if ((WORLD & WORLD_POSITION) != 0u) {
         let xi = gauss3(P.seed, i, step, STREAM_NOISE);
         var noise = P.noise_sigma * xi;
         if (step > 0u) {
-            noise = P.noise_a * ws.noise.xyz + P.noise_b * xi;
+            noise = P.noise_a * world[i].noise.xyz + P.noise_b * xi;
         }
-        ws.noise = vec4<f32>(noise, turb.y);
+        world[i].noise = vec4<f32>(noise, turb.y);
+        own = noise;
         est = noise + f.common_error.xyz;
     }
-    world[i] = ws;
     if ((WORLD & WORLD_FILTER) != 0u) {
-        var own = vec3<f32>(0.0);
-        if ((WORLD & WORLD_POSITION) != 0u) {
-            own = ws.noise.xyz;
-        }
         let ps = s.a.xyz + s.lo.xyz + own;
         sense[2u * i] = vec4<f32>(ps, 0.0);
         sense[2u * i + 1u] = vec4<f32>(s.b.xyz, 0.0);
