@@ -64,7 +64,7 @@ pub struct StepBuffers {
 /// The step's pipelines (in [`STEP_KERNELS`] order) and their bind groups.
 pub struct StepKernels {
     pub pipelines: [wgpu::ComputePipeline; 6],
-    /// errors[cur], control[cur]: `cur` is the state buffer read this step.
+    /// `[errors, control][cur]`: `cur` is the state buffer read this step.
     pub groups: [[wgpu::BindGroup; 2]; 2],
     pub reduce_group: wgpu::BindGroup,
     /// The safety filter's grid kernels' groups (clear, scan, scatter) and workgroups of
