@@ -428,9 +428,11 @@ fn start_delays(
             };
             Ok((capt, note, st.levels))
         }
+        // The pair's distance and time in `e` are on a trial timeline (the longest delays
+        // tried, at the levels of the search's last attempt), not the show's: not reported.
         Err(e) => Err(match e.pairs.first() {
-            Some(&(i, j, d, t)) => format!(
-                "no start delay of up to {} levels separates drones {i} and {j} ({d:.2} m at t = {t:.1} s): their straight paths pass {:.2} m apart",
+            Some(&(i, j, _, _)) => format!(
+                "no start delay of up to {} levels separates drones {i} and {j}: their straight paths pass {:.2} m apart",
                 crate::reference::STAGGER_LEVELS,
                 super::stagger::segment_distance(a[i], lines.d[i], a[j], lines.d[j]),
             ),
