@@ -428,10 +428,8 @@ fn start_delays(
             };
             Ok((capt, note, st.levels))
         }
-        // The pair's distance and time in `e` are on a trial timeline (the longest delays
-        // tried, at the levels of the search's last attempt), not the show's: not reported.
         Err(e) => Err(match e.pairs.first() {
-            Some(&(i, j, _, _)) => format!(
+            Some(&(i, j)) => format!(
                 "no start delay of up to {} levels separates drones {i} and {j}: their straight paths pass {:.2} m apart",
                 crate::reference::STAGGER_LEVELS,
                 super::stagger::segment_distance(a[i], lines.d[i], a[j], lines.d[j]),

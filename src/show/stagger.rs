@@ -160,8 +160,9 @@ pub struct Stagger {
 /// Why no staggering was found: the drone that found no level and its conflicts.
 #[derive(Clone, Debug)]
 pub struct NoStagger {
-    /// Pairs still closer than the limit: (drone, drone, distance m, time s).
-    pub pairs: Vec<(usize, usize, f64, f64)>,
+    /// Pairs still closer than the limit (lower drone first). Their distances and times are
+    /// on the search's trial timeline, not the show's, so they are not kept.
+    pub pairs: Vec<(usize, usize)>,
 }
 
 /// Searches start delays for the transition `lines` timed by `core` (synchronised), so that
@@ -282,9 +283,8 @@ fn layered(
             match fix {
                 Some(e) => edges.push(e),
                 None => {
-                    let (d, t) = closest_timed(lines, seg, (i, level[i]), (j, level[j]), None);
                     return Err(NoStagger {
-                        pairs: vec![(i.min(j), i.max(j), d, t)],
+                        pairs: vec![(i.min(j), i.max(j))],
                     });
                 }
             }
@@ -304,9 +304,8 @@ fn layered(
             rounds += 1;
             if rounds > n || level.iter().any(|&l| l >= STAGGER_LEVELS) {
                 let &(b, a, _) = edges.last().unwrap_or(&(0, 0, 0));
-                let (d, t) = closest_timed(lines, seg, (b, 0), (a, 0), None);
                 return Err(NoStagger {
-                    pairs: vec![(a.min(b), a.max(b), d, t)],
+                    pairs: vec![(a.min(b), a.max(b))],
                 });
             }
         }
@@ -366,9 +365,9 @@ fn greedy(
             conflicts.clear();
             for &j in &nbrs[i] {
                 let Some(lj) = level[j] else { continue };
-                let (d, t) = closest_timed(lines, seg, (i, l), (j, lj as usize), Some(d_min));
+                let (d, _) = closest_timed(lines, seg, (i, l), (j, lj as usize), Some(d_min));
                 if d < d_min {
-                    conflicts.push((i.min(j), i.max(j), d, t));
+                    conflicts.push((i.min(j), i.max(j)));
                     break;
                 }
             }

@@ -18,7 +18,6 @@ use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 use crate::world::faults::FaultMode;
 use glam::DVec3;
-use kernels::KERNELS;
 use layout::*;
 use step::{StepBuffers, StepKernels};
 use wgpu::util::DeviceExt;
@@ -35,19 +34,14 @@ pub struct GpuBackend<V: GpuVehicle> {
     swarm: Swarm<V>,
     origin: DVec3,
     ctx: GpuContext,
-    states: [wgpu::Buffer; 2],
-    frames: wgpu::Buffer,
-    counter: wgpu::Buffer,
-    records: wgpu::Buffer,
     records_read: wgpu::Buffer,
     states_read: wgpu::Buffer,
-    links: wgpu::Buffer,
     links_read: Option<wgpu::Buffer>,
-    world: wgpu::Buffer,
     world_read: wgpu::Buffer,
     common: crate::world::position::CommonTrack,
-    /// The step's pipelines and bind groups, and the buffers they bind (to compile the
-    /// kernels again when a collision switches the failures on).
+    /// The step's pipelines and bind groups, and the buffers they bind (the backend's own
+    /// handles to them; kept to compile the kernels again when a collision switches the
+    /// failures on).
     kernels: StepKernels,
     bufs: StepBuffers,
     cur: usize,
@@ -75,9 +69,6 @@ pub struct GpuBackend<V: GpuVehicle> {
     sampled: Option<(u64, Vec<DVec3>)>,
     /// The parameters as uploaded (a collision switches the failures on).
     params_host: GpuParams,
-    params: wgpu::Buffer,
-    /// One fault word per drone (`NO_FAULT` where none is scheduled).
-    faults: wgpu::Buffer,
 }
 
 /// A bind group of `p`'s group 0 binding `bufs` in order.
@@ -313,21 +304,21 @@ impl<V: GpuVehicle> GpuBackend<V> {
         // VEHICLE, LAW and WORLD).
         let constants = step::constants(V::KIND, law, params_host.world);
         let bufs = StepBuffers {
-            params: params.clone(),
-            counter: counter.clone(),
-            frames: frames.clone(),
+            params,
+            counter,
+            frames,
             offsets,
-            states: states.clone(),
+            states,
             errs,
-            world: world.clone(),
+            world,
             turb,
             row_ptr,
             col,
             weight,
             partials,
-            records: records.clone(),
-            faults: faults.clone(),
-            links: links.clone(),
+            records,
+            faults,
+            links,
             sense,
             grid,
             sorted,
@@ -336,10 +327,10 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let kernels = StepKernels::new(dev, &bufs, &constants);
         let sampler = (n >= 2).then(|| {
             let inputs = sampler::Inputs {
-                params: &params,
-                states: [&states[0], &states[1]],
-                faults: &faults,
-                world: &world,
+                params: &bufs.params,
+                states: [&bufs.states[0], &bufs.states[1]],
+                faults: &bufs.faults,
+                world: &bufs.world,
                 clear: &kernels.pipelines[3],
                 scan: &kernels.pipelines[4],
             };
@@ -358,20 +349,12 @@ impl<V: GpuVehicle> GpuBackend<V> {
             state_reads: 0,
             sampled: None,
             params_host,
-            params,
-            faults,
             swarm,
             origin,
             ctx,
-            states,
-            frames,
-            counter,
-            records,
             records_read,
             states_read,
-            links,
             links_read,
-            world,
             world_read,
             common: Default::default(),
             kernels,
@@ -394,7 +377,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
     pub fn state_buffer(&self) -> super::StateBuffer<'_> {
         super::StateBuffer {
             ctx: &self.ctx,
-            buffer: &self.states[self.cur],
+            buffer: &self.bufs.states[self.cur],
             n: self.swarm.len(),
             origin: self.origin,
             stride: (std::mem::size_of::<GpuState>() / 16) as u32,
@@ -407,7 +390,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// in a pass of its own, so timed batches are slower than untimed ones).
     pub fn time_kernels(&mut self) -> Result<()> {
         let adapter = self.ctx.adapter.to_string();
-        let names: Vec<&str> = KERNELS.iter().map(|k| k.0).collect();
+        let names = step::STEP_KERNELS;
         self.timing = Some(timing::KernelTiming::new(
             &self.ctx.device,
             &self.ctx.queue,
@@ -449,7 +432,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let g: Vec<GpuState> = states.iter().map(|s| V::to_gpu(s, self.origin)).collect();
         self.ctx
             .queue
-            .write_buffer(&self.states[self.cur], 0, bytemuck::cast_slice(&g));
+            .write_buffer(&self.bufs.states[self.cur], 0, bytemuck::cast_slice(&g));
     }
 
     /// Reads the current states back (f32 values widened to f64).
@@ -458,7 +441,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let size = (n * std::mem::size_of::<GpuState>()) as u64;
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(
-            &self.states[self.cur],
+            &self.bufs.states[self.cur],
             0,
             &self.states_read,
             0,
@@ -533,13 +516,13 @@ impl<V: GpuVehicle> GpuBackend<V> {
             })
             .collect();
         let q = &self.ctx.queue;
-        q.write_buffer(&self.frames, 0, bytemuck::cast_slice(&frames));
+        q.write_buffer(&self.bufs.frames, 0, bytemuck::cast_slice(&frames));
         let counter = GpuCounter {
             k: 0,
             first: self.step.min(u32::MAX as u64) as u32,
             _pad: [0; 2],
         };
-        q.write_buffer(&self.counter, 0, bytemuck::bytes_of(&counter));
+        q.write_buffer(&self.bufs.counter, 0, bytemuck::bytes_of(&counter));
         let mut enc = self
             .ctx
             .device
@@ -568,7 +551,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             Some(tm) => {
                 for (k, (kernel, group, n)) in list.iter().enumerate() {
                     let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                        label: Some(KERNELS[*kernel].0),
+                        label: Some(step::STEP_KERNELS[*kernel]),
                         timestamp_writes: Some(tm.writes(k)),
                     });
                     pass.set_pipeline(&self.kernels.pipelines[*kernel]);
@@ -595,7 +578,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             None => Vec::new(),
         };
         let size = (steps * std::mem::size_of::<GpuPartial>()) as u64;
-        enc.copy_buffer_to_buffer(&self.records, 0, &self.records_read, 0, size);
+        enc.copy_buffer_to_buffer(&self.bufs.records, 0, &self.records_read, 0, size);
         q.submit([enc.finish()]);
         let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
         if let Some(tm) = self.timing.as_mut() {
@@ -779,12 +762,12 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         let w = std::sync::Arc::make_mut(&mut self.swarm.world);
         w.faults.fail_from(n, drones, self.step, mode);
         let q = &self.ctx.queue;
-        q.write_buffer(&self.faults, 0, bytemuck::cast_slice(&w.faults.fault));
+        q.write_buffer(&self.bufs.faults, 0, bytemuck::cast_slice(&w.faults.fault));
         if self.params_host.world & world_bits::FAILURES == 0 {
             // The kernels were compiled without the failures: compile them with.
             let p = &mut self.params_host;
             p.world |= world_bits::FAILURES;
-            q.write_buffer(&self.params, 0, bytemuck::bytes_of(p));
+            q.write_buffer(&self.bufs.params, 0, bytemuck::bytes_of(p));
             let constants = step::constants(p.vehicle, p.law, p.world);
             self.kernels
                 .recompile(&self.ctx.device, &self.bufs, &constants);
@@ -821,7 +804,7 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
         };
         let size = (self.swarm.graph.col.len() * 4) as u64;
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(&self.links, 0, read, 0, size.max(16));
+        enc.copy_buffer_to_buffer(&self.bufs.links, 0, read, 0, size.max(16));
         self.ctx.queue.submit([enc.finish()]);
         let v: Vec<u32> = self.read(read, size)?;
         Ok(Some(v.iter().map(|&d| d != 0).collect()))
@@ -987,7 +970,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let states = self.states()?;
         let size = (self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(&self.world, 0, &self.world_read, 0, size.max(16));
+        enc.copy_buffer_to_buffer(&self.bufs.world, 0, &self.world_read, 0, size.max(16));
         self.ctx.queue.submit([enc.finish()]);
         let w: Vec<GpuWorld> = self.read(&self.world_read, size)?;
         let winds: Vec<DVec3> = w

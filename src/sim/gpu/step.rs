@@ -35,8 +35,7 @@ pub fn constants(vehicle: u32, law: u32, world: u32) -> [(&'static str, f64); 3]
     ]
 }
 
-/// The buffers the step's kernels bind (handles: cloning one does not copy it).
-#[derive(Clone)]
+/// The buffers the step's kernels bind.
 pub struct StepBuffers {
     pub params: wgpu::Buffer,
     pub counter: wgpu::Buffer,
