@@ -111,7 +111,9 @@ impl Verdict {
             let over: Vec<String> = f
                 .over
                 .iter()
-                .map(|(n, w, l, t)| format!("{n} {w:.2} > {l:.2} for {t:.1} s"))
+                // The worst value to the flight checks' resolution (1 mm/s, 1 mm/s²), as the
+                // safety table prints it: at two decimals 2.003 read as "2.00 > 2.00".
+                .map(|(n, w, l, t)| format!("{n} {w:.3} > {l:.2} for {t:.1} s"))
                 .collect();
             s += &format!(
                 "| {} | {:.3} | {:.1} | {} | {:.3} | {} |\n",
@@ -333,4 +335,50 @@ fn plot(v: &Verdict, path: &Path) -> Result<()> {
             .map_err(err)?;
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A seed just over a limit reads as over it: the worst value to a thousandth (the
+    /// flight checks' resolution), not rounded back onto the limit.
+    #[test]
+    fn a_value_just_over_its_limit_is_printed_over_it() {
+        let flight = SeedFlight {
+            seed: 2,
+            closest_m: 3.001,
+            closest_at_s: 98.0,
+            collision: false,
+            collisions: 0,
+            worst_error_m: 0.49,
+            rms_error_m: 0.1,
+            over: vec![("descent rate (m/s)".into(), 2.003, 2.0, 0.1)],
+            fails: false,
+            filtered: 0,
+            trace: Vec::new(),
+        };
+        let v = Verdict {
+            show: "comet".into(),
+            world: "calm".into(),
+            seeds: 1,
+            backend: "cpu".into(),
+            adapter: None,
+            min_distance_m: 3.0,
+            size_m: 0.38,
+            closest_min_m: 3.001,
+            closest_p1_m: 3.001,
+            closest_median_m: 3.001,
+            below_min: 0,
+            collided: 0,
+            worst_error_m: 0.49,
+            failed: 0,
+            flights: vec![flight],
+        };
+        let md = v.markdown();
+        assert!(
+            md.contains("descent rate (m/s) 2.003 > 2.00 for 0.1 s"),
+            "{md}"
+        );
+    }
 }
