@@ -94,7 +94,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let p0 = s.a.xyz + s.lo.xyz;
             turb = turbulence(p0 - f.shift_uv.xyz, p0 - f.shift_w.xyz);
         }
-        world[i].noise.w = turb.y;
+        // With position error noise.w is stored beside the noise below, in one store.
+        if ((WORLD & WORLD_POSITION) == 0u) {
+            world[i].noise.w = turb.y;
+        }
         world[i].z.w = turb.z;
     }
     let wind = f.wind.xyz + turb;

@@ -82,11 +82,34 @@ fn a_windy_noisy_faulty_run_agrees() {
 /// (measured 1.6e-5 m).
 #[test]
 fn the_windy_demo_show_flies_alike() {
-    use swarmlight::show::{file::Show, fly, plan};
     let Some(ctx) = gpu("windy show") else { return };
+    windy_demo_flies_alike(ctx, "windy show", |text| text);
+}
+
+/// The same in turbulence alone, without the position error: the errors kernel then keeps
+/// the held turbulence by itself (with position error it is stored beside the noise).
+#[test]
+fn the_windy_demo_in_turbulence_alone_flies_alike() {
+    let Some(ctx) = gpu("windy show, turbulence alone") else {
+        return;
+    };
+    windy_demo_flies_alike(ctx, "turbulence alone", |text| {
+        let calm = text.replace("[position_error]\nkind = \"rtk_float\"", "#");
+        assert_ne!(calm, text, "the demo's position error is RTK float");
+        calm
+    });
+}
+
+/// `demo_100_windy.toml`, changed by `edit`, flown 3000 steps on both backends.
+fn windy_demo_flies_alike(
+    ctx: swarmlight::gpu::GpuContext,
+    label: &str,
+    edit: impl Fn(String) -> String,
+) {
+    use swarmlight::show::{file::Show, fly, plan};
     let path = common::asset("shows/demo_100_windy.toml");
     let text = std::fs::read_to_string(&path).unwrap() + "\n[safety]\nfilter = \"none\"\n";
-    let sh = Show::from_toml(&text, &path).unwrap();
+    let sh = Show::from_toml(&edit(text), &path).unwrap();
     let p = plan::plan(&sh).unwrap();
     let sc = fly::scenario(&sh, &p).unwrap();
     let VehicleSpec::Multirotor(m) = sc.vehicle else {
@@ -107,7 +130,7 @@ fn the_windy_demo_show_flies_alike() {
         assert!(d < 1e-3, "step {k}: E cpu {} gpu {}", a.e_max, b.e_max);
     }
     println!(
-        "windy show: worst |E_gpu - E_cpu| {:.2e} m at step {}",
+        "{label}: worst |E_gpu - E_cpu| {:.2e} m at step {}",
         worst.0, worst.1
     );
 }
