@@ -89,7 +89,18 @@ fn held_accel(s: State, trig: vec2<f32>, wind: vec3<f32>) -> vec3<f32> {
 // The input map's result; `cmd` is the held command the plant integrates under (fixed-wing:
 // the state's c; multirotor: the thrust setpoint), `hold` whether the autopilot's setpoints
 // hold over the period.
-struct Command { s: State, saturated: bool, change: f32, cmd: vec4<f32> }
+// u_sp: what the multirotor's setpoints take in of u, less its part into the limits that
+// clipped (src/model/multirotor.rs off_the_limits).
+struct Command { s: State, saturated: bool, change: f32, cmd: vec4<f32>, u_sp: vec3<f32> }
+
+// src/model/multirotor.rs off_the_limits: u less its push along the clipped horizontal
+// direction dh (unit or zero) and the clipped vertical side sz (+1, -1 or 0).
+fn off_the_limits(u: vec3<f32>, dh: vec2<f32>, sz: f32) -> vec3<f32> {
+    let along = u.x * dh.x + u.y * dh.y;
+    let cut = select(0.0, along, along > 0.0);
+    let uz = select(u.z, 0.0, u.z * sz > 0.0);
+    return vec3<f32>(u.x - cut * dh.x, u.y - cut * dh.y, uz);
+}
 
 // Sets the held commands so the control point accelerates at u now (`input_map`); the
 // multirotor's cascade (src/model/multirotor.rs `cascade`) with the estimate's error
@@ -97,6 +108,7 @@ struct Command { s: State, saturated: bool, change: f32, cmd: vec4<f32> }
 fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>, noise: vec3<f32>, wind: vec3<f32>, hold: bool) -> Command {
     var out = s;
     var saturated = false;
+    var u_sp = u;
     var change = 0.0;
     var cmd = s.c;
     if (VEHICLE == VEHICLE_FIXED_WING) {
@@ -127,13 +139,18 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>, noise: vec3<f32>, wind: ve
         // Position P on the sensed position, plus the setpoint velocity.
         let k_pos = vec3<f32>(P.mr_xy_p, P.mr_xy_p, P.mr_z_p);
         var v_cmd = s.b.xyz + s.eps_v.xyz + k_pos * (s.eps_p.xyz - noise);
+        // The clipped horizontal direction and vertical side (off_the_limits).
+        var dh = vec2<f32>(0.0);
+        var sz = 0.0;
         let h = length(v_cmd.xy);
         if (h > P.mr_v_max_h) {
+            dh = v_cmd.xy / h;
             v_cmd.x = v_cmd.x * (P.mr_v_max_h / h);
             v_cmd.y = v_cmd.y * (P.mr_v_max_h / h);
             saturated = true;
         }
         if (v_cmd.z > P.mr_v_up || v_cmd.z < -P.mr_v_down) {
+            sz = select(-1.0, 1.0, v_cmd.z > P.mr_v_up);
             v_cmd.z = clamp(v_cmd.z, -P.mr_v_down, P.mr_v_up);
             saturated = true;
         }
@@ -146,22 +163,27 @@ fn input_map(s: State, trig: vec2<f32>, u: vec3<f32>, noise: vec3<f32>, wind: ve
         // Thrust vector: vertical first, then the tilt and the thrust left.
         var t = a_sp + vec3<f32>(0.0, 0.0, GRAVITY);
         let tz = clamp(t.z, P.mr_t_min, P.mr_t_max);
-        saturated = saturated || tz != t.z;
+        if (tz != t.z) {
+            sz = select(-1.0, 1.0, t.z > tz);
+            saturated = true;
+        }
         t.z = tz;
         let h_max = min(tz * P.mr_tan_tilt, sqrt(max(P.mr_t_max * P.mr_t_max - tz * tz, 0.0)));
         let th = length(t.xy);
         if (th > h_max) {
+            dh = t.xy / th;
             t.x = t.x * (h_max / th);
             t.y = t.y * (h_max / th);
             saturated = true;
         }
+        u_sp = off_the_limits(u, dh, sz);
         if (!(saturated || hold)) {
             out.vel_int = vec4<f32>(s.vel_int.xyz + P.dt * (k_vi * ev), 0.0);
         }
         change = select(length(u) * P.dt, 0.0, saturated);
         cmd = vec4<f32>(t, 0.0);
     }
-    return Command(out, saturated, change, cmd);
+    return Command(out, saturated, change, cmd, u_sp);
 }
 
 // The integrated part of the state: a and b of State. In a stage, a.w stays the heading's
@@ -195,9 +217,9 @@ fn stage(y: Y, k: Y, h: f32) -> Y {
 struct Integrated { s: State, clamped: bool }
 
 // RK4 over one period under the held command `c`, then the state clamps (`integrate`); the
-// multirotor's setpoint errors then advance by the setpoints' motion under the acceleration
-// setpoint `u` less the drone's, unless they hold. `trig` = (sin, cos) of the step's heading.
-fn integrate(s: State, c: vec4<f32>, trig: vec2<f32>, wind: vec3<f32>, u: vec3<f32>, sp_hold: bool) -> Integrated {
+// multirotor's setpoint errors then advance by the setpoints' motion under `u` (the command's
+// u_sp: what they take in) less the drone's. `trig` = (sin, cos) of the step's heading.
+fn integrate(s: State, c: vec4<f32>, trig: vec2<f32>, wind: vec3<f32>, u: vec3<f32>) -> Integrated {
     let dt = P.dt;
     let y = Y(s.a, s.b, s.c);
     let k1 = deriv(y, c, trig, 0.0, wind);
@@ -223,11 +245,9 @@ fn integrate(s: State, c: vec4<f32>, trig: vec2<f32>, wind: vec3<f32>, u: vec3<f
         out.b.z = w;
     } else {
         out.c = y.t + dt / 6.0 * (k1.t + 2.0 * (k2.t + k3.t) + k4.t);
-        if (!sp_hold) {
-            let v0 = s.b.xyz;
-            out.eps_p = vec4<f32>(s.eps_p.xyz + (s.eps_v.xyz + v0) * dt + (0.5 * dt * dt) * u - da.xyz, 0.0);
-            out.eps_v = vec4<f32>(s.eps_v.xyz + dt * u - (b.xyz - v0), 0.0);
-        }
+        let v0 = s.b.xyz;
+        out.eps_p = vec4<f32>(s.eps_p.xyz + (s.eps_v.xyz + v0) * dt + (0.5 * dt * dt) * u - da.xyz, 0.0);
+        out.eps_v = vec4<f32>(s.eps_v.xyz + dt * u - (b.xyz - v0), 0.0);
     }
     return Integrated(out, clamped);
 }
@@ -251,7 +271,7 @@ fn failed_step(s0: State, mode: u32, wind: vec3<f32>, trig: vec2<f32>) -> State 
         s.eps_p = vec4<f32>(0.0);
         s.eps_v = vec4<f32>(v_target - s.b.xyz, 0.0);
         let cmd = input_map(s, trig, vec3<f32>(0.0), vec3<f32>(0.0), wind, true);
-        s = integrate(cmd.s, cmd.cmd, trig, wind, vec3<f32>(0.0), cmd.saturated).s;
+        s = integrate(cmd.s, cmd.cmd, trig, wind, cmd.u_sp).s;
     } else {
         // RK4 of pdot = v, vdot = c (w - v) - g: the same stages as the CPU's.
         let c = P.fall_drag;
@@ -560,7 +580,7 @@ fn control(i: u32) -> Partial {
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
     }
     // The plant over one period under the drone's wind.
-    var next = integrate(cmd.s, cmd.cmd, trig, wind, u, cmd.saturated);
+    var next = integrate(cmd.s, cmd.cmd, trig, wind, cmd.u_sp);
     // Ground contact (src/model `ground_contact`): a multirotor rests on the ground and its
     // setpoints restart from its estimate.
     if (VEHICLE == VEHICLE_MULTIROTOR && next.s.a.z + next.s.lo.z < P.ground_z) {

@@ -42,7 +42,7 @@ fn live_mask() -> Vec<bool> {
 
 fn multirotor_states(r: &mut SplitMix64) -> (Vec<MultirotorState>, Vec<DVec3>) {
     let states = (0..N)
-        .map(|k| MultirotorState {
+        .map(|_| MultirotorState {
             p: v3(r, 200.0) + DVec3::new(0.0, 0.0, 100.0),
             v: v3(r, 6.0),
             thrust: v3(r, 4.0) + DVec3::new(0.0, 0.0, 9.8),
@@ -51,7 +51,6 @@ fn multirotor_states(r: &mut SplitMix64) -> (Vec<MultirotorState>, Vec<DVec3>) {
             vel_int: v3(r, 1.0),
             thrust_sp: v3(r, 5.0) + DVec3::new(0.0, 0.0, 9.8),
             u_sp: v3(r, 3.0),
-            sp_hold: k % 5 == 0,
             pos_error: v3(r, 0.3),
         })
         .collect();

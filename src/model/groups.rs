@@ -5,7 +5,7 @@
 
 use super::fixed_wing::{sin_cos_near, FixedWing, FixedWingState};
 use super::lanes::{rk4_lanes, Lane, Rates, Simd, LANES};
-use super::multirotor::{Multirotor, MultirotorState};
+use super::multirotor::{off_the_limits, Multirotor, MultirotorState};
 use super::{Command, InputCtx, Vehicle};
 use crate::world::GRAVITY;
 use glam::DVec3;
@@ -171,10 +171,8 @@ fn mr_group(
         s.v = DVec3::new(y[3][l], y[4][l], y[5][l]);
         s.thrust = DVec3::new(y[6][l], y[7][l], y[8][l]);
         let u = s.u_sp;
-        if !s.sp_hold {
-            s.eps_p += (s.eps_v + v0) * dt + 0.5 * dt * dt * u - (s.p - p0);
-            s.eps_v += dt * u - (s.v - v0);
-        }
+        s.eps_p += (s.eps_v + v0) * dt + 0.5 * dt * dt * u - (s.p - p0);
+        s.eps_v += dt * u - (s.v - v0);
         clamped[l] = false;
     }
 }
@@ -435,9 +433,14 @@ fn mr_cascade_group(
         }
     }
     let mut clip = [0u8; LANES];
+    // The clipped horizontal direction and vertical side (Multirotor::cascade).
+    let mut dh = [[0.0; LANES]; 2];
+    let mut sz = [0.0; LANES];
     for l in 0..LANES {
         let h = (vc[0][l] * vc[0][l] + vc[1][l] * vc[1][l]).sqrt();
         let over = h > en.v_max_h;
+        dh[0][l] = if over { vc[0][l] / h } else { 0.0 };
+        dh[1][l] = if over { vc[1][l] / h } else { 0.0 };
         vc[0][l] = if over {
             vc[0][l] * (en.v_max_h / h)
         } else {
@@ -449,6 +452,13 @@ fn mr_cascade_group(
             vc[1][l]
         };
         let out_z = vc[2][l] > en.v_up || vc[2][l] < -en.v_down;
+        sz[l] = if !out_z {
+            0.0
+        } else if vc[2][l] > en.v_up {
+            1.0
+        } else {
+            -1.0
+        };
         vc[2][l] = if out_z {
             vc[2][l].clamp(-en.v_down, en.v_up)
         } else {
@@ -480,10 +490,19 @@ fn mr_cascade_group(
     for l in 0..LANES {
         let tz = t[2][l].clamp(t_min, t_max);
         let z_clip = tz != t[2][l];
+        sz[l] = if !z_clip {
+            sz[l]
+        } else if t[2][l] > tz {
+            1.0
+        } else {
+            -1.0
+        };
         t[2][l] = tz;
         let h_max = (tz * m.tilt_tan).min((t_max * t_max - tz * tz).sqrt());
         let th = (t[0][l] * t[0][l] + t[1][l] * t[1][l]).sqrt();
         let tilt = th > h_max;
+        dh[0][l] = if tilt { t[0][l] / th } else { dh[0][l] };
+        dh[1][l] = if tilt { t[1][l] / th } else { dh[1][l] };
         t[0][l] = if tilt {
             t[0][l] * (h_max / th)
         } else {
@@ -509,8 +528,7 @@ fn mr_cascade_group(
         }
         st.thrust_sp = DVec3::new(t[0][l], t[1][l], t[2][l]);
         st.pos_error = ctx.position_error;
-        st.u_sp = u;
-        st.sp_hold = clipped[l];
+        st.u_sp = off_the_limits(u, [dh[0][l], dh[1][l]], sz[l]);
         cmds[l] = Command {
             saturated: clipped[l],
             change: if clipped[l] { 0.0 } else { u.length() * ctx.dt },

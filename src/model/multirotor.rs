@@ -224,7 +224,8 @@ impl Multirotor {
 
     /// The thrust setpoint of the cascade for the acceleration setpoint `u` and the sensed
     /// position error `position_error`, and whether a limit clipped it; `wind` only enters
-    /// through the measured acceleration of the D term. Returns `(T_sp, v_cmd - v, clipped)`.
+    /// through the measured acceleration of the D term. Returns `(T_sp, v_cmd - v, clipped,
+    /// u_sp)`, `u_sp` the part of `u` the setpoints take in ([`off_the_limits`]).
     #[inline(always)]
     fn cascade(
         &self,
@@ -232,18 +233,22 @@ impl Multirotor {
         u: DVec3,
         position_error: DVec3,
         wind: DVec3,
-    ) -> (DVec3, DVec3, bool) {
+    ) -> (DVec3, DVec3, bool, DVec3) {
         let (g, en) = (&self.gains, &self.envelope);
         // Position P on the sensed position, plus the setpoint velocity.
         let mut v_cmd = s.v + s.eps_v + g.pos() * (s.eps_p - position_error);
         let mut clipped = false;
+        // The clipped horizontal direction and vertical side (see off_the_limits).
+        let (mut dh, mut sz) = ([0.0; 2], 0.0);
         let h = (v_cmd.x * v_cmd.x + v_cmd.y * v_cmd.y).sqrt();
         if h > en.v_max_h {
+            dh = [v_cmd.x / h, v_cmd.y / h];
             v_cmd.x *= en.v_max_h / h;
             v_cmd.y *= en.v_max_h / h;
             clipped = true;
         }
         if v_cmd.z > en.v_up || v_cmd.z < -en.v_down {
+            sz = if v_cmd.z > en.v_up { 1.0 } else { -1.0 };
             v_cmd.z = v_cmd.z.clamp(-en.v_down, en.v_up);
             clipped = true;
         }
@@ -254,18 +259,36 @@ impl Multirotor {
         let t_max = en.thrust_max();
         let mut t = a_sp + DVec3::new(0.0, 0.0, GRAVITY);
         let tz = t.z.clamp(en.thrust_min * t_max, t_max);
-        clipped |= tz != t.z;
+        if tz != t.z {
+            sz = if t.z > tz { 1.0 } else { -1.0 };
+            clipped = true;
+        }
         t.z = tz;
         debug_assert_eq!(self.tilt_tan, en.tilt_max_deg.to_radians().tan());
         let h_max = (tz * self.tilt_tan).min((t_max * t_max - tz * tz).sqrt());
         let th = (t.x * t.x + t.y * t.y).sqrt();
         if th > h_max {
+            dh = [t.x / th, t.y / th];
             t.x *= h_max / th;
             t.y *= h_max / th;
             clipped = true;
         }
-        (t, ev, clipped)
+        (t, ev, clipped, off_the_limits(u, dh, sz))
     }
+}
+
+/// `u` less its part that pushes further into the limits that clipped the cascade: along
+/// `dh` (the clipped horizontal direction, unit, or zero) and along `sz` (+1 clipped above,
+/// -1 below, 0 not). The setpoints take in the rest (conditional integration, direction by
+/// direction): they stop running ahead of a drone that cannot follow, and still move back
+/// when `u` turns. (Holding them whole on a clip froze their errors, so a clip they caused
+/// never cleared: after a 5 m jump of the estimate the drone flew on at its limit for ever.)
+#[inline(always)]
+pub fn off_the_limits(u: DVec3, dh: [f64; 2], sz: f64) -> DVec3 {
+    let along = u.x * dh[0] + u.y * dh[1];
+    let cut = if along > 0.0 { along } else { 0.0 };
+    let uz = if u.z * sz > 0.0 { 0.0 } else { u.z };
+    DVec3::new(u.x - cut * dh[0], u.y - cut * dh[1], uz)
 }
 
 /// `T - g ez - k |v - w| (v - w)`: the acceleration of a multirotor with velocity `v` and
@@ -293,10 +316,9 @@ pub struct MultirotorState {
     pub vel_int: DVec3,
     /// Held over the period: the thrust setpoint, m/s².
     pub thrust_sp: DVec3,
-    /// Held over the period: the acceleration setpoint the setpoints advance by, m/s².
+    /// Held over the period: the acceleration the setpoints advance by (`u` less its part
+    /// into the limits that clipped the cascade, [`off_the_limits`]), m/s².
     pub u_sp: DVec3,
-    /// Held over the period: the setpoints hold (a limit clipped the cascade).
-    pub sp_hold: bool,
     /// The position estimate's error the autopilot saw last, m: where its setpoint restarts
     /// (`p_sp = p_hat`, the drone knows no better), so `eps_p` restarts at it.
     pub pos_error: DVec3,
@@ -363,20 +385,19 @@ impl Vehicle for Multirotor {
         self.accel(s, wind)
     }
 
-    /// The cascade: thrust setpoint from the setpoint errors, the sensed position and `u`;
+    /// over the period (in [`Vehicle::integrate`]) unless the thrust saturated (they hold).
     /// the velocity integrator advanced unless clipped or held; the setpoints advance by `u`
-    /// over the period (in [`Vehicle::integrate`]) unless they hold.
+    /// over the period (in [`Vehicle::integrate`]) unless they hold (then by none).
     #[inline(always)]
     fn input_map(&self, s: &mut MultirotorState, _pre: &(), u: DVec3, ctx: &InputCtx) -> Command {
-        let (t, ev, clipped) = self.cascade(s, u, ctx.position_error, ctx.wind);
+        let (t, ev, clipped, u_sp) = self.cascade(s, u, ctx.position_error, ctx.wind);
         let hold = clipped || ctx.hold;
         if !hold {
             s.vel_int += ctx.dt * self.gains.vel_i() * ev;
         }
         s.thrust_sp = t;
         s.pos_error = ctx.position_error;
-        s.u_sp = u;
-        s.sp_hold = clipped;
+        s.u_sp = u_sp;
         // The velocity setpoint moves by u dt: its rate is the command's "Vc-dot".
         Command {
             saturated: clipped,
@@ -404,10 +425,8 @@ impl Vehicle for Multirotor {
         s.v = DVec3::new(y[3], y[4], y[5]);
         s.thrust = DVec3::new(y[6], y[7], y[8]);
         let u = s.u_sp;
-        if !s.sp_hold {
-            s.eps_p += (s.eps_v + v0) * dt + 0.5 * dt * dt * u - (s.p - p0);
-            s.eps_v += dt * u - (s.v - v0);
-        }
+        s.eps_p += (s.eps_v + v0) * dt + 0.5 * dt * dt * u - (s.p - p0);
+        s.eps_v += dt * u - (s.v - v0);
         false
     }
 
@@ -627,9 +646,10 @@ mod tests {
         assert!(t.length() <= m.envelope.thrust_max() + 1e-9);
         let tilt = (t.x.hypot(t.y)).atan2(t.z).to_degrees();
         assert!(tilt <= m.envelope.tilt_max_deg + 1e-9, "{tilt}");
-        // A clipped period holds the integrator and the setpoints.
+        // A clipped period holds the integrator, and the setpoints take in none of u's push
+        // into the limits (up, and along the tilt).
         assert_eq!(s.vel_int, DVec3::ZERO);
-        assert!(s.sp_hold);
+        assert!(s.u_sp.z == 0.0 && s.u_sp.x.abs() < 1e-9, "{:?}", s.u_sp);
     }
 
     #[test]
@@ -651,5 +671,28 @@ mod tests {
         let p_sp = s.p + s.eps_p;
         assert!((p_sp.x - 9.0).abs() < 1e-9, "{p_sp:?}");
         assert!(s.eps_p.length() < 0.3, "{:?}", s.eps_p);
+    }
+
+    #[test]
+    fn a_clip_the_setpoints_caused_clears_as_the_drone_closes_on_them() {
+        // A setpoint 20 m away (an estimate that jumped, e.g. corrections lost): the position
+        // P asks 19 m/s, above the 8 m/s limit, so the velocity command is clipped (and the
+        // tilt, while it accelerates). Holding the setpoints on a clip froze their errors,
+        // so the clip never cleared: the drone flew on at 8 m/s for ever, the setpoint moving
+        // with it. Now the drone flies to the setpoint at its limit and the clip clears.
+        let m = Multirotor::default();
+        let dt = 0.02;
+        let mut s = m.initial(&RefState::default(), &InitialDeviation::default());
+        s.eps_p = DVec3::new(20.0, 0.0, 0.0);
+        let mut clipped = 0;
+        for _ in 0..1000 {
+            clipped += m
+                .input_map(&mut s, &(), DVec3::ZERO, &ctx(dt, DVec3::ZERO))
+                .saturated as usize;
+            m.integrate(&mut s, &(), dt, DVec3::ZERO);
+        }
+        assert!(clipped > 50, "{clipped}");
+        assert!(s.eps_p.length() < 0.05, "{:?} {:?}", s.eps_p, s.p);
+        assert!((s.p.x - 20.0).abs() < 0.05, "{:?}", s.p);
     }
 }

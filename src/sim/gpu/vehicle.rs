@@ -123,7 +123,6 @@ impl GpuVehicle for Multirotor {
             vel_int: d3(&g.vel_int),
             thrust_sp: thrust,
             u_sp: DVec3::ZERO,
-            sp_hold: false,
             pos_error: DVec3::ZERO,
         }
     }
