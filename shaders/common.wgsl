@@ -22,7 +22,9 @@ const MODE_LAND: u32 = 1u;
 // Streams of the counter-based draws (src/world/hash.rs).
 const STREAM_NOISE: u32 = 0x1000u;
 const SALT_LINK: u32 = 0x9e3779b9u;
-const GRID: i32 = 64;
+// Random Fourier modes per turbulence set (src/world/wind.rs MODES), MODE_F32 f32 each.
+const MODES: u32 = 64u;
+const MODE_F32: u32 = 8u;
 const GRAVITY: f32 = 9.81;
 
 // The vehicle and the law, fixed per pipeline (set as pipeline-overridable constants when
@@ -47,7 +49,7 @@ struct Params {
     eps: f32, one: f32, ki: f32, mr_drag: f32,
     seed: u32, world: u32, noise_a: f32, noise_b: f32,
     noise_sigma: f32, link_p: u32, link_gb: u32, link_bg: u32,
-    turb_dx_uv: f32, turb_dx_w: f32, ground_z: f32, fall_drag: f32,
+    profile_alpha: f32, profile_measured_at_m: f32, ground_z: f32, fall_drag: f32,
     shift_e_x: f32, shift_e_y: f32, shift_e_z: f32, shift_s_x: f32,
     shift_s_y: f32, shift_s_z: f32, shift_z_x: f32, shift_z_y: f32,
     shift_z_z: f32, turb_every: u32, cbf_d: f32, cbf_r: f32,
@@ -61,10 +63,14 @@ struct Params {
 // The leader position relative to the origin is the double-float p + p_lo; rot = (cos, sin, rate, t).
 // blend[l] = (s, s', s'', s''') of the timeline segment for start-delay level l, keys = (first keyframe k n, last
 // keyframe k n) in `offsets` (src/reference Frame).
-// wind = mean + gusts, shift_uv / shift_w the turbulence grids' shifts, common the common
-// position error (src/world/step.rs WorldStep).
+// wind = mean + gusts, shift the frozen turbulence field's shift, mean the mean wind as
+// measured (scaled by the wind profile at each drone's height), common the common position
+// error (src/world/step.rs WorldStep); keys.z / keys.w the bits of the position-error event
+// under way and of the one that ended now, event its (a, b, sigma, first step), event_common
+// its common part (src/world/position.rs EventStep).
 struct Frame { p: vec4<f32>, p_lo: vec4<f32>, v: vec4<f32>, a: vec4<f32>, j: vec4<f32>, rot: vec4<f32>, blend: array<vec4<f32>, 8 /* STAGGER_LEVELS */>, keys: vec4<u32>,
-    wind: vec4<f32>, shift_uv: vec4<f32>, shift_w: vec4<f32>, common_error: vec4<f32> }
+    wind: vec4<f32>, shift: vec4<f32>, mean: vec4<f32>, common_error: vec4<f32>,
+    event: vec4<f32>, event_common: vec4<f32> }
 
 // One drone's world state (src/world/step.rs DroneWorld): wind held over the period, own
 // position error, integrator z and its held rate; the held turbulence is packed in

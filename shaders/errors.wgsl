@@ -12,57 +12,34 @@
 // What the safety filter senses (p + own position error, v), and the grid's slot counts.
 @group(0) @binding(8) var<storage, read_write> sense: array<vec4<f32>>;
 @group(0) @binding(9) var<storage, read_write> grid: array<atomic<u32>>;
+// Each drone's position-error event bits (src/world/position.rs PositionError::members).
+@group(0) @binding(10) var<storage, read> members: array<u32>;
 
-fn wrap(v: f32) -> i32 {
-    return ((i32(v) % GRID) + GRID) % GRID;
-}
-
-fn node(x: i32, y: i32, z: i32) -> u32 {
-    return u32((z * GRID + y) * GRID + x);
-}
-
-// Trilinear interpolation of the periodic turbulence grids (src/world/wind.rs `trilinear`):
-// the (u, v) grid of spacing dx_uv at q_uv, the w grid of spacing dx_w at q_w.
-fn turbulence(q_uv: vec3<f32>, q_w: vec3<f32>) -> vec3<f32> {
-    let n3 = u32(GRID * GRID * GRID);
+// The turbulence at q = p - shift (src/world/wind.rs `Turbulence::at`): the u/v set's
+// modes, then the w set's, each `(k, 0)` in cycles/m and its cosine/sine coefficients.
+fn turbulence(q: vec3<f32>) -> vec3<f32> {
     var out = vec3<f32>(0.0);
-    for (var g = 0u; g < 2u; g = g + 1u) {
-        var q = q_uv / P.turb_dx_uv;
-        if (g == 1u) {
-            q = q_w / P.turb_dx_w;
-        }
-        let f = floor(q);
-        let t = q - f;
-        let x0 = wrap(f.x);
-        let y0 = wrap(f.y);
-        let z0 = wrap(f.z);
-        let x1 = (x0 + 1) % GRID;
-        let y1 = (y0 + 1) % GRID;
-        let z1 = (z0 + 1) % GRID;
-        var acc = vec2<f32>(0.0);
-        for (var c = 0; c < 4; c = c + 1) {
-            let z = select(z0, z1, (c & 2) != 0);
-            let y = select(y0, y1, (c & 1) != 0);
-            let wz = select(1.0 - t.z, t.z, (c & 2) != 0);
-            let wy = select(1.0 - t.y, t.y, (c & 1) != 0);
-            let a = node(x0, y, z);
-            let b = node(x1, y, z);
-            if (g == 0u) {
-                let va = vec2<f32>(turb[2u * a], turb[2u * a + 1u]);
-                let vb = vec2<f32>(turb[2u * b], turb[2u * b + 1u]);
-                acc = acc + wz * wy * ((1.0 - t.x) * va + t.x * vb);
-            } else {
-                acc.x = acc.x + wz * wy * ((1.0 - t.x) * turb[2u * n3 + a] + t.x * turb[2u * n3 + b]);
-            }
-        }
-        if (g == 0u) {
-            out.x = acc.x;
-            out.y = acc.y;
+    for (var n = 0u; n < 2u * MODES; n = n + 1u) {
+        let m = n * MODE_F32;
+        let turns = dot(vec3<f32>(turb[m], turb[m + 1u], turb[m + 2u]), q);
+        // The phase's fraction of a turn, centred: sin and cos on [-pi, pi].
+        let a = 6.2831853 * (turns - round(turns));
+        let cs = cos(a);
+        let sn = sin(a);
+        if (n < MODES) {
+            out.x = out.x + turb[m + 4u] * cs + turb[m + 5u] * sn;
+            out.y = out.y + turb[m + 6u] * cs + turb[m + 7u] * sn;
         } else {
-            out.z = acc.x;
+            out.z = out.z + turb[m + 4u] * cs + turb[m + 5u] * sn;
         }
     }
     return out;
+}
+
+// The mean wind's factor at height z above the ground (src/world/wind.rs
+// `WindProfile::factor`).
+fn profile_factor(z: f32) -> f32 {
+    return pow(max(z, 1.0 /* PROFILE_FLOOR_M */) / P.profile_measured_at_m, P.profile_alpha);
 }
 
 @compute @workgroup_size(256)
@@ -92,7 +69,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         turb = vec3<f32>(world[i].wind.w, world[i].noise.w, world[i].z.w);
         if (step % P.turb_every == 0u) {
             let p0 = s.a.xyz + s.lo.xyz;
-            turb = turbulence(p0 - f.shift_uv.xyz, p0 - f.shift_w.xyz);
+            turb = turbulence(p0 - f.shift.xyz);
         }
         // With position error noise.w is stored beside the noise below, in one store.
         if ((WORLD & WORLD_POSITION) == 0u) {
@@ -100,20 +77,41 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         }
         world[i].z.w = turb.z;
     }
-    let wind = f.wind.xyz + turb;
+    var wind = f.wind.xyz + turb;
+    if (P.profile_measured_at_m > 0.0) {
+        let z = s.a.z + s.lo.z - P.ground_z;
+        wind = wind + (profile_factor(z) - 1.0) * f.mean.xyz;
+    }
     world[i].wind = vec4<f32>(wind, turb.x);
     // The estimate the controller sees: its own error plus the common part.
     var est = vec3<f32>(0.0);
     var own = vec3<f32>(0.0);
     if ((WORLD & WORLD_POSITION) != 0u) {
+        // src/world/position.rs PositionError::next: an event's members draw anew at its
+        // first step and follow its recursion; at the base law when it ends.
         let xi = gauss3(P.seed, i, step, STREAM_NOISE);
+        var bits = 0u;
+        if ((f.keys.z | f.keys.w) != 0u) {
+            bits = members[i];
+        }
+        let in_event = (bits & f.keys.z) != 0u;
+        let fix_back = (bits & f.keys.w) != 0u;
         var noise = P.noise_sigma * xi;
-        if (step > 0u) {
+        if (in_event) {
+            if (f.event.w > 0.5) {
+                noise = f.event.z * xi;
+            } else {
+                noise = f.event.x * world[i].noise.xyz + f.event.y * xi;
+            }
+        } else if (step > 0u && !fix_back) {
             noise = P.noise_a * world[i].noise.xyz + P.noise_b * xi;
         }
         world[i].noise = vec4<f32>(noise, turb.y);
         own = noise;
-        est = noise + f.common_error.xyz;
+        if (in_event) {
+            own = noise + f.event_common.xyz;
+        }
+        est = own + f.common_error.xyz;
     }
     if ((WORLD & WORLD_FILTER) != 0u) {
         let ps = s.a.xyz + s.lo.xyz + own;

@@ -147,6 +147,11 @@ struct WorldArgs {
         allow_negative_numbers = true
     )]
     wind: Option<Vec<f64>>,
+    /// Height the --wind (or the file's wind.mean_mps) is measured at, m above the ground
+    /// (an anemometer at 10 m: --wind-at 10); the mean then grows with height by the power
+    /// law of wind.terrain (default open: exponent 1/7).
+    #[arg(long)]
+    wind_at: Option<f64>,
     /// Dryden turbulence (MIL-F-8785C): none, light, moderate or severe.
     #[arg(long)]
     turbulence: Option<String>,
@@ -159,6 +164,7 @@ impl WorldArgs {
     fn flags(&self) -> show::open::WorldFlags {
         show::open::WorldFlags {
             wind: self.wind.clone(),
+            wind_at: self.wind_at,
             turbulence: self.turbulence.clone(),
             position_error: self.position_error.clone(),
         }
@@ -615,6 +621,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
             world: &sc.world,
             dt: 1.0 / sc.control_rate,
             origin: sc.reference.frame(0.0).leader.p,
+            ground_z: sc.ground_z,
         };
         let wind = sc.world.windy().then_some(&wind);
         let k = show::export::write_csv(&plan, &a.out.join("trajectories"), a.export_dt, wind)?;

@@ -100,6 +100,35 @@ fn the_windy_demo_in_turbulence_alone_flies_alike() {
     });
 }
 
+/// The same with its wind measured at 10 m: the profile scales the mean by each drone's
+/// height (the takeoff from the ground to 60 m meets 0.8 to 1.3 times it).
+#[test]
+fn the_windy_demo_in_a_ground_measured_wind_flies_alike() {
+    let Some(ctx) = gpu("windy show, wind profile") else {
+        return;
+    };
+    windy_demo_flies_alike(ctx, "wind profile", |text| {
+        assert!(text.contains("\n[wind]\n"));
+        text.replace("\n[wind]\n", "\n[wind]\nmeasured_at_m = 10.0\n")
+    });
+}
+
+/// The same with 30 % of the drones on plain GNSS from 20 to 40 s (the first 60 s are
+/// flown): the same members, their estimates drawn anew at the same steps on both backends.
+#[test]
+fn the_windy_demo_with_corrections_lost_mid_flight_flies_alike() {
+    let Some(ctx) = gpu("windy show, RTK loss") else {
+        return;
+    };
+    windy_demo_flies_alike(ctx, "RTK loss", |text| {
+        assert!(text.contains("\n[position_error]\n"));
+        text.replace(
+            "\n[position_error]\n",
+            "\n[position_error]\nevents = [{ start_s = 20.0, duration_s = 20.0, fallback = \"gnss\", fraction = 0.3 }]\n",
+        )
+    });
+}
+
 /// `demo_100_windy.toml`, changed by `edit`, flown 3000 steps on both backends.
 fn windy_demo_flies_alike(
     ctx: swarmlight::gpu::GpuContext,

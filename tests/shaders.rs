@@ -136,8 +136,8 @@ fn shared_structs_match_naga_layouts() {
             link_p,
             link_gb,
             link_bg,
-            turb_dx_uv,
-            turb_dx_w,
+            profile_alpha,
+            profile_measured_at_m,
             ground_z,
             fall_drag,
             shift_e_x,
@@ -182,9 +182,11 @@ fn shared_structs_match_naga_layouts() {
             blend,
             keys,
             wind,
-            shift_uv,
-            shift_w,
-            common_error
+            shift,
+            mean,
+            common_error,
+            event,
+            event_common
         ]
     );
     check!(&m, "WorldState", GpuWorld, [wind, noise, z, z_rate]);

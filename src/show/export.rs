@@ -223,6 +223,8 @@ pub struct WindAlong<'a> {
     pub dt: f64,
     /// The show origin (turbulence is sampled relative to it), m.
     pub origin: glam::DVec3,
+    /// The ground's height, m (world z: the wind profile's zero).
+    pub ground_z: f64,
 }
 
 impl WindAlong<'_> {
@@ -230,6 +232,8 @@ impl WindAlong<'_> {
     pub fn at(&self, plan: &Plan, i: usize, t: f64) -> glam::DVec3 {
         let step = (t / self.dt + 1e-9).floor().max(0.0) as u64;
         let uniform = self.world.uniform_wind(step as f64 * self.dt);
+        let p = plan.position(i, t).0;
+        let profile = self.world.mean_at(p.z - self.ground_z) - self.world.mean;
         let turb = self
             .world
             .turbulence
@@ -237,9 +241,9 @@ impl WindAlong<'_> {
             .map_or(glam::DVec3::ZERO, |tb| {
                 let every = tb.every(self.dt).max(1) as u64;
                 let t0 = (step - step % every) as f64 * self.dt;
-                tb.at(plan.position(i, t0).0 - self.origin, &tb.shifts(t0))
+                tb.at(plan.position(i, t0).0 - self.origin, tb.shift(t0))
             });
-        uniform + turb
+        uniform + profile + turb
     }
 }
 

@@ -368,7 +368,7 @@ impl Show {
                 ),
             ],
         )?;
-        let (mean, sigma_u) = crate::world::config::planning_wind(
+        let (mean, profile, sigma_u) = crate::world::config::planning_wind(
             &ck,
             &crate::world::config::FileWorld {
                 wind: file.wind.clone(),
@@ -377,7 +377,7 @@ impl Show {
             },
             super::wind_fit::PLANNING_ALTITUDE_M,
         )?;
-        let wind_plan = super::wind_fit::PlanWind::new(mean, sigma_u, en);
+        let wind_plan = super::wind_fit::PlanWind::new(mean, profile, sigma_u, en);
         if let Some(w) = wind_plan.filter(|w| w.wind_h() >= w.airspeed_mps) {
             return Err(ck.fail(
                 "wind.mean_mps",

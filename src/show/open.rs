@@ -1,6 +1,7 @@
 //! What `show PATH` and `validate PATH` open: a show file (TOML), or a show designed elsewhere
 //! straight in — a `.skyc`, a zip of per-drone CSVs or a folder of them — with a show's
-//! defaults; and the world flags (`--wind`, `--turbulence`, `--position-error`) written into
+//! defaults; and the world flags (`--wind`, `--wind-at`, `--turbulence`, `--position-error`)
+//! written into
 //! the file's `[wind]` and `[position_error]` before it is read, so they are checked as the
 //! file's own keys.
 
@@ -13,6 +14,8 @@ use std::path::Path;
 pub struct WorldFlags {
     /// `wind.mean_mps`, m/s (x north, y west, z up).
     pub wind: Option<Vec<f64>>,
+    /// `wind.measured_at_m`: the height the mean wind is measured at, m above the ground.
+    pub wind_at: Option<f64>,
     /// `wind.turbulence`: `none`, `light`, `moderate` or `severe`.
     pub turbulence: Option<String>,
     /// `position_error.kind`: `rtk_fixed`, `rtk_float` or `gnss`.
@@ -82,6 +85,9 @@ fn with_flags(text: &str, path: &Path, flags: &WorldFlags) -> Result<String> {
     if let Some(w) = &flags.wind {
         let arr: toml_edit::Array = w.iter().copied().collect();
         table(&mut doc, "wind")["mean_mps"] = toml_edit::value(arr);
+    }
+    if let Some(z) = flags.wind_at {
+        table(&mut doc, "wind")["measured_at_m"] = toml_edit::value(z);
     }
     if let Some(t) = &flags.turbulence {
         table(&mut doc, "wind")["turbulence"] = toml_edit::value(t.as_str());

@@ -228,7 +228,8 @@ fn required_by_limits(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, us
             "descent rate"
         };
         // In wind, the ground speed this drone holds along its move (wind_fit.rs).
-        let (v_h, v_h_what) = match show.wind_plan.map(|w| w.speed_along(d)) {
+        // (The wind at the move's higher end: with a profile, where it blows hardest.)
+        let (v_h, v_h_what) = match show.wind_plan.map(|w| w.speed_along(d, p.z.max(q.z))) {
             Some(s) if s < l.v_max_h => (s.max(0.1), "horizontal speed in this wind"),
             _ => (l.v_max_h, "horizontal speed"),
         };

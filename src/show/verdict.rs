@@ -4,7 +4,9 @@
 //! designer's question: how close do drones come (min, 1st percentile, median of each seed's
 //! closest approach), how often below the minimum distance and how often do two collide
 //! (centres within `drones.size_m` at a sample), the worst tracking error and the limits the
-//! flights went over. Writes `verdict.json`, `verdict.md` and `verdict.png` (closest approach
+//! flights went over; and, for each position-error event (corrections lost), the closest
+//! approach while it lasts and in the [`EVENT_AFTER_S`] after it (the fix's return jumps the
+//! estimates back). Writes `verdict.json`, `verdict.md` and `verdict.png` (closest approach
 //! over show time, every seed, the limit drawn).
 
 use super::file::Show;
@@ -18,6 +20,34 @@ use crate::sim::{run_monitored, RunOptions};
 use plotters::prelude::*;
 use serde::Serialize;
 use std::path::Path;
+
+/// Seconds after a position-error event its window goes on: when the fix returns the
+/// estimates jump back by the fallback's error, and the formation answers within seconds.
+pub const EVENT_AFTER_S: f64 = 10.0;
+
+/// The closest approach in one position-error event's window.
+#[derive(Clone, Debug, Serialize)]
+pub struct EventClosest {
+    /// Closest approach from the event's start to [`EVENT_AFTER_S`] after its end, m.
+    pub closest_m: f64,
+    /// When, s.
+    pub at_s: f64,
+}
+
+/// One position-error event over the seeds.
+#[derive(Clone, Debug, Serialize)]
+pub struct EventVerdict {
+    /// What it is: fallback, window and drones, in words.
+    pub event: String,
+    /// Its window, s (start, end + EVENT_AFTER_S).
+    pub window_s: (f64, f64),
+    /// Smallest closest approach over seeds in the window, m.
+    pub closest_min_m: f64,
+    /// Median over seeds, m.
+    pub closest_median_m: f64,
+    /// Seeds below the minimum distance in the window.
+    pub below_min: usize,
+}
 
 /// One seed's flight.
 #[derive(Clone, Debug, Serialize)]
@@ -42,6 +72,8 @@ pub struct SeedFlight {
     pub fails: bool,
     /// Drone-periods in which the safety filter acted.
     pub filtered: u64,
+    /// The closest approach in each position-error event's window.
+    pub events: Vec<EventClosest>,
     /// The closest approach at every sample: (t s, m).
     #[serde(skip)]
     pub trace: Vec<(f64, f64)>,
@@ -78,6 +110,8 @@ pub struct Verdict {
     pub worst_error_m: f64,
     /// Seeds that fail the verdict.
     pub failed: usize,
+    /// Each position-error event over the seeds.
+    pub events: Vec<EventVerdict>,
     /// Every seed.
     pub flights: Vec<SeedFlight>,
 }
@@ -106,6 +140,23 @@ impl Verdict {
     /// A Markdown table of the seeds.
     pub fn markdown(&self) -> String {
         let mut s = format!("# Verdict: {}\n\n{}\n\n", self.show, self.line());
+        if !self.events.is_empty() {
+            s += &format!("Position-error events (each window runs {EVENT_AFTER_S} s past the event: the fix's return jumps the estimates back):\n\n");
+            s += "| event | window (s) | closest: min (m) | median (m) | seeds below the minimum |\n|---|---|---:|---:|---:|\n";
+            for e in &self.events {
+                s += &format!(
+                    "| {} | {:.1}–{:.1} | {:.3} | {:.3} | {} of {} |\n",
+                    e.event,
+                    e.window_s.0,
+                    e.window_s.1,
+                    e.closest_min_m,
+                    e.closest_median_m,
+                    e.below_min,
+                    self.seeds
+                );
+            }
+            s += "\n";
+        }
         s += "| seed | closest (m) | at (s) | collisions | worst error (m) | over the limits |\n|---:|---:|---:|:-:|---:|---|\n";
         for f in &self.flights {
             let over: Vec<String> = f
@@ -171,6 +222,19 @@ fn fly_seed(
     })?;
     let rep: Report = mon.report(&out.metrics.collisions);
     let dist = &rep.items[0];
+    let events = event_windows(&sc.world)
+        .into_iter()
+        .map(|(_, t0, t1)| {
+            let c = trace.iter().filter(|(t, _)| (t0..=t1).contains(t)).fold(
+                (f64::INFINITY, t0),
+                |a, &(t, d)| if d < a.0 { (d, t) } else { a },
+            );
+            EventClosest {
+                closest_m: c.0,
+                at_s: c.1,
+            }
+        })
+        .collect();
     let m = &out.metrics;
     let flight = SeedFlight {
         seed,
@@ -190,9 +254,30 @@ fn fly_seed(
             .collect(),
         fails: !rep.passes(),
         filtered: m.filter_periods,
+        events,
         trace,
     };
     Ok((flight, m.backend.clone(), m.adapter.clone()))
+}
+
+/// Each position-error event of `world` in words, and its window (s).
+fn event_windows(world: &crate::world::World) -> Vec<(String, f64, f64)> {
+    world
+        .position
+        .iter()
+        .flat_map(|pe| &pe.events)
+        .map(|e| {
+            let end = e.start_s + e.duration_s;
+            (
+                format!(
+                    "{} from {} s for {} s, drones: {}",
+                    e.fallback.kind, e.start_s, e.duration_s, e.drones
+                ),
+                e.start_s,
+                end + EVENT_AFTER_S,
+            )
+        })
+        .collect()
 }
 
 /// Flies seeds `first..first + n` of `show` on `backend` (`cpu`, `cpu-serial`, `gpu`,
@@ -238,6 +323,25 @@ pub fn fly_seeds(
     let mut closest: Vec<f64> = flights.iter().map(|f| f.closest_m).collect();
     closest.sort_by(f64::total_cmp);
     let sc = super::fly::scenario(show, plan)?;
+    let min_d = show.limits.min_distance_m;
+    let events = event_windows(&sc.world)
+        .into_iter()
+        .enumerate()
+        .map(|(k, (event, t0, t1))| {
+            let mut c: Vec<f64> = flights.iter().map(|f| f.events[k].closest_m).collect();
+            c.sort_by(f64::total_cmp);
+            EventVerdict {
+                event,
+                window_s: (t0, t1),
+                closest_min_m: c[0],
+                closest_median_m: percentile(&c, 50.0),
+                below_min: c
+                    .iter()
+                    .filter(|&&d| d + super::safety::FLIGHT_RESOLUTION < min_d)
+                    .count(),
+            }
+        })
+        .collect();
     Ok(Verdict {
         show: show.name.clone(),
         world: sc.world.summary(),
@@ -256,6 +360,7 @@ pub fn fly_seeds(
         collided: flights.iter().filter(|f| f.collision).count(),
         worst_error_m: flights.iter().map(|f| f.worst_error_m).fold(0.0, f64::max),
         failed: flights.iter().filter(|f| f.fails).count(),
+        events,
         flights,
     })
 }
@@ -356,6 +461,7 @@ mod tests {
             over: vec![("descent rate (m/s)".into(), 2.003, 2.0, 0.1)],
             fails: false,
             filtered: 0,
+            events: Vec::new(),
             trace: Vec::new(),
         };
         let v = Verdict {
@@ -373,6 +479,7 @@ mod tests {
             collided: 0,
             worst_error_m: 0.49,
             failed: 0,
+            events: Vec::new(),
             flights: vec![flight],
         };
         let md = v.markdown();

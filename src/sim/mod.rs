@@ -77,7 +77,7 @@ impl<V: Vehicle> Swarm<V> {
     }
 
     /// States at t = 0: references plus the scenario's deviations, drones in the air
-    /// trimmed for the uniform wind at t = 0 (a drone flying before the run began has its
+    /// trimmed for the uniform wind at t = 0 at their height (a drone flying before the run began has its
     /// autopilot's integrator carrying the wind's drag; one on the ground learns it after
     /// takeoff).
     pub fn initial_states(&self) -> Vec<V::State> {
@@ -88,8 +88,10 @@ impl<V: Vehicle> Swarm<V> {
                 let mut s = self
                     .vehicle
                     .initial(&self.reference.eval(&f, i), &self.initial[i]);
-                if self.vehicle.body(&s).z > self.ground_z {
-                    self.vehicle.trim(&mut s, wind);
+                let z = self.vehicle.body(&s).z;
+                if z > self.ground_z {
+                    let mean = self.world.mean_at(z - self.ground_z) - self.world.mean;
+                    self.vehicle.trim(&mut s, wind + mean);
                 }
                 s
             })

@@ -2,8 +2,8 @@
 //! `[faults]` — with every key checked (file, line, key and what is allowed).
 
 use super::faults::{FaultMode, Faults};
-use super::position::PositionError;
-use super::wind::{Gust, Intensity, Turbulence};
+use super::position::{PositionError, PositionEvent, MAX_EVENTS};
+use super::wind::{Gust, Intensity, Turbulence, WindProfile, ALPHA_RANGE, TERRAINS};
 use super::World;
 use crate::config::Check;
 use crate::error::Result;
@@ -18,6 +18,9 @@ pub struct FileWind {
     turbulence: Option<String>,
     altitude_m: Option<f64>,
     gusts: Option<Vec<FileGust>>,
+    measured_at_m: Option<f64>,
+    terrain: Option<String>,
+    exponent: Option<f64>,
 }
 
 /// One entry of `wind.gusts`.
@@ -39,6 +42,19 @@ pub struct FilePositionError {
     common_sigma_m: Option<f64>,
     common_tau_s: Option<f64>,
     offset_m: Option<Vec<f64>>,
+    events: Option<Vec<FileEvent>>,
+}
+
+/// One entry of `position_error.events`: a loss of corrections.
+#[derive(Deserialize, Clone, Debug)]
+#[serde(deny_unknown_fields)]
+struct FileEvent {
+    start_s: f64,
+    duration_s: f64,
+    fallback: String,
+    drones: Option<String>,
+    fraction: Option<f64>,
+    ids: Option<Vec<i64>>,
 }
 
 /// `[faults]`.
@@ -82,7 +98,8 @@ pub struct RunFacts {
     pub dt: f64,
     /// Seed.
     pub seed: u64,
-    /// Mean altitude of the formation at t = 0, m (default altitude of the turbulence).
+    /// Mean altitude of the formation at t = 0, m above the ground (default altitude of the
+    /// turbulence).
     pub altitude_m: f64,
     /// Whether the vehicle is a multirotor (faults are modelled for multirotors only).
     pub multirotor: bool,
@@ -125,14 +142,71 @@ pub(crate) fn position_sigma(ck: &Check, f: &FileWorld) -> Result<f64> {
     ck.non_negative("position_error.sigma_m", pf.sigma_m, preset)
 }
 
-/// The mean wind (m/s) and the Dryden horizontal turbulence sigma_u (m/s) at `wind.altitude_m`
-/// (or `altitude_m`) that `f` asks for, checked as [`world`] checks them: what a show's
-/// planner designs against.
-pub(crate) fn planning_wind(ck: &Check, f: &FileWorld, altitude_m: f64) -> Result<(DVec3, f64)> {
+/// The wind profile `[wind]` asks for: `measured_at_m` with `terrain` or `exponent` (None
+/// without a reference height: the mean is then the wind at every height).
+fn profile(ck: &Check, wf: &FileWind) -> Result<Option<WindProfile>> {
+    let Some(z_ref) = wf.measured_at_m else {
+        for (key, given) in [
+            ("wind.terrain", wf.terrain.is_some()),
+            ("wind.exponent", wf.exponent.is_some()),
+        ] {
+            if given {
+                return Err(ck.fail(
+                    key,
+                    "shapes the wind profile, which needs wind.measured_at_m (the height the mean wind is measured at, m)",
+                ));
+            }
+        }
+        return Ok(None);
+    };
+    let measured_at_m = ck.positive("wind.measured_at_m", Some(z_ref), 10.0)?;
+    let names: Vec<&str> = TERRAINS.iter().map(|t| t.0).collect();
+    let alpha = match (&wf.terrain, wf.exponent) {
+        (Some(_), Some(_)) => {
+            return Err(ck.fail(
+                "wind.exponent",
+                "give wind.terrain or wind.exponent, not both",
+            ))
+        }
+        (_, Some(a)) => {
+            if !(a.is_finite() && (ALPHA_RANGE.0..=ALPHA_RANGE.1).contains(&a)) {
+                return Err(ck.fail(
+                    "wind.exponent",
+                    format!(
+                        "= {a}: a power-law exponent of the mean wind lies in [{}, {}] (0.11 over water, 1/7 over open land, 0.25 over suburbs)",
+                        ALPHA_RANGE.0, ALPHA_RANGE.1
+                    ),
+                ));
+            }
+            a
+        }
+        (t, None) => {
+            let t = ck.kind("wind.terrain", t.as_deref().unwrap_or("open"), &names)?;
+            TERRAINS
+                .iter()
+                .find(|x| x.0 == t)
+                .map_or(1.0 / 7.0, |x| x.1)
+        }
+    };
+    Ok(Some(WindProfile {
+        measured_at_m,
+        alpha,
+    }))
+}
+
+/// The mean wind (m/s, as measured), its profile, and the Dryden horizontal turbulence
+/// sigma_u (m/s) at `wind.altitude_m` (or `altitude_m`) that `f` asks for, checked as
+/// [`world`] checks them: what a show's planner designs against.
+pub(crate) fn planning_wind(
+    ck: &Check,
+    f: &FileWorld,
+    altitude_m: f64,
+) -> Result<(DVec3, Option<WindProfile>, f64)> {
     let Some(wf) = &f.wind else {
-        return Ok((DVec3::ZERO, 0.0));
+        return Ok((DVec3::ZERO, None, 0.0));
     };
     let mean = ck.vec3("wind.mean_mps", &wf.mean_mps, Some(DVec3::ZERO))?;
+    let profile = profile(ck, wf)?;
     let name = wf.turbulence.as_deref().unwrap_or("none");
     ck.kind("wind.turbulence", name, &TURBULENCE)?;
     let intensity = Intensity::parse(name).unwrap_or(Intensity::None);
@@ -142,7 +216,110 @@ pub(crate) fn planning_wind(ck: &Check, f: &FileWorld, altitude_m: f64) -> Resul
     } else {
         super::wind::Dryden::at(intensity, alt).sigma_u
     };
-    Ok((mean, sigma))
+    Ok((mean, profile, sigma))
+}
+
+/// `position_error.events`, checked, and the drones' member bits.
+fn events(
+    ck: &Check,
+    pf: &FilePositionError,
+    run: &RunFacts,
+    seed: u32,
+) -> Result<(Vec<PositionEvent>, Vec<u32>)> {
+    let list = pf.events.as_deref().unwrap_or(&[]);
+    if list.is_empty() {
+        return Ok((Vec::new(), Vec::new()));
+    }
+    if list.len() > MAX_EVENTS {
+        return Err(ck.fail(
+            "position_error.events",
+            format!("{} events: at most {MAX_EVENTS}", list.len()),
+        ));
+    }
+    let mut out: Vec<PositionEvent> = Vec::new();
+    let mut members = vec![0u32; run.n];
+    for (e, f) in list.iter().enumerate() {
+        let key = |s: &str| format!("position_error.events[{e}].{s}");
+        let start = ck.non_negative(&key("start_s"), Some(f.start_s), 0.0)?;
+        if start >= run.duration {
+            return Err(ck.fail(
+                &key("start_s"),
+                format!(
+                    "= {start}: the event starts after the end of the show ({:.1} s)",
+                    run.duration
+                ),
+            ));
+        }
+        let duration = ck.positive(&key("duration_s"), Some(f.duration_s), 1.0)?;
+        if let Some(prev) = out.last() {
+            if start < prev.start_s + prev.duration_s {
+                return Err(ck.fail(
+                    &key("start_s"),
+                    format!(
+                        "= {start}: events must not overlap and come in time order; the one before lasts until {} s",
+                        prev.start_s + prev.duration_s
+                    ),
+                ));
+            }
+        }
+        ck.kind(&key("fallback"), &f.fallback, &["rtk_float", "gnss"])?;
+        let fallback = PositionError::preset(&f.fallback).unwrap_or_else(|| unreachable!());
+        let bit = 1u32 << e;
+        let given = [f.drones.is_some(), f.fraction.is_some(), f.ids.is_some()];
+        if given.iter().filter(|&&g| g).count() > 1 {
+            return Err(ck.fail(
+                &key("drones"),
+                "give one of drones = \"all\", fraction or ids",
+            ));
+        }
+        let drones = if let Some(frac) = f.fraction {
+            if !(frac.is_finite() && frac > 0.0 && frac <= 1.0) {
+                return Err(ck.fail(
+                    &key("fraction"),
+                    format!("= {frac}: a share of the drones in (0, 1]"),
+                ));
+            }
+            // round(fraction n) drones drawn from the seed (a partial Fisher-Yates shuffle).
+            let k = ((frac * run.n as f64).round() as usize).clamp(1, run.n);
+            let mut order: Vec<usize> = (0..run.n).collect();
+            let mut rng = crate::rng::SplitMix64::new(seed as u64 ^ (0x6576_656e_7400 + e as u64));
+            for j in 0..k {
+                let pick = j + (rng.next_u64() % (run.n - j) as u64) as usize;
+                order.swap(j, pick);
+                members[order[j]] |= bit;
+            }
+            format!("{k} of {} ({:.0} %)", run.n, 100.0 * frac)
+        } else if let Some(ids) = &f.ids {
+            for &id in ids {
+                if id < 0 || id as usize >= run.n {
+                    return Err(ck.fail(
+                        &key("ids"),
+                        format!(
+                            "= {id}: no such drone; ids run from 0 to {}",
+                            run.n.saturating_sub(1)
+                        ),
+                    ));
+                }
+                members[id as usize] |= bit;
+            }
+            format!("{} listed", ids.len())
+        } else {
+            ck.kind(
+                &key("drones"),
+                f.drones.as_deref().unwrap_or("all"),
+                &["all"],
+            )?;
+            members.iter_mut().for_each(|m| *m |= bit);
+            "all".to_string()
+        };
+        out.push(PositionEvent {
+            start_s: start,
+            duration_s: duration,
+            fallback: Box::new(fallback),
+            drones,
+        });
+    }
+    Ok((out, members))
 }
 
 pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> {
@@ -162,9 +339,12 @@ pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> 
         let name = wf.turbulence.as_deref().unwrap_or("none");
         ck.kind("wind.turbulence", name, &TURBULENCE)?;
         let intensity = Intensity::parse(name).unwrap_or(Intensity::None);
+        w.profile = profile(ck, wf)?;
         let alt = ck.positive("wind.altitude_m", wf.altitude_m, run.altitude_m.max(3.0))?;
         if intensity != Intensity::None {
-            w.turbulence = Some(Turbulence::new(intensity, alt, w.mean, run.seed));
+            // The frozen field moves with the mean wind at its reference altitude.
+            let advect = w.mean_at(alt);
+            w.turbulence = Some(Turbulence::new(intensity, alt, advect, run.seed));
         }
         for (k, g) in wf.gusts.iter().flatten().enumerate() {
             let key = |s: &str| format!("wind.gusts[{k}].{s}");
@@ -197,6 +377,8 @@ pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> 
                 common_sigma_m: 0.0,
                 common_tau_s: 300.0,
                 offset_m: DVec3::ZERO,
+                events: Vec::new(),
+                members: Vec::new(),
             },
             Some(k) => {
                 ck.kind(
@@ -207,6 +389,7 @@ pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> 
                 PositionError::preset(k).unwrap_or_else(|| unreachable!())
             }
         };
+        (pe.events, pe.members) = events(ck, pf, run, seed)?;
         pe.sigma_m = ck.non_negative("position_error.sigma_m", pf.sigma_m, pe.sigma_m)?;
         pe.tau_s = ck.positive("position_error.tau_s", pf.tau_s, pe.tau_s)?;
         pe.common_sigma_m = ck.non_negative(
@@ -220,7 +403,11 @@ pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> 
             pe.common_tau_s,
         )?;
         pe.offset_m = ck.vec3("position_error.offset_m", &pf.offset_m, Some(DVec3::ZERO))?;
-        if pe.sigma_m > 0.0 || pe.common_sigma_m > 0.0 || pe.offset_m != DVec3::ZERO {
+        if pe.sigma_m > 0.0
+            || pe.common_sigma_m > 0.0
+            || pe.offset_m != DVec3::ZERO
+            || !pe.events.is_empty()
+        {
             w.position = Some(pe);
         }
     }

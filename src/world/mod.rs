@@ -12,7 +12,7 @@ pub mod wind;
 use faults::Faults;
 use glam::DVec3;
 use position::PositionError;
-use wind::{Gust, Turbulence};
+use wind::{Gust, Turbulence, WindProfile};
 
 /// Gravity, m/s².
 pub const GRAVITY: f64 = 9.81;
@@ -25,8 +25,11 @@ pub const FALL_TERMINAL_MPS: f64 = 15.0;
 pub struct World {
     /// Seed of the counter-based draws.
     pub seed: u32,
-    /// Steady wind, world frame, m/s.
+    /// Steady wind, world frame, m/s: at every height, or, with a profile, as measured at
+    /// its `measured_at_m`.
     pub mean: DVec3,
+    /// The mean wind's growth with height (None: the same mean at every height).
+    pub profile: Option<WindProfile>,
     /// 1-cosine gusts, uniform over the swarm.
     pub gusts: Vec<Gust>,
     /// Dryden turbulence field.
@@ -51,6 +54,11 @@ impl World {
         self.gusts.iter().fold(self.mean, |w, g| w + g.at(t))
     }
 
+    /// The steady wind at height `z` m above the ground, m/s.
+    pub fn mean_at(&self, z: f64) -> DVec3 {
+        self.profile.map_or(self.mean, |p| self.mean * p.factor(z))
+    }
+
     /// Whether any wind blows.
     pub fn windy(&self) -> bool {
         self.mean != DVec3::ZERO || !self.gusts.is_empty() || self.turbulence.is_some()
@@ -67,6 +75,8 @@ impl World {
     pub fn unjudged(&self) -> Option<&'static str> {
         if !self.gusts.is_empty() || self.turbulence.is_some() {
             Some("time-varying wind (gusts or turbulence) supplies energy")
+        } else if self.profile.is_some() && self.mean != DVec3::ZERO {
+            Some("the mean wind grows with height: drones at other heights meet other winds")
         } else if self.position.is_some() {
             Some("position error: the law acts on estimates")
         } else if !self.faults.fault.is_empty() {
@@ -82,6 +92,9 @@ impl World {
     pub fn describe(&self) -> serde_json::Value {
         serde_json::json!({
             "wind_mean_mps": self.mean.to_array(),
+            "wind_profile": self.profile.map(|p| serde_json::json!({
+                "measured_at_m": p.measured_at_m, "exponent": p.alpha,
+            })),
             "turbulence": self.turbulence.as_ref().map(|t| serde_json::json!({
                 "intensity": t.intensity.name(),
                 "altitude_m": t.altitude_m,
@@ -97,6 +110,10 @@ impl World {
                 "kind": p.kind, "sigma_m": p.sigma_m, "tau_s": p.tau_s,
                 "common_sigma_m": p.common_sigma_m, "common_tau_s": p.common_tau_s,
                 "offset_m": p.offset_m.to_array(),
+                "events": p.events.iter().map(|e| serde_json::json!({
+                    "start_s": e.start_s, "duration_s": e.duration_s,
+                    "fallback": e.fallback.kind, "drones": e.drones,
+                })).collect::<Vec<_>>(),
             })),
             "failures_scheduled": self.faults.fault.iter().filter(|&&f| f != faults::NO_FAULT).count(),
             "failure_rate_per_hour": self.faults.rate_per_hour,
@@ -109,7 +126,15 @@ impl World {
     pub fn summary(&self) -> String {
         let mut parts = Vec::new();
         if self.mean != DVec3::ZERO {
-            parts.push(format!("wind {:.1} m/s", self.mean.length()));
+            match self.profile {
+                Some(p) => parts.push(format!(
+                    "wind {:.1} m/s at {} m (power law, exponent {:.3})",
+                    self.mean.length(),
+                    p.measured_at_m,
+                    p.alpha
+                )),
+                None => parts.push(format!("wind {:.1} m/s", self.mean.length())),
+            }
         }
         if let Some(t) = &self.turbulence {
             parts.push(format!("{} turbulence", t.intensity.name()));
@@ -119,6 +144,12 @@ impl World {
         }
         if let Some(p) = &self.position {
             parts.push(format!("position error {} (sigma {} m)", p.kind, p.sigma_m));
+            for e in &p.events {
+                parts.push(format!(
+                    "{} from {} s for {} s ({} drones)",
+                    e.fallback.kind, e.start_s, e.duration_s, e.drones
+                ));
+            }
         }
         let nf = self
             .faults

@@ -1,7 +1,7 @@
 //! What the world is at one control instant, the same for every drone (the uniform wind,
 //! the turbulence shifts, the common position error), and each drone's world state.
 
-use super::position::CommonTrack;
+use super::position::{CommonTrack, EventStep};
 use super::World;
 use glam::DVec3;
 
@@ -12,10 +12,12 @@ pub struct WorldStep {
     pub step: u32,
     /// Mean wind plus gusts, m/s.
     pub wind: DVec3,
-    /// Turbulence shifts of the u/v and w grids, m.
-    pub shifts: [DVec3; 2],
+    /// The frozen turbulence field's shift, m (see [`super::wind::Turbulence::shift`]).
+    pub shift: DVec3,
     /// Common position error (offset included), m.
     pub common: DVec3,
+    /// The position-error events at this step.
+    pub event: EventStep,
     /// Whether the turbulence is sampled anew at this step (every
     /// [`super::wind::Turbulence::every`] steps; held in between).
     pub sample_turbulence: bool,
@@ -40,17 +42,19 @@ impl World {
     pub fn at_step(&self, track: &mut CommonTrack, step: u64, dt: f64) -> WorldStep {
         let t = step as f64 * dt;
         let step = step.min(u32::MAX as u64) as u32;
+        let (common, event) = self.position.as_ref().map_or_else(Default::default, |pe| {
+            let (c, e) = track.at(pe, dt, self.seed, step);
+            (c, pe.event_step(dt, step, e))
+        });
         WorldStep {
             step,
             wind: self.uniform_wind(t),
-            shifts: self
+            shift: self
                 .turbulence
                 .as_ref()
-                .map_or([DVec3::ZERO; 2], |tb| tb.shifts(t)),
-            common: self
-                .position
-                .as_ref()
-                .map_or(DVec3::ZERO, |pe| track.at(pe, dt, self.seed, step)),
+                .map_or(DVec3::ZERO, |tb| tb.shift(t)),
+            common,
+            event,
             sample_turbulence: self
                 .turbulence
                 .as_ref()
@@ -58,15 +62,19 @@ impl World {
         }
     }
 
-    /// Drone `d`'s wind at its true position `p` (m, relative to the show origin) at `ws`:
-    /// the uniform part now, the turbulence sampled anew or held.
+    /// Drone `d`'s wind at its true position `p` (m, relative to the show origin) at `ws`,
+    /// `ground_z` the ground's height in the same frame: the uniform part now (its mean
+    /// scaled by the profile at the drone's height), the turbulence sampled anew or held.
     #[inline(always)]
-    pub fn update_wind(&self, ws: &WorldStep, p: DVec3, d: &mut DroneWorld) {
+    pub fn update_wind(&self, ws: &WorldStep, p: DVec3, ground_z: f64, d: &mut DroneWorld) {
         if let Some(t) = &self.turbulence {
             if ws.sample_turbulence {
-                d.turb = t.at(p, &ws.shifts);
+                d.turb = t.at(p, ws.shift);
             }
         }
         d.wind = ws.wind + d.turb;
+        if let Some(pr) = &self.profile {
+            d.wind += (pr.factor(p.z - ground_z) - 1.0) * self.mean;
+        }
     }
 }

@@ -1,35 +1,82 @@
-//! Wind: a steady mean, 1-cosine gusts and Dryden low-altitude turbulence as a spatially
-//! correlated frozen field advected by the mean wind (DESIGN §9).
+//! Wind: a steady mean that grows with height (a power-law profile), 1-cosine gusts and
+//! Dryden low-altitude turbulence as a spatially correlated frozen field advected by the mean
+//! wind (DESIGN §9, §14).
 //!
 //! # The turbulence field
-//! Each component (u, v, w) is an independent Gaussian field with the exponential
-//! correlation `rho(r) = exp(-r / L)` (L_u = L_v, L_w from the Dryden low-altitude model at
-//! the reference altitude), sampled on a periodic grid of `GRID`³ nodes spaced `L / 8`
-//! (so the box is 8 L: the periodic image adds at most exp(-7) = 0.1 % of correlation at
-//! one L). The grid values are drawn exactly with the lattice correlation by circulant
-//! embedding: `X = IFFT(sqrt(FFT(c)) * FFT(W))`, `W` white noise, `c` the correlation at the
-//! minimum-image distances. Between nodes the field is interpolated trilinearly, which
-//! keeps the lattice's covariance `sigma² exp(-r/L)` at lags beyond a cell but removes the
-//! sub-cell part of the variance: averaged over a cell the interpolant's variance is
-//! `F sigma²`, `F = 8 sum_d C(3,d) (1/3)^(3-d) (1/6)^d rho(sqrt(d) dx)` = 0.905 at
-//! dx = L/8, so its standard deviation is 0.95 sigma ([`interpolation_variance`]). We do
-//! not rescale: that would put 10 % too much energy into the large scales, which are what
-//! moves a formation (scales below a cell, 12 m and more, are filtered by the formation's
-//! own seconds-long time constants). The grid is built once on the CPU
-//! (f32) and read by both backends. A drone at `p` feels `field(p - a t)`, `a` the mean wind
-//! (1 m/s along x when the mean is below 0.5 m/s, so a calm field still evolves): Taylor's
-//! frozen turbulence, whose time correlation at a point is `exp(-|a| tau / L)`, the Dryden
-//! longitudinal form. (The Dryden transverse components have the form
-//! `(1 - r/2L) exp(-r/L)`; ours use the exponential for all three.)
+//! Each component (u, v, w) is a Gaussian field with the exponential correlation
+//! `rho(r) = exp(-r / L)` (L_u = L_v, L_w from the Dryden low-altitude model at the reference
+//! altitude), built as a sum of [`MODES`] random Fourier modes (Kraichnan 1970, "Diffusion
+//! by a random velocity field", Phys. Fluids 13; the "randomization method"):
+//! `u(q) = sigma sqrt(2 / N) sum_n cos(2 pi k_n.q + phi_n)`. The wave vectors are drawn from
+//! the field's own spectrum: the 3D spectrum of `exp(-r/L)` is
+//! `Phi(k) = L³ / (pi² (1 + k² L²)²)` (k in rad/m), so `s = |k| L` has the density
+//! `(4/pi) s² / (1 + s²)²` and the distribution `F(s) = (2/pi) (atan s - s / (1 + s²))`.
+//! Mode n takes `s_n = F⁻¹(F(S_MAX) (n + U_n) / N)` (one mode per equal-energy stratum, U_n
+//! uniform) in a direction uniform on the sphere; every mode carries `sigma² / N`, so the
+//! variance is Dryden's exactly and the expected correlation is `exp(-r/L)` at every lag,
+//! truncated at `S_MAX` ([`S_MAX`]: scales below `2 pi L / S_MAX` = L/16, 1.3 % of the
+//! variance, are left out and their share given to the rest). u and v share the wave vectors
+//! with independent phases (uncorrelated; one sine and cosine per mode serve both); w has its
+//! own, scaled by L_w.
+//!
+//! The field is not periodic: the grid of the previous model (64³ nodes, an 8 L box)
+//! repeated the gust sequence a drone meets every 8 L / V (263 s at 8 m/s at 100 m), and its
+//! line means over the box took the low frequencies away. A drone at `p` feels
+//! `field(p - a t)`, `a` the mean wind at the reference altitude (1 m/s along x when the
+//! mean is below 0.5 m/s, so a calm field still evolves): Taylor's frozen turbulence, whose
+//! time correlation at a point is `exp(-|a| tau / L)`, the Dryden longitudinal form. (The
+//! Dryden transverse components have the form `(1 - r/2L) exp(-r/L)`; ours use the
+//! exponential for all three.)
+//!
+//! The mode table is drawn once on the CPU, stored as f32 (as the GPU reads it) and read by
+//! both backends; the CPU sums in f64 with a polynomial sine and cosine (error below 1e-11).
+//!
+//! # The wind profile
+//! With a reference height (`wind.measured_at_m`), the mean wind is the wind measured there
+//! and grows with height as the power law `u(z) = u_ref (z / z_ref)^alpha` ([`WindProfile`]),
+//! `z` the height above the ground, floored at [`PROFILE_FLOOR_M`].
 
-use rustfft::num_complex::Complex;
-use rustfft::FftPlanner;
+use glam::DVec3;
 use std::sync::Arc;
 
-/// Nodes per axis of the turbulence grid.
-pub const GRID: usize = 64;
-/// Grid spacing in correlation lengths.
-pub const CELLS_PER_L: f64 = 8.0;
+/// Random Fourier modes per field: the (u, v) pair shares one set, w has its own.
+pub const MODES: usize = 64;
+/// Largest `|k| L` of a mode: scales below `2 pi L / S_MAX` (L/16) are left out.
+pub const S_MAX: f64 = 100.0;
+/// f32 per mode in the table: `(kx, ky, kz, 0)` in cycles/m, then the coefficients
+/// `(cu, su, cv, sv)` (u/v set) or `(cw, sw, 0, 0)` (w set), m/s.
+pub const MODE_F32: usize = 8;
+/// Lowest height the wind profile is evaluated at, m (a drone on the ground meets the wind
+/// of 1 m; the power law goes to zero at the ground).
+pub const PROFILE_FLOOR_M: f64 = 1.0;
+
+/// The mean wind's growth with height: `u(z) = u_ref (z / z_ref)^alpha`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WindProfile {
+    /// Height the mean wind is measured at (the anemometer), m above the ground.
+    pub measured_at_m: f64,
+    /// Power-law exponent (1/7 over open terrain: see `wind.terrain`).
+    pub alpha: f64,
+}
+
+/// Terrains of `wind.terrain` and their power-law exponents: `water` 0.11 (Hsu, Meindl &
+/// Gilhousen 1994, J. Appl. Meteor. 33, near-neutral at sea), `open` 1/7 (the one-seventh
+/// law of open level country; ASCE 7-16 Table 26.11-1 gives 1/6.5 for exposure C),
+/// `suburban` 1/4 (ASCE 7-16 Table 26.11-1, exposure B: towns, suburbs, wooded land).
+pub const TERRAINS: [(&str, f64); 3] = [("water", 0.11), ("open", 1.0 / 7.0), ("suburban", 0.25)];
+
+/// Range of `wind.exponent` accepted: from smooth sea under unstable air to city centres
+/// (about 0.4 in the tables above's sources) with room either side.
+pub const ALPHA_RANGE: (f64, f64) = (0.05, 0.6);
+
+impl WindProfile {
+    /// The factor on the measured mean at height `z` m above the ground.
+    #[inline(always)]
+    pub fn factor(&self, z: f64) -> f64 {
+        (z.max(PROFILE_FLOOR_M) / self.measured_at_m).powf(self.alpha)
+    }
+}
+
 /// How often a drone samples the field, Hz (see [`Turbulence::every`]).
 pub const SAMPLE_HZ: f64 = 10.0;
 
@@ -133,7 +180,7 @@ impl Gust {
     }
 }
 
-/// The turbulence grid and what it was built from.
+/// The turbulence field's modes and what they were drawn from.
 #[derive(Clone, Debug)]
 pub struct Turbulence {
     /// Intensity.
@@ -142,193 +189,204 @@ pub struct Turbulence {
     pub dryden: Dryden,
     /// Reference altitude, m.
     pub altitude_m: f64,
-    /// Spacing of the u/v grid and of the w grid, m.
-    pub dx: [f64; 2],
     /// Advection velocity of the frozen field, m/s.
-    pub advect: glam::DVec3,
-    /// `GRID`³ (u, v) pairs, then `GRID`³ w values (f32, as on the GPU).
-    pub grid: Arc<Vec<f32>>,
+    pub advect: DVec3,
+    /// The mode table as the GPU reads it: [`MODES`] u/v modes, then [`MODES`] w modes,
+    /// [`MODE_F32`] f32 each.
+    pub modes: Arc<Vec<f32>>,
+    /// The same in f64 lanes for the CPU sum.
+    lanes: Arc<ModeLanes>,
 }
 
-/// Index of node (x, y, z) of the periodic grid.
-#[inline(always)]
-fn node(x: usize, y: usize, z: usize) -> usize {
-    (z * GRID + y) * GRID + x
+/// The mode table in structure-of-arrays form (f64 of the f32 values).
+#[derive(Debug)]
+struct ModeLanes {
+    /// Wave vectors, cycles/m, per set (0: u/v, 1: w) and axis.
+    k: [[[f64; MODES]; 3]; 2],
+    /// Coefficients: u/v set (cu, su, cv, sv), w set (cw, sw, -, -).
+    c: [[[f64; MODES]; 4]; 2],
 }
 
-/// In-place 3D FFT of a `GRID`³ array (x fastest).
-fn fft3(data: &mut [Complex<f64>], inverse: bool) {
-    let mut planner = FftPlanner::<f64>::new();
-    let fft = if inverse {
-        planner.plan_fft_inverse(GRID)
-    } else {
-        planner.plan_fft_forward(GRID)
-    };
-    fft.process(data);
-    let mut line = vec![Complex::default(); GRID];
-    for axis in [GRID, GRID * GRID] {
-        for z in 0..GRID {
-            for y in 0..GRID {
-                // lines along the axis of stride `axis`
-                let base = if axis == GRID {
-                    z * GRID * GRID + y
-                } else {
-                    z * GRID + y
-                };
-                for (k, l) in line.iter_mut().enumerate() {
-                    *l = data[base + k * axis];
-                }
-                fft.process(&mut line);
-                for (k, l) in line.iter().enumerate() {
-                    data[base + k * axis] = *l;
-                }
-            }
+/// `F(s) = (2/pi) (atan s - s / (1 + s²))`: the share of the variance at `|k| L < s`.
+pub fn spectrum_cdf(s: f64) -> f64 {
+    std::f64::consts::FRAC_2_PI * (s.atan() - s / (1.0 + s * s))
+}
+
+/// `F⁻¹(p)` by bisection on `ln s` (p below `F(S_MAX)`).
+fn spectrum_quantile(p: f64) -> f64 {
+    let (mut lo, mut hi) = ((1e-8f64).ln(), S_MAX.ln());
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if spectrum_cdf(mid.exp()) < p {
+            lo = mid;
+        } else {
+            hi = mid;
         }
     }
+    (0.5 * (lo + hi)).exp()
 }
 
-/// Mean variance of the trilinear interpolant of a unit field with correlation
-/// `exp(-r/L)` at spacing `dx = L / CELLS_PER_L`, over a cell.
-pub fn interpolation_variance() -> f64 {
-    let rho = |d: f64| (-(d.sqrt()) / CELLS_PER_L).exp();
-    let choose = [1.0, 3.0, 3.0, 1.0];
-    8.0 * (0..4)
-        .map(|d| {
-            choose[d]
-                * (1.0f64 / 3.0).powi(3 - d as i32)
-                * (1.0f64 / 6.0).powi(d as i32)
-                * rho(d as f64)
-        })
-        .sum::<f64>()
-}
-
-/// `count` independent unit-variance fields of correlation `exp(-r/L)` on the grid
-/// (spacing L / CELLS_PER_L) from `rng`.
-fn unit_fields(count: usize, rng: &mut crate::rng::SplitMix64) -> Vec<Vec<f64>> {
-    let n3 = GRID * GRID * GRID;
-    let mut c = vec![Complex::default(); n3];
-    let img = |k: usize| k.min(GRID - k) as f64;
-    for z in 0..GRID {
-        for y in 0..GRID {
-            for x in 0..GRID {
-                let r = (img(x).powi(2) + img(y).powi(2) + img(z).powi(2)).sqrt();
-                c[node(x, y, z)] = Complex::new((-r / CELLS_PER_L).exp(), 0.0);
-            }
+/// Draws one set of [`MODES`] modes of correlation length `l` (m) into `out` (f32 table):
+/// wave vectors, and `pairs` cosine/sine coefficient pairs of standard deviation `sigma`.
+fn draw_set(out: &mut [f32], l: f64, sigma: &[f64], rng: &mut crate::rng::SplitMix64) {
+    let top = spectrum_cdf(S_MAX);
+    for (n, m) in out.chunks_exact_mut(MODE_F32).enumerate() {
+        let s = spectrum_quantile(top * (n as f64 + rng.uniform()) / MODES as f64);
+        let z = rng.symmetric();
+        let phi = std::f64::consts::TAU * rng.uniform();
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        let k = s / (std::f64::consts::TAU * l);
+        m[..4].copy_from_slice(&[
+            (k * r * phi.cos()) as f32,
+            (k * r * phi.sin()) as f32,
+            (k * z) as f32,
+            0.0,
+        ]);
+        for (c, &sd) in sigma.iter().enumerate() {
+            let a = sd * (2.0 / MODES as f64).sqrt();
+            let ph = std::f64::consts::TAU * rng.uniform();
+            m[4 + 2 * c] = (a * ph.cos()) as f32;
+            m[5 + 2 * c] = (-a * ph.sin()) as f32;
         }
     }
-    fft3(&mut c, false);
-    let amp: Vec<f64> = c.iter().map(|l| l.re.max(0.0).sqrt()).collect();
-    let scale = 1.0 / n3 as f64;
-    (0..count)
-        .map(|_| {
-            let mut w: Vec<Complex<f64>> = (0..n3 / 2)
-                .flat_map(|_| {
-                    let (a, b) = (rng.uniform().max(1e-300), rng.uniform());
-                    let r = (-2.0 * a.ln()).sqrt();
-                    let t = std::f64::consts::TAU * b;
-                    [
-                        Complex::new(r * t.cos(), 0.0),
-                        Complex::new(r * t.sin(), 0.0),
-                    ]
-                })
-                .collect();
-            fft3(&mut w, false);
-            for (x, a) in w.iter_mut().zip(&amp) {
-                *x *= *a;
-            }
-            fft3(&mut w, true);
-            w.iter().map(|x| x.re * scale).collect()
-        })
-        .collect()
 }
 
 impl Turbulence {
-    /// Builds the field for `intensity` at `altitude_m`, advected by `mean` (m/s), from `seed`.
-    pub fn new(intensity: Intensity, altitude_m: f64, mean: glam::DVec3, seed: u64) -> Self {
+    /// Draws the field for `intensity` at `altitude_m`, advected by `advect` (m/s: the mean
+    /// wind at that altitude), from `seed`.
+    pub fn new(intensity: Intensity, altitude_m: f64, advect: DVec3, seed: u64) -> Self {
         let dryden = Dryden::at(intensity, altitude_m);
         let mut rng = crate::rng::SplitMix64::new(seed ^ 0x7475_7262);
-        let f = unit_fields(3, &mut rng);
-        let n3 = GRID * GRID * GRID;
-        let mut grid = vec![0f32; 3 * n3];
-        for k in 0..n3 {
-            grid[2 * k] = (f[0][k] * dryden.sigma_u) as f32;
-            grid[2 * k + 1] = (f[1][k] * dryden.sigma_u) as f32;
-            grid[2 * n3 + k] = (f[2][k] * dryden.sigma_w) as f32;
+        let mut modes = vec![0f32; 2 * MODES * MODE_F32];
+        let (uv, w) = modes.split_at_mut(MODES * MODE_F32);
+        draw_set(uv, dryden.l_u, &[dryden.sigma_u, dryden.sigma_u], &mut rng);
+        draw_set(w, dryden.l_w, &[dryden.sigma_w], &mut rng);
+        let mut lanes = ModeLanes {
+            k: [[[0.0; MODES]; 3]; 2],
+            c: [[[0.0; MODES]; 4]; 2],
+        };
+        for (set, table) in modes.chunks_exact(MODES * MODE_F32).enumerate() {
+            for (n, m) in table.chunks_exact(MODE_F32).enumerate() {
+                for (a, &x) in m[..3].iter().enumerate() {
+                    lanes.k[set][a][n] = x as f64;
+                }
+                for (c, &x) in m[4..].iter().enumerate() {
+                    lanes.c[set][c][n] = x as f64;
+                }
+            }
         }
-        let advect = if mean.length() < 0.5 {
-            glam::DVec3::X
+        let advect = if advect.length() < 0.5 {
+            DVec3::X
         } else {
-            mean
+            advect
         };
         Self {
             intensity,
             dryden,
             altitude_m,
-            dx: [dryden.l_u / CELLS_PER_L, dryden.l_w / CELLS_PER_L],
             advect,
-            grid: Arc::new(grid),
+            modes: Arc::new(modes),
+            lanes: Arc::new(lanes),
         }
     }
 
     /// Control steps between samples of the field at period `dt`: at [`SAMPLE_HZ`], held in
-    /// between. The field is linear within a cell of L/8 >= 1.25 m (L_w at the 10 ft floor
-    /// of the model: 3 m; 12.5 m at 100 m altitude); a drone moving at 8 m/s through a field
-    /// advected at 10 m/s crosses 1.8 m in a 0.1 s hold, so holding changes the sampled
-    /// wind by at most that fraction of a cell's difference — a few percent of sigma at
-    /// show altitudes — at a tenth of the cost of sampling every step.
+    /// between. A mode of the shortest scale kept (L/16: 6 m for L_w at 100 m) moves past a
+    /// drone in 0.75 s at 8 m/s, so a 0.1 s hold follows it; the modes that move a formation
+    /// (scales of L and more) change by under 1 % of a period in a hold, at a fifth of the
+    /// cost of sampling every step at 50 Hz.
     pub fn every(&self, dt: f64) -> u32 {
         ((1.0 / (SAMPLE_HZ * dt)).floor() as u32).max(1)
     }
 
-    /// The frozen field's shifts at time `t` for the u/v and the w grid, each reduced
-    /// modulo its box (so f32 positions stay exact to the centimetre on the GPU).
-    pub fn shifts(&self, t: f64) -> [glam::DVec3; 2] {
-        let s = self.advect * t;
-        self.dx.map(|dx| {
-            let b = dx * GRID as f64;
-            glam::DVec3::new(s.x.rem_euclid(b), s.y.rem_euclid(b), s.z.rem_euclid(b))
-        })
+    /// The frozen field's shift at time `t`, m: a drone at `p` meets `field(p - shift)`.
+    pub fn shift(&self, t: f64) -> DVec3 {
+        self.advect * t
     }
 
     /// The turbulent velocity at position `p` (m, relative to the show origin) given the
-    /// shifts of [`Turbulence::shifts`].
+    /// shift of [`Turbulence::shift`].
     #[inline(always)]
-    pub fn at(&self, p: glam::DVec3, shifts: &[glam::DVec3; 2]) -> glam::DVec3 {
-        let g = &self.grid[..];
-        let uv = trilinear::<2>(g, 0, p - shifts[0], self.dx[0]);
-        let w = trilinear::<1>(g, 2 * GRID * GRID * GRID, p - shifts[1], self.dx[1]);
-        glam::DVec3::new(uv[0], uv[1], w[0])
+    pub fn at(&self, p: DVec3, shift: DVec3) -> DVec3 {
+        let q = p - shift;
+        let l = &*self.lanes;
+        let uv = sum_modes::<2>(&l.k[0], &l.c[0], q);
+        let w = sum_modes::<1>(&l.k[1], &l.c[1], q);
+        DVec3::new(uv[0], uv[1], w[0])
     }
 }
 
-/// Cells added to every grid coordinate so that it is positive and truncation is the floor
-/// (a multiple of `GRID`, so the periodic index is unchanged; positions to ±6e7 cells).
-const POSITIVE: f64 = (GRID << 20) as f64;
+/// Lanes of the mode sums (independent accumulators, so the loop vectorises; the order of
+/// the sum is fixed: lane by lane, then the lanes in order).
+const LANES: usize = 4;
 
-/// Trilinear interpolation of a periodic grid of spacing `dx` at `q`: `C` channels
-/// interleaved from `base` in `g` (stride `C` per node).
+/// `sum_n c[2j][n] cos(2 pi k_n.q) + c[2j+1][n] sin(2 pi k_n.q)` for the `C` pairs j.
 #[inline(always)]
-fn trilinear<const C: usize>(g: &[f32], base: usize, q: glam::DVec3, dx: f64) -> [f64; C] {
-    let m = GRID - 1;
-    let cell = |v: f64| {
-        let c = v / dx + POSITIVE;
-        let i = c as u64;
-        ((i as usize) & m, c - i as f64)
-    };
-    let ((x0, tx), (y0, ty), (z0, tz)) = (cell(q.x), cell(q.y), cell(q.z));
-    let (x1, y1, z1) = ((x0 + 1) & m, (y0 + 1) & m, (z0 + 1) & m);
-    let mut out = [0.0; C];
-    for (z, wz) in [(z0, 1.0 - tz), (z1, tz)] {
-        for (y, wy) in [(y0, 1.0 - ty), (y1, ty)] {
-            let w = wz * wy;
-            let a = base + C * node(x0, y, z);
-            let b = base + C * node(x1, y, z);
-            for (c, o) in out.iter_mut().enumerate() {
-                *o += w * ((1.0 - tx) * g[a + c] as f64 + tx * g[b + c] as f64);
+fn sum_modes<const C: usize>(k: &[[f64; MODES]; 3], c: &[[f64; MODES]; 4], q: DVec3) -> [f64; C] {
+    let mut acc = [[0.0f64; LANES]; C];
+    for b in (0..MODES).step_by(LANES) {
+        for l in 0..LANES {
+            let n = b + l;
+            let turns = k[0][n] * q.x + k[1][n] * q.y + k[2][n] * q.z;
+            let (cs, sn) = cos_sin_turns(turns - round_even(turns));
+            for (j, a) in acc.iter_mut().enumerate() {
+                a[l] += c[2 * j][n] * cs + c[2 * j + 1][n] * sn;
             }
         }
     }
-    out
+    acc.map(|a| a.iter().sum())
+}
+
+/// `x` rounded to the nearest integer (ties to even) without a library call, for
+/// `|x| < 2^51` (a drone's phase: under 1e6 turns).
+#[inline(always)]
+fn round_even(x: f64) -> f64 {
+    const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+    (x + MAGIC) - MAGIC
+}
+
+/// cos and sin of `2 pi r` for `|r| <= 1/2`: Taylor polynomials of the half angle
+/// `h = pi r` (`|h| <= pi/2`; sine to h^17, cosine to h^16: truncation below 1e-12),
+/// doubled.
+#[inline(always)]
+pub fn cos_sin_turns(r: f64) -> (f64, f64) {
+    let h = std::f64::consts::PI * r;
+    let h2 = h * h;
+    let s = h * horner(&SIN_TAYLOR, h2);
+    let c = horner(&COS_TAYLOR, h2);
+    (1.0 - 2.0 * s * s, 2.0 * s * c)
+}
+
+/// `sin(h) / h` in powers of `h²`: `(-1)^k / (2k + 1)!`.
+const SIN_TAYLOR: [f64; 9] = [
+    1.0,
+    -1.0 / 6.0,
+    1.0 / 120.0,
+    -1.0 / 5040.0,
+    1.0 / 362_880.0,
+    -1.0 / 39_916_800.0,
+    1.0 / 6_227_020_800.0,
+    -1.0 / 1_307_674_368_000.0,
+    1.0 / 355_687_428_096_000.0,
+];
+
+/// `cos(h)` in powers of `h²`: `(-1)^k / (2k)!`.
+const COS_TAYLOR: [f64; 9] = [
+    1.0,
+    -0.5,
+    1.0 / 24.0,
+    -1.0 / 720.0,
+    1.0 / 40_320.0,
+    -1.0 / 3_628_800.0,
+    1.0 / 479_001_600.0,
+    -1.0 / 87_178_291_200.0,
+    1.0 / 20_922_789_888_000.0,
+];
+
+/// `sum_k c[k] x^k` by Horner's rule.
+#[inline(always)]
+fn horner(c: &[f64], x: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &k| acc * x + k)
 }
 
 #[cfg(test)]
@@ -347,10 +405,55 @@ mod tests {
     }
 
     #[test]
-    fn trilinear_interpolation_keeps_0_905_of_the_variance_at_l_over_8() {
-        // The figure wind.rs and the README quote (standard deviation 0.95 of Dryden's).
-        let f = interpolation_variance();
-        assert!((f - 0.9046).abs() < 1e-3, "{f}");
+    fn the_polynomial_sine_and_cosine_hold_to_1e_11() {
+        for k in -500..=500 {
+            let r = k as f64 / 1000.0;
+            let (c, s) = cos_sin_turns(r);
+            let a = std::f64::consts::TAU * r;
+            assert!(
+                (c - a.cos()).abs() < 1e-11 && (s - a.sin()).abs() < 1e-11,
+                "{r}"
+            );
+        }
+        assert_eq!(round_even(2.5), 2.0);
+        assert_eq!(round_even(-3.7), -4.0);
+    }
+
+    #[test]
+    fn every_mode_carries_an_equal_share_of_dryden_variance() {
+        // The amplitudes square to sigma² / MODES each (cos² + sin² of the coefficient
+        // pair: A² = 2 sigma² / MODES), so the variance is Dryden's.
+        let t = Turbulence::new(Intensity::Light, 100.0, DVec3::new(8.0, 0.0, 0.0), 7);
+        let d = t.dryden;
+        let table = &t.modes[..];
+        let var = |set: usize, c: usize| -> f64 {
+            table[set * MODES * MODE_F32..(set + 1) * MODES * MODE_F32]
+                .chunks_exact(MODE_F32)
+                .map(|m| 0.5 * ((m[4 + 2 * c] as f64).powi(2) + (m[5 + 2 * c] as f64).powi(2)))
+                .sum()
+        };
+        for (got, want) in [
+            (var(0, 0), d.sigma_u),
+            (var(0, 1), d.sigma_u),
+            (var(1, 0), d.sigma_w),
+        ] {
+            assert!((got / (want * want) - 1.0).abs() < 1e-5, "{got} vs {want}²");
+        }
+        // The spectrum's distribution ends at 1; the truncation leaves out 1.3 %.
+        assert!((spectrum_cdf(1e9) - 1.0).abs() < 1e-8);
+        assert!((1.0 - spectrum_cdf(S_MAX) - 0.0127).abs() < 5e-4);
+    }
+
+    #[test]
+    fn the_power_law_gives_8_4_m_s_at_110_m_from_6_at_10() {
+        // DESIGN §14: 6 m/s at 10 m with alpha = 0.14 is about 8.4 m/s at 110 m.
+        let p = WindProfile {
+            measured_at_m: 10.0,
+            alpha: 0.14,
+        };
+        assert!((6.0 * p.factor(110.0) - 8.39).abs() < 0.01);
+        assert_eq!(p.factor(10.0), 1.0);
+        assert_eq!(p.factor(-3.0), p.factor(PROFILE_FLOOR_M));
     }
 
     #[test]

@@ -18,6 +18,8 @@ pub struct ErrorsWorld<'a> {
     pub ws: WorldStep,
     /// Show origin (turbulence is sampled relative to it, as on the GPU), m.
     pub origin: DVec3,
+    /// The ground's height relative to the origin, m (the wind profile's zero).
+    pub ground_z: f64,
     /// The position error's recursion coefficients `(a, b)` at the control period.
     pub noise_ab: (f64, f64),
 }
@@ -56,18 +58,22 @@ pub fn errors<V: Vehicle>(
         *pre = vehicle.prepare(s);
         let p = vehicle.body(s);
         // The wind at the true position, held over the period.
-        w.update_wind(&wd.ws, p - wd.origin, d);
+        w.update_wind(&wd.ws, p - wd.origin, wd.ground_z, d);
         // The estimate the controller sees: its own error plus the common part.
         let mut est = DVec3::ZERO;
+        let mut own = DVec3::ZERO;
         if let Some(pe) = &w.position {
-            d.noise = pe.next(wd.noise_ab, d.noise, w.seed, i as u32, wd.ws.step);
-            est = d.noise + wd.ws.common;
+            let ev = &wd.ws.event;
+            let (noise, member) = pe.next(wd.noise_ab, ev, d.noise, w.seed, i as u32, wd.ws.step);
+            d.noise = noise;
+            own = if member { noise + ev.common } else { noise };
+            est = own + wd.ws.common;
         }
         // What the safety filter broadcasts: the position estimate (the common part cancels
-        // in differences) and the velocity.
+        // in differences; an event's does not, it moves its members alone) and the velocity.
         if let Some(out) = sense.get_mut(k) {
             *out = Sensed {
-                p: p + d.noise,
+                p: p + own,
                 v: vehicle.velocity(s, pre, d.wind),
             };
         }

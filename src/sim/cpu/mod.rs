@@ -69,6 +69,7 @@ fn errors_world<'a, V: Vehicle>(sw: &'a Swarm<V>, ws: WorldStep) -> ErrorsWorld<
         world: &sw.world,
         ws,
         origin: sw.origin(),
+        ground_z: sw.ground_z - sw.origin().z,
         noise_ab: sw.world.position.as_ref().map_or((0.0, 0.0), |pe| {
             PositionError::coeffs(pe.sigma_m, pe.tau_s, sw.dt)
         }),
@@ -173,6 +174,11 @@ impl<V: Vehicle> CpuBackend<V> {
     /// The current states (for tests and the renderer's upload).
     pub fn states(&self) -> &[V::State] {
         &self.states
+    }
+
+    /// Each drone's wind as the last step held it (world frame, m/s).
+    pub fn winds(&self) -> Vec<DVec3> {
+        self.dw.iter().map(|d| d.wind).collect()
     }
 
     /// Replaces the states (tests start both backends from the same random states).

@@ -88,10 +88,10 @@ pub struct GpuParams {
     pub link_gb: u32,
     /// Bursty link: P(bad -> good) threshold.
     pub link_bg: u32,
-    /// Turbulence grid spacing of u/v, m.
-    pub turb_dx_uv: f32,
-    /// Turbulence grid spacing of w, m.
-    pub turb_dx_w: f32,
+    /// Wind profile exponent (`WindProfile::alpha`).
+    pub profile_alpha: f32,
+    /// Height the mean wind is measured at, m (`WindProfile::measured_at_m`; 0: no profile).
+    pub profile_measured_at_m: f32,
     /// Ground height relative to the origin, m.
     pub ground_z: f32,
     /// Linear drag of a falling drone, 1/s.
@@ -170,16 +170,21 @@ pub struct GpuFrame {
     pub rot: [f32; 4],
     /// Time scaling of the segment `(s, s', s'', s''')` (zero without a timeline).
     pub blend: [[f32; 4]; crate::reference::STAGGER_LEVELS],
-    /// Index of the segment's first and last keyframe in `offsets` (`k n`), and padding.
+    /// Index of the segment's first and last keyframe in `offsets` (`k n`), the bit of the
+    /// position-error event under way and of the one that ended now (`EventStep`).
     pub keys: [u32; 4],
     /// Mean wind plus gusts, m/s.
     pub wind: [f32; 4],
-    /// Turbulence shift of the u/v grid, m.
-    pub shift_uv: [f32; 4],
-    /// Turbulence shift of the w grid, m.
-    pub shift_w: [f32; 4],
+    /// The frozen turbulence field's shift, m (`WorldStep::shift`).
+    pub shift: [f32; 4],
+    /// The mean wind as measured, m/s (`World::mean`; the profile scales it).
+    pub mean: [f32; 4],
     /// Common position error, m.
     pub common_error: [f32; 4],
+    /// The event under way: its recursion `(a, b)`, its sigma (m) and 1 at its first step.
+    pub event: [f32; 4],
+    /// Its common part, m.
+    pub event_common: [f32; 4],
 }
 
 /// One drone's world state (`WorldState`, src/world/step.rs `DroneWorld`); the held
@@ -293,7 +298,7 @@ pub struct GpuPartial {
 
 const _: () = {
     assert!(std::mem::size_of::<GpuParams>() == 288);
-    assert!(std::mem::size_of::<GpuFrame>() == 192 + 16 * (crate::reference::STAGGER_LEVELS - 1));
+    assert!(std::mem::size_of::<GpuFrame>() == 224 + 16 * (crate::reference::STAGGER_LEVELS - 1));
     assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);
     assert!(std::mem::size_of::<GpuState>() == 112);

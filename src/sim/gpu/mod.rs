@@ -266,7 +266,14 @@ impl<V: GpuVehicle> GpuBackend<V> {
             "turbulence",
             w.turbulence
                 .as_ref()
-                .map_or(&[][..], |t| bytemuck::cast_slice(&t.grid[..])),
+                .map_or(&[][..], |t| bytemuck::cast_slice(&t.modes[..])),
+            wgpu::BufferUsages::empty(),
+        );
+        // Each drone's position-error event bits (padded when there are no events).
+        let members = storage(
+            dev,
+            "members",
+            bytemuck::cast_slice(w.position.as_ref().map_or(&[][..], |pe| &pe.members[..])),
             wgpu::BufferUsages::empty(),
         );
         let row_ptr = storage(
@@ -312,6 +319,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             errs,
             world,
             turb,
+            members,
             row_ptr,
             col,
             weight,
@@ -507,11 +515,23 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     j: v4(f.leader.j),
                     rot: [f.cos as f32, f.sin as f32, f.rate as f32, t as f32],
                     blend: f.blend.map(|b| b.map(|x| x as f32)),
-                    keys: [(f.from * n) as u32, (f.to * n) as u32, 0, 0],
+                    keys: [
+                        (f.from * n) as u32,
+                        (f.to * n) as u32,
+                        ws.event.active,
+                        ws.event.ended,
+                    ],
                     wind: v4(ws.wind),
-                    shift_uv: v4(ws.shifts[0]),
-                    shift_w: v4(ws.shifts[1]),
+                    shift: v4(ws.shift),
+                    mean: v4(sw.world.mean),
                     common_error: v4(ws.common),
+                    event: [
+                        ws.event.ab.0 as f32,
+                        ws.event.ab.1 as f32,
+                        ws.event.sigma as f32,
+                        if ws.event.start { 1.0 } else { 0.0 },
+                    ],
+                    event_common: v4(ws.event.common),
                 }
             })
             .collect();
@@ -646,9 +666,11 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
     let mut bits = 0;
     if let Some(t) = &w.turbulence {
         bits |= world_bits::TURBULENCE;
-        p.turb_dx_uv = t.dx[0] as f32;
-        p.turb_dx_w = t.dx[1] as f32;
         p.turb_every = t.every(sw.dt);
+    }
+    if let Some(pr) = &w.profile {
+        p.profile_alpha = pr.alpha as f32;
+        p.profile_measured_at_m = pr.measured_at_m as f32;
     }
     if let Some(pe) = &w.position {
         bits |= world_bits::POSITION;
@@ -968,15 +990,19 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// Positions, velocities and accelerations now, read back from the state.
     pub fn kinematics(&mut self) -> Result<super::Kinematics> {
         let states = self.states()?;
+        let winds = self.winds()?;
+        Ok(super::kinematics_of(&self.swarm.vehicle, &states, &winds))
+    }
+
+    /// Each drone's wind as the last step held it (world frame, m/s), read back.
+    pub fn winds(&mut self) -> Result<Vec<DVec3>> {
         let size = (self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(&self.bufs.world, 0, &self.world_read, 0, size.max(16));
         self.ctx.queue.submit([enc.finish()]);
         let w: Vec<GpuWorld> = self.read(&self.world_read, size)?;
-        let winds: Vec<DVec3> = w
-            .iter()
+        Ok(w.iter()
             .map(|g| DVec3::new(g.wind[0] as f64, g.wind[1] as f64, g.wind[2] as f64))
-            .collect();
-        Ok(super::kinematics_of(&self.swarm.vehicle, &states, &winds))
+            .collect())
     }
 }

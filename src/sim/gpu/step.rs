@@ -45,6 +45,8 @@ pub struct StepBuffers {
     pub errs: wgpu::Buffer,
     pub world: wgpu::Buffer,
     pub turb: wgpu::Buffer,
+    /// Each drone's position-error event bits.
+    pub members: wgpu::Buffer,
     pub row_ptr: wgpu::Buffer,
     pub col: wgpu::Buffer,
     pub weight: wgpu::Buffer,
@@ -108,6 +110,7 @@ impl StepKernels {
                         &b.turb,
                         &b.sense,
                         &b.grid,
+                        &b.members,
                     ],
                 )
             }),
