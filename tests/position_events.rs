@@ -111,3 +111,52 @@ fn a_bad_event_is_refused_with_its_line() {
         common::assert_invalid_at(common::parse(&text), &text, key, "events = ", says);
     }
 }
+
+#[test]
+fn the_shipped_rtk_loss_verdict_finds_its_closest_approach_in_the_event() {
+    // assets/shows/rtk_loss.toml: first_show on RTK fixed, every drone on RTK float from 50
+    // to 70 s. Without the event 0 of 20 seeds came below 3 m (closest 3.003 m); with it
+    // every seed does, and its closest approach falls in the event's window.
+    let dir = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmlight"))
+        .args([
+            "show",
+            "assets/shows/rtk_loss.toml",
+            "--quiet",
+            "--seeds",
+            "4",
+            "--out",
+        ])
+        .arg(dir.path())
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    // Exit 3: the verdict fails (drones below the minimum distance).
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = common::json(dir.path().join("verdict.json"));
+    let ev = &v["events"][0];
+    assert_eq!(ev["window_s"], serde_json::json!([50.0, 80.0]), "{ev}");
+    assert_eq!(ev["below_min"], 4);
+    for f in v["flights"].as_array().unwrap() {
+        let (all, during) = (
+            f["closest_m"].as_f64().unwrap(),
+            f["events"][0]["closest_m"].as_f64().unwrap(),
+        );
+        println!(
+            "seed {}: closest {all:.3} m, in the event {during:.3} m at {} s",
+            f["seed"], f["events"][0]["at_s"]
+        );
+        assert_eq!(all, during);
+        assert!(during < 3.0);
+    }
+    let md = std::fs::read_to_string(dir.path().join("verdict.md")).unwrap();
+    assert!(
+        md.contains("| rtk_float from 50 s for 20 s, drones: all | 50.0–80.0 |"),
+        "{md}"
+    );
+}

@@ -29,7 +29,7 @@
 //! exponential for all three.)
 //!
 //! The mode table is drawn once on the CPU, stored as f32 (as the GPU reads it) and read by
-//! both backends; the CPU sums in f64 with a polynomial sine and cosine (error below 1e-11).
+//! both backends; the CPU sums in f64 with a polynomial sine and cosine (error below 2e-8).
 //!
 //! # The wind profile
 //! With a reference height (`wind.measured_at_m`), the mean wind is the wind measured there
@@ -320,17 +320,66 @@ impl Turbulence {
 /// the sum is fixed: lane by lane, then the lanes in order).
 const LANES: usize = 4;
 
-/// `sum_n c[2j][n] cos(2 pi k_n.q) + c[2j+1][n] sin(2 pi k_n.q)` for the `C` pairs j.
+/// `sum_n c[2j][n] cos(2 pi k_n.q) + c[2j+1][n] sin(2 pi k_n.q)` for the `C` pairs j, in
+/// code compiled for AVX2 where the processor has it (the same operations in the same order
+/// in every lane and on every path, so the sums are the same bit for bit).
 #[inline(always)]
 fn sum_modes<const C: usize>(k: &[[f64; MODES]; 3], c: &[[f64; MODES]; 4], q: DVec3) -> [f64; C] {
+    #[cfg(target_arch = "x86_64")]
+    if crate::model::lanes::Simd::detect() == crate::model::lanes::Simd::Avx2 {
+        // SAFETY: detect() says the processor has AVX2.
+        return unsafe { sum_modes_avx2::<C>(k, c, q) };
+    }
+    sum_modes_body::<C>(k, c, q)
+}
+
+/// [`sum_modes_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sum_modes_avx2<const C: usize>(
+    k: &[[f64; MODES]; 3],
+    c: &[[f64; MODES]; 4],
+    q: DVec3,
+) -> [f64; C] {
+    sum_modes_body::<C>(k, c, q)
+}
+
+/// The mode sum, four modes a step as arrays across lanes.
+#[inline(always)]
+fn sum_modes_body<const C: usize>(
+    k: &[[f64; MODES]; 3],
+    c: &[[f64; MODES]; 4],
+    q: DVec3,
+) -> [f64; C] {
     let mut acc = [[0.0f64; LANES]; C];
     for b in (0..MODES).step_by(LANES) {
+        let lane = |a: &[f64; MODES]| -> [f64; LANES] { std::array::from_fn(|l| a[b + l]) };
+        let (kx, ky, kz) = (lane(&k[0]), lane(&k[1]), lane(&k[2]));
+        // cos_sin_turns, lane by lane as arrays (the same operations in the same order).
+        let mut h = [0.0; LANES];
         for l in 0..LANES {
-            let n = b + l;
-            let turns = k[0][n] * q.x + k[1][n] * q.y + k[2][n] * q.z;
-            let (cs, sn) = cos_sin_turns(turns - round_even(turns));
-            for (j, a) in acc.iter_mut().enumerate() {
-                a[l] += c[2 * j][n] * cs + c[2 * j + 1][n] * sn;
+            let turns = kx[l] * q.x + ky[l] * q.y + kz[l] * q.z;
+            h[l] = std::f64::consts::PI * (turns - round_even(turns));
+        }
+        let h2: [f64; LANES] = std::array::from_fn(|l| h[l] * h[l]);
+        let (mut sh, mut ch) = ([0.0; LANES], [0.0; LANES]);
+        for (&ks, &kc) in SIN_TAYLOR.iter().zip(&COS_TAYLOR).rev() {
+            for l in 0..LANES {
+                sh[l] = sh[l] * h2[l] + ks;
+                ch[l] = ch[l] * h2[l] + kc;
+            }
+        }
+        let mut cs = [0.0; LANES];
+        let mut sn = [0.0; LANES];
+        for l in 0..LANES {
+            let s = h[l] * sh[l];
+            cs[l] = 1.0 - 2.0 * s * s;
+            sn[l] = 2.0 * s * ch[l];
+        }
+        for (j, a) in acc.iter_mut().enumerate() {
+            let (cc, cn) = (lane(&c[2 * j]), lane(&c[2 * j + 1]));
+            for l in 0..LANES {
+                a[l] += cc[l] * cs[l] + cn[l] * sn[l];
             }
         }
     }
@@ -346,8 +395,8 @@ fn round_even(x: f64) -> f64 {
 }
 
 /// cos and sin of `2 pi r` for `|r| <= 1/2`: Taylor polynomials of the half angle
-/// `h = pi r` (`|h| <= pi/2`; sine to h^17, cosine to h^16: truncation below 1e-12),
-/// doubled.
+/// `h = pi r` (`|h| <= pi/2`; sine to h^13, cosine to h^12: error below 2e-8, under the
+/// f32 rounding of the mode table), doubled. ([`sum_modes`] does the same lane by lane.)
 #[inline(always)]
 pub fn cos_sin_turns(r: f64) -> (f64, f64) {
     let h = std::f64::consts::PI * r;
@@ -358,7 +407,7 @@ pub fn cos_sin_turns(r: f64) -> (f64, f64) {
 }
 
 /// `sin(h) / h` in powers of `h²`: `(-1)^k / (2k + 1)!`.
-const SIN_TAYLOR: [f64; 9] = [
+const SIN_TAYLOR: [f64; 7] = [
     1.0,
     -1.0 / 6.0,
     1.0 / 120.0,
@@ -366,12 +415,10 @@ const SIN_TAYLOR: [f64; 9] = [
     1.0 / 362_880.0,
     -1.0 / 39_916_800.0,
     1.0 / 6_227_020_800.0,
-    -1.0 / 1_307_674_368_000.0,
-    1.0 / 355_687_428_096_000.0,
 ];
 
 /// `cos(h)` in powers of `h²`: `(-1)^k / (2k)!`.
-const COS_TAYLOR: [f64; 9] = [
+const COS_TAYLOR: [f64; 7] = [
     1.0,
     -0.5,
     1.0 / 24.0,
@@ -379,8 +426,6 @@ const COS_TAYLOR: [f64; 9] = [
     1.0 / 40_320.0,
     -1.0 / 3_628_800.0,
     1.0 / 479_001_600.0,
-    -1.0 / 87_178_291_200.0,
-    1.0 / 20_922_789_888_000.0,
 ];
 
 /// `sum_k c[k] x^k` by Horner's rule.
@@ -405,18 +450,46 @@ mod tests {
     }
 
     #[test]
-    fn the_polynomial_sine_and_cosine_hold_to_1e_11() {
+    fn the_polynomial_sine_and_cosine_hold_to_2e_8() {
         for k in -500..=500 {
             let r = k as f64 / 1000.0;
             let (c, s) = cos_sin_turns(r);
             let a = std::f64::consts::TAU * r;
             assert!(
-                (c - a.cos()).abs() < 1e-11 && (s - a.sin()).abs() < 1e-11,
+                (c - a.cos()).abs() < 2e-8 && (s - a.sin()).abs() < 2e-8,
                 "{r}"
             );
         }
         assert_eq!(round_even(2.5), 2.0);
         assert_eq!(round_even(-3.7), -4.0);
+    }
+
+    #[test]
+    fn the_lane_sum_is_the_modes_one_by_one() {
+        // sum_modes does cos_sin_turns lane by lane: the same value as the plain sum of the
+        // table's modes, on whichever path (AVX2 or baseline) this machine takes.
+        let t = Turbulence::new(Intensity::Moderate, 60.0, DVec3::new(5.0, 2.0, 0.0), 3);
+        for p in [
+            DVec3::new(12.0, -40.0, 60.0),
+            DVec3::new(-3000.0, 250.0, 5.0),
+        ] {
+            let shift = t.shift(37.3);
+            let q = p - shift;
+            let mut want = DVec3::ZERO;
+            for (n, m) in t.modes.chunks_exact(MODE_F32).enumerate() {
+                let k = DVec3::new(m[0] as f64, m[1] as f64, m[2] as f64);
+                let turns = k.dot(q);
+                let (cs, sn) = cos_sin_turns(turns - turns.round());
+                let pair = |c: usize| m[4 + 2 * c] as f64 * cs + m[5 + 2 * c] as f64 * sn;
+                if n < MODES {
+                    want += DVec3::new(pair(0), pair(1), 0.0);
+                } else {
+                    want.z += pair(0);
+                }
+            }
+            let got = t.at(p, shift);
+            assert!((got - want).length() < 1e-12, "{got} vs {want}");
+        }
     }
 
     #[test]
