@@ -396,7 +396,7 @@ fn round_even(x: f64) -> f64 {
 
 /// cos and sin of `2 pi r` for `|r| <= 1/2`: Taylor polynomials of the half angle
 /// `h = pi r` (`|h| <= pi/2`; sine to h^13, cosine to h^12: error below 2e-8, under the
-/// f32 rounding of the mode table), doubled. ([`sum_modes`] does the same lane by lane.)
+/// f32 rounding of the mode table), doubled. (The mode sum does the same lane by lane.)
 #[inline(always)]
 pub fn cos_sin_turns(r: f64) -> (f64, f64) {
     let h = std::f64::consts::PI * r;
