@@ -347,6 +347,9 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     // violated: otherwise the projection returns the command as it is) keeps the CBF_K
     // most violated.
     var worst = -NO_BARRIER;
+    // The worst violation of the law's own (unclipped) command (src/control/cbf.rs `finish`).
+    let u_free = u_in + dist;
+    var worst_free = -NO_BARRIER;
     for (var round = 0u; round < 2u; round = round + 1u) {
     if (round == 1u && worst <= 0.0) {
         break;
@@ -388,6 +391,7 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
             if (round == 0u) {
                 h_min = min(h_min, pr.h);
                 worst = max(worst, v);
+                worst_free = max(worst_free, pr.c - dot(pr.n, u_free));
                 continue;
             }
             if (v <= -CBF_SLACK) {
@@ -417,8 +421,11 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
         }
     }
     }
+    // No half-space binds the clipped command: the law's own passes where it binds none
+    // either and is within CBF_SLACK of the clip (src/control/cbf.rs `finish`).
     if (worst <= 0.0) {
-        return Filtered(u_nom - dist, false, h_min);
+        let free = un <= P.cbf_a || (un - P.cbf_a < CBF_SLACK && worst_free <= 0.0);
+        return Filtered(select(u_nom - dist, u_in, free), false, h_min);
     }
     // Neighbour order (insertion sort by index).
     for (var a = 1u; a < m; a = a + 1u) {

@@ -256,7 +256,8 @@ struct Gather {
 }
 
 impl Gather {
-    /// Starts on the law's command as the vehicle would clip it, plus the disturbance.
+    /// Starts on the law's command clipped to the braking bound `a_s`, plus the disturbance
+    /// (the half-spaces are judged at it; see `finish` for where the law's own passes).
     fn new(u_nom: DVec3, dist: DVec3, k: &CbfParams, cands: &mut Vec<(u32, DVec3, f64)>) -> Self {
         cands.clear();
         let un = u_nom.length();
@@ -304,8 +305,19 @@ impl Gather {
         cands: &mut Vec<(u32, DVec3, f64)>,
     ) -> Filtered {
         if self.worst <= 0.0 {
+            // No half-space binds the command clipped to the braking bound. The law's own
+            // command passes when it binds none either: a filter that does not act changes
+            // nothing (with the clip, a filter that never acted still cost dense_500 on RTK
+            // float in 8 m/s 7.7 m of tracking in its takeoff, against 1.9 m with no filter).
+            // The half-spaces left out of `cands` are slack by more than CBF_SLACK at the
+            // clipped command, so they stay slack at the law's while it is within CBF_SLACK
+            // of the clip.
+            let un = u_nom.length();
+            let a = u_nom + dist;
+            let free = un <= k.a_s
+                || (un - k.a_s < CBF_SLACK && cands.iter().all(|c| c.2 - c.1.dot(a) <= 0.0));
             return Filtered {
-                u: self.u_clip,
+                u: if free { u_nom } else { self.u_clip },
                 acted: false,
                 h_min: self.h_min,
             };
@@ -429,6 +441,45 @@ mod tests {
     };
 
     /// Head-on at the stopping distance: h = 0 and each drone must brake by a_s / 2.
+    #[test]
+    fn a_filter_that_does_not_act_passes_the_command_unclipped() {
+        // A lone drone asking 7 m/s², beyond the 4 m/s² braking bound: nothing binds, so
+        // the law's command is the output, not the bound (an idle filter changes nothing).
+        // Beyond the bound by CBF_SLACK or more the half-spaces the broad phase left out are
+        // no longer provably slack: then the bound holds.
+        let rc = Reach::new(&CbfParams {
+            d_s: 3.5,
+            radius: 12.0,
+            a_s: 4.0,
+            gamma: 3.0,
+        });
+        let sense = [Sensed::default()];
+        let mut nb = Neighbours::default();
+        nb.update(&sense, 12.0);
+        let mut cands = Vec::new();
+        let mut filter = |u: DVec3| {
+            let l = nb.listed_at(0, 0.0);
+            cbf(
+                0,
+                u,
+                DVec3::ZERO,
+                &sense,
+                l,
+                |_| false,
+                &rc,
+                f64::INFINITY,
+                &mut cands,
+            )
+        };
+        let f = filter(DVec3::new(7.0, 0.0, 0.0));
+        assert!(!f.acted && f.u == DVec3::new(7.0, 0.0, 0.0), "{f:?}");
+        let f = filter(DVec3::new(9.0, 0.0, 0.0));
+        assert!(
+            !f.acted && (f.u - DVec3::new(4.0, 0.0, 0.0)).length() < 1e-12,
+            "{f:?}"
+        );
+    }
+
     #[test]
     fn head_on_pair_brakes_at_the_stopping_distance() {
         let w = 4.0; // closing speed
