@@ -159,7 +159,7 @@ fn the_demo_in_8_mps_wind_and_rtk_float_is_refused_and_flown_no_worse_with_the_f
     // takeoff (measured 6.91 m against 4.37 m without it, at t = 4.5 s; before the idle
     // filter stopped clipping the law's command to its 4 m/s² braking bound, 7.42 against
     // 4.91). An open shortfall (issue 43, item 4), held at 2.6 m so it cannot get worse
-    // unnoticed; on dense_500 the filter now tracks as well as none (README).
+    // unnoticed (on dense_500 too it still costs tracking under RTK float: docs/measurements.md).
     assert!(e_on <= e_off + 2.6, "{e_on} {e_off}");
     let base = std::fs::read_to_string(asset("shows/demo_100.toml")).unwrap();
     let text = base.replace("[sim]", "[position_error]\nkind = \"rtk_float\"\n\n[sim]");

@@ -87,7 +87,7 @@ impl PlanWind {
 
     /// The mean wind at height `z` m above the ground, m/s.
     pub fn mean_at(&self, z: f64) -> DVec3 {
-        self.profile.map_or(self.mean, |p| self.mean * p.factor(z))
+        crate::world::wind::mean_at(self.mean, self.profile, z)
     }
 
     /// The horizontal mean wind's speed where it is measured, m/s.

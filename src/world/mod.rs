@@ -56,7 +56,7 @@ impl World {
 
     /// The steady wind at height `z` m above the ground, m/s.
     pub fn mean_at(&self, z: f64) -> DVec3 {
-        self.profile.map_or(self.mean, |p| self.mean * p.factor(z))
+        wind::mean_at(self.mean, self.profile, z)
     }
 
     /// Whether any wind blows.

@@ -69,6 +69,12 @@ pub const TERRAINS: [(&str, f64); 3] = [("water", 0.11), ("open", 1.0 / 7.0), ("
 /// (about 0.4 in the tables above's sources) with room either side.
 pub const ALPHA_RANGE: (f64, f64) = (0.05, 0.6);
 
+/// The steady wind `mean` (m/s, as measured) at height `z` m above the ground under
+/// `profile` (None: the same at every height).
+pub fn mean_at(mean: DVec3, profile: Option<WindProfile>, z: f64) -> DVec3 {
+    profile.map_or(mean, |p| mean * p.factor(z))
+}
+
 impl WindProfile {
     /// The factor on the measured mean at height `z` m above the ground.
     #[inline(always)]
@@ -355,31 +361,14 @@ fn sum_modes_body<const C: usize>(
     for b in (0..MODES).step_by(LANES) {
         let lane = |a: &[f64; MODES]| -> [f64; LANES] { std::array::from_fn(|l| a[b + l]) };
         let (kx, ky, kz) = (lane(&k[0]), lane(&k[1]), lane(&k[2]));
-        // cos_sin_turns, lane by lane as arrays (the same operations in the same order).
-        let mut h = [0.0; LANES];
-        for l in 0..LANES {
+        let cs_sn: [(f64, f64); LANES] = std::array::from_fn(|l| {
             let turns = kx[l] * q.x + ky[l] * q.y + kz[l] * q.z;
-            h[l] = std::f64::consts::PI * (turns - round_even(turns));
-        }
-        let h2: [f64; LANES] = std::array::from_fn(|l| h[l] * h[l]);
-        let (mut sh, mut ch) = ([0.0; LANES], [0.0; LANES]);
-        for (&ks, &kc) in SIN_TAYLOR.iter().zip(&COS_TAYLOR).rev() {
-            for l in 0..LANES {
-                sh[l] = sh[l] * h2[l] + ks;
-                ch[l] = ch[l] * h2[l] + kc;
-            }
-        }
-        let mut cs = [0.0; LANES];
-        let mut sn = [0.0; LANES];
-        for l in 0..LANES {
-            let s = h[l] * sh[l];
-            cs[l] = 1.0 - 2.0 * s * s;
-            sn[l] = 2.0 * s * ch[l];
-        }
+            cos_sin_turns(turns - round_even(turns))
+        });
         for (j, a) in acc.iter_mut().enumerate() {
             let (cc, cn) = (lane(&c[2 * j]), lane(&c[2 * j + 1]));
             for l in 0..LANES {
-                a[l] += cc[l] * cs[l] + cn[l] * sn[l];
+                a[l] += cc[l] * cs_sn[l].0 + cn[l] * cs_sn[l].1;
             }
         }
     }
@@ -396,7 +385,7 @@ fn round_even(x: f64) -> f64 {
 
 /// cos and sin of `2 pi r` for `|r| <= 1/2`: Taylor polynomials of the half angle
 /// `h = pi r` (`|h| <= pi/2`; sine to h^13, cosine to h^12: error below 2e-8, under the
-/// f32 rounding of the mode table), doubled. (The mode sum does the same lane by lane.)
+/// f32 rounding of the mode table), doubled.
 #[inline(always)]
 pub fn cos_sin_turns(r: f64) -> (f64, f64) {
     let h = std::f64::consts::PI * r;
