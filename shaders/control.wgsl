@@ -422,9 +422,9 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     }
     }
     // No half-space binds the clipped command: the law's own passes where it binds none
-    // either and is within CBF_SLACK of the clip (src/control/cbf.rs `finish`).
+    // either, however large (src/control/cbf.rs `finish`).
     if (worst <= 0.0) {
-        let free = un <= P.cbf_a || (un - P.cbf_a < CBF_SLACK && worst_free <= 0.0);
+        let free = un <= P.cbf_a || worst_free <= 0.0;
         return Filtered(select(u_nom - dist, u_in, free), false, h_min);
     }
     // Neighbour order (insertion sort by index).

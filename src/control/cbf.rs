@@ -251,8 +251,12 @@ pub fn project(
 struct Gather {
     u_clip: DVec3,
     a_nom: DVec3,
+    /// The law's own (unclipped) command plus the disturbance, m/s².
+    a_free: DVec3,
     h_min: f64,
     worst: f64,
+    /// The worst violation of `a_free` over every neighbour the scan reads.
+    worst_free: f64,
 }
 
 impl Gather {
@@ -269,8 +273,10 @@ impl Gather {
         Gather {
             u_clip,
             a_nom: u_clip + dist,
+            a_free: u_nom + dist,
             h_min: f64::INFINITY,
             worst: f64::NEG_INFINITY,
+            worst_free: f64::NEG_INFINITY,
         }
     }
 
@@ -289,6 +295,7 @@ impl Gather {
             self.h_min = self.h_min.min(h);
             let v = share - n.dot(self.a_nom);
             self.worst = self.worst.max(v);
+            self.worst_free = self.worst_free.max(share - n.dot(self.a_free));
             if v > -CBF_SLACK {
                 cands.push((j, n, share));
             }
@@ -306,16 +313,14 @@ impl Gather {
     ) -> Filtered {
         if self.worst <= 0.0 {
             // No half-space binds the command clipped to the braking bound. The law's own
-            // command passes when it binds none either: a filter that does not act changes
-            // nothing (with the clip, a filter that never acted still cost dense_500 on RTK
-            // float in 8 m/s 7.7 m of tracking in its takeoff, against 1.9 m with no filter).
-            // The half-spaces left out of `cands` are slack by more than CBF_SLACK at the
-            // clipped command, so they stay slack at the law's while it is within CBF_SLACK
-            // of the clip.
-            let un = u_nom.length();
-            let a = u_nom + dist;
-            let free = un <= k.a_s
-                || (un - k.a_s < CBF_SLACK && cands.iter().all(|c| c.2 - c.1.dot(a) <= 0.0));
+            // command passes when it binds none either, however large: a filter that does
+            // not act changes nothing, and a command that meets every pair's `ḣ >= -γ h`
+            // keeps the barrier whatever its size (the vehicle's own limits clip it later).
+            // With the clip, a filter that never acted cost dense_500 on RTK float in 8 m/s
+            // 6.6 m of tracking in its takeoff, against 1.9 m with no filter. The scan read
+            // every neighbour that `a_free` could bind (its reach is taken at the larger of
+            // the two accelerations), so `worst_free` is the full scan's in sign.
+            let free = u_nom.length() <= k.a_s || self.worst_free <= 0.0;
             return Filtered {
                 u: if free { u_nom } else { self.u_clip },
                 acted: false,
@@ -391,7 +396,9 @@ fn gather_listed(
 ) -> Gather {
     let (me, k) = (&sense[i], rc.params());
     let mut g = Gather::new(u_nom, dist, k, cands);
-    let a = g.a_nom.length();
+    // The reach at the larger of the clipped and the law's own acceleration: what is left
+    // out is slack by more than CBF_SLACK at both (`finish` judges the law's own).
+    let a = g.a_nom.length().max(g.a_free.length());
     // Entries from `stop` on are at least R apart all period, at relative speed <= w_max.
     let (stop_r0, h_least) = rc
         .at(nb.w_max, a)
@@ -443,37 +450,49 @@ mod tests {
     /// Head-on at the stopping distance: h = 0 and each drone must brake by a_s / 2.
     #[test]
     fn a_filter_that_does_not_act_passes_the_command_unclipped() {
-        // A lone drone asking 7 m/s², beyond the 4 m/s² braking bound: nothing binds, so
-        // the law's command is the output, not the bound (an idle filter changes nothing).
-        // Beyond the bound by CBF_SLACK or more the half-spaces the broad phase left out are
-        // no longer provably slack: then the bound holds.
-        let rc = Reach::new(&CbfParams {
+        // Beyond the 4 m/s² braking bound, a command that binds no pair is the output, not
+        // the bound (an idle filter changes nothing), however large.
+        let k = CbfParams {
             d_s: 3.5,
             radius: 12.0,
             a_s: 4.0,
             gamma: 3.0,
-        });
-        let sense = [Sensed::default()];
-        let mut nb = Neighbours::default();
-        nb.update(&sense, 12.0);
-        let mut cands = Vec::new();
-        let mut filter = |u: DVec3| {
+        };
+        let rc = Reach::new(&k);
+        let filter = |sense: &[Sensed], u: DVec3| {
+            let mut nb = Neighbours::default();
+            nb.update(sense, 12.0);
             let l = nb.listed_at(0, 0.0);
             cbf(
                 0,
                 u,
                 DVec3::ZERO,
-                &sense,
+                sense,
                 l,
                 |_| false,
                 &rc,
                 f64::INFINITY,
-                &mut cands,
+                &mut Vec::new(),
             )
         };
-        let f = filter(DVec3::new(7.0, 0.0, 0.0));
-        assert!(!f.acted && f.u == DVec3::new(7.0, 0.0, 0.0), "{f:?}");
-        let f = filter(DVec3::new(9.0, 0.0, 0.0));
+        let alone = [Sensed::default()];
+        for a in [7.0, 12.0] {
+            let f = filter(&alone, DVec3::new(a, 0.0, 0.0));
+            assert!(!f.acted && f.u == DVec3::new(a, 0.0, 0.0), "{a}: {f:?}");
+        }
+        // A neighbour at rest 2 m beyond D_s straight ahead: h = sqrt(2 a_s 2) = 4 m/s, so
+        // my share of ḣ >= -γ h lets me accelerate towards it by γ h / 2 = 6 m/s² at most.
+        // 5.5 m/s² passes; 12 m/s² would bind it, 4 m/s² does not: the clip is the output.
+        let pair = [
+            Sensed::default(),
+            Sensed {
+                p: DVec3::new(k.d_s + 2.0, 0.0, 0.0),
+                v: DVec3::ZERO,
+            },
+        ];
+        let f = filter(&pair, DVec3::new(5.5, 0.0, 0.0));
+        assert!(!f.acted && f.u == DVec3::new(5.5, 0.0, 0.0), "{f:?}");
+        let f = filter(&pair, DVec3::new(12.0, 0.0, 0.0));
         assert!(
             !f.acted && (f.u - DVec3::new(4.0, 0.0, 0.0)).length() < 1e-12,
             "{f:?}"
@@ -590,7 +609,10 @@ mod tests {
                 v: DVec3::new(2.0, 0.0, 0.0) + r3(if i % 40 == 0 { 3.0 } else { 0.15 }),
             })
             .collect();
-        let mut u: Vec<DVec3> = (0..sense.len()).map(|_| r3(3.0)).collect();
+        // Every ninth command far beyond the braking bound (the law's own is then judged).
+        let mut u: Vec<DVec3> = (0..sense.len())
+            .map(|i| r3(if i % 9 == 0 { 14.0 } else { 3.0 }))
+            .collect();
         for m in 0..20 {
             sense.push(Sensed {
                 p: DVec3::new(500.0 + 9.0 * m as f64, 0.0, 0.0),
@@ -638,9 +660,9 @@ mod tests {
                     "drone {i}'s smallest barrier (floor {floor})"
                 );
                 assert_eq!(
-                    g1.worst <= 0.0,
-                    g2.worst <= 0.0,
-                    "drone {i}: whether one binds"
+                    (g1.worst <= 0.0, g1.worst_free <= 0.0),
+                    (g2.worst <= 0.0, g2.worst_free <= 0.0),
+                    "drone {i}: whether one binds (clipped, the law's own)"
                 );
                 let got = g1.finish(u[i], dist, &k, &mut cands);
                 assert_eq!((got.u, got.acted), (want.u, want.acted), "drone {i}");
