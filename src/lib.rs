@@ -22,6 +22,7 @@ pub mod report;
 pub mod rng;
 pub mod show;
 pub mod sim;
+pub mod site;
 pub mod spatial;
 pub mod sweep;
 pub mod world;

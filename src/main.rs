@@ -158,6 +158,10 @@ struct WorldArgs {
     /// Position error of the drones' navigation: rtk_fixed, rtk_float or gnss.
     #[arg(long)]
     position_error: Option<String>,
+    /// The venue (TOML): the show's placement, the geofence and the audience areas, checked
+    /// against the plan; replaces the file's [site].
+    #[arg(long)]
+    site: Option<PathBuf>,
 }
 
 impl WorldArgs {
@@ -167,6 +171,7 @@ impl WorldArgs {
             wind_at: self.wind_at,
             turbulence: self.turbulence.clone(),
             position_error: self.position_error.clone(),
+            site: self.site.clone(),
         }
     }
 }

@@ -40,6 +40,7 @@ struct ShowToml {
     #[serde(default)]
     planning: FilePlanning,
     safety: Option<crate::sim::scenario::filter::FileSafety>,
+    site: Option<crate::site::FileSite>,
 }
 
 #[derive(Deserialize, Default)]
@@ -216,6 +217,9 @@ pub struct Show {
     /// `[safety]` as written (the filter is resolved with the world when flown; default
     /// `cbf`).
     pub safety: Option<crate::sim::scenario::filter::FileSafety>,
+    /// The venue (`[site]`, or `--site SITE.toml`, which replaces it): placement, geofence
+    /// and audience areas, checked against the plan (`site_fit.rs`). None: no site checks.
+    pub site: Option<crate::site::Site>,
     /// Start delays or spread waypoints where synchronised straight lines break the minimum
     /// distance (`[planning] collision_free`, default true).
     pub collision_free: bool,
@@ -269,6 +273,14 @@ impl Show {
     }
 
     /// Parses `text` as the show file at `path` (relative paths inside resolve from there).
+    /// Refuses a site the show cannot keep from its takeoff on (`Site::check_takeoff`).
+    pub fn check_site(&self) -> Result<()> {
+        match &self.site {
+            Some(s) => s.check_takeoff(&super::plan::takeoff_grid(self)),
+            None => Ok(()),
+        }
+    }
+
     pub fn from_toml(text: &str, path: &Path) -> Result<Show> {
         let file: ShowToml = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
         let ck = Check { path, text };
@@ -442,7 +454,7 @@ impl Show {
             scenes.push(super::scene::scene(&ck, text, base, k, s)?);
         }
         let look = crate::look::parse::look_of(&ck, &file.render, &file.camera, &None, 1.0, 1.0)?;
-        Ok(Show {
+        let show = Show {
             name: file.name,
             description: file.description,
             path: path.to_path_buf(),
@@ -484,6 +496,11 @@ impl Show {
                 "spread" => Method::Spread,
                 _ => Method::LeastTime,
             },
+            site: file
+                .site
+                .as_ref()
+                .map(|f| crate::site::Site::of_show(f, path, text))
+                .transpose()?,
             safety: match file.safety {
                 Some(s) if s.min_distance_m.is_some() => {
                     return Err(ck.fail(
@@ -515,6 +532,8 @@ impl Show {
             render: look.settings,
             fps: look.fps,
             camera: look.camera,
-        })
+        };
+        show.check_site()?;
+        Ok(show)
     }
 }

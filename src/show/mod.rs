@@ -15,6 +15,7 @@ mod points;
 mod rows;
 pub mod safety;
 mod scene;
+pub mod site_fit;
 pub mod skyc;
 pub mod spread;
 pub mod srgb;
@@ -57,11 +58,13 @@ pub fn during(p: &plan::Plan, t: f64) -> String {
     "after the show".into()
 }
 
-/// The plan checks of the show's world (position error and wind: `world_fit.rs`,
-/// `wind_fit.rs`) added to `rep`, and what to do about each one that fails.
+/// The plan checks of the show's world and site (position error, wind, the venue:
+/// `world_fit.rs`, `wind_fit.rs`, `site_fit.rs`) added to `rep`, and what to do about each
+/// one that fails.
 pub fn world_checks(show: &file::Show, p: &plan::Plan, rep: &mut safety::Report) -> Vec<String> {
     let mut fits = world_fit::check(show, p, rep);
     fits.extend(wind_fit::check(show, p, rep));
+    fits.extend(site_fit::check(show.site.as_ref(), p, rep));
     fits
 }
 

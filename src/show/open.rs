@@ -20,6 +20,8 @@ pub struct WorldFlags {
     pub turbulence: Option<String>,
     /// `position_error.kind`: `rtk_fixed`, `rtk_float` or `gnss`.
     pub position_error: Option<String>,
+    /// `--site SITE.toml`: the venue, replacing the file's `[site]`.
+    pub site: Option<std::path::PathBuf>,
 }
 
 /// What a path that is not a TOML file holds, by its form: `timeline.skyc` for a `.skyc`,
@@ -66,7 +68,11 @@ fn text_of(path: &Path) -> Result<String> {
 
 /// `text` with the flags written into its `[wind]` and `[position_error]` tables.
 fn with_flags(text: &str, path: &Path, flags: &WorldFlags) -> Result<String> {
-    if flags == &WorldFlags::default() {
+    let world_only = WorldFlags {
+        site: None,
+        ..flags.clone()
+    };
+    if world_only == WorldFlags::default() {
         return Ok(text.to_string());
     }
     let mut doc: toml_edit::DocumentMut =
@@ -102,5 +108,10 @@ fn with_flags(text: &str, path: &Path, flags: &WorldFlags) -> Result<String> {
 /// the world flags applied.
 pub fn open(path: &Path, flags: &WorldFlags) -> Result<Show> {
     let text = with_flags(&text_of(path)?, path, flags)?;
-    Show::from_toml(&text, path)
+    let mut show = Show::from_toml(&text, path)?;
+    if let Some(site) = &flags.site {
+        show.site = Some(crate::site::Site::read(site)?);
+        show.check_site()?;
+    }
+    Ok(show)
 }

@@ -1,0 +1,230 @@
+//! The plan against its site (`src/site`): every trajectory inside the geofence and below
+//! its ceiling, and at least the audience distance from every audience area — exact on the
+//! straight moves the plan is made of (the placement maps straight lines to straight lines).
+
+use super::plan::Plan;
+use super::safety::{Item, Report};
+use crate::site::Site;
+use std::fmt::Write;
+
+/// Where on the plan a worst value was met: drone, segment, parameter along its move.
+#[derive(Clone, Copy, Debug)]
+struct At {
+    value: f64,
+    drone: usize,
+    segment: usize,
+    along: f64,
+}
+
+/// At most this many drones are named in a failure's message.
+const NAMED: usize = 8;
+
+/// The show time (s) at which drone `i` is `along` its move on segment `k` (0 at its
+/// start): bisection on the segment's time scaling, monotone in time.
+fn time_at(plan: &Plan, k: usize, i: usize, along: f64) -> f64 {
+    let seg = &plan.segments[k];
+    if seg.from == seg.to {
+        return seg.t0;
+    }
+    let (mut lo, mut hi) = (seg.t0, seg.t1);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if plan.position_on(seg, i, mid).1 < along {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Per drone, the worst of `f(segment start, end)` over its moves (`lower` keeps the
+/// smallest value, else the largest), on the site.
+fn per_drone(
+    plan: &Plan,
+    site: &Site,
+    lower: bool,
+    f: impl Fn(glam::DVec2, glam::DVec2) -> (f64, f64),
+) -> Vec<At> {
+    let mut out: Vec<At> = (0..plan.n)
+        .map(|i| At {
+            value: if lower {
+                f64::INFINITY
+            } else {
+                f64::NEG_INFINITY
+            },
+            drone: i,
+            segment: 0,
+            along: 0.0,
+        })
+        .collect();
+    for (k, seg) in plan.segments.iter().enumerate() {
+        let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
+        for (i, w) in out.iter_mut().enumerate() {
+            let (v, along) = f(site.to_site(a[i]), site.to_site(b[i]));
+            if (lower && v < w.value) || (!lower && v > w.value) {
+                *w = At {
+                    value: v,
+                    drone: i,
+                    segment: k,
+                    along,
+                };
+            }
+        }
+    }
+    out
+}
+
+/// One item for `rep` from per-drone worsts, and the message naming the drones that fail.
+fn item(plan: &Plan, name: &str, limit: f64, lower: bool, worsts: &[At]) -> (Item, Vec<At>) {
+    let fails = |w: &At| {
+        if lower {
+            w.value + 1e-9 < limit
+        } else {
+            w.value > limit + 1e-9
+        }
+    };
+    let mut bad: Vec<At> = worsts.iter().copied().filter(fails).collect();
+    bad.sort_by(|a, b| {
+        let o = a.value.total_cmp(&b.value);
+        if lower {
+            o
+        } else {
+            o.reverse()
+        }
+    });
+    let worst = worsts
+        .iter()
+        .copied()
+        .reduce(|a, b| {
+            if (lower && b.value < a.value) || (!lower && b.value > a.value) {
+                b
+            } else {
+                a
+            }
+        })
+        .expect("a plan has drones");
+    let t = time_at(plan, worst.segment, worst.drone, worst.along);
+    (
+        Item {
+            name: name.into(),
+            limit,
+            worst: worst.value,
+            drones: vec![worst.drone],
+            time_s: t,
+            ok: bad.is_empty(),
+            over_s: None,
+            envelope: None,
+        },
+        bad,
+    )
+}
+
+/// `" drone 12 at 41.3 m (t = 63.20 s, during ...), ..."` for the first [`NAMED`] of `bad`.
+fn named(plan: &Plan, bad: &[At], unit: &str) -> String {
+    let mut s = String::new();
+    for (k, w) in bad.iter().take(NAMED).enumerate() {
+        let t = time_at(plan, w.segment, w.drone, w.along);
+        let _ = write!(
+            s,
+            "{}drone {} at {:.2} {unit} (t = {t:.2} s, {})",
+            if k == 0 { "" } else { "; " },
+            w.drone,
+            w.value,
+            super::during(plan, t)
+        );
+    }
+    if bad.len() > NAMED {
+        let _ = write!(s, "; and {} more", bad.len() - NAMED);
+    }
+    s
+}
+
+/// Adds the site's checks to the plan report `rep` (none without a site) and returns, for
+/// each that fails, which drones, when and by how much, and what to change.
+pub fn check(site: Option<&Site>, plan: &Plan, rep: &mut Report) -> Vec<String> {
+    let Some(site) = site else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let place =
+        "move the show on the site (placement.origin_m, placement.heading_deg) or make it smaller";
+    if let Some(f) = &site.fence {
+        let w = per_drone(plan, site, true, |a, b| f.polygon.inside_margin(a, b));
+        let (it, bad) = item(plan, "inside the site's fence (m)", 0.0, true, &w);
+        rep.items.push(it);
+        if !bad.is_empty() {
+            out.push(format!(
+                "site {:?}: {} drone(s) leave the fence (a negative margin is how far outside): {}; {place}",
+                site.name,
+                bad.len(),
+                named(plan, &bad, "m")
+            ));
+        }
+        if let Some(c) = f.ceiling_m {
+            let w = per_drone(plan, site, false, |_, _| (0.0, 0.0));
+            // Heights: the highest keyframe of each drone (moves are straight lines).
+            let w: Vec<At> = w
+                .into_iter()
+                .map(|mut a| {
+                    for (k, seg) in plan.segments.iter().enumerate() {
+                        for (kf, along) in [(seg.from, 0.0), (seg.to, 1.0)] {
+                            let z = plan.keyframe(kf)[a.drone].z;
+                            if z > a.value {
+                                (a.value, a.segment, a.along) = (z, k, along);
+                            }
+                        }
+                    }
+                    a
+                })
+                .collect();
+            let (it, bad) = item(plan, "below the fence's ceiling (m)", c, false, &w);
+            rep.items.push(it);
+            if !bad.is_empty() {
+                out.push(format!(
+                    "site {:?}: {} drone(s) fly above the fence's {c} m ceiling: {}; lower the show",
+                    site.name,
+                    bad.len(),
+                    named(plan, &bad, "m")
+                ));
+            }
+        }
+    }
+    if !site.audience.is_empty() {
+        // Per drone, the nearest approach to any area (and which area, for the message).
+        let per_area: Vec<Vec<At>> = site
+            .audience
+            .iter()
+            .map(|a| per_drone(plan, site, true, |p, q| a.polygon.segment_distance(p, q)))
+            .collect();
+        let mut w = per_area[0].clone();
+        let mut area = vec![0usize; plan.n];
+        for (k, pa) in per_area.iter().enumerate().skip(1) {
+            for i in 0..plan.n {
+                if pa[i].value < w[i].value {
+                    (w[i], area[i]) = (pa[i], k);
+                }
+            }
+        }
+        let d = site.audience_distance_m;
+        let (it, bad) = item(plan, "distance from the audience (m)", d, true, &w);
+        rep.items.push(it);
+        if !bad.is_empty() {
+            let mut areas: Vec<usize> = bad.iter().map(|b| area[b.drone]).collect();
+            areas.sort_unstable();
+            areas.dedup();
+            let names: Vec<String> = areas
+                .iter()
+                .map(|&k| format!("{:?}", site.audience[k].name))
+                .collect();
+            out.push(format!(
+                "site {:?}: {} drone(s) come within the {d} m audience distance of {}: {}; {place}",
+                site.name,
+                bad.len(),
+                names.join(", "),
+                named(plan, &bad, "m")
+            ));
+        }
+    }
+    out
+}
