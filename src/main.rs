@@ -162,6 +162,10 @@ struct WorldArgs {
     /// against the plan; replaces the file's [site].
     #[arg(long)]
     site: Option<PathBuf>,
+    /// Plan for the file's own wind and position error; the flags above change only the
+    /// world flown (tonight's weather against the plan loaded in the drones).
+    #[arg(long)]
+    keep_plan: bool,
 }
 
 impl WorldArgs {
@@ -172,6 +176,7 @@ impl WorldArgs {
             turbulence: self.turbulence.clone(),
             position_error: self.position_error.clone(),
             site: self.site.clone(),
+            keep_plan: self.keep_plan,
         }
     }
 }
@@ -612,6 +617,17 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     report::write_outputs(&a.out, &output)?;
     let during = show::during(&plan, output.metrics.worst_error_time_s);
     println!("{}", report::summary_at(&output.metrics, Some(&during)));
+    let impacts = show::site_fit::impacts(sh.site.as_ref(), &output.metrics);
+    print!(
+        "{}",
+        show::site_fit::describe_failsafes(sh.site.as_ref(), &output.metrics, &impacts)
+    );
+    if !impacts.is_empty() {
+        let json = serde_json::to_vec_pretty(&impacts)
+            .map_err(|e| swarmlight::Error::Backend(format!("impacts.json: {e}")))?;
+        swarmlight::io::write_atomic(&a.out.join("impacts.json"), &json)?;
+        println!("wrote {}/impacts.json", a.out.display());
+    }
     show::write_reports(&a.out, &sh, &plan, &[&plan_rep, &flight_rep])?;
     if a.skyc {
         write_skyc(&a.show, &sh, &plan, &plan_rep, &a.out)?;

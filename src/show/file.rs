@@ -41,6 +41,7 @@ struct ShowToml {
     planning: FilePlanning,
     safety: Option<crate::sim::scenario::filter::FileSafety>,
     site: Option<crate::site::FileSite>,
+    failsafe: Option<crate::sim::failsafe::FileFailsafe>,
 }
 
 #[derive(Deserialize, Default)]
@@ -220,6 +221,10 @@ pub struct Show {
     /// The venue (`[site]`, or `--site SITE.toml`, which replaces it): placement, geofence
     /// and audience areas, checked against the plan (`site_fit.rs`). None: no site checks.
     pub site: Option<crate::site::Site>,
+    /// The show firmware's failsafes (`[failsafe]`, Skybrush's defaults: `sim/failsafe.rs`).
+    pub failsafe: crate::sim::failsafe::Failsafe,
+    /// The hard fence's distance beyond the site's fence and its timeout (m, s), None off.
+    pub hard_fence: crate::sim::failsafe::HardFenceKeys,
     /// Start delays or spread waypoints where synchronised straight lines break the minimum
     /// distance (`[planning] collision_free`, default true).
     pub collision_free: bool,
@@ -454,7 +459,10 @@ impl Show {
             scenes.push(super::scene::scene(&ck, text, base, k, s)?);
         }
         let look = crate::look::parse::look_of(&ck, &file.render, &file.camera, &None, 1.0, 1.0)?;
+        let (failsafe, hard_fence) = crate::sim::failsafe::parse(&ck, &file.failsafe)?;
         let show = Show {
+            failsafe,
+            hard_fence,
             name: file.name,
             description: file.description,
             path: path.to_path_buf(),

@@ -100,7 +100,26 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             gains
         }
     };
+    // The hard fence: the site's fence in the show's frame, when both are there.
+    let mut failsafe = show.failsafe.clone();
+    if let (Some(site), Some((distance_m, timeout_s))) = (&show.site, show.hard_fence) {
+        if let Some(f) = &site.fence {
+            failsafe.hard_fence = Some(crate::sim::failsafe::HardFence {
+                polygon: crate::site::polygon::Polygon {
+                    vertices: f
+                        .polygon
+                        .vertices
+                        .iter()
+                        .map(|&q| site.to_show(q))
+                        .collect(),
+                },
+                distance_m,
+                timeout_s,
+            });
+        }
+    }
     Ok(Scenario {
+        failsafe: Some(failsafe),
         filter,
         name: show.name.clone(),
         description: show.description.clone(),

@@ -22,6 +22,9 @@ pub struct WorldFlags {
     pub position_error: Option<String>,
     /// `--site SITE.toml`: the venue, replacing the file's `[site]`.
     pub site: Option<std::path::PathBuf>,
+    /// `--keep-plan`: plan for the file's own world; the flags change only the world flown
+    /// (the plan loaded in the drones, and tonight's weather).
+    pub keep_plan: bool,
 }
 
 /// What a path that is not a TOML file holds, by its form: `timeline.skyc` for a `.skyc`,
@@ -70,6 +73,7 @@ fn text_of(path: &Path) -> Result<String> {
 fn with_flags(text: &str, path: &Path, flags: &WorldFlags) -> Result<String> {
     let world_only = WorldFlags {
         site: None,
+        keep_plan: false,
         ..flags.clone()
     };
     if world_only == WorldFlags::default() {
@@ -109,6 +113,11 @@ fn with_flags(text: &str, path: &Path, flags: &WorldFlags) -> Result<String> {
 pub fn open(path: &Path, flags: &WorldFlags) -> Result<Show> {
     let text = with_flags(&text_of(path)?, path, flags)?;
     let mut show = Show::from_toml(&text, path)?;
+    if flags.keep_plan {
+        let planned = Show::from_toml(&text_of(path)?, path)?;
+        show.wind_plan = planned.wind_plan;
+        show.world_allowance_m = planned.world_allowance_m;
+    }
     if let Some(site) = &flags.site {
         show.site = Some(crate::site::Site::read(site)?);
         show.check_site()?;

@@ -228,3 +228,104 @@ pub fn check(site: Option<&Site>, plan: &Plan, rep: &mut Report) -> Vec<String> 
     }
     out
 }
+
+/// Where a drone that fell came down, on the site.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Impact {
+    /// The drone.
+    pub drone: usize,
+    /// When it failed, s.
+    pub time_s: f64,
+    /// Where it lies at the end of the flight, site coordinates (x north, y west), m.
+    pub site_m: [f64; 2],
+    /// Its height then, m (0: on the ground).
+    pub z_m: f64,
+    /// Horizontal distance to the nearest audience area, m (0 inside one; None without
+    /// audience areas).
+    pub audience_m: Option<f64>,
+    /// That area's name.
+    pub area: Option<String>,
+}
+
+/// The impact points of the drones that fell (motors off: collisions, the bubble fence's
+/// `disarm`, the hard fence) in `m`, on `site` (the show's frame when there is none).
+pub fn impacts(site: Option<&Site>, m: &crate::sim::metrics::Metrics) -> Vec<Impact> {
+    m.failed_drones
+        .iter()
+        .filter(|f| f.mode == "fall")
+        .map(|f| {
+            let p = glam::DVec3::from_array(f.final_position_m);
+            let q = site.map_or(glam::DVec2::new(p.x, p.y), |s| s.to_site(p));
+            let near = site.and_then(|s| {
+                s.audience
+                    .iter()
+                    .map(|a| (a.polygon.distance(q), a.name.clone()))
+                    .min_by(|a, b| a.0.total_cmp(&b.0))
+            });
+            Impact {
+                drone: f.drone,
+                time_s: f.time_s,
+                site_m: [q.x, q.y],
+                z_m: p.z,
+                audience_m: near.as_ref().map(|n| n.0),
+                area: near.map(|n| n.1),
+            }
+        })
+        .collect()
+}
+
+/// A few lines on what the failsafes did and where the fallen drones lie.
+pub fn describe_failsafes(
+    site: Option<&Site>,
+    m: &crate::sim::metrics::Metrics,
+    impacts: &[Impact],
+) -> String {
+    let mut s = String::new();
+    if let Some(f) = &m.failsafe {
+        let count = |what: &str, action: &str| {
+            f.events
+                .iter()
+                .filter(|e| e.what == what && e.action == action)
+                .count()
+        };
+        let _ = writeln!(
+            s,
+            "failsafes: drift flag raised on {} drone(s); {} left their bubble fence ({} still outside at the end; {} reported, {} landed, {} disarmed); hard fence cut {}",
+            f.drift_flagged,
+            f.left_bubble,
+            f.outside_bubble_at_end,
+            count("bubble", "report"),
+            count("bubble", "land"),
+            count("bubble", "disarm"),
+            count("hard_fence", "disarm"),
+        );
+    }
+    if !impacts.is_empty() {
+        let inside = impacts
+            .iter()
+            .filter(|i| i.audience_m.is_some_and(|d| d == 0.0))
+            .count();
+        let nearest = impacts
+            .iter()
+            .filter_map(|i| i.audience_m.map(|d| (d, i)))
+            .min_by(|a, b| a.0.total_cmp(&b.0));
+        let _ = write!(s, "fell: {} drone(s)", impacts.len());
+        match (site, nearest) {
+            (Some(site), Some((d, i))) => {
+                let _ = writeln!(
+                    s,
+                    "; {inside} inside an audience area of site {:?}; nearest impact {d:.1} m from {:?} (drone {} at [{:.1}, {:.1}] m)",
+                    site.name,
+                    i.area.as_deref().unwrap_or(""),
+                    i.drone,
+                    i.site_m[0],
+                    i.site_m[1]
+                );
+            }
+            _ => {
+                let _ = writeln!(s, " (no site with audience areas to judge them against)");
+            }
+        }
+    }
+    s
+}

@@ -119,6 +119,9 @@ pub struct Metrics {
     pub collisions: Vec<super::collide::CollisionEvent>,
     /// Closest any healthy drone came to a failed one at the sampled instants, m.
     pub closest_to_failed_m: Option<f64>,
+    /// What the show firmware's failsafes saw and did (shows; absent for scenarios).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failsafe: Option<super::failsafe::FailsafeReport>,
     /// Fraction of (directed) graph edges down per control period, averaged over the run.
     pub links_dropped_fraction: f64,
     /// Smallest lambda_2 of the live graph (links up, drones healthy) over the sampled

@@ -3,6 +3,7 @@
 
 pub mod collide;
 pub mod cpu;
+pub mod failsafe;
 pub mod fleet;
 pub mod gpu;
 pub mod live;

@@ -286,6 +286,35 @@ fn collide(
     Ok(())
 }
 
+/// The failsafes' sample at `t` with positions `pos`: the drones they take down fail from
+/// the next step on (like collisions), and the failure monitor learns of them.
+fn act(
+    sc: &Scenario,
+    backend: &mut dyn Backend,
+    m: &mut super::failsafe::Monitor,
+    live: &mut Live,
+    t: f64,
+    pos: &[glam::DVec3],
+) -> Result<()> {
+    let step = (t * sc.control_rate).round() as u64;
+    let mut down = vec![false; pos.len()];
+    for &(i, at, _) in &live.faults {
+        if at <= step {
+            down[i] = true;
+        }
+    }
+    let hits = m.sample(t, pos, &sc.reference, |i| down[i]);
+    for mode in [FaultMode::Land, FaultMode::Fall] {
+        let drones: Vec<usize> = hits.iter().filter(|h| h.1 == mode).map(|h| h.0).collect();
+        if !drones.is_empty() {
+            backend.fail(&drones, mode)?;
+            live.on = true;
+            live.faults.extend(drones.iter().map(|&i| (i, step, mode)));
+        }
+    }
+    Ok(())
+}
+
 /// Flies `sc` on `backend` from its current state (t = 0).
 pub fn run(sc: &Scenario, backend: &mut dyn Backend, opts: &RunOptions) -> Result<RunOutput> {
     run_recorded(sc, backend, opts, None, &mut |_| {})
@@ -323,6 +352,10 @@ pub fn run_recorded(
     let mut live = Live::new(sc, steps, every);
     let mut collisions = collision_size(sc).map(|size| Collisions::new(size, sc.drones()));
     let mut dmpc = None;
+    let mut failsafe = sc
+        .failsafe
+        .as_ref()
+        .map(|p| super::failsafe::Monitor::new(p, sc.drones()));
     let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
         let s = backend.sample(opts.kinematics)?;
         monitor(&s);
@@ -330,14 +363,19 @@ pub fn run_recorded(
         // A collision check that can end on the sample's closest pair and largest move
         // needs no positions (the live graph always does).
         let quiet = match (collisions.as_mut(), s.moved) {
-            (Some(c), Some(moved)) if !live.on => c.quiet(s.t, s.closest.map(|c| c.0), moved),
+            (Some(c), Some(moved)) if !live.on && failsafe.is_none() => {
+                c.quiet(s.t, s.closest.map(|c| c.0), moved)
+            }
             _ => false,
         };
-        if live.on || (collisions.is_some() && !quiet) {
+        if live.on || failsafe.is_some() || (collisions.is_some() && !quiet) {
             let pos = backend.positions()?;
             if let Some(c) = collisions.as_mut() {
                 let closest = s.closest.map(|c| c.0);
                 collide(sc, backend, c, &mut live, s.t, &pos, closest)?;
+            }
+            if let Some(m) = failsafe.as_mut() {
+                act(sc, backend, m, &mut live, s.t, &pos)?;
             }
             if live.on {
                 live.sample(sc, backend, &pos)?;
@@ -430,6 +468,7 @@ pub fn run_recorded(
     m.dmpc = dmpc;
     m.collisions = collisions.map_or(Vec::new(), |c| c.events);
     live.finish(sc, &mut m, &end_positions);
+    m.failsafe = failsafe.map(|f| f.finish());
     Ok(RunOutput {
         metrics: m,
         telemetry,

@@ -303,6 +303,13 @@ impl Site {
         self.origin_m + DVec2::new(p.x * c + p.y * s, -p.x * s + p.y * c)
     }
 
+    /// A site point in the show's frame, horizontal, m (the inverse of [`Site::to_site`]).
+    pub fn to_show(&self, q: DVec2) -> DVec2 {
+        let (s, c) = self.heading_deg.to_radians().sin_cos();
+        let d = q - self.origin_m;
+        DVec2::new(d.x * c - d.y * s, d.x * s + d.y * c)
+    }
+
     /// The file the site was read from.
     pub fn path(&self) -> &Path {
         &self.source.path

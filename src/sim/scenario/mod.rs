@@ -103,6 +103,8 @@ pub struct Scenario {
     pub ground_z: f64,
     /// The in-flight CBF safety filter (`[safety] filter`, default none for scenarios).
     pub filter: Option<crate::control::cbf::CbfParams>,
+    /// The show firmware's failsafes (`[failsafe]`; shows only, None for scenarios).
+    pub failsafe: Option<crate::sim::failsafe::Failsafe>,
     /// Things worth telling the user that do not stop the run.
     pub warnings: Vec<String>,
 }
@@ -224,6 +226,7 @@ impl Scenario {
             world: std::sync::Arc::new(world),
             ground_z: 0.0,
             filter,
+            failsafe: None,
             warnings,
         })
     }
