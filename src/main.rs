@@ -85,6 +85,38 @@ enum Cmd {
     /// core, or one slice with --index / SLURM_ARRAY_TASK_ID / JOB_COMPLETION_INDEX), or
     /// --collect DIR into summary.csv, summary.md and summary.png.
     Sweep(SweepArgs),
+    /// The wind envelope: plan once for the file's wind, then fly a grid of mean winds
+    /// (directions x speeds, at the reference height) over seeds; per direction the highest
+    /// wind that holds. Writes DIR/envelope.json, envelope.md and envelope.png; exit code 3
+    /// when no speed holds from some direction.
+    Envelope(EnvelopeArgs),
+}
+
+#[derive(clap::Args)]
+struct EnvelopeArgs {
+    /// Show file (TOML), or a Skybrush show straight in.
+    show: PathBuf,
+    #[command(flatten)]
+    world: WorldArgs,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// Seeds a cell flies at most (a cell stops at its first failing seed).
+    #[arg(long, default_value_t = 20)]
+    seeds: usize,
+    /// One direction the wind comes from, degrees clockwise from north (default: 8, every 45°).
+    #[arg(long)]
+    from: Option<f64>,
+    /// Mean wind speeds LO:HI:STEP at the reference height (--wind-at, else the same at
+    /// every height), m/s.
+    #[arg(long, default_value = "0:16:1")]
+    speeds: String,
+    /// Backend (default: the show's, else auto).
+    #[arg(long, value_enum)]
+    backend: Option<BackendArg>,
+    /// No per-cell lines.
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -330,6 +362,7 @@ fn main() -> ExitCode {
         Cmd::Compare(a) => cmd_compare(a),
         Cmd::Bench(a) => cmd_bench(a),
         Cmd::Sweep(a) => cmd_sweep(a),
+        Cmd::Envelope(a) => cmd_envelope(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -559,6 +592,91 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
     phases.total_s = start.elapsed().as_secs_f64();
     println!("{}", phases.line());
     show::safety::verdict(&[&rep])
+}
+
+/// `envelope`: the highest wind that holds per direction.
+fn cmd_envelope(a: EnvelopeArgs) -> Result<()> {
+    let start = Instant::now();
+    let parts: Vec<&str> = a.speeds.split(':').collect();
+    let num = |s: &str| s.trim().parse::<f64>().ok();
+    let (lo, hi, step) = match parts.as_slice() {
+        [l, h, s] => match (num(l), num(h), num(s)) {
+            (Some(l), Some(h), Some(s)) => (l, h, s),
+            _ => (f64::NAN, 0.0, 0.0),
+        },
+        _ => (f64::NAN, 0.0, 0.0),
+    };
+    let grid = show::envelope::Grid::new(a.from, lo, hi, step, a.seeds)?;
+    if a.world.wind.is_some() {
+        return Err(cli_error(
+            "--wind",
+            "is what the envelope varies: give --speeds and --from (and --wind-at for the height)"
+                .into(),
+        ));
+    }
+    let mut flags = a.world.flags();
+    flags.keep_plan = true;
+    let sh = show::open::open(&a.show, &flags)?;
+    let plan = show::plan::plan(&sh)?;
+    let _lock = swarmlight::lock::lock_dir(&a.out)?;
+    let threads = std::thread::available_parallelism().map_or(1, |k| k.get());
+    let backend = a
+        .backend
+        .map_or(sh.backend.as_str(), |b| b.choice().name())
+        .to_string();
+    let quiet = a.quiet;
+    let cell_show = |v: [f64; 3]| {
+        let mut f = flags.clone();
+        f.wind = Some(v.to_vec());
+        show::open::open(&a.show, &f)
+    };
+    let fly = |s: &show::file::Show, seeds: &[u64]| {
+        show::verdict::fly_list(s, &plan, seeds, threads, &backend, &|_| {}).map(|r| r.0)
+    };
+    let log = |line: &str| {
+        if !quiet {
+            eprintln!("{line}");
+        }
+    };
+    let (directions, flights) = show::envelope::walk(&sh, &grid, threads, &cell_show, &fly, &log)?;
+    let sc = show::fly::scenario(&sh, &plan)?;
+    // The drone's own limit as a wind at the reference height: for the show's highest
+    // keyframe, where the profile blows hardest.
+    let z_top = plan.keyframes.iter().map(|p| p.z).fold(0.0, f64::max);
+    let factor = sc
+        .world
+        .profile
+        .map_or(1.0, |p| p.factor(z_top - sc.ground_z));
+    let e = show::envelope::Envelope {
+        show: sh.name.clone(),
+        site: sh.site.as_ref().map(|s| s.name.clone()),
+        measured_at_m: flags.wind_at,
+        world: sc.world.summary(),
+        seeds: grid.seeds,
+        drone_limit_mps: sh.drone.envelope.top_airspeed() / factor,
+        directions,
+        flights,
+        full_grid_flights: grid.full(),
+        wall_s: start.elapsed().as_secs_f64(),
+    };
+    show::envelope::write(&e, &a.out)?;
+    print!("{}", show::envelope::markdown(&e));
+    println!(
+        "wrote {0}/envelope.json, {0}/envelope.md and {0}/envelope.png",
+        a.out.display()
+    );
+    if let Some(d) = e
+        .directions
+        .iter()
+        .find(|d| d.highest_holding_mps.is_none())
+    {
+        return Err(swarmlight::error::Error::Safety(format!(
+            "no speed holds with the wind from {:.0}°: {}",
+            d.from_deg,
+            d.failed_because.as_deref().unwrap_or("")
+        )));
+    }
+    Ok(())
 }
 
 /// `show`: plan, check, fly, certify and export a show.

@@ -115,6 +115,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
                 },
                 distance_m,
                 timeout_s,
+                clearance_m: super::site_fit::fence_margin(site, plan) + distance_m,
             });
         }
     }

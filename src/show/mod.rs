@@ -3,6 +3,7 @@
 
 pub mod animation;
 pub mod assign;
+pub mod envelope;
 pub mod export;
 pub mod file;
 pub mod fly;

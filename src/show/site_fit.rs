@@ -140,6 +140,17 @@ fn named(plan: &Plan, bad: &[At], unit: &str) -> String {
     s
 }
 
+/// The plan's least margin inside the site's fence, m (negative outside; +inf without a
+/// fence).
+pub fn fence_margin(site: &Site, plan: &Plan) -> f64 {
+    site.fence.as_ref().map_or(f64::INFINITY, |f| {
+        per_drone(plan, site, true, |a, b| f.polygon.inside_margin(a, b))
+            .iter()
+            .map(|w| w.value)
+            .fold(f64::INFINITY, f64::min)
+    })
+}
+
 /// Adds the site's checks to the plan report `rep` (none without a site) and returns, for
 /// each that fails, which drones, when and by how much, and what to change.
 pub fn check(site: Option<&Site>, plan: &Plan, rep: &mut Report) -> Vec<String> {

@@ -74,6 +74,14 @@ pub struct SeedFlight {
     pub filtered: u64,
     /// The closest approach in each position-error event's window.
     pub events: Vec<EventClosest>,
+    /// Drones that left their bubble fence (the firmware's failsafe, `sim/failsafe.rs`).
+    pub left_bubble: usize,
+    /// Drones whose motors the hard fence cut.
+    pub hard_fence_cut: usize,
+    /// Drones that fell (motors off: collisions, failsafes, `[faults]`).
+    pub fell: usize,
+    /// Of which inside an audience area of the site.
+    pub fell_in_audience: usize,
     /// The closest approach at every sample: (t s, m).
     #[serde(skip)]
     pub trace: Vec<(f64, f64)>,
@@ -236,7 +244,16 @@ fn fly_seed(
         })
         .collect();
     let m = &out.metrics;
+    let impacts = super::site_fit::impacts(sh.site.as_ref(), m);
+    let fs = m.failsafe.clone().unwrap_or_default();
     let flight = SeedFlight {
+        left_bubble: fs.left_bubble,
+        hard_fence_cut: fs.events.iter().filter(|e| e.what == "hard_fence").count(),
+        fell: impacts.len(),
+        fell_in_audience: impacts
+            .iter()
+            .filter(|i| i.audience_m.is_some_and(|d| d == 0.0))
+            .count(),
         seed,
         closest_m: dist.worst,
         closest_at_s: dist.time_s,
@@ -280,6 +297,39 @@ fn event_windows(world: &crate::world::World) -> Vec<(String, f64, f64)> {
         .collect()
 }
 
+/// Flies `seeds` of `show` (planned as `plan`) on `backend`, `threads` at a time on the
+/// CPU; also returns the backend's name and adapter.
+pub fn fly_list(
+    show: &Show,
+    plan: &Plan,
+    seeds: &[u64],
+    threads: usize,
+    backend: &str,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<(Vec<SeedFlight>, String, Option<String>)> {
+    let fleet = Fleet::new(threads).for_cpu_runs(seeds.len());
+    let lane = fleet.lane(backend, show.drones, crate::control::Law::Ph);
+    let lanes = vec![lane; seeds.len()];
+    let runs = fleet.run(&lanes, &|k, lane| {
+        let r = fly_seed(show, plan, seeds[k], &fleet, lane);
+        if let Ok((f, name, _)) = &r {
+            log(&format!(
+                "seed {} on {name}: closest {:.3} m at t = {:.1} s, worst error {:.3} m",
+                f.seed, f.closest_m, f.closest_at_s, f.worst_error_m
+            ));
+        }
+        r
+    });
+    let mut flights = Vec::with_capacity(seeds.len());
+    let (mut name, mut adapter) = (String::new(), None);
+    for r in runs {
+        let (f, b, a) = r?;
+        (name, adapter) = (b, a);
+        flights.push(f);
+    }
+    Ok((flights, name, adapter))
+}
+
 /// Flies seeds `first..first + n` of `show` on `backend` (`cpu`, `cpu-serial`, `gpu`,
 /// `auto`): on the CPU `threads` at a time, on the GPU one at a time. `log` gets a line a
 /// seed.
@@ -300,26 +350,8 @@ pub fn fly_seeds(
             message: "= 0: fly at least one seed".into(),
         });
     }
-    let fleet = Fleet::new(threads).for_cpu_runs(n);
-    let lane = fleet.lane(backend, show.drones, crate::control::Law::Ph);
-    let lanes = vec![lane; n];
-    let runs = fleet.run(&lanes, &|k, lane| {
-        let r = fly_seed(show, plan, first + k as u64, &fleet, lane);
-        if let Ok((f, name, _)) = &r {
-            log(&format!(
-                "seed {} on {name}: closest {:.3} m at t = {:.1} s, worst error {:.3} m",
-                f.seed, f.closest_m, f.closest_at_s, f.worst_error_m
-            ));
-        }
-        r
-    });
-    let mut flights = Vec::with_capacity(n);
-    let (mut name, mut adapter) = (String::new(), None);
-    for r in runs {
-        let (f, b, a) = r?;
-        (name, adapter) = (b, a);
-        flights.push(f);
-    }
+    let seeds: Vec<u64> = (0..n as u64).map(|k| first + k).collect();
+    let (flights, name, adapter) = fly_list(show, plan, &seeds, threads, backend, log)?;
     let mut closest: Vec<f64> = flights.iter().map(|f| f.closest_m).collect();
     closest.sort_by(f64::total_cmp);
     let sc = super::fly::scenario(show, plan)?;
@@ -462,6 +494,10 @@ mod tests {
             fails: false,
             filtered: 0,
             events: Vec::new(),
+            left_bubble: 0,
+            hard_fence_cut: 0,
+            fell: 0,
+            fell_in_audience: 0,
             trace: Vec::new(),
         };
         let v = Verdict {

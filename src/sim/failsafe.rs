@@ -50,6 +50,10 @@ pub struct HardFence {
     pub distance_m: f64,
     /// How long outside, s.
     pub timeout_s: f64,
+    /// A lower bound of how far the plan stays from the hard fence's boundary, m (the
+    /// plan's least margin inside the site's fence, plus `distance_m`): a drone nearer its
+    /// planned place than this cannot be beyond it.
+    pub clearance_m: f64,
 }
 
 /// The failsafe settings (`[failsafe]`).
@@ -124,6 +128,31 @@ impl Monitor {
             fence_since: vec![None; n],
             report: FailsafeReport::default(),
         }
+    }
+
+    /// Whether a sample whose largest tracking error is at most `e_max` (m) can be skipped:
+    /// every drone then lies within every threshold, which the monitor records as such
+    /// (the timers restart), exactly as a sample of the positions would.
+    pub fn quiet(&mut self, e_max: f64) -> bool {
+        let p = &self.p;
+        let least = p
+            .drift_xy_m
+            .min(p.drift_z_m)
+            .min(p.bubble_xy_m)
+            .min(p.bubble_z_m)
+            .min(
+                p.hard_fence
+                    .as_ref()
+                    .map_or(f64::INFINITY, |h| h.clearance_m),
+            );
+        // A NaN error is not quiet.
+        if e_max.is_nan() || e_max >= least {
+            return false;
+        }
+        self.outside.iter_mut().for_each(|o| *o = false);
+        self.bubble_since.iter_mut().for_each(|s| *s = None);
+        self.fence_since.iter_mut().for_each(|s| *s = None);
+        true
     }
 
     /// The sample at `t` (s) of the positions `pos` (m) with `failed(i)` for the drones no
@@ -303,6 +332,7 @@ mod tests {
                 .unwrap(),
                 distance_m: 25.0,
                 timeout_s: 5.0,
+                clearance_m: 25.0,
             }),
         }
     }

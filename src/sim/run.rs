@@ -356,25 +356,32 @@ pub fn run_recorded(
         .failsafe
         .as_ref()
         .map(|p| super::failsafe::Monitor::new(p, sc.drones()));
-    let mut sample = |backend: &mut dyn Backend| -> Result<f64> {
+    // The largest move of the tracking error in one control period: both the drone and
+    // its planned place move at most 30 m/s (a show drone's envelope is far below).
+    let e_step = 2.0 * 30.0 * dt;
+    let mut sample = |backend: &mut dyn Backend, e_max: Option<f64>| -> Result<f64> {
         let s = backend.sample(opts.kinematics)?;
         monitor(&s);
         dmpc = s.dmpc;
         // A collision check that can end on the sample's closest pair and largest move
         // needs no positions (the live graph always does).
         let quiet = match (collisions.as_mut(), s.moved) {
-            (Some(c), Some(moved)) if !live.on && failsafe.is_none() => {
-                c.quiet(s.t, s.closest.map(|c| c.0), moved)
-            }
+            (Some(c), Some(moved)) if !live.on => c.quiet(s.t, s.closest.map(|c| c.0), moved),
             _ => false,
         };
-        if live.on || failsafe.is_some() || (collisions.is_some() && !quiet) {
+        // The failsafes need positions only where some drone may be past a threshold.
+        let failsafe_quiet = match (failsafe.as_mut(), e_max) {
+            (Some(m), Some(e)) if !live.on => m.quiet(e + e_step),
+            (None, _) => true,
+            _ => false,
+        };
+        if live.on || !failsafe_quiet || (collisions.is_some() && !quiet) {
             let pos = backend.positions()?;
-            if let Some(c) = collisions.as_mut() {
+            if let Some(c) = collisions.as_mut().filter(|_| !quiet) {
                 let closest = s.closest.map(|c| c.0);
                 collide(sc, backend, c, &mut live, s.t, &pos, closest)?;
             }
-            if let Some(m) = failsafe.as_mut() {
+            if let Some(m) = failsafe.as_mut().filter(|_| !failsafe_quiet) {
                 act(sc, backend, m, &mut live, s.t, &pos)?;
             }
             if live.on {
@@ -410,7 +417,10 @@ pub fn run_recorded(
     let mut bar: Option<indicatif::ProgressBar> = None;
     let mut done = 0;
     while done < steps {
-        let sep = (done % every == 0).then(|| sample(backend)).transpose()?;
+        let e_max = records.last().map(|r: &super::StepRecord| r.e_max);
+        let sep = (done % every == 0)
+            .then(|| sample(backend, e_max))
+            .transpose()?;
         record_frames(backend, done, &mut next_frame)?;
         let mut batch = (every - done % every).min(steps - done);
         if next_frame < n_frames {
@@ -447,7 +457,8 @@ pub fn run_recorded(
         }
     }
     record_frames(backend, steps, &mut next_frame)?;
-    sample(backend)?;
+    let e_max = records.last().map(|r| r.e_max);
+    sample(backend, e_max)?;
     // The stepping's cost: rendering frames is not part of it.
     let wall = (start.elapsed() - frame_time.get().min(start.elapsed())).as_secs_f64();
     if let Some(b) = bar {
