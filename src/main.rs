@@ -659,11 +659,24 @@ fn cmd_envelope(a: EnvelopeArgs) -> Result<()> {
         full_grid_flights: grid.full(),
         wall_s: start.elapsed().as_secs_f64(),
     };
-    show::envelope::write(&e, &a.out)?;
+    let picture = sh.site.as_ref().map(|site| show::envelope::SitePicture {
+        site,
+        footprint: plan
+            .keyframes
+            .iter()
+            .map(|&p| site.to_site(p).to_array())
+            .collect(),
+    });
+    show::envelope::write(&e, picture.as_ref(), &a.out)?;
     print!("{}", show::envelope::markdown(&e));
     println!(
-        "wrote {0}/envelope.json, {0}/envelope.md and {0}/envelope.png",
-        a.out.display()
+        "wrote {0}/envelope.json, {0}/envelope.md and {0}/envelope.png{1}",
+        a.out.display(),
+        if picture.is_some() {
+            " and site.png"
+        } else {
+            ""
+        }
     );
     if let Some(d) = e
         .directions

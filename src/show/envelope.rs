@@ -158,6 +158,8 @@ pub struct Direction {
     pub failed_because: Option<String>,
     /// Every cell, in speed order.
     pub cells: Vec<Cell>,
+    /// Where drones fell in its flights, site coordinates, m.
+    pub impacts_m: Vec<[f64; 2]>,
 }
 
 /// The envelope.
@@ -221,6 +223,7 @@ pub fn walk(
             first_failing_mps: None,
             failed_because: None,
             cells: Vec::new(),
+            impacts_m: Vec::new(),
         };
         for &speed in &grid.speeds_mps {
             if dir.first_failing_mps.is_some() {
@@ -240,6 +243,8 @@ pub fn walk(
             for chunk in seeds.chunks(batch.max(1)) {
                 let fl = fly(&sh, chunk)?;
                 flown += fl.len();
+                dir.impacts_m
+                    .extend(fl.iter().flat_map(|f| f.impacts_m.iter().copied()));
                 what = fl.iter().find_map(|f| fails(f, show.limits.min_distance_m));
                 if what.is_some() {
                     break;
@@ -311,13 +316,132 @@ pub fn markdown(e: &Envelope) -> String {
 }
 
 /// Writes `envelope.json`, `envelope.md` and `envelope.png` into `dir`.
-pub fn write(e: &Envelope, dir: &std::path::Path) -> Result<()> {
+pub fn write(e: &Envelope, site: Option<&SitePicture>, dir: &std::path::Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|x| Error::io(dir, x))?;
     let json =
         serde_json::to_vec_pretty(e).map_err(|x| Error::Backend(format!("envelope.json: {x}")))?;
     crate::io::write_atomic(&dir.join("envelope.json"), &json)?;
     crate::io::write_atomic(&dir.join("envelope.md"), markdown(e).as_bytes())?;
-    plot(e, &dir.join("envelope.png"))
+    plot(e, &dir.join("envelope.png"))?;
+    if let Some(p) = site {
+        site_png(e, p, &dir.join("site.png"))?;
+    }
+    Ok(())
+}
+
+/// What `site.png` draws beside the impacts: the site and the show's footprint on it.
+pub struct SitePicture<'a> {
+    /// The site.
+    pub site: &'a crate::site::Site,
+    /// Every planned keyframe position, site coordinates, m.
+    pub footprint: Vec<[f64; 2]>,
+}
+
+/// The top view: fence, audience areas, the show's footprint and every impact over all
+/// seeds and cells (north up, east right: x north is drawn up, y west is drawn left).
+fn site_png(e: &Envelope, p: &SitePicture, path: &std::path::Path) -> Result<()> {
+    use crate::compare::plot::{err, png};
+    use plotters::prelude::*;
+    let impacts: Vec<[f64; 2]> = e
+        .directions
+        .iter()
+        .flat_map(|d| d.impacts_m.iter().copied())
+        .collect();
+    let mut all: Vec<[f64; 2]> = p.footprint.clone();
+    all.extend(impacts.iter().copied());
+    if let Some(f) = &p.site.fence {
+        all.extend(f.polygon.vertices.iter().map(|v| [v.x, v.y]));
+    }
+    for a in &p.site.audience {
+        all.extend(a.polygon.vertices.iter().map(|v| [v.x, v.y]));
+    }
+    // Drawn as (east, north) = (-y, x).
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for q in &all {
+        let d = [-q[1], q[0]];
+        for k in 0..2 {
+            lo[k] = lo[k].min(d[k]);
+            hi[k] = hi[k].max(d[k]);
+        }
+    }
+    let pad = 0.05 * (hi[0] - lo[0]).max(hi[1] - lo[1]).max(10.0);
+    let (cx, cy) = (0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]));
+    let half = 0.5 * (hi[0] - lo[0]).max(hi[1] - lo[1]) + pad;
+    let draw = |v: glam::DVec2| (-v.y, v.x);
+    png(path, 760, 800, |root| {
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "{} on {}: fence, audience, footprint and {} impact(s)",
+                    e.show,
+                    p.site.name,
+                    impacts.len()
+                ),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(48)
+            .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("east (m)")
+            .y_desc("north (m)")
+            .draw()
+            .map_err(err)?;
+        if let Some(f) = &p.site.fence {
+            let mut v: Vec<(f64, f64)> = f.polygon.vertices.iter().map(|&q| draw(q)).collect();
+            v.push(v[0]);
+            chart
+                .draw_series(LineSeries::new(v, BLACK.stroke_width(2)))
+                .map_err(err)?
+                .label("fence")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+        }
+        for a in &p.site.audience {
+            let v: Vec<(f64, f64)> = a.polygon.vertices.iter().map(|&q| draw(q)).collect();
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    v.clone(),
+                    GREEN.mix(0.3).filled(),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    a.name.clone(),
+                    v[0],
+                    ("sans-serif", 14),
+                )))
+                .map_err(err)?;
+        }
+        chart
+            .draw_series(
+                p.footprint
+                    .iter()
+                    .map(|q| Circle::new((-q[1], q[0]), 1, BLUE.mix(0.4).filled())),
+            )
+            .map_err(err)?
+            .label("the show's keyframes")
+            .legend(|(x, y)| Circle::new((x + 10, y), 3, BLUE.filled()));
+        chart
+            .draw_series(
+                impacts
+                    .iter()
+                    .map(|q| Cross::new((-q[1], q[0]), 4, RED.stroke_width(2))),
+            )
+            .map_err(err)?
+            .label("impact points (all cells and seeds)")
+            .legend(|(x, y)| Cross::new((x + 10, y), 4, RED.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    })
 }
 
 /// The polar chart: per direction the highest wind that holds (north up, east right), the
@@ -465,6 +589,7 @@ mod tests {
                     hard_fence_cut: 0,
                     fell: 0,
                     fell_in_audience: 0,
+                    impacts_m: Vec::new(),
                     trace: Vec::new(),
                 })
                 .collect())

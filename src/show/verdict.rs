@@ -82,6 +82,8 @@ pub struct SeedFlight {
     pub fell: usize,
     /// Of which inside an audience area of the site.
     pub fell_in_audience: usize,
+    /// Where each fallen drone lies, site coordinates (the show's frame without a site), m.
+    pub impacts_m: Vec<[f64; 2]>,
     /// The closest approach at every sample: (t s, m).
     #[serde(skip)]
     pub trace: Vec<(f64, f64)>,
@@ -250,6 +252,7 @@ fn fly_seed(
         left_bubble: fs.left_bubble,
         hard_fence_cut: fs.events.iter().filter(|e| e.what == "hard_fence").count(),
         fell: impacts.len(),
+        impacts_m: impacts.iter().map(|i| i.site_m).collect(),
         fell_in_audience: impacts
             .iter()
             .filter(|i| i.audience_m.is_some_and(|d| d == 0.0))
@@ -498,6 +501,7 @@ mod tests {
             hard_fence_cut: 0,
             fell: 0,
             fell_in_audience: 0,
+            impacts_m: Vec::new(),
             trace: Vec::new(),
         };
         let v = Verdict {
