@@ -55,6 +55,20 @@ pub(crate) fn err(e: impl std::fmt::Display) -> Error {
     Error::Backend(format!("plot: {e}"))
 }
 
+/// The chart's series legend at `pos`, on a white box with a black border (every plot's).
+pub(crate) fn legend<'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, BitMapBackend<'a>, CT>,
+    pos: SeriesLabelPosition,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(pos)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)
+}
+
 /// Draws into an RGB buffer of `w × h` and writes it as PNG at `path`.
 pub(crate) fn png(
     path: &Path,
@@ -144,13 +158,7 @@ pub fn write(traces: &[(&str, Law, Flight)], out: &Path) -> Result<()> {
                         .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
                 }
                 // The errors fall from the upper left: the upper right is free.
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.9))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(err)?;
+                legend(&mut chart, SeriesLabelPosition::UpperRight)?;
             }
             Ok(())
         },

@@ -433,13 +433,7 @@ fn site_png(e: &Envelope, p: &SitePicture, path: &std::path::Path) -> Result<()>
             .map_err(err)?
             .label("impact points (all cells and seeds)")
             .legend(|(x, y)| Cross::new((x + 10, y), 4, RED.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        crate::compare::plot::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     })
 }
@@ -523,13 +517,7 @@ fn plot(e: &Envelope, path: &std::path::Path) -> Result<()> {
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 4, RED.filled())))
             .map_err(err)?;
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        crate::compare::plot::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         Ok(())
     })
 }

@@ -466,13 +466,7 @@ fn plot(v: &Verdict, path: &Path) -> Result<()> {
                 .label(format!("{label} {y:.2} m"))
                 .legend(move |(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], c));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        crate::compare::plot::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
