@@ -237,11 +237,20 @@ pub fn walk(
                 });
                 continue;
             }
-            let sh = cell_show(wind_vector(show, from, speed))?;
+            // A wind the drone cannot hold station in is refused when the show is read: that
+            // cell fails without a flight, with the reason.
+            let (sh, mut what) = match cell_show(wind_vector(show, from, speed)) {
+                Ok(sh) => (Some(sh), None),
+                Err(Error::Invalid { key, message, .. }) if key.starts_with("wind.") => {
+                    (None, Some(format!("refused: `{key}` {message}")))
+                }
+                Err(e) => return Err(e),
+            };
             let seeds: Vec<u64> = (0..grid.seeds as u64).map(|k| show.seed + k).collect();
-            let (mut flown, mut what) = (0, None);
+            let mut flown = 0;
             for chunk in seeds.chunks(batch.max(1)) {
-                let fl = fly(&sh, chunk)?;
+                let Some(sh) = &sh else { break };
+                let fl = fly(sh, chunk)?;
                 flown += fl.len();
                 dir.impacts_m
                     .extend(fl.iter().flat_map(|f| f.impacts_m.iter().copied()));
@@ -583,9 +592,33 @@ mod tests {
                 .collect())
         };
         let (dirs, flights) = walk(&show, &grid, 1, &cell_show, &fly, &|_| {}).unwrap();
+        // A wind the show file refuses (the drone cannot hold station) fails its cell
+        // without a flight, and the walk goes on to the next direction.
+        let refusing = |v: [f64; 3]| {
+            if glam::DVec3::from_array(v).length() > 2.5 {
+                Err(Error::Invalid {
+                    path: "f.toml".into(),
+                    line: Some(3),
+                    key: "wind.mean_mps".into(),
+                    message: "= 3 m/s: too much".into(),
+                })
+            } else {
+                cell_show(v)
+            }
+        };
+        let before = flown.get();
+        let (d2, f2) = walk(&show, &grid, 1, &refusing, &fly, &|_| {}).unwrap();
+        assert_eq!(f2, 8 * 3 * 4);
+        assert_eq!(flown.get() - before, f2);
+        assert!(d2.iter().all(|d| d.highest_holding_mps == Some(2.0)
+            && d.first_failing_mps == Some(3.0)
+            && d.cells[3].flown == 0
+            && d.failed_because
+                .as_deref()
+                .is_some_and(|w| w.contains("refused"))));
         // Per direction: 5 holding cells x 4 seeds, then the failing cell's 2 seeds.
         assert_eq!(flights, 8 * (5 * 4 + 2));
-        assert_eq!(flights, flown.get());
+        assert_eq!(flights, before);
         for d in &dirs {
             assert_eq!(
                 (d.highest_holding_mps, d.first_failing_mps),
