@@ -625,10 +625,14 @@ fn cmd_envelope(a: EnvelopeArgs) -> Result<()> {
         .map_or(sh.backend.as_str(), |b| b.choice().name())
         .to_string();
     let quiet = a.quiet;
+    // Each cell's world, against the plan `sh` was made for (read once, not per cell).
     let cell_show = |v: [f64; 3]| {
         let mut f = flags.clone();
         f.wind = Some(v.to_vec());
-        show::open::open(&a.show, &f)
+        f.keep_plan = false;
+        let mut s = show::open::open(&a.show, &f)?;
+        show::open::keep_plan_of(&mut s, &sh);
+        Ok(s)
     };
     let fly = |s: &show::file::Show, seeds: &[u64]| {
         show::verdict::fly_list(s, &plan, seeds, threads, &backend, &|_| {}).map(|r| r.0)

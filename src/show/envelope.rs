@@ -29,12 +29,7 @@ pub struct Grid {
 impl Grid {
     /// The default grid: 8 directions (or the one of `from`), speeds `lo..=hi` by `step`.
     pub fn new(from: Option<f64>, lo: f64, hi: f64, step: f64, seeds: usize) -> Result<Grid> {
-        let bad = |key: &str, m: String| Error::Invalid {
-            path: key.into(),
-            line: None,
-            key: key.into(),
-            message: m,
-        };
+        let bad = crate::look::cli_error;
         if seeds == 0 {
             return Err(bad("--seeds", "= 0: fly at least one seed a cell".into()));
         }
@@ -566,28 +561,9 @@ mod tests {
             flown.set(flown.get() + seeds.len());
             Ok(seeds
                 .iter()
-                .map(|&s| SeedFlight {
-                    seed: s,
-                    closest_m: if speed.get() > 4.5 && s == show.seed + 1 {
-                        2.0
-                    } else {
-                        3.5
-                    },
-                    closest_at_s: 1.0,
-                    collision: false,
-                    collisions: 0,
-                    worst_error_m: 0.0,
-                    rms_error_m: 0.0,
-                    over: Vec::new(),
-                    fails: false,
-                    filtered: 0,
-                    events: Vec::new(),
-                    left_bubble: 0,
-                    hard_fence_cut: 0,
-                    fell: 0,
-                    fell_in_audience: 0,
-                    impacts_m: Vec::new(),
-                    trace: Vec::new(),
+                .map(|&s| {
+                    let fails = speed.get() > 4.5 && s == show.seed + 1;
+                    SeedFlight::quiet(s, if fails { 2.0 } else { 3.5 })
                 })
                 .collect())
         };

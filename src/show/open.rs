@@ -71,12 +71,11 @@ fn text_of(path: &Path) -> Result<String> {
 
 /// `text` with the flags written into its `[wind]` and `[position_error]` tables.
 fn with_flags(text: &str, path: &Path, flags: &WorldFlags) -> Result<String> {
-    let world_only = WorldFlags {
-        site: None,
-        keep_plan: false,
-        ..flags.clone()
-    };
-    if world_only == WorldFlags::default() {
+    let writes = flags.wind.is_some()
+        || flags.wind_at.is_some()
+        || flags.turbulence.is_some()
+        || flags.position_error.is_some();
+    if !writes {
         return Ok(text.to_string());
     }
     let mut doc: toml_edit::DocumentMut =
@@ -108,15 +107,20 @@ fn with_flags(text: &str, path: &Path, flags: &WorldFlags) -> Result<String> {
     Ok(doc.to_string())
 }
 
+/// `show` flown against the plan `planned` was made for (`--keep-plan`): the planner's wind
+/// and position allowance are `planned`'s; the world flown stays `show`'s.
+pub fn keep_plan_of(show: &mut Show, planned: &Show) {
+    show.wind_plan = planned.wind_plan;
+    show.world_allowance_m = planned.world_allowance_m;
+}
+
 /// Opens the show at `path` (a TOML show file, a `.skyc`, a CSV zip or a CSV folder) with
 /// the world flags applied.
 pub fn open(path: &Path, flags: &WorldFlags) -> Result<Show> {
     let text = with_flags(&text_of(path)?, path, flags)?;
     let mut show = Show::from_toml(&text, path)?;
     if flags.keep_plan {
-        let planned = Show::from_toml(&text_of(path)?, path)?;
-        show.wind_plan = planned.wind_plan;
-        show.world_allowance_m = planned.world_allowance_m;
+        keep_plan_of(&mut show, &Show::from_toml(&text_of(path)?, path)?);
     }
     if let Some(site) = &flags.site {
         show.site = Some(crate::site::Site::read(site)?);

@@ -38,13 +38,13 @@ fn time_at(plan: &Plan, k: usize, i: usize, along: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// Per drone, the worst of `f(segment start, end)` over its moves (`lower` keeps the
-/// smallest value, else the largest), on the site.
+/// Per drone, the worst of `f(segment start, end)` (show frame, m) over its moves
+/// (`lower` keeps the smallest value, else the largest); `f` also gives the parameter along
+/// the move of its worst point.
 fn per_drone(
     plan: &Plan,
-    site: &Site,
     lower: bool,
-    f: impl Fn(glam::DVec2, glam::DVec2) -> (f64, f64),
+    f: impl Fn(glam::DVec3, glam::DVec3) -> (f64, f64),
 ) -> Vec<At> {
     let mut out: Vec<At> = (0..plan.n)
         .map(|i| At {
@@ -61,7 +61,7 @@ fn per_drone(
     for (k, seg) in plan.segments.iter().enumerate() {
         let (a, b) = (plan.keyframe(seg.from), plan.keyframe(seg.to));
         for (i, w) in out.iter_mut().enumerate() {
-            let (v, along) = f(site.to_site(a[i]), site.to_site(b[i]));
+            let (v, along) = f(a[i], b[i]);
             if (lower && v < w.value) || (!lower && v > w.value) {
                 *w = At {
                     value: v,
@@ -144,10 +144,12 @@ fn named(plan: &Plan, bad: &[At], unit: &str) -> String {
 /// fence).
 pub fn fence_margin(site: &Site, plan: &Plan) -> f64 {
     site.fence.as_ref().map_or(f64::INFINITY, |f| {
-        per_drone(plan, site, true, |a, b| f.polygon.inside_margin(a, b))
-            .iter()
-            .map(|w| w.value)
-            .fold(f64::INFINITY, f64::min)
+        per_drone(plan, true, |a, b| {
+            f.polygon.inside_margin(site.to_site(a), site.to_site(b))
+        })
+        .iter()
+        .map(|w| w.value)
+        .fold(f64::INFINITY, f64::min)
     })
 }
 
@@ -161,7 +163,9 @@ pub fn check(site: Option<&Site>, plan: &Plan, rep: &mut Report) -> Vec<String> 
     let place =
         "move the show on the site (placement.origin_m, placement.heading_deg) or make it smaller";
     if let Some(f) = &site.fence {
-        let w = per_drone(plan, site, true, |a, b| f.polygon.inside_margin(a, b));
+        let w = per_drone(plan, true, |a, b| {
+            f.polygon.inside_margin(site.to_site(a), site.to_site(b))
+        });
         let (it, bad) = item(plan, "inside the site's fence (m)", 0.0, true, &w);
         rep.items.push(it);
         if !bad.is_empty() {
@@ -173,22 +177,14 @@ pub fn check(site: Option<&Site>, plan: &Plan, rep: &mut Report) -> Vec<String> 
             ));
         }
         if let Some(c) = f.ceiling_m {
-            let w = per_drone(plan, site, false, |_, _| (0.0, 0.0));
-            // Heights: the highest keyframe of each drone (moves are straight lines).
-            let w: Vec<At> = w
-                .into_iter()
-                .map(|mut a| {
-                    for (k, seg) in plan.segments.iter().enumerate() {
-                        for (kf, along) in [(seg.from, 0.0), (seg.to, 1.0)] {
-                            let z = plan.keyframe(kf)[a.drone].z;
-                            if z > a.value {
-                                (a.value, a.segment, a.along) = (z, k, along);
-                            }
-                        }
-                    }
-                    a
-                })
-                .collect();
+            // Heights: a straight move is highest at one of its ends.
+            let w = per_drone(plan, false, |a, b| {
+                if a.z >= b.z {
+                    (a.z, 0.0)
+                } else {
+                    (b.z, 1.0)
+                }
+            });
             let (it, bad) = item(plan, "below the fence's ceiling (m)", c, false, &w);
             rep.items.push(it);
             if !bad.is_empty() {
@@ -206,7 +202,11 @@ pub fn check(site: Option<&Site>, plan: &Plan, rep: &mut Report) -> Vec<String> 
         let per_area: Vec<Vec<At>> = site
             .audience
             .iter()
-            .map(|a| per_drone(plan, site, true, |p, q| a.polygon.segment_distance(p, q)))
+            .map(|a| {
+                per_drone(plan, true, |p, q| {
+                    a.polygon.segment_distance(site.to_site(p), site.to_site(q))
+                })
+            })
             .collect();
         let mut w = per_area[0].clone();
         let mut area = vec![0usize; plan.n];

@@ -204,6 +204,32 @@ fn percentile(v: &[f64], p: f64) -> f64 {
     v[k - 1]
 }
 
+#[cfg(test)]
+impl SeedFlight {
+    /// A flight of `seed` whose closest approach is `closest_m` and nothing else happened.
+    pub(crate) fn quiet(seed: u64, closest_m: f64) -> SeedFlight {
+        SeedFlight {
+            seed,
+            closest_m,
+            closest_at_s: 0.0,
+            collision: false,
+            collisions: 0,
+            worst_error_m: 0.0,
+            rms_error_m: 0.0,
+            over: Vec::new(),
+            fails: false,
+            filtered: 0,
+            events: Vec::new(),
+            left_bubble: 0,
+            hard_fence_cut: 0,
+            fell: 0,
+            fell_in_audience: 0,
+            impacts_m: Vec::new(),
+            trace: Vec::new(),
+        }
+    }
+}
+
 /// Flies seed `seed` of `show` (planned as `plan`) in `lane` of `fleet`; also returns the
 /// backend's name and adapter.
 fn fly_seed(
@@ -480,23 +506,11 @@ mod tests {
     #[test]
     fn a_value_just_over_its_limit_is_printed_over_it() {
         let flight = SeedFlight {
-            seed: 2,
-            closest_m: 3.001,
             closest_at_s: 98.0,
-            collision: false,
-            collisions: 0,
             worst_error_m: 0.49,
             rms_error_m: 0.1,
             over: vec![("descent rate (m/s)".into(), 2.003, 2.0, 0.1)],
-            fails: false,
-            filtered: 0,
-            events: Vec::new(),
-            left_bubble: 0,
-            hard_fence_cut: 0,
-            fell: 0,
-            fell_in_audience: 0,
-            impacts_m: Vec::new(),
-            trace: Vec::new(),
+            ..SeedFlight::quiet(2, 3.001)
         };
         let v = Verdict {
             show: "comet".into(),

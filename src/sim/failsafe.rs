@@ -111,8 +111,8 @@ pub struct Monitor {
     bubble_since: Vec<Option<f64>>,
     bubble_acted: Vec<bool>,
     fence_since: Vec<Option<f64>>,
-    /// The report so far.
-    pub report: FailsafeReport,
+    /// Every action taken so far, in time order.
+    events: Vec<FailsafeEvent>,
 }
 
 impl Monitor {
@@ -126,7 +126,7 @@ impl Monitor {
             bubble_since: vec![None; n],
             bubble_acted: vec![false; n],
             fence_since: vec![None; n],
-            report: FailsafeReport::default(),
+            events: Vec::new(),
         }
     }
 
@@ -219,7 +219,7 @@ impl Monitor {
     }
 
     fn event(&mut self, i: usize, t: f64, what: &str, mode: Option<FaultMode>) {
-        self.report.events.push(FailsafeEvent {
+        self.events.push(FailsafeEvent {
             drone: i,
             time_s: t,
             what: what.into(),
@@ -239,7 +239,7 @@ impl Monitor {
             drift_flagged: count(&self.flagged),
             left_bubble: count(&self.left),
             outside_bubble_at_end: count(&self.outside),
-            events: self.report.events.clone(),
+            events: self.events.clone(),
         }
     }
 }
