@@ -95,12 +95,12 @@ enum Cmd {
 #[derive(clap::Args)]
 struct EnvelopeArgs {
     /// Show file (TOML), or a Skybrush show straight in.
-    show: PathBuf,
+    show: Option<PathBuf>,
     #[command(flatten)]
     world: WorldArgs,
-    /// Output folder.
+    /// Output folder (its cells/ keep each cell flown: a killed run resumes there).
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
     /// Seeds a cell flies at most (a cell stops at its first failing seed).
     #[arg(long, default_value_t = 20)]
     seeds: usize,
@@ -117,6 +117,18 @@ struct EnvelopeArgs {
     /// No per-cell lines.
     #[arg(long)]
     quiet: bool,
+    /// On a cluster: fly only directions I*K .. I*K+K-1 (K = --chunk) into --out's cells/
+    /// (default: $SLURM_ARRAY_TASK_ID or $JOB_COMPLETION_INDEX when set, else every
+    /// direction); then --collect DIR.
+    #[arg(long)]
+    index: Option<usize>,
+    /// Directions per task K (default 1).
+    #[arg(long, default_value_t = 1)]
+    chunk: usize,
+    /// Assemble DIR's cells (every task's) into DIR/envelope.json, envelope.md,
+    /// envelope.png and site.png.
+    #[arg(long, value_name = "DIR")]
+    collect: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -548,39 +560,40 @@ fn cmd_adapters() -> Result<()> {
     Ok(())
 }
 
+/// Prints what the plan check found: the plan, its report, and what to do about each
+/// world or site check that fails.
+fn print_checked(path: &std::path::Path, c: &show::pipeline::Checked) {
+    print!("{}", show::describe(&c.plan));
+    print!("{}", c.report.table());
+    print_warnings(path, &c.advice);
+}
+
 /// `validate`: plan a show and check the plan.
 fn cmd_validate(a: ValidateArgs) -> Result<()> {
     let start = Instant::now();
-    let sh = show::open::open(&a.show, &a.world.flags())?;
-    let plan = show::plan::plan(&sh)?;
-    // The world sections depend on the plan's duration: check them too.
-    let sc = show::fly::scenario(&sh, &plan)?;
+    let c = show::pipeline::check_path(&a.show, &a.world.flags())?;
     let _lock = a
         .out
         .as_deref()
         .map(swarmlight::lock::lock_dir)
         .transpose()?;
-    print_warnings(&a.show, &sc.warnings);
-    if !sc.world.is_calm() || sh.ki > 0.0 {
-        println!("world: {}", sc.world.summary());
+    print_warnings(&a.show, &c.scenario.warnings);
+    if !c.scenario.world.is_calm() || c.show.ki > 0.0 {
+        println!("world: {}", c.scenario.world.summary());
     }
-    let t0 = Instant::now();
-    let mut rep = show::safety::check_plan(&plan, &sh.limits);
-    let fits = show::world_checks(&sh, &plan, &mut rep);
-    let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
-    print!("{}", show::describe(&plan));
-    print!("{}", rep.table());
-    print_warnings(&a.show, &fits);
+    print_checked(&a.show, &c);
     if a.skyc && a.out.is_none() {
         return Err(cli_error(
             "--skyc",
             "needs --out DIR (it writes DIR/show.skyc)".into(),
         ));
     }
+    let mut phases = c.phases.clone();
+    phases.setup_s = None;
     if let Some(dir) = &a.out {
-        show::write_reports(dir, &sh, &plan, &[&rep])?;
+        show::write_reports(dir, &c.show, &c.plan, &[&c.report])?;
         if a.skyc {
-            write_skyc(&a.show, &sh, &plan, &rep, dir)?;
+            write_skyc(&a.show, &c.show, &c.plan, &c.report, dir)?;
         }
         phases.total_s = start.elapsed().as_secs_f64();
         phases.write(dir)?;
@@ -591,12 +604,22 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
     }
     phases.total_s = start.elapsed().as_secs_f64();
     println!("{}", phases.line());
-    show::safety::verdict(&[&rep])
+    c.verdict_of(None)
 }
 
 /// `envelope`: the highest wind that holds per direction.
 fn cmd_envelope(a: EnvelopeArgs) -> Result<()> {
     let start = Instant::now();
+    if let Some(dir) = &a.collect {
+        let (e, picture) = show::envelope::store::collect(dir)?;
+        return envelope_written(&e, picture.as_ref(), dir);
+    }
+    let (Some(path), Some(out)) = (&a.show, &a.out) else {
+        return Err(cli_error(
+            "envelope",
+            "needs SHOW --out DIR (or --collect DIR)".into(),
+        ));
+    };
     let parts: Vec<&str> = a.speeds.split(':').collect();
     let num = |s: &str| s.trim().parse::<f64>().ok();
     let (lo, hi, step) = match parts.as_slice() {
@@ -607,75 +630,79 @@ fn cmd_envelope(a: EnvelopeArgs) -> Result<()> {
         _ => (f64::NAN, 0.0, 0.0),
     };
     let grid = show::envelope::Grid::new(a.from, lo, hi, step, a.seeds)?;
-    if a.world.wind.is_some() {
-        return Err(cli_error(
-            "--wind",
-            "is what the envelope varies: give --speeds and --from (and --wind-at for the height)"
-                .into(),
-        ));
-    }
-    let mut flags = a.world.flags();
-    flags.keep_plan = true;
-    let sh = show::open::open(&a.show, &flags)?;
-    let plan = show::plan::plan(&sh)?;
-    let _lock = swarmlight::lock::lock_dir(&a.out)?;
+    let dirs = grid.from_deg.len();
+    let slice = swarmlight::sweep::slice(a.index, a.chunk, dirs)?;
+    let source = show::open::Source::read(path)?;
+    let c = show::envelope::prepare(source, &a.world.flags())?;
+    // Tasks of one envelope share the folder: only a whole envelope takes the lock.
+    let _lock = match slice {
+        None => Some(swarmlight::lock::lock_dir(out)?),
+        Some(_) => None,
+    };
     let threads = std::thread::available_parallelism().map_or(1, |k| k.get());
     let backend = a
         .backend
-        .map_or(sh.backend.as_str(), |b| b.choice().name())
+        .map_or(c.show.backend.as_str(), |b| b.choice().name())
         .to_string();
     let quiet = a.quiet;
-    // Each cell's world, against the plan `sh` was made for (read once, not per cell).
-    let cell_show = |v: [f64; 3]| {
-        let mut f = flags.clone();
-        f.wind = Some(v.to_vec());
-        f.keep_plan = false;
-        let mut s = show::open::open(&a.show, &f)?;
-        show::open::keep_plan_of(&mut s, &sh);
-        Ok(s)
-    };
-    let fly = |s: &show::file::Show, seeds: &[u64]| {
-        show::verdict::fly_list(s, &plan, seeds, threads, &backend, &|_| {}).map(|r| r.0)
-    };
     let log = |line: &str| {
         if !quiet {
             eprintln!("{line}");
         }
     };
-    let (directions, flights) = show::envelope::walk(&sh, &grid, threads, &cell_show, &fly, &log)?;
-    let sc = show::fly::scenario(&sh, &plan)?;
-    // The drone's own limit as a wind at the reference height: for the show's highest
-    // keyframe, where the profile blows hardest.
-    let z_top = plan.keyframes.iter().map(|p| p.z).fold(0.0, f64::max);
-    let factor = sc
-        .world
-        .profile
-        .map_or(1.0, |p| p.factor(z_top - sc.ground_z));
-    let e = show::envelope::Envelope {
-        show: sh.name.clone(),
-        site: sh.site.as_ref().map(|s| s.name.clone()),
-        measured_at_m: flags.wind_at,
-        world: sc.world.summary(),
-        seeds: grid.seeds,
-        drone_limit_mps: sh.drone.envelope.top_airspeed() / factor,
-        directions,
-        flights,
-        full_grid_flights: grid.full(),
-        wall_s: start.elapsed().as_secs_f64(),
+    let range = match &slice {
+        Some((r, what)) => {
+            println!(
+                "{}: directions {}..={} of {dirs} ({what})",
+                c.show.name,
+                r.start,
+                r.end - 1
+            );
+            r.clone()
+        }
+        None => 0..dirs,
     };
-    let picture = sh.site.as_ref().map(|site| show::envelope::SitePicture {
-        site,
-        footprint: plan
-            .keyframes
-            .iter()
-            .map(|&p| site.to_site(p).to_array())
-            .collect(),
-    });
-    show::envelope::write(&e, picture.as_ref(), &a.out)?;
-    print!("{}", show::envelope::markdown(&e));
+    let (mut e, info, resumed) =
+        show::envelope::run(&c, &grid, range, threads, &backend, out, &log)?;
+    let cells: usize = e
+        .directions
+        .iter()
+        .map(|d| d.cells.iter().filter(|c| c.holds.is_some()).count())
+        .sum();
+    if resumed > 0 {
+        println!(
+            "{resumed} of {cells} cells read back from {}/cells (an earlier run's), {} flown now",
+            out.display(),
+            cells - resumed
+        );
+    }
+    if slice.is_some() {
+        print!("{}", show::envelope::markdown(&e));
+        println!(
+            "{cells} cells, {} flights, in {:.1} s into {}/cells (collect with: swarmlight envelope --collect {})",
+            e.flights,
+            start.elapsed().as_secs_f64(),
+            out.display(),
+            out.display()
+        );
+        return Ok(());
+    }
+    e.wall_s = start.elapsed().as_secs_f64();
+    envelope_written(&e, info.picture.as_ref(), out)
+}
+
+/// Writes the envelope's files into `out`, prints it, and fails (exit code 3) when no
+/// speed holds from some direction.
+fn envelope_written(
+    e: &show::envelope::Envelope,
+    picture: Option<&show::envelope::SitePicture>,
+    out: &std::path::Path,
+) -> Result<()> {
+    show::envelope::write(e, picture, out)?;
+    print!("{}", show::envelope::markdown(e));
     println!(
         "wrote {0}/envelope.json, {0}/envelope.md and {0}/envelope.png{1}",
-        a.out.display(),
+        out.display(),
         if picture.is_some() {
             " and site.png"
         } else {
@@ -711,65 +738,57 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
         ));
     }
     let start = Instant::now();
-    let sh = show::open::open(&a.show, &a.world.flags())?;
-    let plan = show::plan::plan(&sh)?;
+    let c = show::pipeline::check_path(&a.show, &a.world.flags())?;
     let _lock = swarmlight::lock::lock_dir(&a.out)?;
-    let t0 = Instant::now();
-    let mut plan_rep = show::safety::check_plan(&plan, &sh.limits);
-    let fits = show::world_checks(&sh, &plan, &mut plan_rep);
-    let mut phases = show::phases::Phases::of_plan(&plan, t0.elapsed().as_secs_f64());
-    print!("{}", show::describe(&plan));
-    print!("{}", plan_rep.table());
-    print_warnings(&a.show, &fits);
+    print_checked(&a.show, &c);
+    print_warnings(&a.show, &c.scenario.warnings);
     if let Some(n) = a.seeds {
-        return show_seeds(&a, &sh, &plan, &plan_rep, n);
+        return show_seeds(&a, &c, n);
     }
+    let (sh, plan, sc) = (&c.show, &c.plan, &c.scenario);
+    let mut phases = c.phases.clone();
     let t0 = Instant::now();
-    let sc = show::fly::scenario(&sh, &plan)?;
-    print_warnings(&a.show, &sc.warnings);
-    let mut be = open_backend(&sc, a.backend, BackendChoice::Auto)?;
-    let look = Look::of_show(&sh, &plan);
-    let frames = frames_for(&sc, &look, &a.out, &a.look, false)?;
+    let mut be = open_backend(sc, a.backend, BackendChoice::Auto)?;
+    let look = Look::of_show(sh, plan);
+    let frames = frames_for(sc, &look, &a.out, &a.look, false)?;
     let fps = frames.as_ref().map(|f| f.look.fps);
-    let mut monitor = show::safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
-    phases.setup_s = Some(t0.elapsed().as_secs_f64());
+    let mut rec = frames
+        .map(|f| swarmlight::look::record::Recorder::new(f, sc, &*be, sc.duration))
+        .transpose()?;
+    *phases.setup_s.get_or_insert(0.0) += t0.elapsed().as_secs_f64();
     let t0 = Instant::now();
-    let opts = RunOptions {
-        duration: None,
-        progress: !a.quiet,
-        kinematics: true,
-        sample_every: None,
-    };
-    let (output, written) =
-        swarmlight::look::fly(&sc, be.as_mut(), &opts, frames, &mut |s| monitor.sample(s))?;
+    let sink = rec
+        .as_mut()
+        .map(|r| r as &mut dyn swarmlight::sim::FrameSink);
+    let flight = c.fly(be.as_mut(), !a.quiet, sink)?;
+    let written = rec.map_or(Ok(0), |r| r.finish())?;
     phases.flight_s = Some(t0.elapsed().as_secs_f64());
     let t0 = Instant::now();
-    let flight_rep = monitor.report(&output.metrics.collisions);
-    print!("{}", flight_rep.table());
-    if let Some(w) = show::safety::filter_warning(&sc, &plan_rep, &flight_rep) {
+    let output = &flight.output;
+    print!("{}", flight.report.table());
+    if let Some(w) = show::safety::filter_warning(sc, &c.report, &flight.report) {
         eprintln!("warning: {}: {w}", a.show.display());
     }
-    report::write_outputs(&a.out, &output)?;
-    let during = show::during(&plan, output.metrics.worst_error_time_s);
+    report::write_outputs(&a.out, output)?;
+    let during = show::during(plan, output.metrics.worst_error_time_s);
     println!("{}", report::summary_at(&output.metrics, Some(&during)));
-    let impacts = show::site_fit::impacts(sh.site.as_ref(), &output.metrics);
     print!(
         "{}",
-        show::site_fit::describe_failsafes(sh.site.as_ref(), &output.metrics, &impacts)
+        show::site_fit::describe_failsafes(sh.site.as_ref(), &output.metrics, &flight.impacts)
     );
-    if !impacts.is_empty() {
-        let json = serde_json::to_vec_pretty(&impacts)
+    if !flight.impacts.is_empty() {
+        let json = serde_json::to_vec_pretty(&flight.impacts)
             .map_err(|e| swarmlight::Error::Backend(format!("impacts.json: {e}")))?;
         swarmlight::io::write_atomic(&a.out.join("impacts.json"), &json)?;
         println!("wrote {}/impacts.json", a.out.display());
     }
-    show::write_reports(&a.out, &sh, &plan, &[&plan_rep, &flight_rep])?;
+    show::write_reports(&a.out, sh, plan, &[&c.report, &flight.report])?;
     if a.skyc {
-        write_skyc(&a.show, &sh, &plan, &plan_rep, &a.out)?;
+        write_skyc(&a.show, sh, plan, &c.report, &a.out)?;
     }
     if a.skybrush_csv {
         let dt = if a.export_dt > 0.0 { a.export_dt } else { 0.25 };
-        let k = show::export::write_skybrush_csv(&plan, &a.out.join("skybrush"), dt)?;
+        let k = show::export::write_skybrush_csv(plan, &a.out.join("skybrush"), dt)?;
         println!("wrote {k} Skybrush CSVs to {}/skybrush", a.out.display());
     }
     if a.export_dt > 0.0 {
@@ -780,7 +799,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
             ground_z: sc.ground_z,
         };
         let wind = sc.world.windy().then_some(&wind);
-        let k = show::export::write_csv(&plan, &a.out.join("trajectories"), a.export_dt, wind)?;
+        let k = show::export::write_csv(plan, &a.out.join("trajectories"), a.export_dt, wind)?;
         println!("wrote {k} trajectories to {}/trajectories", a.out.display());
     }
     if written > 0 {
@@ -791,30 +810,24 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
     phases.total_s = start.elapsed().as_secs_f64();
     phases.write(&a.out)?;
     println!("{}", phases.line());
-    show::safety::verdict(&[&plan_rep, &flight_rep])
+    c.verdict_of(Some(&flight))
 }
 
 /// `show --seeds N`: the verdict over N seeds of the world, every core busy.
-fn show_seeds(
-    a: &ShowArgs,
-    sh: &show::file::Show,
-    plan: &show::plan::Plan,
-    plan_rep: &show::safety::Report,
-    n: usize,
-) -> Result<()> {
-    let sc = show::fly::scenario(sh, plan)?;
-    print_warnings(&a.show, &sc.warnings);
+fn show_seeds(a: &ShowArgs, c: &show::pipeline::Checked, n: usize) -> Result<()> {
     let threads = std::thread::available_parallelism().map_or(1, |k| k.get());
-    let backend = a.backend.map_or(sh.backend.as_str(), |b| b.choice().name());
+    let backend = a
+        .backend
+        .map_or(c.show.backend.as_str(), |b| b.choice().name());
     let t0 = Instant::now();
     let quiet = a.quiet;
-    let v = show::verdict::fly_seeds(sh, plan, sh.seed, n, threads, backend, &|line| {
+    let v = c.verdict(n, threads, backend, &|line| {
         if !quiet {
             eprintln!("{line}");
         }
     })?;
     show::verdict::write(&v, &a.out)?;
-    show::write_reports(&a.out, sh, plan, &[plan_rep])?;
+    show::write_reports(&a.out, &c.show, &c.plan, &[&c.report])?;
     println!("{}", v.line());
     let on = match &v.adapter {
         Some(ad) => format!("the GPU backend ({ad}), one at a time"),
@@ -825,7 +838,7 @@ fn show_seeds(
         t0.elapsed().as_secs_f64(),
         a.out.display()
     );
-    show::safety::verdict(&[plan_rep])?;
+    c.verdict_of(None)?;
     if v.failed > 0 {
         return Err(swarmlight::error::Error::Safety(format!(
             "{} of {n} seeds fail the verdict (see {}/verdict.md)",

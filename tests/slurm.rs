@@ -15,16 +15,25 @@ fn slurm_up() -> bool {
         .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains("idle"))
 }
 
+/// Whether the test of `what` skips: no Slurm answers (a failure instead when
+/// `SWARMLIGHT_REQUIRE_SLURM` is set).
+fn skipped(what: &str) -> bool {
+    if slurm_up() {
+        return false;
+    }
+    let required =
+        std::env::var("SWARMLIGHT_REQUIRE_SLURM").is_ok_and(|v| !v.is_empty() && v != "0");
+    assert!(
+        !required,
+        "SWARMLIGHT_REQUIRE_SLURM is set but no Slurm answers (sinfo)"
+    );
+    eprintln!("SKIPPED slurm {what}: no Slurm cluster answers (start one: assets/scripts/slurm-single-node.sh)");
+    true
+}
+
 #[test]
 fn a_slurm_job_array_runs_the_sweep_like_a_local_run() {
-    if !slurm_up() {
-        let required =
-            std::env::var("SWARMLIGHT_REQUIRE_SLURM").is_ok_and(|v| !v.is_empty() && v != "0");
-        assert!(
-            !required,
-            "SWARMLIGHT_REQUIRE_SLURM is set but no Slurm answers (sinfo)"
-        );
-        eprintln!("SKIPPED slurm: no Slurm cluster answers (start one: assets/scripts/slurm-single-node.sh)");
+    if skipped("sweep") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -103,6 +112,91 @@ fn a_slurm_job_array_runs_the_sweep_like_a_local_run() {
     assert_eq!(read(&local), read(&array));
     println!(
         "slurm job {job}: 3 array tasks, 6 runs, in {:.1} s",
+        start.elapsed().as_secs_f64()
+    );
+}
+
+/// The envelope through the scheduler: the shipped `assets/deploy/slurm/envelope.sbatch` as
+/// a job array of three tasks (directions in chunks of 3), collected, equals the same
+/// envelope run locally.
+#[test]
+fn a_slurm_job_array_runs_the_envelope_like_a_local_run() {
+    if skipped("envelope") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_swarmlight");
+    let (show, site) = (asset("shows/first_show.toml"), asset("sites/lakeside.toml"));
+    let (local, array) = (dir.path().join("local"), dir.path().join("array"));
+    // The sbatch file's defaults: measured at 10 m, light turbulence.
+    let o = Command::new(bin)
+        .arg("envelope")
+        .arg(&show)
+        .arg("--site")
+        .arg(&site)
+        .args(["--wind-at", "10", "--turbulence", "light", "--seeds", "2"])
+        .args(["--speeds", "8:12:2", "--quiet", "--out"])
+        .arg(&local)
+        .env_remove("SLURM_ARRAY_TASK_ID")
+        .output()
+        .unwrap();
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(3)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let start = Instant::now();
+    let o = Command::new("sbatch")
+        .args([
+            "--parsable",
+            "--wait",
+            "--time=5",
+            "--array=0-2",
+            "--cpus-per-task=1",
+            "--mem=1G",
+        ])
+        .arg(format!("--chdir={}", dir.path().display()))
+        .arg(format!(
+            "--export=ALL,SHOW={},SITE={},OUT={},CHUNK=3,SEEDS=2,SPEEDS=8:12:2,SWARMLIGHT={bin}",
+            show.display(),
+            site.display(),
+            array.display()
+        ))
+        .arg(asset("deploy/slurm/envelope.sbatch"))
+        .output()
+        .unwrap();
+    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    let logs: Vec<String> = (0..3)
+        .map(|k| {
+            std::fs::read_to_string(
+                dir.path()
+                    .join(format!("swarmlight-envelope-{job}_{k}.out")),
+            )
+            .unwrap_or_default()
+        })
+        .collect();
+    assert!(
+        o.status.success(),
+        "sbatch job {job}: {} {logs:?}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for (k, l) in logs.iter().enumerate() {
+        assert!(l.contains("(SLURM_ARRAY_TASK_ID)"), "task {k}: {l}");
+    }
+    let o = Command::new(bin)
+        .args(["envelope", "--collect"])
+        .arg(&array)
+        .output()
+        .unwrap();
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(3)),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let read = |d: &std::path::Path| common::json(d.join("envelope.json"));
+    assert_eq!(read(&local)["directions"], read(&array)["directions"]);
+    println!(
+        "slurm job {job}: 3 array tasks, 8 directions, in {:.1} s",
         start.elapsed().as_secs_f64()
     );
 }

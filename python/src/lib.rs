@@ -279,59 +279,68 @@ fn run<'py>(
     Ok((metrics, tel, pos, times, notice))
 }
 
-/// Plans a show and checks the plan as `swarmlight validate` does: returns (plan summary,
-/// plan report) as JSON.
+/// The show source of a Python call: its text when given (a `Scenario`), else the file at
+/// `path` (a show file, a `.skyc`, a CSV zip or folder).
+fn source(text: Option<&str>, path: &Path) -> swarmlight::Result<swarmlight::show::open::Source> {
+    match text {
+        Some(t) => Ok(swarmlight::show::open::Source::text(t, path)),
+        None => swarmlight::show::open::Source::read(path),
+    }
+}
+
+/// The world flags of a Python call, from a JSON object of the CLI's flags (`wind`,
+/// `wind_at`, `turbulence`, `position_error`, `site`, `keep_plan`).
+fn world_flags(world: &str) -> PyResult<swarmlight::show::open::WorldFlags> {
+    serde_json::from_str(world).map_err(|e| PyValueError::new_err(format!("world flags: {e}")))
+}
+
+/// Plans a show and checks the plan as `swarmlight validate` does (the same pipeline):
+/// returns (plan summary, plan report) as JSON.
 #[pyfunction]
-fn validate(py: Python<'_>, text: &str, path: &str) -> PyResult<(String, String)> {
-    let path = PathBuf::from(path);
+#[pyo3(signature = (text, path, world="{}"))]
+fn validate(
+    py: Python<'_>,
+    text: Option<&str>,
+    path: &str,
+    world: &str,
+) -> PyResult<(String, String)> {
+    let (path, flags) = (PathBuf::from(path), world_flags(world)?);
     let r = py.allow_threads(|| -> swarmlight::Result<_> {
-        let sh = swarmlight::show::file::Show::from_toml(text, &path)?;
-        let plan = swarmlight::show::plan::plan(&sh)?;
-        let _ = swarmlight::show::fly::scenario(&sh, &plan)?;
-        let mut rep = swarmlight::show::safety::check_plan(&plan, &sh.limits);
-        let _ = swarmlight::show::world_checks(&sh, &plan, &mut rep);
-        Ok((
-            summary(&sh, &plan).to_string(),
-            serde_json::to_string(&rep)?,
-        ))
+        let c = swarmlight::show::pipeline::check(source(text, &path)?, &flags)?;
+        Ok((summary(&c).to_string(), serde_json::to_string(&c.report)?))
     });
     r.map_err(py_err)
 }
 
-/// Plans, checks and flies a show as `swarmlight show` does (no files written): returns
-/// (plan summary, plan report, flight report, metrics) as JSON.
+/// Plans, checks and flies a show as `swarmlight show` does (the same pipeline, no files
+/// written): returns (plan summary, plan report, flight report, metrics, impacts) as JSON.
 #[pyfunction]
-#[pyo3(signature = (text, path, backend="auto", progress=true))]
+#[pyo3(signature = (text, path, world="{}", backend="auto", progress=true))]
 fn fly_show(
     py: Python<'_>,
-    text: &str,
+    text: Option<&str>,
     path: &str,
+    world: &str,
     backend: &str,
     progress: bool,
-) -> PyResult<(String, String, String, String)> {
+) -> PyResult<(String, String, String, String, String)> {
     let choice = choice(backend)?;
-    let path = PathBuf::from(path);
+    let (path, flags) = (PathBuf::from(path), world_flags(world)?);
     let r = py.allow_threads(|| -> Result<_, Stop> {
-        let sh = swarmlight::show::file::Show::from_toml(text, &path)?;
-        let plan = swarmlight::show::plan::plan(&sh)?;
-        let mut plan_rep = swarmlight::show::safety::check_plan(&plan, &sh.limits);
-        let _ = swarmlight::show::world_checks(&sh, &plan, &mut plan_rep);
-        let sc = swarmlight::show::fly::scenario(&sh, &plan)?;
-        let (mut be, _) = sc.backend(choice)?;
-        let mut monitor = swarmlight::show::safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
-        let opts = RunOptions {
-            duration: None,
-            progress,
-            kinematics: true,
-            sample_every: None,
-        };
-        let (out, _) = fly_tapped(&sc, be.as_mut(), &opts, false, &mut |s| monitor.sample(s))?;
-        let flight = monitor.report(&out.metrics.collisions);
+        let c = swarmlight::show::pipeline::check(source(text, &path)?, &flags)?;
+        let (mut be, _) = c.scenario.backend(choice)?;
+        let mut tap = Tap::new(&c.scenario, false);
+        let f = c.fly(be.as_mut(), progress, Some(&mut tap));
+        if tap.stopped {
+            return Err(Stop::Interrupted);
+        }
+        let f = f?;
         Ok((
-            summary(&sh, &plan).to_string(),
-            json(&plan_rep)?,
-            json(&flight)?,
-            json(&out.metrics)?,
+            summary(&c).to_string(),
+            json(&c.report)?,
+            json(&f.report)?,
+            json(&f.output.metrics)?,
+            json(&f.impacts)?,
         ))
     });
     r.map_err(stop_err)
@@ -384,17 +393,18 @@ fn sweep(py: Python<'_>, path: &str, out: &str, jobs: Option<usize>) -> PyResult
     r.map_err(stop_err)
 }
 
-/// The verdict over seeds, as `swarmlight show --seeds N`: plans and checks the show, then
-/// flies `seeds` seeds of its world (the show's seed and the next) on `backend`, on the CPU
-/// `workers` at a time, on the GPU one at a time;
-/// returns (plan summary, plan report, verdict) as JSON.
+/// The verdict over seeds, as `swarmlight show --seeds N` (the same pipeline): plans and
+/// checks the show, then flies `seeds` seeds of its world (the show's seed and the next) on
+/// `backend`, on the CPU `workers` at a time, on the GPU one at a time; returns (plan
+/// summary, plan report, verdict) as JSON.
 #[pyfunction]
-#[pyo3(signature = (text, path, seeds, backend="auto", workers=None))]
+#[pyo3(signature = (text, path, seeds, world="{}", backend="auto", workers=None))]
 fn verdict(
     py: Python<'_>,
-    text: &str,
+    text: Option<&str>,
     path: &str,
     seeds: usize,
+    world: &str,
     backend: &str,
     workers: Option<usize>,
 ) -> PyResult<(String, String, String)> {
@@ -402,38 +412,74 @@ fn verdict(
         return Err(PyValueError::new_err("seeds = 0: fly at least one seed"));
     }
     choice(backend)?;
-    let path = PathBuf::from(path);
+    let (path, flags) = (PathBuf::from(path), world_flags(world)?);
     let r = py.allow_threads(|| -> Result<_, Stop> {
-        let sh = swarmlight::show::file::Show::from_toml(text, &path)?;
-        let plan = swarmlight::show::plan::plan(&sh)?;
-        let mut plan_rep = swarmlight::show::safety::check_plan(&plan, &sh.limits);
-        let _ = swarmlight::show::world_checks(&sh, &plan, &mut plan_rep);
+        let c = swarmlight::show::pipeline::check(source(text, &path)?, &flags)?;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let log = |_: &str| {};
-        let v = swarmlight::show::verdict::fly_seeds(
-            &sh,
-            &plan,
-            sh.seed,
-            seeds,
+        let v = c.verdict(seeds, workers.unwrap_or(cores), backend, &|_| {})?;
+        Ok((summary(&c).to_string(), json(&c.report)?, json(&v)?))
+    });
+    r.map_err(stop_err)
+}
+
+/// The wind envelope, as `swarmlight envelope` (the same pipeline): plans the show once for
+/// its file's wind, flies the grid of `from_deg` (None: 8 directions) × speeds
+/// `lo..=hi` by `step` at the reference height over up to `seeds` seeds a cell, keeping each
+/// cell in `out/cells` (a rerun reads them back), and writes `envelope.json`, `.md`, `.png`
+/// (and `site.png`) into `out`; returns `envelope.json`'s text.
+#[pyfunction]
+#[pyo3(signature = (text, path, out, seeds, speeds, from_deg=None, world="{}", backend="auto", workers=None))]
+#[allow(clippy::too_many_arguments)]
+fn envelope(
+    py: Python<'_>,
+    text: Option<&str>,
+    path: &str,
+    out: &str,
+    seeds: usize,
+    speeds: (f64, f64, f64),
+    from_deg: Option<f64>,
+    world: &str,
+    backend: &str,
+    workers: Option<usize>,
+) -> PyResult<String> {
+    choice(backend)?;
+    let (path, out, flags) = (PathBuf::from(path), PathBuf::from(out), world_flags(world)?);
+    let r = py.allow_threads(|| -> Result<_, Stop> {
+        use swarmlight::show::envelope as env;
+        let grid = env::Grid::new(from_deg, speeds.0, speeds.1, speeds.2, seeds)?;
+        let c = env::prepare(source(text, &path)?, &flags)?;
+        let _lock = swarmlight::lock::lock_dir(&out)?;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let dirs = 0..grid.from_deg.len();
+        let (e, info, _) = env::run(
+            &c,
+            &grid,
+            dirs,
             workers.unwrap_or(cores),
             backend,
-            &log,
+            &out,
+            &|_| {},
         )?;
-        Ok((summary(&sh, &plan).to_string(), json(&plan_rep)?, json(&v)?))
+        env::write(&e, info.picture.as_ref(), &out)?;
+        if interrupted() {
+            return Err(Stop::Interrupted);
+        }
+        json(&e)
     });
     r.map_err(stop_err)
 }
 
 /// What `validate` and `show` say of a plan.
-fn summary(
-    sh: &swarmlight::show::file::Show,
-    plan: &swarmlight::show::plan::Plan,
-) -> serde_json::Value {
+fn summary(c: &swarmlight::show::pipeline::Checked) -> serde_json::Value {
+    let (sh, plan) = (&c.show, &c.plan);
     serde_json::json!({
         "name": sh.name,
         "drones": plan.n,
         "duration_s": plan.duration_s,
         "scenes": plan.scenes.iter().map(|s| &s.name).collect::<Vec<_>>(),
+        "site": sh.site.as_ref().map(|s| &s.name),
+        "advice": c.advice,
+        "warnings": c.scenario.warnings,
         "describe": swarmlight::show::describe(plan),
     })
 }
@@ -541,6 +587,7 @@ fn _swarmlight(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(verdict, m)?)?;
+    m.add_function(wrap_pyfunction!(envelope, m)?)?;
     m.add_function(wrap_pyfunction!(frames, m)?)?;
     m.add_function(wrap_pyfunction!(read_png, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

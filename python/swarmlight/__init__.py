@@ -31,6 +31,7 @@ __all__ = [
     "validate",
     "show",
     "sweep",
+    "envelope",
     "compare",
     "Rows",
     "SwarmlightError",
@@ -240,6 +241,7 @@ class ShowResult:
         self.reports = reports
         self.metrics = metrics
         self.verdict: Optional[Dict[str, Any]] = None
+        self.impacts: List[Dict[str, Any]] = []
 
     @property
     def ok(self) -> bool:
@@ -274,35 +276,100 @@ def _raise_if(res: ShowResult, raise_unsafe: bool) -> ShowResult:
     return res
 
 
-def validate(show_file: Union[Scenario, PathLike], raise_unsafe: bool = False) -> ShowResult:
+def _source(s: Union[Scenario, PathLike]) -> "tuple[Optional[str], str]":
+    """A show's (text, path): a :class:`Scenario`'s text, or a path read by the crate (so a
+    ``.skyc``, a CSV zip or a CSV folder opens as ``swarmlight show PATH`` opens it)."""
+    if isinstance(s, Scenario):
+        return s.text, s.path
+    return None, os.fspath(s)
+
+
+def _world(wind: Optional[List[float]] = None, wind_at: Optional[float] = None,
+           turbulence: Optional[str] = None, position_error: Optional[str] = None,
+           site: Optional[PathLike] = None, keep_plan: bool = False) -> str:
+    """The CLI's world flags (``--wind``, ``--wind-at``, ``--turbulence``,
+    ``--position-error``, ``--site``, ``--keep-plan``) as the extension takes them."""
+    d: Dict[str, Any] = {"keep_plan": bool(keep_plan)}
+    if wind is not None:
+        d["wind"] = [float(x) for x in wind]
+    if wind_at is not None:
+        d["wind_at"] = float(wind_at)
+    if turbulence is not None:
+        d["turbulence"] = turbulence
+    if position_error is not None:
+        d["position_error"] = position_error
+    if site is not None:
+        d["site"] = os.fspath(site)
+    return json.dumps(d)
+
+
+def validate(show_file: Union[Scenario, PathLike], raise_unsafe: bool = False,
+             **world: Any) -> ShowResult:
     """Plans a show and checks the plan, as ``swarmlight validate``; with
-    ``raise_unsafe=True`` a broken limit raises :class:`UnsafeShow` instead."""
-    sc = _scenario(show_file)
-    plan, rep = _ext.validate(sc.text, sc.path)
+    ``raise_unsafe=True`` a broken limit raises :class:`UnsafeShow` instead.
+
+    ``show_file`` is a :class:`Scenario` or a path (a show file, a ``.skyc``, a CSV zip or
+    folder). The keywords are the CLI's world flags: ``wind=[x, y, z]`` (m/s),
+    ``wind_at`` (m), ``turbulence``, ``position_error``, ``site`` (a site file) and
+    ``keep_plan``."""
+    text, path = _source(show_file)
+    plan, rep = _ext.validate(text, path, _world(**world))
     return _raise_if(ShowResult(json.loads(plan), [Report(json.loads(rep))]), raise_unsafe)
 
 
 def show(show_file: Union[Scenario, PathLike], seeds: int = 1, backend: str = "auto",
          progress: bool = True, raise_unsafe: bool = False,
-         workers: Optional[int] = None) -> ShowResult:
+         workers: Optional[int] = None, **world: Any) -> ShowResult:
     """Plans, checks and flies a show, as ``swarmlight show`` (no files written); the
-    result holds the plan's and the flight's reports and the flight's metrics.
+    result holds the plan's and the flight's reports, the flight's metrics and, where drones
+    fell, ``result.impacts`` (where, and how far from the nearest audience area).
 
     With ``seeds > 1`` it gives the verdict over seeds instead, as ``show --seeds N``: the
     show's seed and the next ``seeds - 1`` of its world on ``backend`` (``workers`` at a
     time on the CPU, one at a time on the GPU), in
     ``result.verdict`` (closest approach over seeds, breaches, collisions, every seed); the
-    result is ok when the plan holds and no seed fails."""
-    sc = _scenario(show_file)
+    result is ok when the plan holds and no seed fails. The keywords are the world flags of
+    :func:`validate`."""
+    text, path = _source(show_file)
+    w = _world(**world)
     if seeds > 1:
-        plan, prep, v = _ext.verdict(sc.text, sc.path, seeds, backend, workers)
+        plan, prep, v = _ext.verdict(text, path, seeds, w, backend, workers)
         res = ShowResult(json.loads(plan), [Report(json.loads(prep))])
         res.verdict = json.loads(v)
         return _raise_if(res, raise_unsafe)
-    plan, prep, frep, metrics = _ext.fly_show(sc.text, sc.path, backend, progress)
+    plan, prep, frep, metrics, impacts = _ext.fly_show(text, path, w, backend, progress)
     res = ShowResult(json.loads(plan), [Report(json.loads(prep)), Report(json.loads(frep))],
                      json.loads(metrics))
+    res.impacts = json.loads(impacts)
     return _raise_if(res, raise_unsafe)
+
+
+def envelope(show_file: Union[Scenario, PathLike], seeds: int = 20,
+             speeds: "tuple[float, float, float]" = (0.0, 16.0, 1.0),
+             from_deg: Optional[float] = None, out: Optional[PathLike] = None,
+             backend: str = "auto", workers: Optional[int] = None,
+             **world: Any) -> Dict[str, Any]:
+    """The wind envelope, as ``swarmlight envelope``: plans the show once for its file's
+    wind, then flies mean winds from 8 directions (or ``from_deg``, degrees clockwise from
+    north) at speeds ``lo..=hi`` by ``step`` m/s at the reference height (``wind_at``), up
+    to ``seeds`` seeds a cell (a cell stops at its first failing seed, a direction at its
+    first failing speed).
+
+    Writes ``envelope.json``, ``envelope.md``, ``envelope.png`` (and ``site.png`` with a
+    site) and the cells into ``out`` (default a new temporary folder; a rerun into the same
+    folder reads finished cells back). Returns ``envelope.json`` as a dict, with
+    ``"folder"``: per direction ``highest_holding_mps``, ``first_failing_mps``, what failed,
+    every cell with its Clopper–Pearson bound. The keywords are the world flags of
+    :func:`validate` but ``wind`` (the envelope varies it)."""
+    import tempfile
+
+    folder = os.fspath(out) if out is not None else tempfile.mkdtemp(prefix="swarmlight-envelope-")
+    text, path = _source(show_file)
+    lo, hi, step = speeds
+    e = json.loads(_ext.envelope(text, path, folder, seeds, (float(lo), float(hi), float(step)),
+                                 from_deg, _world(**world), backend, workers))
+    e["folder"] = folder
+    return e
 
 
 class Rows(list):

@@ -199,3 +199,59 @@ def test_frames_are_pngs_or_one_array(tmp_path):
     img = r.frames(out=tmp_path / "g", fps=1.0, size="320x180", at=2.0)
     assert img.shape == (180, 320, 3) and img.dtype.name == "uint8"
     assert img.max() > 120, "the lights are drawn"
+
+
+LAKESIDE = os.path.join(ROOT, "assets", "sites", "lakeside.toml")
+
+
+def test_the_site_and_world_flags_go_through_the_cli_pipeline(tmp_path):
+    # The Orlando case from Python: turned 7° on the lakeside site, the audience check fails
+    # (its name as the CLI's report gives it); as drawn it passes.
+    site7 = tmp_path / "site7.toml"
+    site7.write_text(open(LAKESIDE).read().replace("heading_deg = 0.0 ", "heading_deg = 7.0 "))
+    turned = sl.validate(FIRST_SHOW, site=str(site7))
+    names = [i["name"] for i in turned.reports[0].failures()]
+    assert names == ["distance from the audience (m)"], names
+    assert sl.validate(FIRST_SHOW, site=LAKESIDE).ok
+    assert turned.plan["site"] == "lakeside"
+    # The same report as `swarmlight validate --site ... --out`.
+    subprocess.run([BIN, "validate", FIRST_SHOW, "--site", str(site7), "--out",
+                    str(tmp_path / "cli")], capture_output=True)
+    with open(tmp_path / "cli" / "safety.json") as f:
+        assert json.load(f)[0] == turned.reports[0].to_dict()
+    with pytest.raises(sl.ConfigError, match="turbulence"):
+        sl.validate(FIRST_SHOW, turbulence="gale")
+
+
+def test_a_skyc_opens_by_path_as_in_the_cli(tmp_path):
+    subprocess.run([BIN, "validate", FIRST_SHOW, "--skyc", "--out", str(tmp_path)], check=True,
+                   capture_output=True)
+    skyc = str(tmp_path / "show.skyc")
+    res = sl.validate(skyc)
+    assert res.plan["drones"] == 64
+    # The same report as `swarmlight validate show.skyc` (the round trip's Bézier fit may
+    # bring the closest pair a hair under 3 m: whatever it finds, both find it).
+    subprocess.run([BIN, "validate", skyc, "--out", str(tmp_path / "again")],
+                   capture_output=True)
+    with open(tmp_path / "again" / "safety.json") as f:
+        assert json.load(f)[0] == res.reports[0].to_dict()
+
+
+def test_the_envelope_equals_the_cli_envelope(tmp_path):
+    args = ["--site", LAKESIDE, "--wind-at", "10", "--turbulence", "light", "--seeds", "2",
+            "--from", "135", "--speeds", "8:14:2", "--backend", "cpu", "--quiet"]
+    subprocess.run([BIN, "envelope", FIRST_SHOW, *args, "--out", str(tmp_path / "cli")],
+                   check=True, capture_output=True)
+    with open(tmp_path / "cli" / "envelope.json") as f:
+        want = json.load(f)
+    got = sl.envelope(FIRST_SHOW, seeds=2, speeds=(8, 14, 2), from_deg=135, backend="cpu",
+                      out=tmp_path / "py", site=LAKESIDE, wind_at=10, turbulence="light")
+    assert got["directions"] == want["directions"]
+    d = got["directions"][0]
+    assert d["highest_holding_mps"] is not None and d["first_failing_mps"] is not None
+    for f in ("envelope.json", "envelope.md", "envelope.png", "site.png"):
+        assert os.path.exists(os.path.join(got["folder"], f)), f
+    with pytest.raises(sl.ConfigError, match="--wind"):
+        sl.envelope(FIRST_SHOW, wind=[8.0, 0.0, 0.0])
+    with pytest.raises(sl.ConfigError, match="--seeds"):
+        sl.envelope(FIRST_SHOW, seeds=0)

@@ -11,6 +11,7 @@ pub mod font;
 pub mod formation;
 pub mod open;
 pub mod phases;
+pub mod pipeline;
 pub mod plan;
 mod points;
 mod rows;

@@ -10,7 +10,8 @@ use crate::error::{Error, Result};
 use std::path::Path;
 
 /// The world the command line asks for; `None` keeps the file's.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct WorldFlags {
     /// `wind.mean_mps`, m/s (x north, y west, z up).
     pub wind: Option<Vec<f64>>,
@@ -114,17 +115,53 @@ pub fn keep_plan_of(show: &mut Show, planned: &Show) {
     show.world_allowance_m = planned.world_allowance_m;
 }
 
+/// A show's source: the text of its file (for an imported show, a file of defaults naming
+/// it) and the path its relative paths resolve from. Read once; [`Source::open`] applies
+/// world flags to it as often as needed (the envelope opens one show per wind).
+#[derive(Clone, Debug)]
+pub struct Source {
+    /// The show file's text.
+    pub text: String,
+    /// Where it lives (errors name it; relative paths resolve from its folder).
+    pub path: std::path::PathBuf,
+}
+
+impl Source {
+    /// The source at `path`: a TOML show file, a `.skyc`, a CSV zip or a CSV folder.
+    pub fn read(path: &Path) -> Result<Source> {
+        Ok(Source {
+            text: text_of(path)?,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// A show file's text given directly (Python's `Scenario`), read as if at `path`.
+    pub fn text(text: &str, path: &Path) -> Source {
+        Source {
+            text: text.to_string(),
+            path: path.to_path_buf(),
+        }
+    }
+
+    /// The show with the world flags applied: written into the text's `[wind]` and
+    /// `[position_error]` (so they are checked as its own keys), the plan's world kept with
+    /// `keep_plan`, the site of `--site` replacing the file's `[site]`.
+    pub fn open(&self, flags: &WorldFlags) -> Result<Show> {
+        let text = with_flags(&self.text, &self.path, flags)?;
+        let mut show = Show::from_toml(&text, &self.path)?;
+        if flags.keep_plan {
+            keep_plan_of(&mut show, &Show::from_toml(&self.text, &self.path)?);
+        }
+        if let Some(site) = &flags.site {
+            show.site = Some(crate::site::Site::read(site)?);
+            show.check_site()?;
+        }
+        Ok(show)
+    }
+}
+
 /// Opens the show at `path` (a TOML show file, a `.skyc`, a CSV zip or a CSV folder) with
 /// the world flags applied.
 pub fn open(path: &Path, flags: &WorldFlags) -> Result<Show> {
-    let text = with_flags(&text_of(path)?, path, flags)?;
-    let mut show = Show::from_toml(&text, path)?;
-    if flags.keep_plan {
-        keep_plan_of(&mut show, &Show::from_toml(&text_of(path)?, path)?);
-    }
-    if let Some(site) = &flags.site {
-        show.site = Some(crate::site::Site::read(site)?);
-        show.check_site()?;
-    }
-    Ok(show)
+    Source::read(path)?.open(flags)
 }

@@ -11,12 +11,10 @@
 
 use super::file::Show;
 use super::plan::Plan;
-use super::safety::{FlightMonitor, Report};
 use crate::compare::plot::{err, png, tidy};
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
 use crate::sim::fleet::{Fleet, Lane};
-use crate::sim::{run_monitored, RunOptions};
 use plotters::prelude::*;
 use serde::Serialize;
 use std::path::Path;
@@ -243,20 +241,13 @@ fn fly_seed(
     sh.seed = seed;
     let sc = super::fly::scenario(&sh, plan)?;
     let mut be = fleet.backend(&sc, lane)?;
-    let mut mon = FlightMonitor::with_drone(sh.limits, &sh.drone);
     let mut trace = Vec::new();
-    let opts = RunOptions {
-        progress: false,
-        kinematics: true,
-        ..Default::default()
-    };
-    let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| {
+    let flight = super::pipeline::fly_monitored(&sh, &sc, be.as_mut(), false, None, &mut |s| {
         if let Some((d, _, _)) = s.closest {
             trace.push((s.t, d));
         }
-        mon.sample(s)
     })?;
-    let rep: Report = mon.report(&out.metrics.collisions);
+    let (out, rep, impacts) = (flight.output, flight.report, flight.impacts);
     let dist = &rep.items[0];
     let events = event_windows(&sc.world)
         .into_iter()
@@ -272,7 +263,6 @@ fn fly_seed(
         })
         .collect();
     let m = &out.metrics;
-    let impacts = super::site_fit::impacts(sh.site.as_ref(), m);
     let fs = m.failsafe.clone().unwrap_or_default();
     let flight = SeedFlight {
         left_bubble: fs.left_bubble,

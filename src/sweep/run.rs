@@ -6,7 +6,7 @@
 use super::{Entry, Sweep};
 use crate::error::Result;
 use crate::io::write_atomic;
-use crate::show::{file::Show, fly, plan, safety};
+use crate::show::file::Show;
 use crate::sim::fleet::{Fleet, Lane};
 use crate::sim::{run_monitored, RunOptions, Scenario};
 use serde::{Deserialize, Serialize};
@@ -88,15 +88,15 @@ pub fn run_one(
         ..Default::default()
     };
     let (out, limit, flight_ok, min_d) = if sw.show {
-        let sh = Show::from_toml(&text, &sw.base)?;
-        let p = plan::plan(&sh)?;
-        let plan_rep = safety::check_plan(&p, &sh.limits);
-        let sc = fly::scenario(&sh, &p)?;
-        let mut be = fleet.backend(&sc, lane)?;
-        let mut mon = safety::FlightMonitor::with_drone(sh.limits, &sh.drone);
-        let out = run_monitored(&sc, be.as_mut(), &opts, &mut |s| mon.sample(s))?;
-        let rep = mon.report(&out.metrics.collisions);
-        crate::show::write_reports(dir, &sh, &p, &[&plan_rep, &rep])?;
+        let c = crate::show::pipeline::check(
+            crate::show::open::Source::text(&text, &sw.base),
+            &Default::default(),
+        )?;
+        let mut be = fleet.backend(&c.scenario, lane)?;
+        let f = c.fly(be.as_mut(), false, None)?;
+        let (out, rep) = (f.output, f.report);
+        crate::show::write_reports(dir, &c.show, &c.plan, &[&c.report, &rep])?;
+        let sh = c.show;
         let min_d = rep
             .items
             .iter()
