@@ -347,3 +347,39 @@ fn gain_of_the_other_vehicle_names_vehicle_kind() {
         "is not used by vehicle.kind = \"multirotor\"",
     );
 }
+
+/// A start below the ground or with two drones within the drone's size is refused by
+/// `check` (and so by `run`), naming the formation's key and the lowest altitude: the
+/// 2,000-drone vertical lattice centred at 20 m reaches below it; at 0.3 m spacing the
+/// 0.38 m drones touch.
+#[test]
+fn a_start_underground_or_touching_is_refused() {
+    let lattice = std::fs::read_to_string(asset("scenarios/lattice_10k.toml")).unwrap();
+    let low = lattice
+        .replace("count = 10000", "count = 2000")
+        .replace("start = [0.0, 0.0, 120.0]", "start = [0.0, 0.0, 20.0]");
+    assert_invalid(
+        &low,
+        "formation.kind",
+        "kind = \"hex_lattice\"",
+        "below the ground",
+    );
+    let e = parse(&low).unwrap_err().to_string();
+    assert!(
+        e.contains("the lowest, drone") && e.contains("z = -"),
+        "{e}"
+    );
+    let dense = lattice
+        .replace("count = 10000", "count = 200")
+        .replace("spacing_m = 2.0 ", "spacing_m = 0.3 ")
+        .replace("position_error_m = 0.5", "position_error_m = 0.0")
+        .replace("altitude_error_m = 0.3", "altitude_error_m = 0.0");
+    assert_invalid(
+        &dense,
+        "formation.kind",
+        "kind = \"hex_lattice\"",
+        "within the drone's size 0.38 m",
+    );
+    // The shipped lattice, flat or upright at 120 m, passes.
+    assert!(parse(&lattice).is_ok());
+}

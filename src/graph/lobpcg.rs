@@ -22,6 +22,9 @@ use nalgebra::{DMatrix, SymmetricEigen};
 const BLOCK: usize = 4;
 /// Relative error the bound must reach (ten times tighter than the 1e-6 asked of it).
 pub const TOLERANCE: f64 = 1e-7;
+/// Relative error the live graph's `lambda_2` is computed to at a flight's samples
+/// (`lambda2_live_min`: a monitor of connectivity, read to three digits).
+pub const LIVE_TOLERANCE: f64 = 1e-4;
 /// Most LOBPCG iterations before giving up (the bound then says how far it got).
 const MAX_ITERATIONS: usize = 300;
 
@@ -56,6 +59,12 @@ type Block = Vec<Vec<f64>>;
 /// disconnected graph or fewer than 2 nodes); [`super::lambda2`] uses it above
 /// [`super::EXACT_MAX_NODES`] nodes.
 pub fn lambda2_lobpcg(g: &Csr) -> Lambda2Estimate {
+    lambda2_lobpcg_within(g, TOLERANCE)
+}
+
+/// [`lambda2_lobpcg`] stopped once the relative error bound is below `tolerance` (the live
+/// graph's monitoring asks [`LIVE_TOLERANCE`]).
+pub fn lambda2_lobpcg_within(g: &Csr, tolerance: f64) -> Lambda2Estimate {
     let n = g.nodes();
     if n < 2 || g.components().1 > 1 {
         return Lambda2Estimate::exact(0.0);
@@ -83,7 +92,7 @@ pub fn lambda2_lobpcg(g: &Csr) -> Lambda2Estimate {
             })
             .collect();
         bound = cluster_bound(&theta, &r) / theta[0].max(1e-300);
-        if bound <= TOLERANCE {
+        if bound <= tolerance {
             break;
         }
         iterations += 1;

@@ -9,7 +9,7 @@ mod lobpcg;
 mod spectrum;
 
 pub use job::Lambda2Job;
-pub use lobpcg::{lambda2_lobpcg, Lambda2Estimate};
+pub use lobpcg::{lambda2_lobpcg, lambda2_lobpcg_within, Lambda2Estimate, LIVE_TOLERANCE};
 pub use spectrum::{lambda2, lambda2_estimate, EXACT_MAX_NODES};
 
 use crate::error::{Error, Result};

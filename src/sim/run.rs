@@ -155,8 +155,8 @@ struct Live {
     faults: Vec<(usize, u64, crate::world::faults::FaultMode)>,
     stride: usize,
     samples: usize,
-    l2_samples: usize,
-    lambda2_min: Option<f64>,
+    /// The live graph's lambda_2 at the samples that asked for it (some still solving).
+    lambda2: Vec<super::live::LiveLambda2>,
     components_max: usize,
     closest: f64,
 }
@@ -170,8 +170,7 @@ impl Live {
             faults: f.events(steps as u64),
             stride: total.div_ceil(LIVE_LAMBDA2_SAMPLES).max(1),
             samples: 0,
-            l2_samples: 0,
-            lambda2_min: None,
+            lambda2: Vec::new(),
             components_max: 0,
             closest: f64::INFINITY,
         }
@@ -197,26 +196,27 @@ impl Live {
         for &i in &failed {
             healthy[i] = false;
         }
-        for &i in &failed {
-            for (j, p) in pos.iter().enumerate() {
-                if healthy[j] {
-                    self.closest = self.closest.min((*p - pos[i]).length());
-                }
-            }
-        }
+        // The closest healthy drone to a failed one: a 3-d tree over the healthy, one query
+        // a failed drone, pruned by the closest so far (O(N log N), not failures x N).
+        let (closest, _) = crate::spatial::nearest::closest_to_failed(pos, &healthy, self.closest);
+        self.closest = closest;
         let down = backend.links_down()?.unwrap_or_default();
         let with_l2 = self.samples % self.stride == 0;
-        let (comps, l2) = super::live::live_graph(&sc.graph, &down, &healthy, with_l2);
+        // While every drone flies and every link is up the live graph is the graph: its
+        // lambda_2 is the one computed at the start (on its own thread), not solved again.
+        let whole = failed.is_empty() && !down.contains(&true) && sc.lambda2_job.is_some();
+        let (comps, l2) = super::live::live_graph(&sc.graph, &down, &healthy, with_l2 && !whole);
         self.components_max = self.components_max.max(comps);
         if let Some(l) = l2 {
-            self.l2_samples += 1;
-            self.lambda2_min = Some(self.lambda2_min.map_or(l, |m: f64| m.min(l)));
+            self.lambda2.push(l);
+        } else if with_l2 && whole {
+            self.lambda2.push(super::live::LiveLambda2::Start);
         }
         self.samples += 1;
         Ok(())
     }
 
-    fn finish(&self, sc: &Scenario, m: &mut Metrics, end: &[glam::DVec3]) {
+    fn finish(&mut self, sc: &Scenario, m: &mut Metrics, end: &[glam::DVec3]) {
         if !self.on {
             return;
         }
@@ -232,9 +232,15 @@ impl Live {
             })
             .collect();
         m.closest_to_failed_m = self.closest.is_finite().then_some(self.closest);
-        m.lambda2_min = self.lambda2_min;
+        let start = sc.lambda2();
+        let l2: Vec<f64> = self
+            .lambda2
+            .drain(..)
+            .filter_map(|l| l.wait(start))
+            .collect();
+        m.lambda2_min = l2.iter().copied().reduce(f64::min);
         m.components_max = Some(self.components_max);
-        m.live_graph_samples = [self.samples, self.l2_samples];
+        m.live_graph_samples = [self.samples, l2.len()];
     }
 }
 

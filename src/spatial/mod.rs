@@ -4,6 +4,7 @@
 pub mod closest;
 pub mod kept;
 pub mod motion;
+pub mod nearest;
 pub mod regions;
 
 pub use closest::{closest_pair, ClosestSearch};

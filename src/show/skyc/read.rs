@@ -20,6 +20,15 @@ pub const SAMPLE_S: f64 = 0.1;
 pub const MAX_POINTS: usize = 40_000_000;
 /// Deepest chain of `$ref`s followed.
 const MAX_REF_DEPTH: usize = 16;
+/// Largest `.skyc` file read, bytes (1 GiB; the record show's 15,947 drones write 160 MB).
+pub const MAX_FILE_BYTES: u64 = 1 << 30;
+/// Largest JSON entry inflated, bytes (2 GiB would be a zip bomb's: refused before inflating).
+pub const MAX_ENTRY_BYTES: u64 = 1 << 30;
+/// Largest inflation ratio of an entry (size / compressed size) that is read: Skybrush's
+/// JSON of numbers deflates 3–10×; a zip bomb's zeros deflate ~1000×.
+pub const MAX_INFLATION: u64 = 100;
+/// Longest imported show, s (6 h: longer than any battery flies; checked before sampling).
+pub const MAX_IMPORT_S: f64 = 6.0 * 3600.0;
 
 /// `settings.validation` as written (Skybrush's names in the comments).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -71,9 +80,48 @@ impl Archive<'_> {
 
     /// Entry `name` parsed as JSON.
     fn json(&mut self, name: &str, key: &str) -> Result<Value> {
+        let text = self.text(name, key)?;
+        serde_json::from_str(&text).map_err(|e| {
+            self.fail(
+                key,
+                format!(
+                    "entry {name:?} is not JSON: {e} (line {}, column {})",
+                    e.line(),
+                    e.column()
+                ),
+            )
+        })
+    }
+
+    /// Entry `name`'s text.
+    fn text(&mut self, name: &str, key: &str) -> Result<String> {
         let mut text = String::new();
         let read = match self.zip.by_name(name) {
-            Ok(mut f) => Some(f.read_to_string(&mut text).map_err(|e| e.to_string())),
+            Ok(f) => {
+                // Sizes from the archive's directory, checked before inflating a byte; the
+                // read stops past the declared size, should the directory lie.
+                let (size, packed) = (f.size(), f.compressed_size().max(1));
+                if size > MAX_ENTRY_BYTES {
+                    Some(Err(format!("it inflates to {size} bytes, more than {MAX_ENTRY_BYTES} (1 GiB): refused before inflating")))
+                } else if size / packed > MAX_INFLATION {
+                    Some(Err(format!("it inflates {}x ({packed} to {size} bytes), more than {MAX_INFLATION}x: a zip bomb, refused before inflating", size / packed)))
+                } else {
+                    let mut f = f.take(size + 1);
+                    Some(
+                        f.read_to_string(&mut text)
+                            .map_err(|e| e.to_string())
+                            .and_then(|k| {
+                                if k as u64 > size {
+                                    Err(format!(
+                                        "it holds more than the {size} bytes its directory says"
+                                    ))
+                                } else {
+                                    Ok(k)
+                                }
+                            }),
+                    )
+                }
+            }
             Err(_) => None,
         };
         match read {
@@ -89,20 +137,13 @@ impl Archive<'_> {
                 ));
             }
         }
-        serde_json::from_str(&text).map_err(|e| {
-            self.fail(
-                key,
-                format!(
-                    "entry {name:?} is not JSON: {e} (line {}, column {})",
-                    e.line(),
-                    e.column()
-                ),
-            )
-        })
+        Ok(text)
     }
 
-    /// `v` with every `{"$ref": "entry[#/pointer]"}` replaced by what it points to.
-    fn resolve(&mut self, v: Value, key: &str, depth: usize) -> Result<Value> {
+    /// `v` with every `{"$ref": "entry[#/pointer]"}` replaced by what it points to;
+    /// `chain` holds the references being followed (each with the key it was met at), so a
+    /// cycle is named once, by its references, at the key where it was entered.
+    fn resolve(&mut self, v: Value, key: &str, chain: &mut Vec<(String, String)>) -> Result<Value> {
         match v {
             Value::Object(map) => {
                 if let Some(r) = map.get("$ref") {
@@ -110,8 +151,21 @@ impl Archive<'_> {
                         .as_str()
                         .ok_or_else(|| self.fail(key, "has a $ref that is not a string"))?
                         .to_string();
-                    if depth >= MAX_REF_DEPTH {
-                        return Err(self.fail(key, format!("$ref {r:?}: more than {MAX_REF_DEPTH} nested references (a cycle?)")));
+                    if let Some(k) = chain.iter().position(|c| c.0 == r) {
+                        let refs: Vec<&str> = chain[k..].iter().map(|c| c.0.as_str()).collect();
+                        return Err(self.fail(
+                            &chain[k].1,
+                            format!("$ref {r:?} leads back to itself: {} -> {r:?} (a cycle of {} reference(s))", refs.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(" -> "), refs.len()),
+                        ));
+                    }
+                    if chain.len() >= MAX_REF_DEPTH {
+                        return Err(self.fail(
+                            &chain[0].1,
+                            format!(
+                                "$ref {:?}: more than {MAX_REF_DEPTH} nested references",
+                                chain[0].0
+                            ),
+                        ));
                     }
                     let (entry, pointer) = r.split_once('#').unwrap_or((&r, ""));
                     let entry = entry.trim_start_matches("./");
@@ -131,19 +185,22 @@ impl Archive<'_> {
                             )
                         })?
                     };
-                    return self.resolve(target, key, depth + 1);
+                    chain.push((r, key.to_string()));
+                    let out = self.resolve(target, key, chain);
+                    chain.pop();
+                    return out;
                 }
                 let mut out = serde_json::Map::new();
                 for (k, x) in map {
                     let sub = format!("{key}.{k}");
-                    out.insert(k, self.resolve(x, &sub, depth)?);
+                    out.insert(k, self.resolve(x, &sub, chain)?);
                 }
                 Ok(Value::Object(out))
             }
             Value::Array(a) => a
                 .into_iter()
                 .enumerate()
-                .map(|(i, x)| self.resolve(x, &format!("{key}[{i}]"), depth))
+                .map(|(i, x)| self.resolve(x, &format!("{key}[{i}]"), chain))
                 .collect::<Result<Vec<_>>>()
                 .map(Value::Array),
             v => Ok(v),
@@ -326,6 +383,17 @@ fn validation(a: &Archive, v: &Value) -> Result<Validation> {
 /// Reads the `.skyc` at `path`; `v_down` and `v_h` (m/s) time the descent to a `landAt`
 /// spot that the trajectory does not end on.
 pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
+    let len = std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .len();
+    if len > MAX_FILE_BYTES {
+        return Err(Error::Invalid {
+            path: path.to_path_buf(),
+            line: None,
+            key: "timeline.skyc".into(),
+            message: format!("is {len} bytes, more than {MAX_FILE_BYTES} (1 GiB)"),
+        });
+    }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     let zip = zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| Error::Invalid {
         path: path.to_path_buf(),
@@ -334,8 +402,44 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         message: format!("is not a zip archive ({e}): a .skyc is a zip holding show.json"),
     })?;
     let mut a = Archive { path, zip };
-    let root = a.json("show.json", "show.json")?;
-    let root = a.resolve(root, "show.json", 0)?;
+    let text = a.text("show.json", "show.json")?;
+    // The drones counted without building them (a show of 200,000 would take gigabytes
+    // as JSON values): refused before the document is built.
+    #[derive(serde::Deserialize)]
+    struct Count {
+        swarm: Option<Swarm>,
+    }
+    #[derive(serde::Deserialize)]
+    struct Swarm {
+        drones: Option<Vec<serde::de::IgnoredAny>>,
+    }
+    if let Ok(Count {
+        swarm: Some(Swarm { drones: Some(d) }),
+    }) = serde_json::from_str::<Count>(&text)
+    {
+        if d.len() > crate::show::file::MAX_SHOW_DRONES {
+            return Err(a.fail(
+                "swarm.drones",
+                format!(
+                    "holds {} drones; a show flies from 1 to {} (refused before the document is read)",
+                    d.len(),
+                    crate::show::file::MAX_SHOW_DRONES
+                ),
+            ));
+        }
+    }
+    let root: Value = serde_json::from_str(&text).map_err(|e| {
+        a.fail(
+            "show.json",
+            format!(
+                "entry \"show.json\" is not JSON: {e} (line {}, column {})",
+                e.line(),
+                e.column()
+            ),
+        )
+    })?;
+    drop(text);
+    let root = a.resolve(root, "show.json", &mut Vec::new())?;
     version_one(&a, &root, "show.json")?;
     if root.get("version").is_none() {
         return Err(a.fail(
@@ -349,6 +453,16 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         .and_then(Value::as_array)
         .filter(|d| !d.is_empty())
         .ok_or_else(|| a.fail("swarm.drones", "is missing or empty"))?;
+    if drones.len() > crate::show::file::MAX_SHOW_DRONES {
+        return Err(a.fail(
+            "swarm.drones",
+            format!(
+                "holds {} drones; a show flies from 1 to {} (refused before its trajectories are read)",
+                drones.len(),
+                crate::show::file::MAX_SHOW_DRONES
+            ),
+        ));
+    }
     let mut tracks = Vec::with_capacity(drones.len());
     let mut names = Vec::with_capacity(drones.len());
     for (i, d) in drones.iter().enumerate() {
@@ -382,6 +496,19 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         return Err(a.fail(
             "swarm.drones",
             "no drone moves: every trajectory ends at 0 s",
+        ));
+    }
+    if t_end > MAX_IMPORT_S {
+        let (i, (_, key)) = tracks
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1 .0.t_end().total_cmp(&b.1 .0.t_end()))
+            .expect("drones is not empty");
+        return Err(a.fail(
+            &format!("{key}.trajectory"),
+            format!(
+                "ends at {t_end:.4e} s (drone {i}), longer than {MAX_IMPORT_S} s (6 h): refused before sampling"
+            ),
         ));
     }
     let n = tracks.len();

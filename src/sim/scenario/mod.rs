@@ -109,6 +109,51 @@ pub struct Scenario {
     pub warnings: Vec<String>,
 }
 
+/// Refuses a start that puts a drone below the ground (z = 0), or (multirotors) two drones
+/// within the drone's size of each other: at t = 0, the references plus `[initial]`'s
+/// deviations. Either would pile drones up or collide them in the first step.
+fn check_start(
+    ck: &Check,
+    vehicle: &VehicleSpec,
+    refs: &[DVec3],
+    initial: &[crate::model::InitialDeviation],
+) -> Result<()> {
+    let start: Vec<DVec3> = refs
+        .iter()
+        .zip(initial)
+        .map(|(r, d)| *r + d.position)
+        .collect();
+    let low = start
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.z.total_cmp(&b.1.z));
+    if let Some((i, p)) = low.filter(|(_, p)| p.z < 0.0) {
+        let below = start.iter().filter(|p| p.z < 0.0).count();
+        return Err(ck.fail(
+            "formation.kind",
+            format!(
+                "puts {below} of {} drones below the ground at t = 0 (z = 0 m; [initial]'s deviations included): the lowest, drone {i}, at z = {:.2} m; raise the leader (leader.start or leader.position), lay the formation flat (formation.plane = \"horizontal\") or fly fewer drones",
+                start.len(),
+                p.z
+            ),
+        ));
+    }
+    if let VehicleSpec::Multirotor(m) = vehicle {
+        if let Some((d, i, j)) = crate::spatial::min_separation(&start) {
+            if d < m.envelope.size_m {
+                return Err(ck.fail(
+                    "formation.kind",
+                    format!(
+                        "puts drones {i} and {j} {d:.3} m apart at t = 0 ([initial]'s deviations included), within the drone's size {} m (vehicle.size_m): they would collide in the first step; space the formation wider or lower initial.position_error_m",
+                        m.envelope.size_m
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 impl Scenario {
     /// Reads and validates a scenario file.
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self> {
@@ -186,6 +231,7 @@ impl Scenario {
             .map(|i| reference.eval(&f0, i).p)
             .collect();
         let spacing = crate::spatial::min_separation(&refs).map(|m| m.0);
+        check_start(&ck, &vehicle, &refs, &initial)?;
         warnings.extend(filter::spacing_warning(&filter, spacing, "the formation"));
         if law == Law::Dmpc && (!world.is_calm() || filter.is_some()) {
             return Err(ck.fail(
