@@ -485,7 +485,7 @@ fn markdown(cmp: &Comparison) -> String {
                 _ => "—".into(),
             }
         };
-        let _ = writeln!(md, "- Computational load: PH's controller costs {ph:.3} µs per drone per step, DMPC's warm-started QP (45 variables, 135 constraints) {dm:.1} µs — {:.0}× more. Per drone, DMPC goes {} and PH {}: each drone plans alone, so the cost per drone stays flat with N; what the seed's \"poor scalability\" amounts to here is the factor above, i.e. what one flight computer (or one simulator core) must sustain at 50 Hz.", dm / ph, growth("dmpc"), growth("ph"));
+        let _ = writeln!(md, "- Computational load: PH's controller costs {ph:.3} µs per drone per step, DMPC's QP (45 variables, 15 cones |u_k| <= a_max; solved in closed form where no cone binds, else by Clarabel) {dm:.1} µs — {:.0}× more. Per drone, DMPC goes {} and PH {}: each drone plans alone, so the cost per drone stays flat with N; what the seed's \"poor scalability\" amounts to here is the factor above, i.e. what one flight computer (or one simulator core) must sustain at 50 Hz.", dm / ph, growth("dmpc"), growth("ph"));
     }
     let _ = writeln!(md, "- Cohesion during transients is the mean over the first {TRANSIENT_S} s of the largest relative error on any edge (its maximum is set at t = 0 by the shared initial conditions).");
     let _ = writeln!(md, "- H_d is the PH law's Lyapunov function; it is reported for CB and DMPC too (computed with the same k1), where nothing promises it.");

@@ -24,10 +24,20 @@
 //! the ball after the solve to remove the solver's tolerance (how far that was, is reported as
 //! [`DmpcStats::max_violation`]).
 //!
+//! **The closed form first.** The QP is strictly convex with one ball per stage. Its
+//! unconstrained optimum solves `H v = -f` per axis (`H`, K × K, factored once per weighted
+//! degree by Cholesky); where it keeps every stage inside its ball it is the constrained
+//! optimum too, exactly, and no interior-point method runs. Only where a ball binds (large
+//! errors: takeoff, a gust) is the QP handed to Clarabel. On the comparison's hexagon that is
+//! the rule: the closed form is ~100x cheaper than an interior-point solve (`compare --quick
+//! --sizes 7`: 3.4 µs against 348 µs a QP; [`DmpcStats::closed_form`] counts them).
+//!
 //! One Clarabel solver is kept per weighted degree: its `P` and `A` (and so the KKT system's
 //! structure and equilibration) are fixed, and each period only `q` and `b` are written into
 //! it (data updates, presolve off). An interior-point method starts each solve afresh: there
-//! is no warm start. On the seed's hexagon a QP takes 5–7 iterations.
+//! is no warm start. On the seed's hexagon a QP takes 5–7 iterations. No crate fitted better:
+//! OSQP (C, needs cmake) is not buildable here, and the pure-Rust first-order solvers take
+//! linear constraints or need many iterations for 1e-8; the closed form needs no solver.
 
 use crate::control::DroneError;
 use crate::error::{Error, Result};
@@ -92,8 +102,12 @@ pub struct DmpcStats {
     pub solves: u64,
     /// QPs the solver did not solve (the previous plan was flown instead).
     pub failures: u64,
-    /// Mean interior-point iterations per QP.
+    /// Mean interior-point iterations per QP that Clarabel solved.
     pub mean_iterations: f64,
+    /// QPs whose unconstrained optimum kept every stage inside `|u| <= a_max`: solved in
+    /// closed form (one Cholesky solve per axis), exactly, without Clarabel.
+    #[serde(default)]
+    pub closed_form: u64,
     /// Wall time of planning (plans, QP data, solves), s.
     pub seconds: f64,
     /// Planning time per drone per period, s.
@@ -104,7 +118,7 @@ pub struct DmpcStats {
     pub max_violation: f64,
 }
 
-/// The planners of every drone, with their broadcast plans and warm starts.
+/// The planners of every drone, with their broadcast plans.
 pub struct Dmpc {
     p: DmpcParams,
     /// `s[(k-1) K + m]`: effect of `v_m` on `e_k`, per axis.
@@ -114,7 +128,7 @@ pub struct Dmpc {
     /// Terminal cost `P_T` on `[e_K, edot_K]`.
     p_term: [[f64; 2]; 2],
     /// One solver per weighted degree (the quadratic part depends on it only).
-    classes: HashMap<u64, DefaultSolver<f64>>,
+    classes: HashMap<u64, Class>,
     degree: Vec<f64>,
     /// Broadcast plans: knots `e`, `edot` (K+1 per drone), inputs `v` (K per drone), made at `plan_t0`.
     plan_e: Vec<DVec3>,
@@ -129,6 +143,25 @@ pub struct Dmpc {
     commands: Vec<DVec3>,
     stats: DmpcStats,
     iterations: u64,
+}
+
+/// The QP of drones of one weighted degree: the Cholesky factor of its per-axis quadratic
+/// part `H` (for the unconstrained optimum) and Clarabel's solver (for the rest).
+struct Class {
+    /// `H = L Lᵀ` (K × K): the same for the three axes.
+    chol: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    solver: DefaultSolver<f64>,
+}
+
+/// How one QP was solved.
+enum Solved {
+    /// The unconstrained optimum `H v = -f` (per axis) lies inside every stage's ball: it is
+    /// the constrained optimum too, exactly (no interior-point iterations).
+    ClosedForm(Vec<f64>),
+    /// Clarabel's solution, with its iterations.
+    Clarabel(Vec<f64>, u32),
+    /// Clarabel did not solve it.
+    Failed(u32),
 }
 
 /// Clarabel's settings: its default tolerances (1e-8 on gap and feasibility) and iteration
@@ -192,7 +225,7 @@ impl Dmpc {
     pub fn stats(&self) -> DmpcStats {
         let mut s = self.stats;
         if s.solves > 0 {
-            s.mean_iterations = self.iterations as f64 / s.solves as f64;
+            s.mean_iterations = self.iterations as f64 / (s.solves - s.closed_form).max(1) as f64;
             s.seconds_per_solve = s.seconds / s.solves as f64;
         }
         s
@@ -242,27 +275,25 @@ impl Dmpc {
             self.linear_term(err, self.degree[i], &ffk, &target, self.u_prev[i], &mut q);
             self.cone_offsets(&ffk, &mut b);
             let d = self.degree[i];
-            let key = d.to_bits();
-            if !self.classes.contains_key(&key) {
-                let solver = self.setup(d, &q, &b)?;
-                self.classes.insert(key, solver);
-            }
-            let solver = self.classes.get_mut(&key).expect("inserted above");
-            solver
-                .update_q(&q)
-                .and_then(|()| solver.update_b(&b))
-                .map_err(|e| Error::Backend(format!("DMPC: Clarabel refused new data: {e}")))?;
-            solver.solve();
-            let sol = &solver.solution;
-            self.iterations += u64::from(sol.iterations);
-            let solved = matches!(
-                sol.status,
-                SolverStatus::Solved | SolverStatus::AlmostSolved
-            ) && sol.x.iter().all(|x| x.is_finite());
+            let x = match self.solve(d, &q, &b, &ffk)? {
+                Solved::ClosedForm(x) => {
+                    self.stats.closed_form += 1;
+                    Some(x)
+                }
+                Solved::Clarabel(x, it) => {
+                    self.iterations += u64::from(it);
+                    Some(x)
+                }
+                Solved::Failed(it) => {
+                    self.iterations += u64::from(it);
+                    None
+                }
+            };
             self.stats.solves += 1;
-            if solved {
-                for (kk, x) in v.iter_mut().enumerate() {
-                    *x = DVec3::new(sol.x[3 * kk], sol.x[3 * kk + 1], sol.x[3 * kk + 2]);
+            let solved = x.is_some();
+            if let Some(x) = x.filter(|_| solved) {
+                for (kk, vk) in v.iter_mut().enumerate() {
+                    *vk = DVec3::new(x[3 * kk], x[3 * kk + 1], x[3 * kk + 2]);
                 }
             } else {
                 // Fly the previous plan's input of this instant (and keep it as the plan).
@@ -379,9 +410,54 @@ impl Dmpc {
         }
     }
 
-    /// The solver of a drone of weighted degree `d` (its quadratic part and constraint matrix;
-    /// `q` and `b` are replaced at every solve).
-    fn setup(&self, d: f64, q: &[f64], b: &[f64]) -> Result<DefaultSolver<f64>> {
+    /// Solves the QP of a drone of weighted degree `d` with linear term `q` and cone offsets
+    /// `b` (feed-forwards `ffk`): in closed form where the unconstrained optimum is feasible,
+    /// else by Clarabel.
+    fn solve(&mut self, d: f64, q: &[f64], b: &[f64], ffk: &[DVec3]) -> Result<Solved> {
+        let key = d.to_bits();
+        if !self.classes.contains_key(&key) {
+            let class = self.setup(d, q, b)?;
+            self.classes.insert(key, class);
+        }
+        let class = self.classes.get_mut(&key).expect("inserted above");
+        let k = self.p.horizon;
+        // P = 2 H per axis and q = 2 f: the stationary point solves H v = -f.
+        let mut x = vec![0.0; 3 * k];
+        for axis in 0..3 {
+            let f = nalgebra::DVector::from_iterator(k, (0..k).map(|kk| -0.5 * q[3 * kk + axis]));
+            let v = class.chol.solve(&f);
+            for kk in 0..k {
+                x[3 * kk + axis] = v[kk];
+            }
+        }
+        let inside = (0..k).all(|kk| {
+            let u = ffk[kk] + DVec3::new(x[3 * kk], x[3 * kk + 1], x[3 * kk + 2]);
+            u.length() <= self.p.a_max
+        });
+        if inside && x.iter().all(|v| v.is_finite()) {
+            return Ok(Solved::ClosedForm(x));
+        }
+        let solver = &mut class.solver;
+        solver
+            .update_q(&q.to_vec())
+            .and_then(|()| solver.update_b(&b.to_vec()))
+            .map_err(|e| Error::Backend(format!("DMPC: Clarabel refused new data: {e}")))?;
+        solver.solve();
+        let sol = &solver.solution;
+        let ok = matches!(
+            sol.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) && sol.x.iter().all(|x| x.is_finite());
+        Ok(if ok {
+            Solved::Clarabel(sol.x.clone(), sol.iterations)
+        } else {
+            Solved::Failed(sol.iterations)
+        })
+    }
+
+    /// The QP class of a drone of weighted degree `d`: its quadratic part's factor and
+    /// Clarabel's solver with the constraint matrix (`q` and `b` are replaced at every solve).
+    fn setup(&self, d: f64, q: &[f64], b: &[f64]) -> Result<Class> {
         let p = &self.p;
         let (k, h) = (p.horizon, p.step_s);
         // Per-axis quadratic H (K × K), J = vᵀ H v + 2 fᵀ v.
@@ -430,8 +506,14 @@ impl Dmpc {
             .unzip();
         let amat = CscMatrix::new_from_triplets(m, nx, ai, aj, vec![-1.0; nx]);
         let cones = vec![SecondOrderConeT(ROWS); k];
-        DefaultSolver::new(&pmat, q, &amat, b, &cones, settings())
-            .map_err(|e| Error::Backend(format!("DMPC: Clarabel refused the QP: {e}")))
+        let solver = DefaultSolver::new(&pmat, q, &amat, b, &cones, settings())
+            .map_err(|e| Error::Backend(format!("DMPC: Clarabel refused the QP: {e}")))?;
+        let chol = nalgebra::DMatrix::from_row_slice(k, k, &hm)
+            .cholesky()
+            .ok_or_else(|| {
+                Error::Backend("DMPC: the QP's quadratic part is not positive definite".into())
+            })?;
+        Ok(Class { chol, solver })
     }
 
     /// `u` scaled back into the ball `|u| <= a_max`, and how far outside it was (relative).
@@ -530,5 +612,99 @@ mod tests {
             assert!(u.length() <= 8.0 * (1.0 + 1e-12), "|u| = {}", u.length());
             assert!(viol > 0.0);
         }
+    }
+
+    /// 1,000 random DMPC QPs (errors, neighbour targets, feed-forwards, last command and
+    /// degree drawn): where the closed form is taken, its cost is no higher than Clarabel's
+    /// (it is the exact optimum) and it lies within 1e-4 m/s² of Clarabel's solution
+    /// (measured 1.7e-5: Clarabel stops at a 1e-8 duality gap, short of a ball it nearly
+    /// touches); where the unconstrained optimum leaves a ball, Clarabel solves it and the
+    /// result lies in every ball.
+    #[test]
+    fn the_closed_form_equals_clarabel_on_random_qps() {
+        let p = DmpcParams::from_gains(0.08, 1.0, 4.0);
+        let g = Csr::from_edges(1, &[]).unwrap();
+        let mut d = Dmpc::new(p, &g);
+        let k = p.horizon;
+        let mut rng = crate::rng::SplitMix64::new(11);
+        let mut r3 =
+            |scale: f64| DVec3::new(rng.symmetric(), rng.symmetric(), rng.symmetric()) * scale;
+        let (mut closed, mut clarabel, mut worst) = (0, 0, 0.0f64);
+        for case in 0..1000 {
+            let degree = [0.0, 1.0, 2.0, 3.0, 6.0][case % 5];
+            let scale = [0.5, 3.0, 20.0][case % 3];
+            let err = DroneError {
+                e: r3(scale),
+                edot: r3(0.3 * scale),
+                eb: DVec3::ZERO,
+                hddot_d: r3(1.0),
+                round_h: 1.0,
+                round_hdot: 1.0,
+            };
+            let ffk: Vec<DVec3> = (0..k)
+                .map(|kk| if kk == 0 { err.hddot_d } else { r3(1.0) })
+                .collect();
+            let target: Vec<DVec3> = (0..k).map(|_| r3(degree * scale)).collect();
+            let (mut q, mut b) = (vec![0.0; 3 * k], vec![0.0; ROWS * k]);
+            d.linear_term(&err, degree, &ffk, &target, r3(2.0), &mut q);
+            d.cone_offsets(&ffk, &mut b);
+            let fast = d.solve(degree, &q, &b, &ffk).unwrap();
+            let solver = &mut d.classes.get_mut(&degree.to_bits()).unwrap().solver;
+            solver.update_q(&q).unwrap();
+            solver.update_b(&b).unwrap();
+            solver.solve();
+            let reference = solver.solution.x.clone();
+            match fast {
+                Solved::ClosedForm(x) => {
+                    closed += 1;
+                    let diff = x
+                        .iter()
+                        .zip(&reference)
+                        .map(|(a, b)| (a - b).abs())
+                        .fold(0.0, f64::max);
+                    worst = worst.max(diff);
+                    // Exact: no lower cost anywhere, Clarabel's point included.
+                    let h = {
+                        let l = d.classes[&degree.to_bits()].chol.l();
+                        &l * l.transpose()
+                    };
+                    let cost = |x: &[f64]| {
+                        (0..3)
+                            .map(|axis| {
+                                let v = nalgebra::DVector::from_iterator(
+                                    k,
+                                    (0..k).map(|kk| x[3 * kk + axis]),
+                                );
+                                let f = nalgebra::DVector::from_iterator(
+                                    k,
+                                    (0..k).map(|kk| 0.5 * q[3 * kk + axis]),
+                                );
+                                v.dot(&(&h * &v)) + 2.0 * f.dot(&v)
+                            })
+                            .sum::<f64>()
+                    };
+                    let (a, b) = (cost(&x), cost(&reference));
+                    assert!(a <= b + 1e-9 * b.abs().max(1.0), "case {case}: {a} > {b}");
+                }
+                Solved::Clarabel(x, _) => {
+                    clarabel += 1;
+                    for kk in 0..k {
+                        let u = ffk[kk] + DVec3::new(x[3 * kk], x[3 * kk + 1], x[3 * kk + 2]);
+                        assert!(
+                            u.length() <= p.a_max * (1.0 + 1e-6),
+                            "case {case}: |u| = {}",
+                            u.length()
+                        );
+                    }
+                }
+                Solved::Failed(_) => panic!("case {case}: Clarabel failed"),
+            }
+        }
+        eprintln!("closed form {closed}, Clarabel {clarabel}, worst difference {worst:.3e} m/s²");
+        assert!(
+            closed > 100 && clarabel > 100,
+            "both paths: {closed} / {clarabel}"
+        );
+        assert!(worst < 1e-4, "{worst:e}");
     }
 }
