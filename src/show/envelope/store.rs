@@ -214,7 +214,7 @@ pub fn collect(dir: &Path) -> Result<(Envelope, Option<SitePicture>)> {
             line: None,
             key: "cells".into(),
             message: format!(
-                "{} cell(s) the envelope needs are not flown yet, the first: {}; run (or re-submit) the tasks of those directions, then collect again",
+                "lack {} cell(s) the envelope needs, not flown yet (the first: {}); run (or re-submit) the tasks of those directions, then collect again",
                 missing.len(),
                 missing[0]
             ),
