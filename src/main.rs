@@ -87,8 +87,11 @@ enum Cmd {
     Sweep(SweepArgs),
     /// The wind envelope: plan once for the file's wind, then fly a grid of mean winds
     /// (directions x speeds, at the reference height) over seeds; per direction the highest
-    /// wind that holds. Writes DIR/envelope.json, envelope.md and envelope.png; exit code 3
-    /// when no speed holds from some direction.
+    /// wind that holds. Writes DIR/envelope.json, envelope.md, envelope.png (with a site,
+    /// site.png) and each cell in DIR/cells/ (a rerun resumes; on a cluster --index slices
+    /// the directions and --collect DIR assembles them); exit code 3 when no speed holds from
+    /// some direction. --wind is refused (the envelope varies it) and the plan is always
+    /// the file's (--keep-plan).
     Envelope(EnvelopeArgs),
 }
 
