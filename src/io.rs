@@ -53,7 +53,7 @@ where
     let old = parent.join(format!(".{name}.old-{pid}"));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = crate::par::cores();
     let failed = std::sync::Mutex::new(None);
     std::thread::scope(|sc| {
         for t in 0..threads {

@@ -642,7 +642,7 @@ fn cmd_envelope(a: EnvelopeArgs) -> Result<()> {
         None => Some(swarmlight::lock::lock_dir(out)?),
         Some(_) => None,
     };
-    let threads = std::thread::available_parallelism().map_or(1, |k| k.get());
+    let threads = swarmlight::par::cores();
     let backend = a
         .backend
         .map_or(c.show.backend.as_str(), |b| b.choice().name())
@@ -818,7 +818,7 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
 
 /// `show --seeds N`: the verdict over N seeds of the world, every core busy.
 fn show_seeds(a: &ShowArgs, c: &show::pipeline::Checked, n: usize) -> Result<()> {
-    let threads = std::thread::available_parallelism().map_or(1, |k| k.get());
+    let threads = swarmlight::par::cores();
     let backend = a
         .backend
         .map_or(c.show.backend.as_str(), |b| b.choice().name());
@@ -891,7 +891,7 @@ fn cmd_sweep(a: SweepArgs) -> Result<()> {
             (r, a.jobs.unwrap_or(1))
         }
         None => {
-            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let cores = swarmlight::par::cores();
             println!(
                 "{}: {runs} runs, {} at a time",
                 sw.name,
@@ -1083,7 +1083,7 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     };
     println!(
         "fixed-wing PH step, hexagonal lattice, 6-nearest graph; {} CPU threads",
-        std::thread::available_parallelism().map_or(1, |n| n.get())
+        swarmlight::par::cores()
     );
     if a.backend
         .iter()

@@ -8,14 +8,17 @@ thread_local! {
     static IN_MAP: Cell<bool> = const { Cell::new(false) };
 }
 
-/// `f(0), …, f(n - 1)` computed on `available_parallelism` threads, each taking the next
+/// The cores this process may use (1 where the system cannot say).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// `f(0), …, f(n - 1)` computed on [`cores`] threads, each taking the next
 /// block of indices as it finishes one (so a few long items, such as a show's transitions,
 /// spread over the cores as well as many short ones). A map inside a map's item runs
 /// serially on that worker: the cores are already busy. The result equals the serial map.
 pub fn map<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync) -> Vec<T> {
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |t| t.get())
-        .min(n);
+    let threads = cores().min(n);
     if threads <= 1 || IN_MAP.with(Cell::get) {
         return (0..n).map(f).collect();
     }

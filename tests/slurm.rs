@@ -15,6 +15,40 @@ fn slurm_up() -> bool {
         .is_ok_and(|o| o.status.success() && String::from_utf8_lossy(&o.stdout).contains("idle"))
 }
 
+/// Submits the shipped `assets/deploy/slurm/{what}.sbatch` as array tasks 0..=2 from `dir`
+/// with `export` (VAR=value,...) and waits for them: `--wait` returns when every task has
+/// ended (its status is the tasks'); `--time=5` has Slurm end a hung task after 5 min.
+/// Returns the job id and each task's log; fails when a task failed.
+fn submit(dir: &std::path::Path, what: &str, export: &str) -> (String, Vec<String>) {
+    let o = Command::new("sbatch")
+        .args([
+            "--parsable",
+            "--wait",
+            "--time=5",
+            "--array=0-2",
+            "--cpus-per-task=1",
+            "--mem=1G",
+        ])
+        .arg(format!("--chdir={}", dir.display()))
+        .arg(format!("--export=ALL,{export}"))
+        .arg(asset(&format!("deploy/slurm/{what}.sbatch")))
+        .output()
+        .unwrap();
+    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
+    let logs: Vec<String> = (0..3)
+        .map(|k| {
+            std::fs::read_to_string(dir.join(format!("swarmlight-{what}-{job}_{k}.out")))
+                .unwrap_or_default()
+        })
+        .collect();
+    assert!(
+        o.status.success(),
+        "sbatch job {job}: {} {logs:?}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (job, logs)
+}
+
 /// Whether the test of `what` skips: no Slurm answers (a failure instead when
 /// `SWARMLIGHT_REQUIRE_SLURM` is set).
 fn skipped(what: &str) -> bool {
@@ -64,38 +98,17 @@ fn a_slurm_job_array_runs_the_sweep_like_a_local_run() {
         let o = Command::new(bin).args(&args).output().unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
-    // Six runs in chunks of two: array tasks 0..=2. `--wait` returns when every task has
-    // ended (its status is the tasks'); `--time=5` has Slurm end a hung task after 5 min.
+    // Six runs in chunks of two: array tasks 0..=2.
     let start = Instant::now();
-    let o = Command::new("sbatch")
-        .args([
-            "--parsable",
-            "--wait",
-            "--time=5",
-            "--array=0-2",
-            "--cpus-per-task=1",
-        ])
-        .arg(format!("--chdir={}", dir.path().display()))
-        .arg(format!(
-            "--export=ALL,SWEEP={},OUT={},CHUNK=2,SWARMLIGHT={bin}",
+    let (job, logs) = submit(
+        dir.path(),
+        "sweep",
+        &format!(
+            "SWEEP={},OUT={},CHUNK=2,SWARMLIGHT={bin}",
             sweep.display(),
             array.display()
-        ))
-        .arg(asset("deploy/slurm/sweep.sbatch"))
-        .output()
-        .unwrap();
-    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
-    assert!(
-        o.status.success(),
-        "sbatch job {job}: {}",
-        String::from_utf8_lossy(&o.stderr)
+        ),
     );
-    let logs: Vec<String> = (0..3)
-        .map(|k| {
-            std::fs::read_to_string(dir.path().join(format!("swarmlight-sweep-{job}_{k}.out")))
-                .unwrap_or_default()
-        })
-        .collect();
     for (k, l) in logs.iter().enumerate() {
         assert!(
             l.contains("(SLURM_ARRAY_TASK_ID)") && l.contains("ran 2"),
@@ -146,39 +159,15 @@ fn a_slurm_job_array_runs_the_envelope_like_a_local_run() {
         String::from_utf8_lossy(&o.stderr)
     );
     let start = Instant::now();
-    let o = Command::new("sbatch")
-        .args([
-            "--parsable",
-            "--wait",
-            "--time=5",
-            "--array=0-2",
-            "--cpus-per-task=1",
-            "--mem=1G",
-        ])
-        .arg(format!("--chdir={}", dir.path().display()))
-        .arg(format!(
-            "--export=ALL,SHOW={},SITE={},OUT={},CHUNK=3,SEEDS=2,SPEEDS=8:12:2,SWARMLIGHT={bin}",
+    let (job, logs) = submit(
+        dir.path(),
+        "envelope",
+        &format!(
+            "SHOW={},SITE={},OUT={},CHUNK=3,SEEDS=2,SPEEDS=8:12:2,SWARMLIGHT={bin}",
             show.display(),
             site.display(),
             array.display()
-        ))
-        .arg(asset("deploy/slurm/envelope.sbatch"))
-        .output()
-        .unwrap();
-    let job = String::from_utf8_lossy(&o.stdout).trim().to_string();
-    let logs: Vec<String> = (0..3)
-        .map(|k| {
-            std::fs::read_to_string(
-                dir.path()
-                    .join(format!("swarmlight-envelope-{job}_{k}.out")),
-            )
-            .unwrap_or_default()
-        })
-        .collect();
-    assert!(
-        o.status.success(),
-        "sbatch job {job}: {} {logs:?}",
-        String::from_utf8_lossy(&o.stderr)
+        ),
     );
     for (k, l) in logs.iter().enumerate() {
         assert!(l.contains("(SLURM_ARRAY_TASK_ID)"), "task {k}: {l}");

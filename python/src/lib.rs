@@ -361,7 +361,7 @@ fn sweep(py: Python<'_>, path: &str, out: &str, jobs: Option<usize>) -> PyResult
     let r = py.allow_threads(|| -> Result<_, Stop> {
         let sw = swarmlight::sweep::Sweep::from_file(&path)?;
         sw.write_manifest(&out)?;
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let cores = swarmlight::par::cores();
         let log = |_: &str| {};
         let rep = swarmlight::sweep::run::run_slice(
             &sw,
@@ -415,7 +415,7 @@ fn verdict(
     let (path, flags) = (PathBuf::from(path), world_flags(world)?);
     let r = py.allow_threads(|| -> Result<_, Stop> {
         let c = swarmlight::show::pipeline::check(source(text, &path)?, &flags)?;
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let cores = swarmlight::par::cores();
         let v = c.verdict(seeds, workers.unwrap_or(cores), backend, &|_| {})?;
         Ok((summary(&c).to_string(), json(&c.report)?, json(&v)?))
     });
@@ -449,7 +449,7 @@ fn envelope(
         let grid = env::Grid::new(from_deg, speeds.0, speeds.1, speeds.2, seeds)?;
         let c = env::prepare(source(text, &path)?, &flags)?;
         let _lock = swarmlight::lock::lock_dir(&out)?;
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let cores = swarmlight::par::cores();
         let dirs = 0..grid.from_deg.len();
         let (e, info, _) = env::run(
             &c,

@@ -157,7 +157,7 @@ impl Comparison {
             scaling,
             damping,
             wall_s,
-            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            cores: crate::par::cores(),
         }
     }
 }

@@ -277,7 +277,6 @@ impl Show {
         Show::from_toml(&text, path)
     }
 
-    /// Parses `text` as the show file at `path` (relative paths inside resolve from there).
     /// Refuses a site the show cannot keep from its takeoff on (`Site::check_takeoff`).
     pub fn check_site(&self) -> Result<()> {
         match &self.site {
@@ -286,6 +285,7 @@ impl Show {
         }
     }
 
+    /// Parses `text` as the show file at `path` (relative paths inside resolve from there).
     pub fn from_toml(text: &str, path: &Path) -> Result<Show> {
         let file: ShowToml = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
         let ck = Check { path, text };

@@ -140,16 +140,24 @@ fn named(plan: &Plan, bad: &[At], unit: &str) -> String {
     s
 }
 
+/// Per drone, its least margin inside `fence` over its moves placed on `site`, m (negative
+/// outside).
+fn fence_worsts(site: &Site, fence: &crate::site::Fence, plan: &Plan) -> Vec<At> {
+    per_drone(plan, true, |a, b| {
+        fence
+            .polygon
+            .inside_margin(site.to_site(a), site.to_site(b))
+    })
+}
+
 /// The plan's least margin inside the site's fence, m (negative outside; +inf without a
 /// fence).
 pub fn fence_margin(site: &Site, plan: &Plan) -> f64 {
     site.fence.as_ref().map_or(f64::INFINITY, |f| {
-        per_drone(plan, true, |a, b| {
-            f.polygon.inside_margin(site.to_site(a), site.to_site(b))
-        })
-        .iter()
-        .map(|w| w.value)
-        .fold(f64::INFINITY, f64::min)
+        fence_worsts(site, f, plan)
+            .iter()
+            .map(|w| w.value)
+            .fold(f64::INFINITY, f64::min)
     })
 }
 
@@ -163,9 +171,7 @@ pub fn check(site: Option<&Site>, plan: &Plan, rep: &mut Report) -> Vec<String> 
     let place =
         "move the show on the site (placement.origin_m, placement.heading_deg) or make it smaller";
     if let Some(f) = &site.fence {
-        let w = per_drone(plan, true, |a, b| {
-            f.polygon.inside_margin(site.to_site(a), site.to_site(b))
-        });
+        let w = fence_worsts(site, f, plan);
         let (it, bad) = item(plan, "inside the site's fence (m)", 0.0, true, &w);
         rep.items.push(it);
         if !bad.is_empty() {
@@ -258,6 +264,13 @@ pub struct Impact {
     pub area: Option<String>,
 }
 
+impl Impact {
+    /// Whether it came down inside an audience area.
+    pub fn in_audience(&self) -> bool {
+        self.audience_m == Some(0.0)
+    }
+}
+
 /// The impact points of the drones that fell (motors off: collisions, the bubble fence's
 /// `disarm`, the hard fence) in `m`, on `site` (the show's frame when there is none).
 pub fn impacts(site: Option<&Site>, m: &crate::sim::metrics::Metrics) -> Vec<Impact> {
@@ -312,10 +325,7 @@ pub fn describe_failsafes(
         );
     }
     if !impacts.is_empty() {
-        let inside = impacts
-            .iter()
-            .filter(|i| i.audience_m.is_some_and(|d| d == 0.0))
-            .count();
+        let inside = impacts.iter().filter(|i| i.in_audience()).count();
         let nearest = impacts
             .iter()
             .filter_map(|i| i.audience_m.map(|d| (d, i)))

@@ -269,10 +269,7 @@ fn fly_seed(
         hard_fence_cut: fs.events.iter().filter(|e| e.what == "hard_fence").count(),
         fell: impacts.len(),
         impacts_m: impacts.iter().map(|i| i.site_m).collect(),
-        fell_in_audience: impacts
-            .iter()
-            .filter(|i| i.audience_m.is_some_and(|d| d == 0.0))
-            .count(),
+        fell_in_audience: impacts.iter().filter(|i| i.in_audience()).count(),
         seed,
         closest_m: dist.worst,
         closest_at_s: dist.time_s,

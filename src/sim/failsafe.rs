@@ -201,10 +201,7 @@ impl Monitor {
                 self.bubble_since[i] = None;
             }
             if let Some(h) = &self.p.hard_fence {
-                let q = DVec2::new(p.x, p.y);
-                let beyond =
-                    !h.polygon.contains(q) && h.polygon.boundary_distance(q) > h.distance_m;
-                if beyond {
+                if h.polygon.distance(DVec2::new(p.x, p.y)) > h.distance_m {
                     let since = *self.fence_since[i].get_or_insert(t);
                     if t - since >= h.timeout_s {
                         self.event(i, t, "hard_fence", Some(FaultMode::Fall));

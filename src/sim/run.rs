@@ -176,6 +176,17 @@ impl Live {
         }
     }
 
+    /// Which of the `n` drones still fly at `step` (the faults and failsafes due by then).
+    fn healthy(&self, step: u64, n: usize) -> Vec<bool> {
+        let mut healthy = vec![true; n];
+        for &(i, at, _) in &self.faults {
+            if at <= step {
+                healthy[i] = false;
+            }
+        }
+        healthy
+    }
+
     fn sample(
         &mut self,
         sc: &Scenario,
@@ -186,16 +197,8 @@ impl Live {
             return Ok(());
         }
         let step = (backend.time() * sc.control_rate).round() as u64;
-        let mut healthy = vec![true; pos.len()];
-        let failed: Vec<usize> = self
-            .faults
-            .iter()
-            .filter(|f| f.1 <= step)
-            .map(|f| f.0)
-            .collect();
-        for &i in &failed {
-            healthy[i] = false;
-        }
+        let healthy = self.healthy(step, pos.len());
+        let all_fly = healthy.iter().all(|&h| h);
         // The closest healthy drone to a failed one: a 3-d tree over the healthy, one query
         // a failed drone, pruned by the closest so far (O(N log N), not failures x N).
         let (closest, _) = crate::spatial::nearest::closest_to_failed(pos, &healthy, self.closest);
@@ -204,7 +207,7 @@ impl Live {
         let with_l2 = self.samples % self.stride == 0;
         // While every drone flies and every link is up the live graph is the graph: its
         // lambda_2 is the one computed at the start (on its own thread), not solved again.
-        let whole = failed.is_empty() && !down.contains(&true) && sc.lambda2_job.is_some();
+        let whole = all_fly && !down.contains(&true) && sc.lambda2_job.is_some();
         let (comps, l2) = super::live::live_graph(&sc.graph, &down, &healthy, with_l2 && !whole);
         self.components_max = self.components_max.max(comps);
         if let Some(l) = l2 {
@@ -303,13 +306,8 @@ fn act(
     pos: &[glam::DVec3],
 ) -> Result<()> {
     let step = (t * sc.control_rate).round() as u64;
-    let mut down = vec![false; pos.len()];
-    for &(i, at, _) in &live.faults {
-        if at <= step {
-            down[i] = true;
-        }
-    }
-    let hits = m.sample(t, pos, &sc.reference, |i| down[i]);
+    let healthy = live.healthy(step, pos.len());
+    let hits = m.sample(t, pos, &sc.reference, |i| !healthy[i]);
     for mode in [FaultMode::Land, FaultMode::Fall] {
         let drones: Vec<usize> = hits.iter().filter(|h| h.1 == mode).map(|h| h.0).collect();
         if !drones.is_empty() {

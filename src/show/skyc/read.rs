@@ -81,7 +81,12 @@ impl Archive<'_> {
     /// Entry `name` parsed as JSON.
     fn json(&mut self, name: &str, key: &str) -> Result<Value> {
         let text = self.text(name, key)?;
-        serde_json::from_str(&text).map_err(|e| {
+        self.parse(&text, name, key)
+    }
+
+    /// `text`, entry `name`'s, parsed as JSON.
+    fn parse(&self, text: &str, name: &str, key: &str) -> Result<Value> {
+        serde_json::from_str(text).map_err(|e| {
             self.fail(
                 key,
                 format!(
@@ -206,6 +211,18 @@ impl Archive<'_> {
             v => Ok(v),
         }
     }
+}
+
+/// Refuses `n` drones above the show's limit, saying what was not done yet (`before`).
+fn at_most_max_drones(a: &Archive, n: usize, before: &str) -> Result<()> {
+    let max = crate::show::file::MAX_SHOW_DRONES;
+    if n > max {
+        return Err(a.fail(
+            "swarm.drones",
+            format!("holds {n} drones; a show flies from 1 to {max} (refused before {before})"),
+        ));
+    }
+    Ok(())
 }
 
 /// A finite number at `v`, or an error at `key`.
@@ -417,27 +434,9 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         swarm: Some(Swarm { drones: Some(d) }),
     }) = serde_json::from_str::<Count>(&text)
     {
-        if d.len() > crate::show::file::MAX_SHOW_DRONES {
-            return Err(a.fail(
-                "swarm.drones",
-                format!(
-                    "holds {} drones; a show flies from 1 to {} (refused before the document is read)",
-                    d.len(),
-                    crate::show::file::MAX_SHOW_DRONES
-                ),
-            ));
-        }
+        at_most_max_drones(&a, d.len(), "the document is read")?;
     }
-    let root: Value = serde_json::from_str(&text).map_err(|e| {
-        a.fail(
-            "show.json",
-            format!(
-                "entry \"show.json\" is not JSON: {e} (line {}, column {})",
-                e.line(),
-                e.column()
-            ),
-        )
-    })?;
+    let root = a.parse(&text, "show.json", "show.json")?;
     drop(text);
     let root = a.resolve(root, "show.json", &mut Vec::new())?;
     version_one(&a, &root, "show.json")?;
@@ -453,16 +452,7 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         .and_then(Value::as_array)
         .filter(|d| !d.is_empty())
         .ok_or_else(|| a.fail("swarm.drones", "is missing or empty"))?;
-    if drones.len() > crate::show::file::MAX_SHOW_DRONES {
-        return Err(a.fail(
-            "swarm.drones",
-            format!(
-                "holds {} drones; a show flies from 1 to {} (refused before its trajectories are read)",
-                drones.len(),
-                crate::show::file::MAX_SHOW_DRONES
-            ),
-        ));
-    }
+    at_most_max_drones(&a, drones.len(), "its trajectories are read")?;
     let mut tracks = Vec::with_capacity(drones.len());
     let mut names = Vec::with_capacity(drones.len());
     for (i, d) in drones.iter().enumerate() {

@@ -163,7 +163,7 @@ impl<V: Vehicle> CpuBackend<V> {
     fn pool(&mut self) -> &team::Pool {
         let chunks = self.states.len().div_ceil(CHUNK).max(1);
         let threads = if self.parallel {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
+            crate::par::cores()
         } else {
             1
         };
