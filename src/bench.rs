@@ -469,3 +469,59 @@ pub fn sample(sizes: &[usize], reps: usize) -> Result<Vec<SampleRow>> {
     }
     Ok(rows)
 }
+
+/// One configuration of `bench --stages`: the CPU step's time per stage.
+pub struct StageGroup {
+    /// `cpu-serial` or `cpu-serial+cbf`.
+    pub step: &'static str,
+    /// Drones.
+    pub drones: usize,
+    /// Control steps timed.
+    pub steps: usize,
+    /// Seconds per stage over the timed steps.
+    pub times: Vec<(crate::sim::cpu::Stage, f64)>,
+    /// Wall time of the timed steps, s (the stages' sum plus what lies between them).
+    pub wall: f64,
+    /// The median seconds of one sample of the flight (closest pair, altitude, speed and
+    /// acceleration extremes), over `reps`.
+    pub sample: f64,
+}
+
+/// The serial CPU step of the filter bench's lattice at `n` drones, without and with the
+/// CBF filter, timed stage by stage over `steps` steps after a warm-up, and a flight's
+/// sample timed `reps` times.
+pub fn stages(n: usize, steps: usize, reps: usize) -> Result<Vec<StageGroup>> {
+    use crate::sim::cpu::CpuBackend;
+    let mut out = Vec::new();
+    for (cbf, step) in [(false, "cpu-serial"), (true, "cpu-serial+cbf")] {
+        let sc = filter_scenario(n, cbf)?;
+        let crate::sim::VehicleSpec::Multirotor(mr) = sc.vehicle else {
+            unreachable!("the filter bench flies multirotors")
+        };
+        let mut be = CpuBackend::new(sc.swarm(mr), false);
+        let mut recs = Vec::new();
+        be.advance(steps.min(50), &mut recs)?;
+        be.time_stages();
+        recs.clear();
+        let t0 = Instant::now();
+        be.advance(steps, &mut recs)?;
+        let wall = t0.elapsed().as_secs_f64();
+        let mut t = Vec::with_capacity(reps.max(1));
+        be.sample(true)?;
+        for _ in 0..reps.max(1) {
+            let t0 = Instant::now();
+            be.sample(true)?;
+            t.push(t0.elapsed().as_secs_f64());
+        }
+        t.sort_by(f64::total_cmp);
+        out.push(StageGroup {
+            step,
+            drones: n,
+            steps,
+            times: be.stage_times(),
+            wall,
+            sample: t[t.len() / 2],
+        });
+    }
+    Ok(out)
+}

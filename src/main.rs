@@ -353,6 +353,11 @@ struct BenchArgs {
     /// extremes) reduced on the host and on the GPU at --drones, --reps samples each.
     #[arg(long)]
     sample: bool,
+    /// Instead, time each stage of the serial CPU step (errors, filter lists, coupling, law,
+    /// filter scan, cascade, plant, reductions, and a flight's sample) on the multirotor
+    /// lattice without and with the CBF filter, at each --drones, in ns per drone-step.
+    #[arg(long)]
+    stages: bool,
     /// Instead, the multirotor show step without and with the CBF safety filter (rows
     /// BACKEND and BACKEND+cbf).
     #[arg(long)]
@@ -1025,6 +1030,9 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
         }
         return Ok(());
     }
+    if a.stages {
+        return bench_stages(&a);
+    }
     if a.sample {
         print_adapter();
         println!("| drones | host ms | gpu ms | closest (host) m | closest (gpu) m |\n|---:|---:|---:|---:|---:|");
@@ -1107,4 +1115,45 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     };
     print!("{}", bench::table(&rows));
     write_rows(a.json.as_deref(), &rows)
+}
+
+/// `bench --stages`: the serial CPU step's time per stage, in ns per drone-step.
+fn bench_stages(a: &BenchArgs) -> Result<()> {
+    println!("| drones | step | stage | ns per drone-step | share |\n|---:|---|---|---:|---:|");
+    for &n in &a.drones {
+        let steps = ((a.work / n as f64).ceil() as usize).max(a.min_steps);
+        for g in bench::stages(n, steps, a.reps)? {
+            let per = |s: f64| s / (g.steps * g.drones) as f64 * 1e9;
+            for (stage, s) in &g.times {
+                println!(
+                    "| {n} | {} | {} | {:.1} | {:.1} % |",
+                    g.step,
+                    stage.name(),
+                    per(*s),
+                    100.0 * s / g.wall.max(1e-300)
+                );
+            }
+            let between = g.wall - g.times.iter().map(|t| t.1).sum::<f64>();
+            println!(
+                "| {n} | {} | between the stages | {:.1} | {:.1} % |",
+                g.step,
+                per(between),
+                100.0 * between / g.wall.max(1e-300)
+            );
+            println!(
+                "| {n} | **{}** ({} steps, {:.1} µs/step) | **step** | **{:.1}** | 100 % |",
+                g.step,
+                g.steps,
+                g.wall / g.steps as f64 * 1e6,
+                per(g.wall)
+            );
+            println!(
+                "| {n} | {} | sample ({:.3} ms each; a sample every 5 steps, the default telemetry_every) | {:.1} | |",
+                g.step,
+                g.sample * 1e3,
+                g.sample / (5 * g.drones) as f64 * 1e9
+            );
+        }
+    }
+    Ok(())
 }

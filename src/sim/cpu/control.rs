@@ -4,6 +4,7 @@
 //! filter between the law and the input map when it is on.
 //! Mirrors `shaders/control.wgsl` (same names, same order).
 
+use super::stages::{lap, Stage, StageClock};
 use crate::control::cbf::{cbf, Neighbours, Sensed};
 use crate::control::integral::Shift;
 use crate::control::verlet::Reach;
@@ -14,6 +15,7 @@ use crate::sim::StepPartial;
 use crate::world::faults::{failed, Faults};
 use crate::world::step::DroneWorld;
 use glam::DVec3;
+use std::time::Instant;
 
 /// Everything the control pass reads that is the same for every drone.
 pub struct ControlParams<'a, V: Vehicle> {
@@ -52,6 +54,8 @@ pub struct ControlParams<'a, V: Vehicle> {
     /// drone senses, their neighbour lists and how much nearer than at the lists' build a
     /// listed pair can be now, m (None: off).
     pub filter: Option<(Reach, &'a [Sensed], &'a Neighbours, f64)>,
+    /// Where the time goes, when `bench --stages` asks (None: not timed).
+    pub clock: Option<&'a StageClock>,
 }
 
 /// Drone `i`'s coupling sums alone (what [`control`] gathers beside its metric terms).
@@ -68,46 +72,60 @@ pub fn coupling(law: Law, graph: &Csr, errs: &[DroneError], i: usize) -> Couplin
     c
 }
 
-/// What the first part of [`control`] leaves for the last about one healthy drone, after
-/// the plant has moved: its terms of the step's reductions, added then in the order the
-/// shader adds them.
+/// What the coupling, the law and the filter leave for the reductions about one healthy
+/// drone, after the plant has moved: its terms of the step's reductions, added then in the
+/// order the shader adds them.
 #[derive(Clone, Copy, Default)]
-struct Held {
+pub(super) struct Held {
     /// The formation's command, m/s².
-    u: DVec3,
+    pub u: DVec3,
     /// `|m|`, the momentum error's norm, m/s.
-    m_len: f64,
+    pub m_len: f64,
     /// `|a - u|` at the period's start, m/s².
-    delta0: f64,
+    pub delta0: f64,
     /// The ZOH mismatch terms (the command's, the integrator's) of `edot_delta`.
-    edot_delta: [f64; 2],
+    pub edot_delta: [f64; 2],
     /// The rounding allowance term.
-    h_round: f64,
+    pub h_round: f64,
     /// The integrator's term of `H_d`.
-    h_z: f64,
+    pub h_z: f64,
     /// The drone's own and its edges' terms of `H_d`.
-    h_own: f64,
+    pub h_own: f64,
     /// Largest squared body-error difference to a live neighbour, m².
-    cohesion_sq: f64,
+    pub cohesion_sq: f64,
+    /// The stiffness demand's norm `|grad|`, m/s².
+    pub grad_len: f64,
     /// The integral action holds still this period: on the ground, filtered, or the
     /// stiffness demand beyond the vehicle's integral range (and where the autopilot
     /// saturates, which the input map tells later).
-    integ_held: bool,
+    pub integ_held: bool,
     /// Otherwise its rate `K_i grad`, m/s².
-    integ_rate: DVec3,
+    pub integ_rate: DVec3,
     /// The safety filter changed it.
-    filtered: bool,
+    pub filtered: bool,
+}
+
+/// What the coupling stage gathers for one drone from its live CSR neighbours.
+#[derive(Clone, Copy, Default)]
+pub(super) struct Gathered {
+    /// The coupling sums.
+    pub c: Coupling,
+    /// The drone's edges' terms of `H_d`.
+    pub h_edges: f64,
+    /// Largest squared body-error difference to a live neighbour, m².
+    pub cohesion_sq: f64,
 }
 
 /// Steps the drones `first..first + states.len()` and returns their partial reductions;
 /// `dw` are their world states and `links` the down flags of their CSR entries (empty when
 /// links never drop).
 ///
-/// In three parts, where the shader does one drone start to end: each drone's coupling,
-/// law and filter; then the input map and the plant over the period for all of them at
-/// once ([`Vehicle::input_map_many`], [`Vehicle::integrate_many`], in lanes); then each
-/// drone's integrator, ground contact and reductions. Each drone's arithmetic and the order
-/// of the sums are the one-pass order, so the results are the one-pass results bit for bit.
+/// In stages over the chunk, where the shader does one drone start to end: the coupling
+/// (each drone's gathers through its live neighbours); the law and its energy terms; the
+/// safety filter; the input map and the plant over the period for all of them at once
+/// ([`Vehicle::input_map_many`], [`Vehicle::integrate_many`], in lanes); then each drone's
+/// integrator, ground contact and reductions. Each drone's arithmetic and the order of the
+/// sums are the one-pass order, so the results are the one-pass results bit for bit.
 #[inline(always)]
 pub fn control<V: Vehicle>(
     p: &ControlParams<V>,
@@ -117,26 +135,90 @@ pub fn control<V: Vehicle>(
     links: &mut [bool],
 ) -> StepPartial {
     let mut part = StepPartial::default();
+    let mut since = p.clock.map(|_| Instant::now());
+    let n = states.len();
+    let mut gathered = vec![Gathered::default(); n];
+    let mut live = vec![false; n];
+    coupling_stage(
+        p,
+        first,
+        states,
+        dw,
+        links,
+        &mut gathered,
+        &mut live,
+        &mut part,
+    );
+    lap(p.clock, Stage::Coupling, &mut since);
+    let mut held = vec![Held::default(); n];
+    let mut grounded = vec![false; n];
+    law_stage(
+        p,
+        first,
+        states,
+        dw,
+        &gathered,
+        &live,
+        &mut held,
+        &mut grounded,
+    );
+    lap(p.clock, Stage::Law, &mut since);
+    let mut u_cmds = vec![DVec3::ZERO; n];
+    let mut ctxs = vec![InputCtx::default(); n];
+    let mut winds = vec![DVec3::ZERO; n];
+    filter_stage(
+        p,
+        first,
+        dw,
+        &live,
+        &grounded,
+        &mut held,
+        &mut u_cmds,
+        &mut ctxs,
+        &mut winds,
+        &mut part,
+    );
+    lap(p.clock, Stage::Filter, &mut since);
+    // The input map (the autopilot), then the plant over one period under each drone's
+    // wind.
+    let pres = &p.pres[first..first + n];
+    let mut cmds = vec![Command::default(); n];
+    p.vehicle
+        .input_map_many(states, pres, &u_cmds, &ctxs, &live, &mut cmds);
+    lap(p.clock, Stage::Cascade, &mut since);
+    let mut clamped = vec![false; n];
+    p.vehicle
+        .integrate_many(states, pres, p.dt, &winds, &live, &mut clamped);
+    lap(p.clock, Stage::Plant, &mut since);
+    reductions(
+        p, first, states, dw, &held, &live, &winds, &cmds, &clamped, &mut part,
+    );
+    lap(p.clock, Stage::Reductions, &mut since);
+    part
+}
+
+/// The coupling through the live CSR neighbours of every drone of the chunk (and a failed
+/// drone's own motion: it is not live).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn coupling_stage<V: Vehicle>(
+    p: &ControlParams<V>,
+    first: usize,
+    states: &mut [V::State],
+    dw: &[DroneWorld],
+    links: &mut [bool],
+    gathered: &mut [Gathered],
+    live: &mut [bool],
+    part: &mut StepPartial,
+) {
     let g = p.gains;
     let lk = p.faults.links;
     let base = p.graph.row_ptr[first] as usize;
-    let mut cands = Vec::new();
-    let integral_range = p.vehicle.integral_range();
-    let n = states.len();
-    let mut held = vec![Held::default(); n];
-    let mut winds = vec![DVec3::ZERO; n];
-    let mut live = vec![false; n];
-    let mut clamped = vec![false; n];
-    let mut ctxs = vec![InputCtx::default(); n];
-    let mut u_cmds = vec![DVec3::ZERO; n];
-    for (k, (s, d)) in states.iter_mut().zip(dw.iter_mut()).enumerate() {
+    for (k, (s, d)) in states.iter_mut().zip(dw).enumerate() {
         let i = first + k;
         let err = &p.errs[i];
         let fault = failed(p.faults.word(i), p.step);
-        // Coupling through the live CSR neighbours.
-        let mut c = Coupling::default();
-        let mut h_edges = 0.0;
-        let mut cohesion_sq: f64 = 0.0;
+        let out = &mut gathered[k];
         let (r0, r1) = (p.graph.row_ptr[i] as usize, p.graph.row_ptr[i + 1] as usize);
         for e in r0..r1 {
             let j = p.graph.col[e] as usize;
@@ -153,38 +235,108 @@ pub fn control<V: Vehicle>(
             let a_ij = p.graph.weight[e];
             let nj = &p.errs[j];
             let de = err.e - nj.e;
-            c.de += a_ij * de;
+            out.c.de += a_ij * de;
             if p.law == Law::Cb {
-                c.dedot += a_ij * (err.edot - nj.edot);
+                out.c.dedot += a_ij * (err.edot - nj.edot);
             }
-            h_edges += hamiltonian::edge(g, a_ij, de);
-            cohesion_sq = cohesion_sq.max((err.eb - nj.eb).length_squared());
+            out.h_edges += hamiltonian::edge(g, a_ij, de);
+            out.cohesion_sq = out.cohesion_sq.max((err.eb - nj.eb).length_squared());
         }
         if let Some(mode) = fault {
             p.vehicle.failed_step(s, mode, d.wind, p.ground_z, p.dt);
             continue;
         }
         part.healthy += 1;
-        // The law, and how far the held commands (and the integrator's held rate) had
-        // drifted from it (the ZOH mismatch, see control/integral.rs).
-        let pre = p.pres[i];
-        let e1 = p.vehicle.along(s, &pre);
+        live[k] = true;
+    }
+}
+
+/// The law of every live drone, and how far the held commands (and the integrator's held
+/// rate) had drifted from it (the ZOH mismatch, see control/integral.rs), with its other
+/// terms of the step's reductions.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn law_stage<V: Vehicle>(
+    p: &ControlParams<V>,
+    first: usize,
+    states: &[V::State],
+    dw: &[DroneWorld],
+    gathered: &[Gathered],
+    live: &[bool],
+    held: &mut [Held],
+    grounded: &mut [bool],
+) {
+    let g = p.gains;
+    for k in (0..states.len()).filter(|&k| live[k]) {
+        let (i, s, d) = (first + k, &states[k], &dw[k]);
+        let (err, pre, c) = (&p.errs[i], &p.pres[i], &gathered[k].c);
+        let e1 = p.vehicle.along(s, pre);
         let z = d.integ.z;
         let u = match p.commands {
             Some(cmds) => cmds[i],
-            None => law(p.law, g, err, &c, e1, z),
+            None => law(p.law, g, err, c, e1, z),
         };
-        // The safety filter: the law's command where no barrier is threatened.
-        // A drone resting on the ground is not filtered: the ground holds it, and the
-        // filter's braking bound would only keep it from lifting off.
-        let grounded = p.vehicle.on_ground(s, p.ground_z);
+        grounded[k] = p.vehicle.on_ground(s, p.ground_z);
+        let h = &mut held[k];
+        let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
+        let m = err.edot + g.ki * z - p.shift.s;
+        if p.judged {
+            let delta = p.vehicle.held_accel(s, pre, d.wind) - u;
+            h.delta0 = delta.length();
+            h.edot_delta[0] = (m.length_squared() * delta.length_squared()).sqrt();
+            if g.ki > 0.0 {
+                let dz = d.integ.rate - g.ki * grad;
+                let hz = g.ki * m + (z - p.shift.z);
+                h.edot_delta[1] = (hz.length_squared() * dz.length_squared()).sqrt();
+            }
+        }
+        // Rounding allowance of H_d: its gradient times the rounding of the errors (the
+        // control point's and the reference's, scaled in the errors pass).
+        let grad_len = grad.length();
+        h.grad_len = grad_len;
+        h.h_round = 4.0 * p.eps * (grad_len * err.round_h + m.length() * err.round_hdot);
+        if g.ki > 0.0 {
+            h.integ_rate = g.ki * grad;
+            h.h_z = 0.5 * (z - p.shift.z).length_squared();
+        }
+        let es = err.e - p.shift.e;
+        h.h_own = hamiltonian::own(g, es, m) + gathered[k].h_edges;
+        h.u = u;
+        h.m_len = m.length();
+        h.cohesion_sq = gathered[k].cohesion_sq;
+    }
+}
+
+/// The safety filter on every live drone in the air (the law's command where no barrier is
+/// threatened; a drone resting on the ground is not filtered: the ground holds it, and the
+/// filter's braking bound would only keep it from lifting off), then the input map's
+/// context and the integrator's hold.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn filter_stage<V: Vehicle>(
+    p: &ControlParams<V>,
+    first: usize,
+    dw: &[DroneWorld],
+    live: &[bool],
+    grounded: &[bool],
+    held: &mut [Held],
+    u_cmds: &mut [DVec3],
+    ctxs: &mut [InputCtx],
+    winds: &mut [DVec3],
+    part: &mut StepPartial,
+) {
+    let mut cands = Vec::new();
+    let integral_range = p.vehicle.integral_range();
+    for k in (0..dw.len()).filter(|&k| live[k]) {
+        let (i, d, h) = (first + k, &dw[k], &mut held[k]);
+        let err = &p.errs[i];
         let (u_cmd, filtered) = match &p.filter {
-            Some((rc, sense, nbrs, nearer)) if !grounded => {
+            Some((rc, sense, nbrs, nearer)) if !grounded[k] => {
                 let dist = p.vehicle.disturbance(d.wind);
                 let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
                 let f = cbf(
                     i,
-                    u,
+                    h.u,
                     dist,
                     sense,
                     nbrs.listed_at(i, *nearer),
@@ -198,61 +350,46 @@ pub fn control<V: Vehicle>(
                 }
                 (f.u, f.acted)
             }
-            _ => (u, false),
+            _ => (h.u, false),
         };
-        let h = &mut held[k];
-        let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
-        let m = err.edot + g.ki * z - p.shift.s;
-        if p.judged {
-            let delta = p.vehicle.held_accel(s, &pre, d.wind) - u;
-            h.delta0 = delta.length();
-            h.edot_delta[0] = (m.length_squared() * delta.length_squared()).sqrt();
-            if g.ki > 0.0 {
-                let dz = d.integ.rate - g.ki * grad;
-                let hz = g.ki * m + (z - p.shift.z);
-                h.edot_delta[1] = (hz.length_squared() * dz.length_squared()).sqrt();
-            }
-        }
-        // Rounding allowance of H_d: its gradient times the rounding of the errors (the
-        // control point's and the reference's, scaled in the errors pass).
-        let grad_len = grad.length();
-        h.h_round = 4.0 * p.eps * (grad_len * err.round_h + m.length() * err.round_hdot);
         // Input map (the autopilot), then the integrator: its rate held over the period (z
         // continuous, piecewise linear), and held still (conditional integration, no
         // wind-up) while the command saturates or is filtered, the stiffness demand is beyond
         // the vehicle's integral range, or the drone rests on the ground; the autopilot's own
         // integrators hold on the first conditions.
-        let ctx = InputCtx {
+        ctxs[k] = InputCtx {
             // The multirotor's control point is its body: e - eb is the estimate's error.
             position_error: err.e - err.eb,
             wind: d.wind,
-            hold: grounded || filtered,
+            hold: grounded[k] || filtered,
             dt: p.dt,
         };
-        ctxs[k] = ctx;
         u_cmds[k] = u_cmd;
-        if g.ki > 0.0 {
-            h.integ_held = grounded || filtered || grad_len > integral_range;
-            h.integ_rate = g.ki * grad;
-            h.h_z = 0.5 * (z - p.shift.z).length_squared();
+        if p.gains.ki > 0.0 {
+            h.integ_held = grounded[k] || filtered || h.grad_len > integral_range;
         }
-        let es = err.e - p.shift.e;
-        h.h_own = hamiltonian::own(g, es, m) + h_edges;
-        h.u = u;
-        h.m_len = m.length();
-        h.cohesion_sq = cohesion_sq;
         h.filtered = filtered;
         winds[k] = d.wind;
-        live[k] = true;
     }
-    // The input map (the autopilot), then the plant over one period under each drone's
-    // wind.
-    let pres = &p.pres[first..first + n];
-    let mut cmds = vec![Command::default(); n];
-    p.vehicle
-        .input_map_many(states, pres, &u_cmds, &ctxs, &live, &mut cmds);
-    p.vehicle
-        .integrate_many(states, pres, p.dt, &winds, &live, &mut clamped);
+}
+
+/// After the plant: each live drone's integrator and ground contact, and the step's
+/// reductions in drone order.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn reductions<V: Vehicle>(
+    p: &ControlParams<V>,
+    first: usize,
+    states: &mut [V::State],
+    dw: &mut [DroneWorld],
+    held: &[Held],
+    live: &[bool],
+    winds: &[DVec3],
+    cmds: &[Command],
+    clamped: &[bool],
+    part: &mut StepPartial,
+) {
+    let g = p.gains;
     for (k, s) in states.iter_mut().enumerate() {
         let i = first + k;
         if !live[k] {
@@ -308,5 +445,4 @@ pub fn control<V: Vehicle>(
             part.nonfinite = Some(i);
         }
     }
-    part
 }

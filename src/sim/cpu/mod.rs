@@ -5,10 +5,12 @@
 mod control;
 mod errors;
 mod sampling;
+mod stages;
 mod team;
 
 pub use control::{control, ControlParams};
 pub use errors::{errors, ErrorsWorld};
+pub use stages::{Stage, StageClock};
 
 use super::sample::Sample;
 use super::{Backend, StepPartial, StepRecord, Swarm};
@@ -39,6 +41,7 @@ fn control_params<'a, V: Vehicle>(
     step: u64,
     commands: Option<&'a [DVec3]>,
     sensed: (&'a [Sensed], &'a Neighbours, f64),
+    clock: Option<&'a StageClock>,
 ) -> ControlParams<'a, V> {
     ControlParams {
         vehicle: &sw.vehicle,
@@ -60,6 +63,7 @@ fn control_params<'a, V: Vehicle>(
             .filter
             .as_ref()
             .map(|f| (Reach::new(f), sensed.0, sensed.1, sensed.2)),
+        clock,
     }
 }
 
@@ -123,6 +127,8 @@ pub struct CpuBackend<V: Vehicle> {
     kept: CloseList,
     /// The closest pair at the last sample (the next search's bound).
     last_pair: Option<[usize; 2]>,
+    /// Where the step's time goes, while `time_stages` has it on.
+    clock: Option<std::sync::Arc<StageClock>>,
 }
 
 impl<V: Vehicle> CpuBackend<V> {
@@ -156,6 +162,7 @@ impl<V: Vehicle> CpuBackend<V> {
             prev_pos: Vec::new(),
             kept: CloseList::default(),
             last_pair: None,
+            clock: None,
         }
     }
 
@@ -169,6 +176,16 @@ impl<V: Vehicle> CpuBackend<V> {
         };
         self.pool
             .get_or_insert_with(|| team::Pool::new(threads.min(chunks)))
+    }
+
+    /// Times each stage of the steps from now on (`bench --stages`), from zero.
+    pub fn time_stages(&mut self) {
+        self.clock = Some(Default::default());
+    }
+
+    /// Seconds in each stage since `time_stages` (empty when it is off).
+    pub fn stage_times(&self) -> Vec<(Stage, f64)> {
+        self.clock.as_ref().map_or(Vec::new(), |c| c.seconds())
     }
 
     /// The current states (for tests and the renderer's upload).
@@ -251,6 +268,7 @@ impl<V: Vehicle> CpuBackend<V> {
         let moves = team::Shared::new(&mut moves_v);
         let blocks = team::Shared::new(self.nbrs.blocks_mut());
         let nbrs = team::Shared::new(std::slice::from_mut(&mut self.nbrs));
+        let clock = self.clock.as_deref();
         let mut h_prev = self.h_prev;
         let mut result: Result<()> = Ok(());
         let mut done = 0u64;
@@ -262,6 +280,7 @@ impl<V: Vehicle> CpuBackend<V> {
                 let step = first_step + k;
                 let frame = sw.reference.frame(step as f64 * sw.dt);
                 let wd = errors_world(sw, worlds[k as usize]);
+                let mut since = clock.map(|_| std::time::Instant::now());
                 // SAFETY (all blocks below): between barriers, thread t writes only its own
                 // drones d0..d1 and blocks c0..c1 (errors, lists), or in the control pass the
                 // chunks the dealer gave it alone, their drones and CSR entries; the control
@@ -291,6 +310,7 @@ impl<V: Vehicle> CpuBackend<V> {
                         nbrs.all()[0].moves(n, d0, sense.part(d0..d1), m);
                     }
                 }
+                stages::lap(clock, Stage::Errors, &mut since);
                 barrier.wait();
                 if stop.load(std::sync::atomic::Ordering::Acquire) {
                     return;
@@ -322,12 +342,14 @@ impl<V: Vehicle> CpuBackend<V> {
                     }
                     barrier.wait();
                 }
+                stages::lap(clock, Stage::Lists, &mut since);
                 // The control pass: each thread its own chunks, then the others' left over
                 // (the dealer hands each chunk out once: the thread that draws it alone
                 // writes it).
                 unsafe {
                     let sensed = (sense.all(), &nbrs.all()[0], held.unwrap_or(0.0));
-                    let params = control_params(sw, errs.all(), pres.all(), step, None, sensed);
+                    let params =
+                        control_params(sw, errs.all(), pres.all(), step, None, sensed, clock);
                     while let Some(c) = dealer.deal(k, t) {
                         let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                         let lk = if links_on {
@@ -374,6 +396,8 @@ impl<V: Vehicle> CpuBackend<V> {
         let frame = sw.reference.frame(self.time());
         let wd = errors_world(sw, sw.world.at_step(&mut self.common, self.step, sw.dt));
         let n = self.states.len();
+        let clock = self.clock.as_deref();
+        let mut since = clock.map(|_| std::time::Instant::now());
         for (c, (((e, p), s), d)) in self
             .errs
             .chunks_mut(CHUNK)
@@ -400,9 +424,11 @@ impl<V: Vehicle> CpuBackend<V> {
                 sense,
             );
         }
+        stages::lap(clock, Stage::Errors, &mut since);
         if let Some(f) = &sw.filter {
             self.nbrs.update(&self.sense, f.radius);
         }
+        stages::lap(clock, Stage::Lists, &mut since);
         if let Some(d) = self.dmpc.as_mut() {
             let t = self.step as f64 * sw.dt;
             let h = d.params().step_s;
@@ -423,6 +449,7 @@ impl<V: Vehicle> CpuBackend<V> {
             self.step,
             commands,
             (&self.sense, &self.nbrs, self.nbrs.nearer()),
+            clock,
         );
         let links_on = !self.links.is_empty();
         let mut links: &mut [bool] = &mut self.links;
