@@ -135,66 +135,93 @@ pub fn control<V: Vehicle>(
     links: &mut [bool],
 ) -> StepPartial {
     let mut part = StepPartial::default();
+    let n = states.len();
+    let base = p.graph.row_ptr[first] as usize;
+    for a in (0..n).step_by(BLOCK) {
+        let b = (a + BLOCK).min(n);
+        let lk = if links.is_empty() {
+            &mut links[0..0]
+        } else {
+            let at = |k: usize| p.graph.row_ptr[first + k] as usize - base;
+            &mut links[at(a)..at(b)]
+        };
+        control_block(
+            p,
+            first + a,
+            &mut states[a..b],
+            &mut dw[a..b],
+            lk,
+            &mut part,
+        );
+    }
+    part
+}
+
+/// Drones per block of the stages: a block's scratch (about 300 bytes a drone) stays in the
+/// first-level cache from stage to stage, on the stack. A multiple of the plant's lanes.
+pub const BLOCK: usize = 64;
+const _: () = assert!(BLOCK % crate::model::lanes::LANES == 0);
+
+/// [`control`]'s stages on one block of drones, adding to `part` in drone order.
+#[inline(always)]
+fn control_block<V: Vehicle>(
+    p: &ControlParams<V>,
+    first: usize,
+    states: &mut [V::State],
+    dw: &mut [DroneWorld],
+    links: &mut [bool],
+    part: &mut StepPartial,
+) {
     let mut since = p.clock.map(|_| Instant::now());
     let n = states.len();
-    let mut gathered = vec![Gathered::default(); n];
-    let mut live = vec![false; n];
-    coupling_stage(
-        p,
-        first,
-        states,
-        dw,
-        links,
-        &mut gathered,
-        &mut live,
-        &mut part,
-    );
+    let mut gathered = [Gathered::default(); BLOCK];
+    let gathered = &mut gathered[..n];
+    let mut live = [false; BLOCK];
+    let live = &mut live[..n];
+    coupling_stage(p, first, states, dw, links, gathered, live, part);
     lap(p.clock, Stage::Coupling, &mut since);
-    let mut held = vec![Held::default(); n];
-    let mut grounded = vec![false; n];
-    law_stage(
-        p,
-        first,
-        states,
-        dw,
-        &gathered,
-        &live,
-        &mut held,
-        &mut grounded,
-    );
+    let mut held = [Held::default(); BLOCK];
+    let held = &mut held[..n];
+    let mut grounded = [false; BLOCK];
+    let grounded = &mut grounded[..n];
+    law_stage(p, first, states, dw, gathered, live, held, grounded);
     lap(p.clock, Stage::Law, &mut since);
-    let mut u_cmds = vec![DVec3::ZERO; n];
-    let mut ctxs = vec![InputCtx::default(); n];
-    let mut winds = vec![DVec3::ZERO; n];
+    let mut u_cmds = [DVec3::ZERO; BLOCK];
+    let u_cmds = &mut u_cmds[..n];
+    let mut ctxs = [InputCtx::default(); BLOCK];
+    let ctxs = &mut ctxs[..n];
+    let mut winds = [DVec3::ZERO; BLOCK];
+    let winds = &mut winds[..n];
     filter_stage(
-        p,
-        first,
-        dw,
-        &live,
-        &grounded,
-        &mut held,
-        &mut u_cmds,
-        &mut ctxs,
-        &mut winds,
-        &mut part,
+        p, first, dw, live, grounded, held, u_cmds, ctxs, winds, part,
     );
     lap(p.clock, Stage::Filter, &mut since);
     // The input map (the autopilot), then the plant over one period under each drone's
     // wind.
     let pres = &p.pres[first..first + n];
-    let mut cmds = vec![Command::default(); n];
+    let mut cmds = [Command::default(); BLOCK];
+    let cmds = &mut cmds[..n];
     p.vehicle
-        .input_map_many(states, pres, &u_cmds, &ctxs, &live, &mut cmds);
+        .input_map_many(states, pres, u_cmds, ctxs, live, cmds);
     lap(p.clock, Stage::Cascade, &mut since);
-    let mut clamped = vec![false; n];
+    let mut clamped = [false; BLOCK];
+    let clamped = &mut clamped[..n];
     p.vehicle
-        .integrate_many(states, pres, p.dt, &winds, &live, &mut clamped);
+        .integrate_many(states, pres, p.dt, winds, live, clamped);
     lap(p.clock, Stage::Plant, &mut since);
+    // Ground contact, then the lagged actuator's term at the period's end, then the sums.
+    for (k, s) in states.iter_mut().enumerate().filter(|(k, _)| live[*k]) {
+        clamped[k] = p.vehicle.ground_contact(s, p.ground_z) || clamped[k];
+    }
+    let mut lagged = [0.0; BLOCK];
+    let lagged = &mut lagged[..n];
+    if p.judged && V::LAGGED {
+        lagged_terms(p, first, states, held, live, winds, lagged);
+    }
     reductions(
-        p, first, states, dw, &held, &live, &winds, &cmds, &clamped, &mut part,
+        p, first, states, dw, held, live, cmds, clamped, lagged, part,
     );
     lap(p.clock, Stage::Reductions, &mut since);
-    part
 }
 
 /// The coupling through the live CSR neighbours of every drone of the chunk (and a failed
@@ -218,7 +245,9 @@ fn coupling_stage<V: Vehicle>(
         let i = first + k;
         let err = &p.errs[i];
         let fault = failed(p.faults.word(i), p.step);
-        let out = &mut gathered[k];
+        // Sums in locals (kept in registers), written once.
+        let mut c = Coupling::default();
+        let (mut h_edges, mut cohesion_sq) = (0.0, 0.0f64);
         let (r0, r1) = (p.graph.row_ptr[i] as usize, p.graph.row_ptr[i + 1] as usize);
         for e in r0..r1 {
             let j = p.graph.col[e] as usize;
@@ -235,15 +264,21 @@ fn coupling_stage<V: Vehicle>(
             let a_ij = p.graph.weight[e];
             let nj = &p.errs[j];
             let de = err.e - nj.e;
-            out.c.de += a_ij * de;
+            c.de += a_ij * de;
             if p.law == Law::Cb {
-                out.c.dedot += a_ij * (err.edot - nj.edot);
+                c.dedot += a_ij * (err.edot - nj.edot);
             }
-            out.h_edges += hamiltonian::edge(g, a_ij, de);
-            out.cohesion_sq = out.cohesion_sq.max((err.eb - nj.eb).length_squared());
+            h_edges += hamiltonian::edge(g, a_ij, de);
+            cohesion_sq = cohesion_sq.max((err.eb - nj.eb).length_squared());
         }
+        gathered[k] = Gathered {
+            c,
+            h_edges,
+            cohesion_sq,
+        };
         if let Some(mode) = fault {
             p.vehicle.failed_step(s, mode, d.wind, p.ground_z, p.dt);
+            live[k] = false;
             continue;
         }
         part.healthy += 1;
@@ -278,6 +313,7 @@ fn law_stage<V: Vehicle>(
         };
         grounded[k] = p.vehicle.on_ground(s, p.ground_z);
         let h = &mut held[k];
+        *h = Held::default();
         let grad = g.kp * (err.e - p.shift.e) + g.kc * c.de;
         let m = err.edot + g.ki * z - p.shift.s;
         if p.judged {
@@ -365,32 +401,55 @@ fn filter_stage<V: Vehicle>(
             dt: p.dt,
         };
         u_cmds[k] = u_cmd;
-        if p.gains.ki > 0.0 {
-            h.integ_held = grounded[k] || filtered || h.grad_len > integral_range;
-        }
+        h.integ_held = p.gains.ki > 0.0 && (grounded[k] || filtered || h.grad_len > integral_range);
         h.filtered = filtered;
         winds[k] = d.wind;
     }
 }
 
-/// After the plant: each live drone's integrator and ground contact, and the step's
-/// reductions in drone order.
+/// The lagged actuator's mismatch term of `edot_delta` of each live drone after
+/// the plant: it moves within the period, so the bound takes the larger of its values at
+/// the period's ends (the thrust moves on a near-straight line, so |a - u| is largest at an
+/// end), and |m| grown by at most dt (|u - hddot_d| + |a - u|) over the period.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn lagged_terms<V: Vehicle>(
+    p: &ControlParams<V>,
+    first: usize,
+    states: &[V::State],
+    held: &[Held],
+    live: &[bool],
+    winds: &[DVec3],
+    lagged: &mut [f64],
+) {
+    for k in (0..states.len()).filter(|&k| live[k]) {
+        let (i, h) = (first + k, &held[k]);
+        let err = &p.errs[i];
+        let delta1 = (p.vehicle.held_accel(&states[k], &p.pres[i], winds[k]) - h.u).length();
+        let dmax = h.delta0.max(delta1);
+        let m_max = h.m_len + p.dt * ((h.u - err.hddot_d).length() + dmax);
+        lagged[k] = m_max * dmax - h.m_len * h.delta0;
+    }
+}
+
+/// After the plant and the ground: each live drone's integrator, and the step's reductions
+/// in drone order.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn reductions<V: Vehicle>(
     p: &ControlParams<V>,
     first: usize,
-    states: &mut [V::State],
+    states: &[V::State],
     dw: &mut [DroneWorld],
     held: &[Held],
     live: &[bool],
-    winds: &[DVec3],
     cmds: &[Command],
     clamped: &[bool],
+    lagged: &[f64],
     part: &mut StepPartial,
 ) {
     let g = p.gains;
-    for (k, s) in states.iter_mut().enumerate() {
+    for (k, s) in states.iter().enumerate() {
         let i = first + k;
         if !live[k] {
             if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
@@ -398,7 +457,7 @@ fn reductions<V: Vehicle>(
             }
             continue;
         }
-        let (h, err, pre, wind, cmd) = (&held[k], &p.errs[i], &p.pres[i], winds[k], cmds[k]);
+        let (h, err, cmd) = (&held[k], &p.errs[i], cmds[k]);
         // The integrator's rate, held over the period.
         if g.ki > 0.0 {
             let d = &mut dw[k];
@@ -419,16 +478,8 @@ fn reductions<V: Vehicle>(
         if g.ki > 0.0 {
             part.h_d += h.h_z;
         }
-        let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped[k];
-        // A lagged actuator's mismatch moves within the period: the bound takes the larger
-        // of its values at the period's ends (the thrust moves on a near-straight line, so
-        // |a - u| is largest at an end), and |m| grown by at most dt (|u - hddot_d| + |a - u|)
-        // over the period.
         if p.judged && V::LAGGED {
-            let delta1 = (p.vehicle.held_accel(s, pre, wind) - h.u).length();
-            let dmax = h.delta0.max(delta1);
-            let m_max = h.m_len + p.dt * ((h.u - err.hddot_d).length() + dmax);
-            part.edot_delta += m_max * dmax - h.m_len * h.delta0;
+            part.edot_delta += lagged[k];
         }
         // Reductions.
         part.h_d += h.h_own;
@@ -439,7 +490,7 @@ fn reductions<V: Vehicle>(
         let rate = cmd.change / p.dt;
         part.cmd_rate_sum += rate;
         part.cmd_rate_sq_sum += rate * rate;
-        part.saturated += (cmd.saturated || clamped || h.filtered) as u32;
+        part.saturated += (cmd.saturated || clamped[k] || h.filtered) as u32;
         part.filtered += h.filtered as u32;
         if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
             part.nonfinite = Some(i);
