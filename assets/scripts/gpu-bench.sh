@@ -28,9 +28,12 @@ fi
 "$bin" bench --filter --backend cpu,gpu --drones 10000,100000 --reps 3 | tee "$out/bench_filter.md"
 # Its kernels: the multirotor step without and with the filter, at 10k and 100k.
 "$bin" bench --kernels --filter --drones 10000,100000 --work 2e7 | tee "$out/kernels_filter.md" || true
+# The serial CPU step by stage on the same lattice (the host's cores, to set against the GPU's
+# kernels; a quieter machine than the 2-core ones the docs' table came from).
+"$bin" bench --stages --drones 10000,100000 --work 2e7 --reps 3 | tee "$out/stages.md"
 # A flight's sample reduced on the host and on the GPU.
 "$bin" bench --sample --drones 16000,100000,1000000 --reps 11 | tee "$out/sample.md" || true
 # A 10k show planned, flown on the GPU and certified, with its phases.
 "$bin" show assets/shows/logo_10k.toml --out "$out/logo_10k" --backend gpu --quiet \
   | tee "$out/show.txt" | grep -E "simulated|phases|min distance" || true
-echo "wrote $out/{adapter.txt,bench.md,bench.json,kernels.md,bench_filter.md,kernels_filter.md,sample.md,show.txt}"
+echo "wrote $out/{adapter.txt,bench.md,bench.json,kernels.md,bench_filter.md,kernels_filter.md,stages.md,sample.md,show.txt}"
