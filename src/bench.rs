@@ -152,10 +152,15 @@ fn median_time(
     advance: &mut dyn FnMut(usize) -> Result<()>,
 ) -> Result<f64> {
     advance(steps.min(50))?;
-    let mut times = Vec::with_capacity(reps);
-    for _ in 0..reps {
+    median_secs(reps, &mut || advance(steps))
+}
+
+/// The median wall time of `reps` calls of `f` (one at least), s.
+fn median_secs(reps: usize, f: &mut dyn FnMut() -> Result<()>) -> Result<f64> {
+    let mut times = Vec::with_capacity(reps.max(1));
+    for _ in 0..reps.max(1) {
         let t0 = Instant::now();
-        advance(steps)?;
+        f()?;
         times.push(t0.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);
@@ -450,15 +455,11 @@ pub fn sample(sizes: &[usize], reps: usize) -> Result<Vec<SampleRow>> {
             be.set_sample_on(on);
             // The first sample of each way also gives the next one its bound.
             be.sample(true)?;
-            let mut t = Vec::with_capacity(reps);
-            for _ in 0..reps.max(1) {
-                let t0 = Instant::now();
-                let s = be.sample(true)?;
-                t.push(t0.elapsed().as_secs_f64() * 1e3);
-                closest[k] = s.closest.map_or(f64::NAN, |c| c.0);
-            }
-            t.sort_by(f64::total_cmp);
-            ms[k] = t[t.len() / 2];
+            let secs = median_secs(reps, &mut || {
+                closest[k] = be.sample(true)?.closest.map_or(f64::NAN, |c| c.0);
+                Ok(())
+            })?;
+            ms[k] = secs * 1e3;
         }
         rows.push(SampleRow {
             drones: n,
@@ -506,21 +507,15 @@ pub fn stages(n: usize, steps: usize, reps: usize) -> Result<Vec<StageGroup>> {
         let t0 = Instant::now();
         be.advance(steps, &mut recs)?;
         let wall = t0.elapsed().as_secs_f64();
-        let mut t = Vec::with_capacity(reps.max(1));
         be.sample(true)?;
-        for _ in 0..reps.max(1) {
-            let t0 = Instant::now();
-            be.sample(true)?;
-            t.push(t0.elapsed().as_secs_f64());
-        }
-        t.sort_by(f64::total_cmp);
+        let sample = median_secs(reps, &mut || be.sample(true).map(|_| ()))?;
         out.push(StageGroup {
             step,
             drones: n,
             steps,
             times: be.stage_times(),
             wall,
-            sample: t[t.len() / 2],
+            sample,
         });
     }
     Ok(out)

@@ -128,12 +128,8 @@ fn an_imported_show_is_validated_and_flown_in_wind() {
         .arg(&out)
         .output()
         .unwrap();
+    common::assert_verdict(&o);
     let said = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        matches!(o.status.code(), Some(0) | Some(3)),
-        "{said}{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
     let reports = common::json(out.join("safety.json"));
     assert_eq!(reports.as_array().unwrap().len(), 2, "plan and flight");
     let m = common::json(out.join("metrics.json"));

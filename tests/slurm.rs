@@ -153,11 +153,7 @@ fn a_slurm_job_array_runs_the_envelope_like_a_local_run() {
         .env_remove("SLURM_ARRAY_TASK_ID")
         .output()
         .unwrap();
-    assert!(
-        matches!(o.status.code(), Some(0) | Some(3)),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::assert_verdict(&o);
     let start = Instant::now();
     let (job, logs) = submit(
         dir.path(),
@@ -177,11 +173,7 @@ fn a_slurm_job_array_runs_the_envelope_like_a_local_run() {
         .arg(&array)
         .output()
         .unwrap();
-    assert!(
-        matches!(o.status.code(), Some(0) | Some(3)),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    common::assert_verdict(&o);
     let read = |d: &std::path::Path| common::json(d.join("envelope.json"));
     assert_eq!(read(&local)["directions"], read(&array)["directions"]);
     println!(

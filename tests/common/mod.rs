@@ -96,6 +96,18 @@ where
     out
 }
 
+/// Asserts a show command gave its verdict: exit 0 (every limit holds) or 3 (one breaks),
+/// not an error (printing its stdout and stderr).
+#[allow(dead_code)]
+pub fn assert_verdict(o: &std::process::Output) {
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(3)),
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 /// Runs `swarmlight sweep ARGS` with `env` set and the schedulers' index variables unset:
 /// (stdout, stderr, exit code).
 #[allow(dead_code)]

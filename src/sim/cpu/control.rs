@@ -209,18 +209,7 @@ fn control_block<V: Vehicle>(
     p.vehicle
         .integrate_many(states, pres, p.dt, winds, live, clamped);
     lap(p.clock, Stage::Plant, &mut since);
-    // Ground contact, then the lagged actuator's term at the period's end, then the sums.
-    for (k, s) in states.iter_mut().enumerate().filter(|(k, _)| live[*k]) {
-        clamped[k] = p.vehicle.ground_contact(s, p.ground_z) || clamped[k];
-    }
-    let mut lagged = [0.0; BLOCK];
-    let lagged = &mut lagged[..n];
-    if p.judged && V::LAGGED {
-        lagged_terms(p, first, states, held, live, winds, lagged);
-    }
-    reductions(
-        p, first, states, dw, held, live, cmds, clamped, lagged, part,
-    );
+    reductions(p, first, states, dw, held, live, winds, cmds, clamped, part);
     lap(p.clock, Stage::Reductions, &mut since);
 }
 
@@ -407,49 +396,24 @@ fn filter_stage<V: Vehicle>(
     }
 }
 
-/// The lagged actuator's mismatch term of `edot_delta` of each live drone after
-/// the plant: it moves within the period, so the bound takes the larger of its values at
-/// the period's ends (the thrust moves on a near-straight line, so |a - u| is largest at an
-/// end), and |m| grown by at most dt (|u - hddot_d| + |a - u|) over the period.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn lagged_terms<V: Vehicle>(
-    p: &ControlParams<V>,
-    first: usize,
-    states: &[V::State],
-    held: &[Held],
-    live: &[bool],
-    winds: &[DVec3],
-    lagged: &mut [f64],
-) {
-    for k in (0..states.len()).filter(|&k| live[k]) {
-        let (i, h) = (first + k, &held[k]);
-        let err = &p.errs[i];
-        let delta1 = (p.vehicle.held_accel(&states[k], &p.pres[i], winds[k]) - h.u).length();
-        let dmax = h.delta0.max(delta1);
-        let m_max = h.m_len + p.dt * ((h.u - err.hddot_d).length() + dmax);
-        lagged[k] = m_max * dmax - h.m_len * h.delta0;
-    }
-}
-
-/// After the plant and the ground: each live drone's integrator, and the step's reductions
-/// in drone order.
+/// After the plant: each live drone's integrator and ground contact, and the step's
+/// reductions in drone order.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn reductions<V: Vehicle>(
     p: &ControlParams<V>,
     first: usize,
-    states: &[V::State],
+    states: &mut [V::State],
     dw: &mut [DroneWorld],
     held: &[Held],
     live: &[bool],
+    winds: &[DVec3],
     cmds: &[Command],
     clamped: &[bool],
-    lagged: &[f64],
     part: &mut StepPartial,
 ) {
     let g = p.gains;
-    for (k, s) in states.iter().enumerate() {
+    for (k, s) in states.iter_mut().enumerate() {
         let i = first + k;
         if !live[k] {
             if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
@@ -457,7 +421,7 @@ fn reductions<V: Vehicle>(
             }
             continue;
         }
-        let (h, err, cmd) = (&held[k], &p.errs[i], cmds[k]);
+        let (h, err, pre, wind, cmd) = (&held[k], &p.errs[i], &p.pres[i], winds[k], cmds[k]);
         // The integrator's rate, held over the period.
         if g.ki > 0.0 {
             let d = &mut dw[k];
@@ -478,8 +442,16 @@ fn reductions<V: Vehicle>(
         if g.ki > 0.0 {
             part.h_d += h.h_z;
         }
+        let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped[k];
+        // A lagged actuator's mismatch moves within the period: the bound takes the larger
+        // of its values at the period's ends (the thrust moves on a near-straight line, so
+        // |a - u| is largest at an end), and |m| grown by at most dt (|u - hddot_d| + |a - u|)
+        // over the period.
         if p.judged && V::LAGGED {
-            part.edot_delta += lagged[k];
+            let delta1 = (p.vehicle.held_accel(s, pre, wind) - h.u).length();
+            let dmax = h.delta0.max(delta1);
+            let m_max = h.m_len + p.dt * ((h.u - err.hddot_d).length() + dmax);
+            part.edot_delta += m_max * dmax - h.m_len * h.delta0;
         }
         // Reductions.
         part.h_d += h.h_own;
@@ -490,7 +462,7 @@ fn reductions<V: Vehicle>(
         let rate = cmd.change / p.dt;
         part.cmd_rate_sum += rate;
         part.cmd_rate_sq_sum += rate * rate;
-        part.saturated += (cmd.saturated || clamped[k] || h.filtered) as u32;
+        part.saturated += (cmd.saturated || clamped || h.filtered) as u32;
         part.filtered += h.filtered as u32;
         if part.nonfinite.is_none() && !p.vehicle.is_finite(s) {
             part.nonfinite = Some(i);

@@ -78,13 +78,6 @@ impl StageClock {
             .map(|&s| (s, self.ns[s as usize].load(Ordering::Relaxed) as f64 * 1e-9))
             .collect()
     }
-
-    /// Back to zero.
-    pub fn reset(&self) {
-        for a in &self.ns {
-            a.store(0, Ordering::Relaxed);
-        }
-    }
 }
 
 /// A lap of `clock` (when on) into `stage`.
