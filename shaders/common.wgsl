@@ -56,7 +56,17 @@ struct Params {
     cbf_a: f32, cbf_gamma: f32, grid_mask: u32, mr_tan_tilt: f32,
     mr_t_min: f32, mr_xy_p: f32, mr_z_p: f32, mr_xy_vel_p: f32,
     mr_xy_vel_i: f32, mr_xy_vel_d: f32, mr_z_vel_p: f32, mr_z_vel_i: f32,
-    mr_z_vel_d: f32, ki_range: f32, _pad2: f32, _pad3: f32,
+    mr_z_vel_d: f32, ki_range: f32, worlds: u32, nnz: u32,
+    world_groups: u32, _pad1: u32, _pad2: u32, _pad3: u32,
+}
+
+// K = P.worlds worlds of one plan fly as one swarm (src/sim/gpu/worlds.rs): slot i is drone
+// `i - w P.n` of world `w = i / P.n`, the worlds packed one after another (a workgroup may
+// hold several). A drone's hashes, offsets and graph rows use its index within its world,
+// and its world's records are reduced in the single flight's order (`reduce_groups`,
+// `reduce_worlds`), so each world flies as the single flight of its seed, bit for bit.
+fn world_of(i: u32) -> u32 {
+    return i / P.n;
 }
 
 // The leader's state and the offset rotation at one control instant (src/reference Frame).
@@ -106,14 +116,15 @@ fn gauss3(seed: u32, drone: u32, step: u32, stream: u32) -> vec3<f32> {
     return out;
 }
 
-// The safety filter's grid cell of p and its table slot (src/control/cbf.rs `cell_of`,
-// `slot_of`).
+// The safety filter's grid cell of p and its table slot in world w (src/control/cbf.rs
+// `cell_of`, `slot_of`; world 0's slots are the CPU's).
 fn cbf_cell(p: vec3<f32>) -> vec3<i32> {
     return vec3<i32>(floor(p / P.cbf_r));
 }
 
-fn cbf_slot(c: vec3<i32>) -> u32 {
-    return ((u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u)) & P.grid_mask;
+fn cbf_slot(c: vec3<i32>, w: u32) -> u32 {
+    return ((u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u)
+        ^ (w * 2654435761u)) & P.grid_mask;
 }
 
 // Whether fault word f has failed at step (src/world/faults.rs `failed`).

@@ -20,6 +20,11 @@
 @group(0) @binding(12) var<storage, read> sense: array<vec4<f32>>;
 @group(0) @binding(13) var<storage, read> grid: array<u32>;
 @group(0) @binding(14) var<storage, read> sorted: array<vec4<f32>>;
+// Each world's seed of the counter-based draws.
+@group(0) @binding(15) var<storage, read> seeds: array<u32>;
+// Each drone's partial, where worlds share workgroups (P.worlds > 1: `reduce_groups`
+// reduces them world by world).
+@group(0) @binding(16) var<storage, read_write> drone_parts: array<Partial>;
 
 // src/control/cbf.rs CBF_MAX_CONSTRAINTS, CBF_SWEEPS, CBF_SLACK.
 const CBF_K: u32 = 16u;
@@ -337,6 +342,7 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     let me_p = sense[2u * i].xyz;
     let me_v = sense[2u * i + 1u].xyz;
     let c = cbf_cell(me_p);
+    let w = world_of(i);
     let t = P.grid_mask + 1u;
     var h_min = NO_BARRIER;
     var kn: array<vec4<f32>, 16>; // (n, c)
@@ -358,7 +364,7 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     var ns = 0u;
     var bits = 0u;
     for (var d = 0; d < 27; d = d + 1) {
-        let s = cbf_slot(c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1));
+        let s = cbf_slot(c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1), w);
         let bit = 1u << (s & 31u);
         var dup = false;
         if ((bits & bit) != 0u) {
@@ -377,7 +383,8 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
         for (var k = st; k < end; k = k + 1u) {
             let e0 = sorted[2u * k];
             let j = bitcast<u32>(e0.w);
-            if (j == i) {
+            // Another world's drone in a shared slot is not there.
+            if (j == i || world_of(j) != w) {
                 continue;
             }
             let dp = me_p - e0.xyz;
@@ -479,6 +486,9 @@ fn store_state(i: u32, s: State) {
 
 fn control(i: u32) -> Partial {
     var part = empty_partial();
+    let w = world_of(i);
+    let base = w * P.n;
+    let li = i - base;
     let err = errs[i];
     let step = counter.first + counter.k;
     let failures = (WORLD & WORLD_FAILURES) != 0u;
@@ -490,19 +500,21 @@ fn control(i: u32) -> Partial {
     var dedot = vec3<f32>(0.0);
     var h_edges = 0.0;
     var cohesion_sq = 0.0;
-    for (var k = row_ptr[i]; k < row_ptr[i + 1u]; k = k + 1u) {
-        let j = col[k];
+    for (var k = row_ptr[li]; k < row_ptr[li + 1u]; k = k + 1u) {
+        let lj = col[k];
+        let j = base + lj;
         var down = false;
         if (links_on) {
-            let h = hash4(P.seed ^ SALT_LINK, min(i, j), max(i, j), step);
+            let h = hash4(seeds[w] ^ SALT_LINK, min(li, lj), max(li, lj), step);
+            let kw = w * P.nnz + k;
             if ((WORLD & WORLD_BURSTS) == 0u || step == 0u) {
                 down = h < P.link_p;
-            } else if (links[k] != 0u) {
+            } else if (links[kw] != 0u) {
                 down = h >= P.link_bg;
             } else {
                 down = h < P.link_gb;
             }
-            links[k] = select(0u, 1u, down);
+            links[kw] = select(0u, 1u, down);
             part.dropped = part.dropped + select(0u, 1u, down);
         }
         if (down || is_failed || (failures && has_failed(faults[j], step))) {
@@ -528,7 +540,7 @@ fn control(i: u32) -> Partial {
         let next = failed_step(s, fault >> 30u, wind, trig);
         store_state(i, next);
         if (state_not_finite(next)) {
-            part.nonfinite = i;
+            part.nonfinite = li;
         }
         return part;
     }
@@ -619,7 +631,7 @@ fn control(i: u32) -> Partial {
     part.saturated = select(0u, 1u, cmd.saturated || next.clamped || filtered);
     part.filtered = select(0u, 1u, filtered);
     if (state_not_finite(next.s)) {
-        part.nonfinite = i;
+        part.nonfinite = li;
     }
     return part;
 }
@@ -631,8 +643,14 @@ fn main(
     @builtin(workgroup_id) wid: vec3<u32>,
 ) {
     var part = empty_partial();
-    if (gid.x < P.n) {
+    if (gid.x < P.n * P.worlds) {
         part = control(gid.x);
+    }
+    if (P.worlds > 1u) {
+        if (gid.x < P.n * P.worlds) {
+            drone_parts[gid.x] = part;
+        }
+        return;
     }
     // Two-level reduction (two barriers: each costs a full pass over the workgroup on
     // CPU implementations such as lavapipe).

@@ -21,8 +21,14 @@ fn main(
     @builtin(num_subgroups) nsg: u32,
 ) {
     var part = empty_partial();
-    if (gid.x < P.n) {
+    if (gid.x < P.n * P.worlds) {
         part = control(gid.x);
+    }
+    if (P.worlds > 1u) {
+        if (gid.x < P.n * P.worlds) {
+            drone_parts[gid.x] = part;
+        }
+        return;
     }
     let s = subgroup_partial(part);
     if (sli == 0u) {

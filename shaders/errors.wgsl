@@ -14,13 +14,16 @@
 @group(0) @binding(9) var<storage, read_write> grid: array<atomic<u32>>;
 // Each drone's position-error event bits (src/world/position.rs PositionError::members).
 @group(0) @binding(10) var<storage, read> members: array<u32>;
+// Each world's seed of the counter-based draws.
+@group(0) @binding(11) var<storage, read> seeds: array<u32>;
 
 // The turbulence at q = p - shift (src/world/wind.rs `Turbulence::at`): the u/v set's
-// modes, then the w set's, each `(k, 0)` in cycles/m and its cosine/sine coefficients.
-fn turbulence(q: vec3<f32>) -> vec3<f32> {
+// modes, then the w set's, each `(k, 0)` in cycles/m and its cosine/sine coefficients;
+// world w's modes start at `w 2 MODES MODE_F32`.
+fn turbulence(q: vec3<f32>, w: u32) -> vec3<f32> {
     var out = vec3<f32>(0.0);
     for (var n = 0u; n < 2u * MODES; n = n + 1u) {
-        let m = n * MODE_F32;
+        let m = (w * 2u * MODES + n) * MODE_F32;
         let turns = dot(vec3<f32>(turb[m], turb[m + 1u], turb[m + 2u]), q);
         // The phase's fraction of a turn, centred: sin and cos on [-pi, pi].
         let a = 6.2831853 * (turns - round(turns));
@@ -45,14 +48,17 @@ fn profile_factor(z: f32) -> f32 {
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
-    if (i >= P.n) {
+    if (i >= P.n * P.worlds) {
         return;
     }
+    let w = world_of(i);
+    let li = i - w * P.n;
     let step = counter.first + counter.k;
-    let f = frames[counter.k];
-    let o = offsets[f.keys.x + i].xyz;
-    let goal = offsets[f.keys.y + i];
-    let b = frames[counter.k].blend[u32(goal.w)];
+    let fk = counter.k * P.worlds + w;
+    let f = frames[fk];
+    let o = offsets[f.keys.x + li].xyz;
+    let goal = offsets[f.keys.y + li];
+    let b = frames[fk].blend[u32(goal.w)];
     let r = reference(f, o, goal.xyz - o, b);
     let cr = control_reference(P, r);
     let s = states[i];
@@ -69,7 +75,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         turb = vec3<f32>(world[i].wind.w, world[i].noise.w, world[i].z.w);
         if (step % P.turb_every == 0u) {
             let p0 = s.a.xyz + s.lo.xyz;
-            turb = turbulence(p0 - f.shift.xyz);
+            turb = turbulence(p0 - f.shift.xyz, w);
         }
         // With position error noise.w is stored beside the noise below, in one store.
         if ((WORLD & WORLD_POSITION) == 0u) {
@@ -89,7 +95,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if ((WORLD & WORLD_POSITION) != 0u) {
         // src/world/position.rs PositionError::next: an event's members draw anew at its
         // first step and follow its recursion; at the base law when it ends.
-        let xi = gauss3(P.seed, i, step, STREAM_NOISE);
+        let xi = gauss3(seeds[w], li, step, STREAM_NOISE);
         var bits = 0u;
         if ((f.keys.z | f.keys.w) != 0u) {
             bits = members[i];
@@ -117,7 +123,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         let ps = s.a.xyz + s.lo.xyz + own;
         sense[2u * i] = vec4<f32>(ps, 0.0);
         sense[2u * i + 1u] = vec4<f32>(s.b.xyz, 0.0);
-        atomicAdd(&grid[cbf_slot(cbf_cell(ps))], 1u);
+        atomicAdd(&grid[cbf_slot(cbf_cell(ps), w)], 1u);
     }
     var hp = control_point(P, p, s, trig);
     if (VEHICLE == VEHICLE_FIXED_WING) {

@@ -12,11 +12,11 @@
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let i = gid.x;
-    if (i >= P.n) {
+    if (i >= P.n * P.worlds) {
         return;
     }
     let p = sense[2u * i];
-    let s = cbf_slot(cbf_cell(p.xyz));
+    let s = cbf_slot(cbf_cell(p.xyz), world_of(i));
     let k = atomicLoad(&grid[P.grid_mask + 1u + s]) + atomicAdd(&grid[s], 1u);
     let step = counter.first + counter.k;
     let failed = (WORLD & WORLD_FAILURES) != 0u && has_failed(faults[i], step);

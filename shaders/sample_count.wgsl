@@ -13,5 +13,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let side = sample_side(sample_radius(states[sp.hint_i], states[sp.hint_j], sp.cap));
-    atomicAdd(&grid[cbf_slot(sample_cell(states[i], side))], 1u);
+    atomicAdd(&grid[cbf_slot(sample_cell(states[i], side), 0u)], 1u);
 }

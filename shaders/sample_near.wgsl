@@ -31,7 +31,7 @@ fn near(i: u32) -> SamplePartial {
     var ns = 0u;
     var bits = 0u;
     for (var d = 0; d < 27; d = d + 1) {
-        let slot = cbf_slot(c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1));
+        let slot = cbf_slot(c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1), 0u);
         let bit = 1u << (slot & 31u);
         var dup = false;
         if ((bits & bit) != 0u) {

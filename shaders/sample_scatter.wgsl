@@ -16,7 +16,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
     let side = sample_side(sample_radius(states[sp.hint_i], states[sp.hint_j], sp.cap));
     let s = states[i];
-    let slot = cbf_slot(sample_cell(s, side));
+    let slot = cbf_slot(sample_cell(s, side), 0u);
     let k = atomicLoad(&grid[P.grid_mask + 1u + slot]) + atomicAdd(&grid[slot], 1u);
     sorted[2u * k] = vec4<f32>(s.a.xyz, bitcast<f32>(i));
     sorted[2u * k + 1u] = vec4<f32>(s.lo.xyz, 0.0);

@@ -257,10 +257,14 @@ struct ShowArgs {
     #[arg(long)]
     quiet: bool,
     /// The verdict over seeds: fly N seeds of the world (the show's seed and the next N - 1)
-    /// instead of one flight, on --backend (on the CPU one seed per core, on the GPU one at a
-    /// time); writes DIR/verdict.json, verdict.md, verdict.png.
+    /// instead of one flight, on --backend (on the CPU one seed per core, on the GPU many
+    /// seeds as one swarm, see --worlds); writes DIR/verdict.json, verdict.md, verdict.png.
     #[arg(long)]
     seeds: Option<usize>,
+    /// With --seeds on the GPU: seeds flown as one swarm (each its own world); 1 flies them
+    /// one after another [default: as many as fit, at most 32 worlds and 100000 drones].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=32))]
+    worlds: Option<u64>,
 }
 
 #[derive(clap::Args)]
@@ -829,7 +833,8 @@ fn show_seeds(a: &ShowArgs, c: &show::pipeline::Checked, n: usize) -> Result<()>
         .map_or(c.show.backend.as_str(), |b| b.choice().name());
     let t0 = Instant::now();
     let quiet = a.quiet;
-    let v = c.verdict(n, threads, backend, &|line| {
+    let worlds = a.worlds.unwrap_or(0) as usize;
+    let v = c.verdict(n, threads, backend, worlds, &|line| {
         if !quiet {
             eprintln!("{line}");
         }
@@ -838,7 +843,13 @@ fn show_seeds(a: &ShowArgs, c: &show::pipeline::Checked, n: usize) -> Result<()>
     show::write_reports(&a.out, &c.show, &c.plan, &[&c.report])?;
     println!("{}", v.line());
     let on = match &v.adapter {
-        Some(ad) => format!("the GPU backend ({ad}), one at a time"),
+        Some(ad) => {
+            let k = show::verdict::worlds_per_swarm(worlds, n, c.show.drones);
+            match k {
+                1 => format!("the GPU backend ({ad}), one at a time"),
+                k => format!("the GPU backend ({ad}), {k} seeds as one swarm"),
+            }
+        }
         None => format!("the CPU backend, {} at a time", threads.min(n)),
     };
     println!(

@@ -47,7 +47,18 @@ fn the_highest_holding_wind_holds_and_the_next_fails() {
         let sh = open::open(&asset("shows/first_show.toml"), &flags).unwrap();
         let p = plan::plan(&sh).unwrap();
         let seeds: Vec<u64> = (0..3).map(|k| sh.seed + k).collect();
-        let (fl, _, _) = verdict::fly_list(&sh, &p, &seeds, 2, "cpu", &|_| {}).unwrap();
+        let (fl, _, _) = verdict::fly_list(
+            &sh,
+            &p,
+            &seeds,
+            verdict::FlyOn {
+                threads: 2,
+                backend: "cpu",
+                worlds: 0,
+            },
+            &|_| {},
+        )
+        .unwrap();
         fl.iter()
             .filter_map(|f| envelope::fails(f, sh.limits.min_distance_m))
             .collect::<Vec<_>>()

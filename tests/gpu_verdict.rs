@@ -44,6 +44,15 @@ plane = "vertical"
 hold_s = 2.0
 "#;
 
+/// On `backend`, two CPU threads, on the GPU every seed as one swarm.
+fn on(backend: &str) -> verdict::FlyOn<'_> {
+    verdict::FlyOn {
+        threads: 2,
+        backend,
+        worlds: 0,
+    }
+}
+
 /// Seeds per backend.
 const SEEDS: usize = 20;
 
@@ -200,7 +209,7 @@ fn cpu_and_gpu_give_the_same_verdict_over_20_seeds() {
     let p = plan::plan(&sh).unwrap();
     let fly = |backend: &str| {
         let t0 = std::time::Instant::now();
-        let v = verdict::fly_seeds(&sh, &p, 1, SEEDS, 2, backend, &|_| {}).unwrap();
+        let v = verdict::fly_seeds(&sh, &p, 1, SEEDS, on(backend), &|_| {}).unwrap();
         eprintln!(
             "{SEEDS} seeds on {backend} ({}): {:.1} s",
             v.backend,

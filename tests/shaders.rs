@@ -165,7 +165,10 @@ fn shared_structs_match_naga_layouts() {
             mr_z_vel_p,
             mr_z_vel_i,
             mr_z_vel_d,
-            ki_range
+            ki_range,
+            worlds,
+            nnz,
+            world_groups
         ]
     );
     check!(

@@ -416,7 +416,7 @@ fn verdict(
     let r = py.allow_threads(|| -> Result<_, Stop> {
         let c = swarmlight::show::pipeline::check(source(text, &path)?, &flags)?;
         let cores = swarmlight::par::cores();
-        let v = c.verdict(seeds, workers.unwrap_or(cores), backend, &|_| {})?;
+        let v = c.verdict(seeds, workers.unwrap_or(cores), backend, 0, &|_| {})?;
         Ok((summary(&c).to_string(), json(&c.report)?, json(&v)?))
     });
     r.map_err(stop_err)

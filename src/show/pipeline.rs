@@ -125,23 +125,22 @@ impl Checked {
     }
 
     /// The verdict over `n` seeds from the show's own (`show --seeds N`) on `backend`, on
-    /// the CPU `threads` at a time; `log` gets a line a seed.
+    /// the CPU `threads` at a time, on the GPU `worlds` as one swarm (0: as many as fit);
+    /// `log` gets a line a seed.
     pub fn verdict(
         &self,
         n: usize,
         threads: usize,
         backend: &str,
+        worlds: usize,
         log: &(dyn Fn(&str) + Sync),
     ) -> Result<Verdict> {
-        super::verdict::fly_seeds(
-            &self.show,
-            &self.plan,
-            self.show.seed,
-            n,
+        let on = super::verdict::FlyOn {
             threads,
             backend,
-            log,
-        )
+            worlds,
+        };
+        super::verdict::fly_seeds(&self.show, &self.plan, self.show.seed, n, on, log)
     }
 
     /// Whether the plan and every flight report given pass (`Error::Safety` when not).

@@ -228,6 +228,14 @@ impl SeedFlight {
     }
 }
 
+/// Seed `seed` of `show` (planned as `plan`): the show with that seed and its flight.
+fn seed_scenario(show: &Show, plan: &Plan, seed: u64) -> Result<(Show, crate::sim::Scenario)> {
+    let mut sh = show.clone();
+    sh.seed = seed;
+    let sc = super::fly::scenario(&sh, plan)?;
+    Ok((sh, sc))
+}
+
 /// Flies seed `seed` of `show` (planned as `plan`) in `lane` of `fleet`; also returns the
 /// backend's name and adapter.
 fn fly_seed(
@@ -237,12 +245,21 @@ fn fly_seed(
     fleet: &Fleet,
     lane: Lane,
 ) -> Result<(SeedFlight, String, Option<String>)> {
-    let mut sh = show.clone();
-    sh.seed = seed;
-    let sc = super::fly::scenario(&sh, plan)?;
+    let (sh, sc) = seed_scenario(show, plan, seed)?;
     let mut be = fleet.backend(&sc, lane)?;
+    fly_seed_on(&sh, &sc, be.as_mut())
+}
+
+/// Flies `sh` (one seed of a show, its flight `sc`) on `be`; also returns the backend's
+/// name and adapter.
+fn fly_seed_on(
+    sh: &Show,
+    sc: &crate::sim::Scenario,
+    be: &mut dyn crate::sim::Backend,
+) -> Result<(SeedFlight, String, Option<String>)> {
+    let seed = sh.seed;
     let mut trace = Vec::new();
-    let flight = super::pipeline::fly_monitored(&sh, &sc, be.as_mut(), false, None, &mut |s| {
+    let flight = super::pipeline::fly_monitored(sh, sc, be, false, None, &mut |s| {
         if let Some((d, _, _)) = s.closest {
             trace.push((s.t, d));
         }
@@ -313,29 +330,75 @@ fn event_windows(world: &crate::world::World) -> Vec<(String, f64, f64)> {
         .collect()
 }
 
-/// Flies `seeds` of `show` (planned as `plan`) on `backend`, `threads` at a time on the
-/// CPU; also returns the backend's name and adapter.
+/// A seed's flight, the backend's name and its adapter (or why it failed).
+type SeedResult = Result<(SeedFlight, String, Option<String>)>;
+
+/// Where and how seeds fly: `threads` CPU threads, the backend (`cpu`, `cpu-serial`, `gpu`,
+/// `auto`), and on the GPU `worlds` seeds as one swarm (0: as many as fit,
+/// [`worlds_per_swarm`]; 1: one flight after another).
+#[derive(Clone, Copy, Debug)]
+pub struct FlyOn<'a> {
+    /// CPU threads.
+    pub threads: usize,
+    /// The backend.
+    pub backend: &'a str,
+    /// GPU worlds per swarm (0: as many as fit).
+    pub worlds: usize,
+}
+
+/// Most worlds flown as one GPU swarm (a thread each on the host).
+pub const MAX_WORLDS: usize = 32;
+
+/// Most drones of all the worlds of one GPU swarm together.
+pub const MAX_WORLD_DRONES: usize = 100_000;
+
+/// The worlds per GPU swarm for `seeds` seeds of `drones` drones, `asked` (0: as many as
+/// fit, [`MAX_WORLDS`] and [`MAX_WORLD_DRONES`]).
+pub fn worlds_per_swarm(asked: usize, seeds: usize, drones: usize) -> usize {
+    let fit = (MAX_WORLD_DRONES / drones.max(1)).clamp(1, MAX_WORLDS);
+    match asked {
+        0 => fit,
+        k => k,
+    }
+    .min(seeds)
+    .max(1)
+}
+
+/// Flies `seeds` of `show` (planned as `plan`) as `on` says: on the CPU `on.threads` at a
+/// time, on the GPU `on.worlds` seeds as one swarm; also returns the backend's name and
+/// adapter.
 pub fn fly_list(
     show: &Show,
     plan: &Plan,
     seeds: &[u64],
-    threads: usize,
-    backend: &str,
+    on: FlyOn,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<(Vec<SeedFlight>, String, Option<String>)> {
-    let fleet = Fleet::new(threads).for_cpu_runs(seeds.len());
-    let lane = fleet.lane(backend, show.drones, crate::control::Law::Ph);
-    let lanes = vec![lane; seeds.len()];
-    let runs = fleet.run(&lanes, &|k, lane| {
-        let r = fly_seed(show, plan, seeds[k], &fleet, lane);
-        if let Ok((f, name, _)) = &r {
+    let fleet = Fleet::new(on.threads).for_cpu_runs(seeds.len());
+    let lane = fleet.lane(on.backend, show.drones, crate::control::Law::Ph);
+    let said = |r: &SeedResult| {
+        if let Ok((f, name, _)) = r {
             log(&format!(
                 "seed {} on {name}: closest {:.3} m at t = {:.1} s, worst error {:.3} m",
                 f.seed, f.closest_m, f.closest_at_s, f.worst_error_m
             ));
         }
-        r
-    });
+    };
+    let k = worlds_per_swarm(on.worlds, seeds.len(), show.drones);
+    let runs = if lane == Lane::Gpu && k > 1 {
+        let mut runs = Vec::with_capacity(seeds.len());
+        for group in seeds.chunks(k) {
+            runs.extend(fly_worlds(show, plan, group, &fleet, &said)?);
+        }
+        runs
+    } else {
+        let lanes = vec![lane; seeds.len()];
+        fleet.run(&lanes, &|k, lane| {
+            let r = fly_seed(show, plan, seeds[k], &fleet, lane);
+            said(&r);
+            r
+        })
+    };
     let mut flights = Vec::with_capacity(seeds.len());
     let (mut name, mut adapter) = (String::new(), None);
     for r in runs {
@@ -346,16 +409,52 @@ pub fn fly_list(
     Ok((flights, name, adapter))
 }
 
-/// Flies seeds `first..first + n` of `show` on `backend` (`cpu`, `cpu-serial`, `gpu`,
-/// `auto`): on the CPU `threads` at a time, on the GPU one at a time. `log` gets a line a
-/// seed.
+/// Flies `seeds` of `show` as one GPU swarm (`sim/gpu/worlds.rs`), each world's run loop
+/// on a thread of its own; `said` gets each result as it ends.
+fn fly_worlds(
+    show: &Show,
+    plan: &Plan,
+    seeds: &[u64],
+    fleet: &Fleet,
+    said: &(dyn Fn(&SeedResult) + Sync),
+) -> Result<Vec<SeedResult>> {
+    let flights = seeds
+        .iter()
+        .map(|&seed| seed_scenario(show, plan, seed))
+        .collect::<Result<Vec<_>>>()?;
+    let scenarios: Vec<crate::sim::Scenario> = flights.iter().map(|f| f.1.clone()).collect();
+    let views = crate::sim::gpu_worlds_on(&scenarios, fleet.gpu()?)?;
+    Ok(std::thread::scope(|s| {
+        let runs: Vec<_> = views
+            .into_iter()
+            .zip(&flights)
+            .map(|(mut be, (sh, sc))| {
+                s.spawn(move || {
+                    let r = fly_seed_on(sh, sc, be.as_mut());
+                    // The world leaves the swarm before its result is told.
+                    drop(be);
+                    said(&r);
+                    r
+                })
+            })
+            .collect();
+        runs.into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(Error::Backend("a world's flight panicked".into())))
+            })
+            .collect()
+    }))
+}
+
+/// Flies seeds `first..first + n` of `show` as `on` says (see [`fly_list`]). `log` gets a
+/// line a seed.
 pub fn fly_seeds(
     show: &Show,
     plan: &Plan,
     first: u64,
     n: usize,
-    threads: usize,
-    backend: &str,
+    on: FlyOn,
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<Verdict> {
     if n == 0 {
@@ -367,7 +466,7 @@ pub fn fly_seeds(
         });
     }
     let seeds: Vec<u64> = (0..n as u64).map(|k| first + k).collect();
-    let (flights, name, adapter) = fly_list(show, plan, &seeds, threads, backend, log)?;
+    let (flights, name, adapter) = fly_list(show, plan, &seeds, on, log)?;
     let mut closest: Vec<f64> = flights.iter().map(|f| f.closest_m).collect();
     closest.sort_by(f64::total_cmp);
     let sc = super::fly::scenario(show, plan)?;

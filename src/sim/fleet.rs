@@ -85,19 +85,20 @@ impl Fleet {
     pub fn backend(&self, sc: &Scenario, lane: Lane) -> Result<Box<dyn Backend>> {
         match lane {
             Lane::Cpu => Ok(sc.cpu_backend(Some(self.cpu_threads == 1))),
-            Lane::Gpu => {
-                let ctx = self
-                    .gpu
-                    .get_or_init(|| match GpuContext::new() {
-                        Ok(Some(c)) => Ok(c),
-                        Ok(None) => Err(NO_GPU.into()),
-                        Err(e) => Err(e),
-                    })
-                    .clone()
-                    .map_err(Error::Backend)?;
-                sc.gpu_backend_on(ctx)
-            }
+            Lane::Gpu => sc.gpu_backend_on(self.gpu()?),
         }
+    }
+
+    /// The fleet's GPU device, opened on first use ([`NO_GPU`] where no adapter exists).
+    pub fn gpu(&self) -> Result<GpuContext> {
+        self.gpu
+            .get_or_init(|| match GpuContext::new() {
+                Ok(Some(c)) => Ok(c),
+                Ok(None) => Err(NO_GPU.into()),
+                Err(e) => Err(e),
+            })
+            .clone()
+            .map_err(Error::Backend)
     }
 
     /// Runs `job(i, lane)` for every `i` in `0..lanes.len()` in its lane: the CPU flights on

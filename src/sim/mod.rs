@@ -18,7 +18,7 @@ pub use metrics::Metrics;
 pub use run::{run, run_monitored, run_recorded, FrameSink, RunOptions, RunOutput};
 pub use sample::{Extreme, Extremes, Sample};
 pub use scenario::{Scenario, VehicleSpec};
-pub use select::{auto_pick, BackendChoice, AUTO_GPU_MIN_DRONES};
+pub use select::{auto_pick, gpu_worlds_on, BackendChoice, AUTO_GPU_MIN_DRONES};
 
 use crate::control::{hamiltonian, Gains, Law};
 use crate::error::Result;

@@ -89,6 +89,50 @@ fn gpu_backend<V: GpuVehicle + 'static>(
     Ok(Box::new(GpuBackend::new(swarm, ctx)?))
 }
 
+/// The worlds of `swarms` as one GPU swarm: a backend per world.
+fn gpu_worlds<V: GpuVehicle + Send + 'static>(
+    swarms: Vec<Swarm<V>>,
+    ctx: GpuContext,
+) -> Result<Vec<Box<dyn Backend + Send>>> {
+    let be = GpuBackend::new_worlds(swarms, ctx)?;
+    Ok(super::gpu::worlds::views(be)
+        .into_iter()
+        .map(|v| Box::new(v) as Box<dyn Backend + Send>)
+        .collect())
+}
+
+/// One GPU backend per scenario at t = 0, the scenarios (seeds of one plan: they may differ
+/// only in their seed) flown as one swarm on the device of `ctx` (`sim/gpu/worlds.rs`).
+/// Each backend is for its own thread's run loop: a step waits for every world.
+pub fn gpu_worlds_on(
+    scenarios: &[Scenario],
+    ctx: GpuContext,
+) -> Result<Vec<Box<dyn Backend + Send>>> {
+    let Some(first) = scenarios.first() else {
+        return Ok(Vec::new());
+    };
+    if first.law == crate::control::Law::Dmpc {
+        return Err(Error::Backend(DMPC_CPU.into()));
+    }
+    let other = || Error::Backend("worlds flown as one swarm fly one vehicle".into());
+    match first.vehicle {
+        VehicleSpec::FixedWing(_) => {
+            let swarms = scenarios.iter().map(|sc| match sc.vehicle {
+                VehicleSpec::FixedWing(v) => Ok(sc.swarm(v)),
+                _ => Err(other()),
+            });
+            gpu_worlds(swarms.collect::<Result<_>>()?, ctx)
+        }
+        VehicleSpec::Multirotor(_) => {
+            let swarms = scenarios.iter().map(|sc| match sc.vehicle {
+                VehicleSpec::Multirotor(v) => Ok(sc.swarm(v)),
+                _ => Err(other()),
+            });
+            gpu_worlds(swarms.collect::<Result<_>>()?, ctx)
+        }
+    }
+}
+
 /// Opens the GPU: `Ok(None)` when no adapter exists.
 fn open_gpu() -> Result<Option<GpuContext>> {
     GpuContext::new().map_err(Error::Backend)

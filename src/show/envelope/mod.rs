@@ -281,7 +281,18 @@ pub fn run(
         Ok(s)
     };
     let fly = |s: &Show, seeds: &[u64]| {
-        super::verdict::fly_list(s, &c.plan, seeds, threads, backend, &|_| {}).map(|r| r.0)
+        super::verdict::fly_list(
+            s,
+            &c.plan,
+            seeds,
+            super::verdict::FlyOn {
+                threads,
+                backend,
+                worlds: 0,
+            },
+            &|_| {},
+        )
+        .map(|r| r.0)
     };
     let (directions, flights, resumed) = walk::walk(
         &c.show,

@@ -5,10 +5,18 @@
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
 /// The kernels, by the name of the CPU function each mirrors.
-pub const KERNELS: [(&str, &str); 10] = [
+pub const KERNELS: [(&str, &str); 12] = [
     ("errors", include_str!("../../../shaders/errors.wgsl")),
     ("control", include_str!("../../../shaders/control.wgsl")),
     ("reduce", include_str!("../../../shaders/reduce.wgsl")),
+    (
+        "reduce_lanes",
+        include_str!("../../../shaders/reduce_lanes.wgsl"),
+    ),
+    (
+        "reduce_worlds",
+        include_str!("../../../shaders/reduce_worlds.wgsl"),
+    ),
     (
         "grid_clear",
         include_str!("../../../shaders/grid_clear.wgsl"),

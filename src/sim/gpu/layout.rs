@@ -7,13 +7,13 @@ use bytemuck::{Pod, Zeroable};
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuParams {
-    /// Drones.
+    /// Drones per world.
     pub n: u32,
     /// 0 = fixed-wing, 1 = multirotor.
     pub vehicle: u32,
     /// 0 = PH, 1 = CB.
     pub law: u32,
-    /// Workgroups of the control pass (`ceil(n / 256)`).
+    /// Workgroups of the per-drone kernels (`ceil(worlds n / 256)`).
     pub n_groups: u32,
     /// Control period, s.
     pub dt: f32,
@@ -71,7 +71,8 @@ pub struct GpuParams {
     pub ki: f32,
     /// Multirotor quadratic drag `rho Cd A / (2 m)` on the air-relative velocity, 1/m.
     pub mr_drag: f32,
-    /// Seed of the counter-based draws.
+    /// Seed of the counter-based draws (world 0's; the step's kernels read each world's
+    /// from the `seeds` buffer).
     pub seed: u32,
     /// What the world switches on (`WORLD_*` bits in WGSL; the step's kernels are compiled
     /// for them, as the override `WORLD`, and the sample's read them here).
@@ -148,8 +149,14 @@ pub struct GpuParams {
     pub mr_z_vel_d: f32,
     /// The vehicle's integral range, m/s² (`Vehicle::integral_range`; f32::MAX for any).
     pub ki_range: f32,
+    /// Worlds flown as one swarm (1 for a single flight), each `n` drones.
+    pub worlds: u32,
+    /// CSR entries of the graph (each world's links are `nnz` words).
+    pub nnz: u32,
+    /// Lanes of the packed reduction a world (`ceil(n / LANE)`; `reduce_lanes`).
+    pub world_groups: u32,
     /// Padding to 16 bytes.
-    pub _pad: [f32; 2],
+    pub _pad: [u32; 3],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
@@ -297,7 +304,7 @@ pub struct GpuPartial {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<GpuParams>() == 288);
+    assert!(std::mem::size_of::<GpuParams>() == 304);
     assert!(std::mem::size_of::<GpuFrame>() == 224 + 16 * (crate::reference::STAGGER_LEVELS - 1));
     assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);

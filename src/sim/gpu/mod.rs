@@ -1,6 +1,8 @@
 //! The GPU backend (wgpu, f32). State lives on the GPU for the whole run: ping-pong state
 //! buffers, many control steps recorded per submit, the step counter advanced by the
-//! `reduce` kernel; only step records (and, when asked, positions) are read back.
+//! `reduce` kernel; only step records (and, when asked, positions) are read back. One
+//! backend may fly many worlds of one plan (the seeds of a verdict) as one swarm
+//! (`worlds.rs`).
 
 pub mod kernels;
 pub mod layout;
@@ -9,6 +11,7 @@ pub mod sampler;
 pub mod step;
 pub mod timing;
 mod vehicle;
+pub mod worlds;
 
 pub use vehicle::GpuVehicle;
 
@@ -26,6 +29,8 @@ use wgpu::util::DeviceExt;
 pub const WORKGROUP: u32 = 256;
 /// Most control steps recorded in one submit (frames and records buffers hold this many).
 pub const MAX_BATCH: usize = 512;
+/// Drones a lane of the packed reduction folds (`LANE` in `shaders/reduce_lanes.wgsl`).
+pub const LANE: u32 = 32;
 /// Unit roundoff of f32.
 pub const EPS_F32: f64 = f32::EPSILON as f64 / 2.0;
 
@@ -38,7 +43,9 @@ pub struct GpuBackend<V: GpuVehicle> {
     states_read: wgpu::Buffer,
     links_read: Option<wgpu::Buffer>,
     world_read: wgpu::Buffer,
-    common: crate::world::position::CommonTrack,
+    /// The worlds flown as one swarm (one for a single flight): world `w`'s drones are the
+    /// slots `w n .. (w + 1) n` of every per-drone buffer.
+    worlds: Vec<WorldSlot>,
     /// The step's pipelines and bind groups, and the buffers they bind (the backend's own
     /// handles to them; kept to compile the kernels again when a collision switches the
     /// failures on).
@@ -46,8 +53,10 @@ pub struct GpuBackend<V: GpuVehicle> {
     bufs: StepBuffers,
     cur: usize,
     step: u64,
-    h_prev: f64,
+    /// Workgroups of the per-drone kernels (all worlds').
     n_groups: u32,
+    /// Lanes of [`LANE`] drones a world (the packed reduction's first fold).
+    lanes: u32,
     /// Device time per kernel, while it is on (`time_kernels`).
     timing: Option<timing::KernelTiming>,
     /// The closest pair at the last sample, (distance m, drones): the next search's bound.
@@ -69,6 +78,16 @@ pub struct GpuBackend<V: GpuVehicle> {
     sampled: Option<(u64, Vec<DVec3>)>,
     /// The parameters as uploaded (a collision switches the failures on).
     params_host: GpuParams,
+}
+
+/// One world of the swarm: what differs between the seeds of one plan.
+struct WorldSlot {
+    /// Its wind, position error and faults (its own seed).
+    world: std::sync::Arc<crate::world::World>,
+    /// Its common position error, followed step by step.
+    common: crate::world::position::CommonTrack,
+    /// Its `H_d` at the previous step.
+    h_prev: f64,
 }
 
 /// A bind group of `p`'s group 0 binding `bufs` in order.
@@ -123,6 +142,20 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// Uploads the swarm at t = 0 onto the context's device. Refuses, before allocating,
     /// swarms that exceed the device's buffer or dispatch limits.
     pub fn new(swarm: Swarm<V>, ctx: GpuContext) -> Result<Self> {
+        Self::new_worlds(vec![swarm], ctx)
+    }
+
+    /// Uploads `swarms`, the worlds of one plan (the same vehicle, law, graph, references
+    /// and world switches; their seeds, and so their wind fields, position errors, faults
+    /// and initial deviations, may differ), as one swarm of `K n` drones at t = 0: every
+    /// step is one dispatch chain for all of them, and each world flies as its single
+    /// flight (`worlds.rs`). Refuses worlds that differ in more, and swarms beyond the
+    /// device's limits, before allocating.
+    pub fn new_worlds(swarms: Vec<Swarm<V>>, ctx: GpuContext) -> Result<Self> {
+        let Some(swarm) = swarms.first().cloned() else {
+            return Err(Error::Backend("no world to fly".into()));
+        };
+        let k = swarms.len();
         let n = swarm.len();
         if swarm.law == Law::Dmpc {
             return Err(Error::Backend(
@@ -131,18 +164,28 @@ impl<V: GpuVehicle> GpuBackend<V> {
             ));
         }
         let limits = ctx.device.limits();
-        let n_groups = (n as u32).div_ceil(WORKGROUP).max(1);
-        if n as u64 > limits.max_compute_workgroups_per_dimension as u64 * WORKGROUP as u64 {
+        let slots = k * n;
+        let n_groups = (slots as u64).div_ceil(WORKGROUP as u64).max(1);
+        if n_groups > limits.max_compute_workgroups_per_dimension as u64 {
             return Err(Error::Backend(format!(
-                "{n} drones need {n_groups} workgroups; {} allows {} per dispatch",
+                "{k} world(s) of {n} drones need {n_groups} workgroups; {} allows {} per dispatch",
                 ctx.adapter, limits.max_compute_workgroups_per_dimension
             )));
         }
+        if k > WORKGROUP as usize {
+            return Err(Error::Backend(format!(
+                "{k} worlds: at most {WORKGROUP} fly as one swarm"
+            )));
+        }
+        let n_groups = n_groups as u32;
+        let lanes = (n as u32).div_ceil(LANE).max(1);
+        let nnz = swarm.graph.col.len();
         let largest = [
-            n * std::mem::size_of::<GpuDroneError>(),
-            n * std::mem::size_of::<GpuState>(),
+            slots * std::mem::size_of::<GpuDroneError>(),
+            slots * std::mem::size_of::<GpuState>(),
             n * swarm.reference.keyframes() * 16,
-            swarm.graph.col.len() * 4,
+            k * nnz * 4,
+            k * MAX_BATCH * std::mem::size_of::<GpuFrame>(),
         ]
         .into_iter()
         .max()
@@ -152,14 +195,12 @@ impl<V: GpuVehicle> GpuBackend<V> {
             .min(limits.max_buffer_size);
         if largest > max_binding {
             return Err(Error::Backend(format!(
-                "{n} drones need a {largest}-byte storage buffer; {} allows {max_binding} bytes per binding (use fewer drones or the CPU backend)",
+                "{k} world(s) of {n} drones need a {largest}-byte storage buffer; {} allows {max_binding} bytes per binding (use fewer drones or the CPU backend)",
                 ctx.adapter
             )));
         }
         let f0 = swarm.reference.frame(0.0);
         let origin = f0.leader.p;
-        let dev = &ctx.device;
-        let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let g = &swarm.gains;
         let law = match swarm.law {
             Law::Ph => 0,
@@ -182,21 +223,38 @@ impl<V: GpuVehicle> GpuBackend<V> {
             pinning: g.pinning as f32,
             eps: EPS_F32 as f32,
             one: 1.0,
+            worlds: k as u32,
+            nnz: nnz as u32,
+            world_groups: lanes,
             ..Default::default()
         };
         swarm.vehicle.params(&mut params);
         world_params(&mut params, &swarm, origin);
+        // The filter's grid (and the sample's) holds every world's drones.
+        params.grid_mask = crate::control::cbf::table_size(k * n) as u32 - 1;
+        params.world = worlds::same_plan(&swarms, &params, origin)?;
         let params_host = params;
+        let dev = &ctx.device;
+        let scope = dev.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
         let params = dev.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("params"),
             contents: bytemuck::bytes_of(&params_host),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
-        let init: Vec<GpuState> = swarm
-            .initial_states()
-            .iter()
-            .map(|s| V::to_gpu(s, origin))
-            .collect();
+        // Per-drone arrays, world by world at their slots (the padding is never read).
+        let per_slot = |fill: &dyn Fn(&Swarm<V>, &mut [u32]), pad: u32| -> Vec<u32> {
+            let mut v = vec![pad; slots];
+            for (w, sw) in swarms.iter().enumerate() {
+                fill(sw, &mut v[w * n..(w + 1) * n]);
+            }
+            v
+        };
+        let mut init = vec![GpuState::default(); slots];
+        for (w, sw) in swarms.iter().enumerate() {
+            for (i, s) in sw.initial_states().iter().enumerate() {
+                init[w * n + i] = V::to_gpu(s, origin);
+            }
+        }
         let copy = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
         let states = [
             storage(dev, "states[0]", bytemuck::cast_slice(&init), copy),
@@ -225,28 +283,41 @@ impl<V: GpuVehicle> GpuBackend<V> {
         );
         let zeros = |label: &str, size: usize, usage| zeroed(dev, label, size, usage);
         let st = wgpu::BufferUsages::STORAGE;
-        let errs = zeros("errs", n * std::mem::size_of::<GpuDroneError>(), st);
+        let errs = zeros("errs", slots * std::mem::size_of::<GpuDroneError>(), st);
         let frames = zeros(
             "frames",
-            MAX_BATCH * std::mem::size_of::<GpuFrame>(),
+            k * MAX_BATCH * std::mem::size_of::<GpuFrame>(),
             st | copy,
         );
         let counter = zeros("counter", std::mem::size_of::<GpuCounter>(), st | copy);
-        let partials = zeros(
-            "partials",
-            n_groups as usize * std::mem::size_of::<GpuPartial>(),
+        let part = std::mem::size_of::<GpuPartial>();
+        let partials = zeros("partials", n_groups as usize * part, st);
+        // Where worlds share workgroups: every drone's partial, and every lane's.
+        let packed = k > 1;
+        // (One partial at least: the binding's struct is 64 bytes.)
+        let drone_parts = zeros("drone_parts", if packed { slots } else { 1 } * part, st);
+        let lane_parts = zeros(
+            "lane_parts",
+            if packed { k * lanes as usize } else { 1 } * part,
             st,
         );
-        let rec_size = MAX_BATCH * std::mem::size_of::<GpuPartial>();
+        let rec_size = k * MAX_BATCH * std::mem::size_of::<GpuPartial>();
         let records = zeros("records", rec_size, st | copy);
         let read = wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST;
         let records_read = zeros("records_read", rec_size, read);
-        let states_read = zeros("states_read", n * std::mem::size_of::<GpuState>(), read);
+        let states_read = zeros("states_read", slots * std::mem::size_of::<GpuState>(), read);
         let w = &swarm.world;
-        let world = zeros("world", n * std::mem::size_of::<GpuWorld>(), st | copy);
-        let world_read = zeros("world_read", n * std::mem::size_of::<GpuWorld>(), read);
+        let world = zeros("world", slots * std::mem::size_of::<GpuWorld>(), st | copy);
+        let world_read = zeros("world_read", slots * std::mem::size_of::<GpuWorld>(), read);
         // A word per drone even when nothing is scheduled: a collision fails drones mid-run.
-        let words: Vec<u32> = (0..n).map(|i| w.faults.word(i)).collect();
+        let words = per_slot(
+            &|sw, out| {
+                for (i, o) in out.iter_mut().enumerate() {
+                    *o = sw.world.faults.word(i);
+                }
+            },
+            u32::MAX,
+        );
         let faults = storage(
             dev,
             "faults",
@@ -254,26 +325,47 @@ impl<V: GpuVehicle> GpuBackend<V> {
             wgpu::BufferUsages::COPY_DST,
         );
         let links_on = w.faults.links.on;
-        let link_bytes = if links_on {
-            swarm.graph.col.len() * 4
-        } else {
-            0
-        };
+        let link_bytes = if links_on { k * nnz * 4 } else { 0 };
         let links = zeros("links", link_bytes, st | copy);
         let links_read = links_on.then(|| zeros("links_read", link_bytes, read));
+        let modes: Vec<f32> = swarms
+            .iter()
+            .flat_map(|sw| {
+                sw.world
+                    .turbulence
+                    .iter()
+                    .flat_map(|t| t.modes.iter().copied())
+            })
+            .collect();
         let turb = storage(
             dev,
             "turbulence",
-            w.turbulence
-                .as_ref()
-                .map_or(&[][..], |t| bytemuck::cast_slice(&t.modes[..])),
+            bytemuck::cast_slice(&modes),
             wgpu::BufferUsages::empty(),
         );
         // Each drone's position-error event bits (padded when there are no events).
+        let members = match &w.position {
+            Some(pe) if !pe.members.is_empty() => per_slot(
+                &|sw, out| {
+                    if let Some(pe) = &sw.world.position {
+                        out.copy_from_slice(&pe.members[..]);
+                    }
+                },
+                0,
+            ),
+            _ => Vec::new(),
+        };
         let members = storage(
             dev,
             "members",
-            bytemuck::cast_slice(w.position.as_ref().map_or(&[][..], |pe| &pe.members[..])),
+            bytemuck::cast_slice(&members),
+            wgpu::BufferUsages::empty(),
+        );
+        let seeds: Vec<u32> = swarms.iter().map(|sw| sw.world.seed).collect();
+        let seeds = storage(
+            dev,
+            "seeds",
+            bytemuck::cast_slice(&seeds),
             wgpu::BufferUsages::empty(),
         );
         let row_ptr = storage(
@@ -297,13 +389,13 @@ impl<V: GpuVehicle> GpuBackend<V> {
         );
         // The safety filter's buffers (16 bytes when it is off).
         let filter_on = swarm.filter.is_some();
-        let table = crate::control::cbf::table_size(n);
-        let sense = zeros("sense", if filter_on { 32 * n } else { 0 }, st);
+        let table = params_host.grid_mask as usize + 1;
+        let sense = zeros("sense", if filter_on { 32 * slots } else { 0 }, st);
         let grid = zeros("grid", if filter_on { 8 * table } else { 0 }, st);
-        let sorted = zeros("sorted", if filter_on { 32 * n } else { 0 }, st);
+        let sorted = zeros("sorted", if filter_on { 32 * slots } else { 0 }, st);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Backend(format!(
-                "{}: allocating {n} drones failed: {e}",
+                "{}: allocating {k} world(s) of {n} drones failed: {e}",
                 ctx.adapter
             )));
         }
@@ -320,10 +412,13 @@ impl<V: GpuVehicle> GpuBackend<V> {
             world,
             turb,
             members,
+            seeds,
             row_ptr,
             col,
             weight,
             partials,
+            drone_parts,
+            lane_parts,
             records,
             faults,
             links,
@@ -333,7 +428,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
             table: filter_on.then_some(table),
         };
         let kernels = StepKernels::new(dev, &bufs, &constants);
-        let sampler = (n >= 2).then(|| {
+        // The sample's kernels know one world: many worlds are sampled on the host.
+        let sampler = (n >= 2 && k == 1).then(|| {
             let inputs = sampler::Inputs {
                 params: &bufs.params,
                 states: [&bufs.states[0], &bufs.states[1]],
@@ -347,10 +443,22 @@ impl<V: GpuVehicle> GpuBackend<V> {
         if let Some(e) = ctx.take_error() {
             return Err(Error::Backend(format!("{}: {e}", ctx.adapter)));
         }
+        let worlds = swarms
+            .into_iter()
+            .map(|sw| WorldSlot {
+                world: sw.world,
+                common: Default::default(),
+                h_prev: 0.0,
+            })
+            .collect();
+        let sample_on = match k {
+            1 => SampleOn::default_for(&ctx.adapter),
+            _ => SampleOn::Host,
+        };
         Ok(Self {
             last_closest: None,
             sampler,
-            sample_on: SampleOn::default_for(&ctx.adapter),
+            sample_on,
             gpu_samples: 0,
             prev_written: [None; 2],
             sample_steps: [None; 2],
@@ -364,13 +472,13 @@ impl<V: GpuVehicle> GpuBackend<V> {
             states_read,
             links_read,
             world_read,
-            common: Default::default(),
+            worlds,
             kernels,
             bufs,
             cur: 0,
             step: 0,
-            h_prev: 0.0,
             n_groups,
+            lanes,
             timing: None,
         })
     }
@@ -433,7 +541,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
         self.gpu_samples
     }
 
-    /// Replaces the states (equivalence tests start both backends from the same states).
+    /// Replaces world 0's states (equivalence tests start both backends from the same
+    /// states).
     pub fn set_states(&mut self, states: &[V::State]) {
         self.sampled = None;
         self.prev_written = [None; 2];
@@ -443,22 +552,28 @@ impl<V: GpuVehicle> GpuBackend<V> {
             .write_buffer(&self.bufs.states[self.cur], 0, bytemuck::cast_slice(&g));
     }
 
-    /// Reads the current states back (f32 values widened to f64).
+    /// Reads the current states back (f32 values widened to f64): world 0's.
     pub fn states(&mut self) -> Result<Vec<V::State>> {
-        let n = self.swarm.len();
-        let size = (n * std::mem::size_of::<GpuState>()) as u64;
+        let g = self.gpu_states(0, 1)?;
+        Ok(g.iter().map(|s| V::from_gpu(s, self.origin)).collect())
+    }
+
+    /// The raw states of worlds `first .. first + count`, world by world (`n` each).
+    fn gpu_states(&mut self, first: usize, count: usize) -> Result<Vec<GpuState>> {
+        let per = self.swarm.len() * std::mem::size_of::<GpuState>();
+        let (at, len) = (first * per, count * per);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(
             &self.bufs.states[self.cur],
-            0,
+            at as u64,
             &self.states_read,
             0,
-            size.max(16),
+            (len as u64).max(16),
         );
         self.ctx.queue.submit([enc.finish()]);
-        let g: Vec<GpuState> = self.read(&self.states_read, size)?;
+        let g = self.read(&self.states_read, len as u64)?;
         self.state_reads += 1;
-        Ok(g.iter().map(|s| V::from_gpu(s, self.origin)).collect())
+        Ok(g)
     }
 
     fn wait(&self) -> Result<()> {
@@ -495,46 +610,59 @@ impl<V: GpuVehicle> GpuBackend<V> {
         Ok(out)
     }
 
-    /// Records `steps` (<= MAX_BATCH) control steps in one submit and reads their records.
-    fn batch(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
+    /// The frame of world `w` at `step`, from the references' frame `f` at that instant.
+    fn frame_of(&mut self, w: usize, step: u64, f: &crate::reference::Frame) -> GpuFrame {
         let sw = &self.swarm;
         let n = sw.len();
-        let common = &mut self.common;
-        let frames: Vec<GpuFrame> = (0..steps)
-            .map(|k| {
-                let t = (self.step + k as u64) as f64 * sw.dt;
-                let f = sw.reference.frame(t);
-                let ws = sw.world.at_step(common, self.step + k as u64, sw.dt);
-                let (p, p_lo) = split3(f.leader.p - self.origin);
-                let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
-                GpuFrame {
-                    p,
-                    p_lo,
-                    v: v4(f.leader.v),
-                    a: v4(f.leader.a),
-                    j: v4(f.leader.j),
-                    rot: [f.cos as f32, f.sin as f32, f.rate as f32, t as f32],
-                    blend: f.blend.map(|b| b.map(|x| x as f32)),
-                    keys: [
-                        (f.from * n) as u32,
-                        (f.to * n) as u32,
-                        ws.event.active,
-                        ws.event.ended,
-                    ],
-                    wind: v4(ws.wind),
-                    shift: v4(ws.shift),
-                    mean: v4(sw.world.mean),
-                    common_error: v4(ws.common),
-                    event: [
-                        ws.event.ab.0 as f32,
-                        ws.event.ab.1 as f32,
-                        ws.event.sigma as f32,
-                        if ws.event.start { 1.0 } else { 0.0 },
-                    ],
-                    event_common: v4(ws.event.common),
-                }
-            })
-            .collect();
+        let slot = &mut self.worlds[w];
+        let ws = slot.world.at_step(&mut slot.common, step, sw.dt);
+        let (p, p_lo) = split3(f.leader.p - self.origin);
+        let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
+        GpuFrame {
+            p,
+            p_lo,
+            v: v4(f.leader.v),
+            a: v4(f.leader.a),
+            j: v4(f.leader.j),
+            rot: [
+                f.cos as f32,
+                f.sin as f32,
+                f.rate as f32,
+                (step as f64 * sw.dt) as f32,
+            ],
+            blend: f.blend.map(|b| b.map(|x| x as f32)),
+            keys: [
+                (f.from * n) as u32,
+                (f.to * n) as u32,
+                ws.event.active,
+                ws.event.ended,
+            ],
+            wind: v4(ws.wind),
+            shift: v4(ws.shift),
+            mean: v4(slot.world.mean),
+            common_error: v4(ws.common),
+            event: [
+                ws.event.ab.0 as f32,
+                ws.event.ab.1 as f32,
+                ws.event.sigma as f32,
+                if ws.event.start { 1.0 } else { 0.0 },
+            ],
+            event_common: v4(ws.event.common),
+        }
+    }
+
+    /// Records `steps` (<= MAX_BATCH) control steps of every world in one submit and reads
+    /// their records: each world's, or the error that ended it (a non-finite state).
+    fn batch(&mut self, steps: usize) -> Result<Vec<Result<Vec<StepRecord>>>> {
+        let k_worlds = self.worlds.len();
+        let mut frames = Vec::with_capacity(steps * k_worlds);
+        for k in 0..steps {
+            let step = self.step + k as u64;
+            let f = self.swarm.reference.frame(step as f64 * self.swarm.dt);
+            for w in 0..k_worlds {
+                frames.push(self.frame_of(w, step, &f));
+            }
+        }
         let q = &self.ctx.queue;
         q.write_buffer(&self.bufs.frames, 0, bytemuck::cast_slice(&frames));
         let counter = GpuCounter {
@@ -550,20 +678,27 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 label: Some("steps"),
             });
         // Each step's dispatches in order: (kernel, bind group, workgroups).
-        let mut list: Vec<(usize, &wgpu::BindGroup, u32)> = Vec::with_capacity(steps * 6);
+        let groups = self.n_groups;
+        let lane_groups = (self.lanes * k_worlds as u32).div_ceil(WORKGROUP);
+        let mut list: Vec<(usize, &wgpu::BindGroup, u32)> = Vec::with_capacity(steps * 7);
         let mut cur = self.cur;
         for _ in 0..steps {
             let k = &self.kernels;
             if let Some((g, clear_groups)) = &k.grid_groups {
                 list.push((3, &g[0], *clear_groups));
             }
-            list.push((0, &k.groups[0][cur], self.n_groups));
+            list.push((0, &k.groups[0][cur], groups));
             if let Some((g, _)) = &k.grid_groups {
                 list.push((4, &g[1], 1));
-                list.push((5, &g[2], self.n_groups));
+                list.push((5, &g[2], groups));
             }
-            list.push((1, &k.groups[1][cur], self.n_groups));
-            list.push((2, &k.reduce_group, 1));
+            list.push((1, &k.groups[1][cur], groups));
+            if k_worlds == 1 {
+                list.push((2, &k.reduce_group, 1));
+            } else {
+                list.push((6, &k.reduce_lanes_group, lane_groups));
+                list.push((7, &k.reduce_worlds_group, 1));
+            }
             cur = 1 - cur;
         }
         match &self.timing {
@@ -597,7 +732,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             Some(_) => list.iter().map(|d| d.0).collect(),
             None => Vec::new(),
         };
-        let size = (steps * std::mem::size_of::<GpuPartial>()) as u64;
+        let size = (steps * k_worlds * std::mem::size_of::<GpuPartial>()) as u64;
         enc.copy_buffer_to_buffer(&self.bufs.records, 0, &self.records_read, 0, size);
         q.submit([enc.finish()]);
         let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
@@ -611,13 +746,22 @@ impl<V: GpuVehicle> GpuBackend<V> {
         if steps % 2 == 1 {
             self.cur = 1 - self.cur;
         }
-        for (k, r) in recs.iter().enumerate() {
-            let t = (first + k as u64) as f64 * sw.dt;
+        let dt = self.swarm.dt;
+        let mut out: Vec<Result<Vec<StepRecord>>> = (0..k_worlds)
+            .map(|_| Ok(Vec::with_capacity(steps)))
+            .collect();
+        for (at, r) in recs.iter().enumerate() {
+            let (k, w) = (at / k_worlds, at % k_worlds);
+            let Ok(records) = &mut out[w] else {
+                continue;
+            };
+            let t = (first + k as u64) as f64 * dt;
             if r.nonfinite != u32::MAX {
-                return Err(Error::NonFinite {
+                out[w] = Err(Error::NonFinite {
                     drone: r.nonfinite as usize,
-                    time_s: t + sw.dt,
+                    time_s: t + dt,
                 });
+                continue;
             }
             let part = StepPartial {
                 h_d: r.h_d as f64,
@@ -636,12 +780,93 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 barrier_min: (r.barrier_min < f32::MAX).then_some(r.barrier_min as f64),
             };
             let judged = first + k as u64 > 0;
-            let rec = part.record(t, sw.dt, self.h_prev, judged, EPS_F32);
-            self.h_prev = rec.h_d;
-            out.push(rec);
+            let slot = &mut self.worlds[w];
+            let rec = part.record(t, dt, slot.h_prev, judged, EPS_F32);
+            slot.h_prev = rec.h_d;
+            records.push(rec);
+        }
+        Ok(out)
+    }
+
+    /// Advances every world `steps` control steps (in submits of at most [`MAX_BATCH`]):
+    /// each world's records, or the error that ended it.
+    pub(crate) fn advance_worlds(&mut self, steps: usize) -> Result<Vec<Result<Vec<StepRecord>>>> {
+        // Timed batches are shorter: two queries per dispatch, at most 7 dispatches a step.
+        let most = if self.timing.is_some() {
+            timing::MAX_TIMED / 7
+        } else {
+            MAX_BATCH
+        };
+        let mut out: Vec<Result<Vec<StepRecord>>> =
+            (0..self.worlds.len()).map(|_| Ok(Vec::new())).collect();
+        let mut left = steps;
+        while left > 0 {
+            let b = left.min(most);
+            for (o, r) in out.iter_mut().zip(self.batch(b)?) {
+                match (o.as_mut(), r) {
+                    (Ok(all), Ok(recs)) => all.extend(recs),
+                    (Ok(_), Err(e)) => *o = Err(e),
+                    (Err(_), _) => {}
+                }
+            }
+            left -= b;
+        }
+        Ok(out)
+    }
+
+    /// Worlds flown as one swarm.
+    pub fn worlds(&self) -> usize {
+        self.worlds.len()
+    }
+
+    /// Fails `drones` of world `w` in `mode` from the next step on.
+    pub(crate) fn fail_world(&mut self, w: usize, drones: &[usize], mode: FaultMode) -> Result<()> {
+        let n = self.swarm.len();
+        let faults = &mut std::sync::Arc::make_mut(&mut self.worlds[w].world).faults;
+        faults.fail_from(n, drones, self.step, mode);
+        let q = &self.ctx.queue;
+        let at = (w * n * 4) as u64;
+        q.write_buffer(&self.bufs.faults, at, bytemuck::cast_slice(&faults.fault));
+        if self.params_host.world & world_bits::FAILURES == 0 {
+            // The kernels were compiled without the failures: compile them with.
+            let p = &mut self.params_host;
+            p.world |= world_bits::FAILURES;
+            q.write_buffer(&self.bufs.params, 0, bytemuck::bytes_of(p));
+            let constants = step::constants(p.vehicle, p.law, p.world);
+            self.kernels
+                .recompile(&self.ctx.device, &self.bufs, &constants);
         }
         Ok(())
     }
+
+    /// Which CSR entries' links of world `w` are down now (None when links never drop).
+    pub(crate) fn links_down_world(&mut self, w: usize) -> Result<Option<Vec<bool>>> {
+        let Some(read) = &self.links_read else {
+            return Ok(None);
+        };
+        let size = (self.swarm.graph.col.len() * 4) as u64;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&self.bufs.links, w as u64 * size, read, 0, size.max(16));
+        self.ctx.queue.submit([enc.finish()]);
+        let v: Vec<u32> = self.read(read, size)?;
+        Ok(Some(v.iter().map(|&d| d != 0).collect()))
+    }
+
+    /// Whether drone `i` of world `w` has failed by now.
+    pub(crate) fn failed_in(&self, w: usize, i: usize) -> bool {
+        let step = self.step.min(u32::MAX as u64) as u32;
+        let word = self.worlds[w].world.faults.word(i);
+        crate::world::faults::failed(word, step).is_some()
+    }
+}
+
+/// The positions a sample read, when it read them at `step` (the collision check right after
+/// the sample takes them instead of reading them again).
+fn sampled_at(sampled: &Option<(u64, Vec<DVec3>)>, step: u64) -> Option<Vec<DVec3>> {
+    sampled
+        .as_ref()
+        .filter(|(at, _)| *at == step)
+        .map(|(_, pos)| pos.clone())
 }
 
 /// Bits of `Params.world` (WGSL `WORLD_*`).
@@ -719,26 +944,15 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     }
 
     fn advance(&mut self, steps: usize, out: &mut Vec<StepRecord>) -> Result<()> {
-        // Timed batches are shorter: two queries per dispatch, at most 6 dispatches a step.
-        let most = if self.timing.is_some() {
-            timing::MAX_TIMED / 6
-        } else {
-            MAX_BATCH
-        };
-        let mut left = steps;
-        while left > 0 {
-            let b = left.min(most);
-            self.batch(b, out)?;
-            left -= b;
+        for r in self.advance_worlds(steps)? {
+            out.extend(r?);
         }
         Ok(())
     }
 
     fn positions(&mut self) -> Result<Vec<DVec3>> {
-        if let Some((step, pos)) = &self.sampled {
-            if *step == self.step {
-                return Ok(pos.clone());
-            }
+        if let Some(pos) = sampled_at(&self.sampled, self.step) {
+            return Ok(pos);
         }
         let v = self.swarm.vehicle.clone();
         Ok(self.states()?.iter().map(|s| v.body(s)).collect())
@@ -780,21 +994,7 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     }
 
     fn fail(&mut self, drones: &[usize], mode: FaultMode) -> Result<()> {
-        let n = self.swarm.len();
-        let w = std::sync::Arc::make_mut(&mut self.swarm.world);
-        w.faults.fail_from(n, drones, self.step, mode);
-        let q = &self.ctx.queue;
-        q.write_buffer(&self.bufs.faults, 0, bytemuck::cast_slice(&w.faults.fault));
-        if self.params_host.world & world_bits::FAILURES == 0 {
-            // The kernels were compiled without the failures: compile them with.
-            let p = &mut self.params_host;
-            p.world |= world_bits::FAILURES;
-            q.write_buffer(&self.bufs.params, 0, bytemuck::bytes_of(p));
-            let constants = step::constants(p.vehicle, p.law, p.world);
-            self.kernels
-                .recompile(&self.ctx.device, &self.bufs, &constants);
-        }
-        Ok(())
+        self.fail_world(0, drones, mode)
     }
 
     fn previous_sample_positions(&mut self) -> Result<Option<Vec<DVec3>>> {
@@ -821,15 +1021,7 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
     }
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
-        let Some(read) = &self.links_read else {
-            return Ok(None);
-        };
-        let size = (self.swarm.graph.col.len() * 4) as u64;
-        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        enc.copy_buffer_to_buffer(&self.bufs.links, 0, read, 0, size.max(16));
-        self.ctx.queue.submit([enc.finish()]);
-        let v: Vec<u32> = self.read(read, size)?;
-        Ok(Some(v.iter().map(|&d| d != 0).collect()))
+        self.links_down_world(0)
     }
 
     fn state_buffer(&self) -> Option<super::StateBuffer<'_>> {
@@ -875,9 +1067,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 ..Default::default()
             }
         };
-        let step = self.step.min(u32::MAX as u64) as u32;
-        let faults = &self.swarm.world.faults;
-        let healthy = |i: usize| crate::world::faults::failed(faults.word(i), step).is_none();
+        let healthy = |i: usize| !self.failed_in(0, i);
         let hint = self.last_closest.map(|c| c.1);
         let s = super::Sample::of_kinematics(self.time(), &k, healthy, hint);
         self.sampled = Some((self.step, k.pos));
@@ -994,9 +1184,16 @@ impl<V: GpuVehicle> GpuBackend<V> {
         Ok(super::kinematics_of(&self.swarm.vehicle, &states, &winds))
     }
 
-    /// Each drone's wind as the last step held it (world frame, m/s), read back.
+    /// Each drone's wind as the last step held it (world frame, m/s), read back: world 0's.
     pub fn winds(&mut self) -> Result<Vec<DVec3>> {
-        let size = (self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
+        let mut w = self.gpu_winds(1)?;
+        w.truncate(self.swarm.len());
+        Ok(w)
+    }
+
+    /// The winds of the first `count` worlds' slots (m/s), read back.
+    fn gpu_winds(&mut self, count: usize) -> Result<Vec<DVec3>> {
+        let size = (count * self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(&self.bufs.world, 0, &self.world_read, 0, size.max(16));
         self.ctx.queue.submit([enc.finish()]);

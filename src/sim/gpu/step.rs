@@ -13,13 +13,15 @@ use super::kernels;
 use super::WORKGROUP;
 
 /// The names of the step's kernels, in the order of [`StepKernels::pipelines`].
-pub const STEP_KERNELS: [&str; 6] = [
+pub const STEP_KERNELS: [&str; 8] = [
     "errors",
     "control",
     "reduce",
     "grid_clear",
     "grid_scan",
     "grid_scatter",
+    "reduce_lanes",
+    "reduce_worlds",
 ];
 
 /// The kernels among [`STEP_KERNELS`] that read the world's bits (indices).
@@ -47,10 +49,15 @@ pub struct StepBuffers {
     pub turb: wgpu::Buffer,
     /// Each drone's position-error event bits.
     pub members: wgpu::Buffer,
+    /// Each world's seed.
+    pub seeds: wgpu::Buffer,
     pub row_ptr: wgpu::Buffer,
     pub col: wgpu::Buffer,
     pub weight: wgpu::Buffer,
     pub partials: wgpu::Buffer,
+    /// Where worlds share workgroups: each drone's partial and each lane's (16 bytes else).
+    pub drone_parts: wgpu::Buffer,
+    pub lane_parts: wgpu::Buffer,
     pub records: wgpu::Buffer,
     pub faults: wgpu::Buffer,
     pub links: wgpu::Buffer,
@@ -64,10 +71,13 @@ pub struct StepBuffers {
 
 /// The step's pipelines (in [`STEP_KERNELS`] order) and their bind groups.
 pub struct StepKernels {
-    pub pipelines: [wgpu::ComputePipeline; 6],
+    pub pipelines: [wgpu::ComputePipeline; 8],
     /// `[errors, control][cur]`: `cur` is the state buffer read this step.
     pub groups: [[wgpu::BindGroup; 2]; 2],
     pub reduce_group: wgpu::BindGroup,
+    /// The packed reduction's (many worlds): lanes, then worlds.
+    pub reduce_lanes_group: wgpu::BindGroup,
+    pub reduce_worlds_group: wgpu::BindGroup,
     /// The safety filter's grid kernels' groups (clear, scan, scatter) and workgroups of
     /// the clear, when the filter is on.
     pub grid_groups: Option<([wgpu::BindGroup; 3], u32)>,
@@ -91,7 +101,7 @@ impl StepKernels {
         *self = Self::bind(dev, b, pipelines);
     }
 
-    fn bind(dev: &wgpu::Device, b: &StepBuffers, pipelines: [wgpu::ComputePipeline; 6]) -> Self {
+    fn bind(dev: &wgpu::Device, b: &StepBuffers, pipelines: [wgpu::ComputePipeline; 8]) -> Self {
         let bind = |k: usize, bufs: &[&wgpu::Buffer]| {
             super::bind_group(dev, &pipelines[k], STEP_KERNELS[k], bufs)
         };
@@ -111,6 +121,7 @@ impl StepKernels {
                         &b.sense,
                         &b.grid,
                         &b.members,
+                        &b.seeds,
                     ],
                 )
             }),
@@ -134,11 +145,15 @@ impl StepKernels {
                         &b.sense,
                         &b.grid,
                         &b.sorted,
+                        &b.seeds,
+                        &b.drone_parts,
                     ],
                 )
             }),
         ];
         let reduce_group = bind(2, &[&b.params, &b.counter, &b.partials, &b.records]);
+        let reduce_lanes_group = bind(6, &[&b.params, &b.drone_parts, &b.lane_parts]);
+        let reduce_worlds_group = bind(7, &[&b.params, &b.counter, &b.lane_parts, &b.records]);
         let grid_groups = b.table.map(|table| {
             (
                 [
@@ -158,6 +173,8 @@ impl StepKernels {
             pipelines,
             groups,
             reduce_group,
+            reduce_lanes_group,
+            reduce_worlds_group,
             grid_groups,
         }
     }
