@@ -2,8 +2,8 @@
 # The GPU benchmark table in one command: builds the release binary (unless SWARMLIGHT_BIN
 # names one, e.g. a stripped binary carried to a machine without a registry), prints the
 # adapter, the step rates of the CPU and GPU backends (and the gpu-plain baseline) at 10k,
-# 100k and 1M drones, the device time of each kernel, and flies
-# the 10k show (logo_10k) on the GPU with its phase timings. Usage, from the repository root:
+# 100k and 1M drones, the device time of each kernel, flies the 10k show (logo_10k) on the
+# GPU with its phase timings, and times the verdict over 20 seeds batched and one by one. Usage, from the repository root:
 #   bash assets/scripts/gpu-bench.sh [OUT_DIR]
 # (This script lives under assets/scripts/ because the repository keeps its top level to
 # Cargo.toml, src, shaders, tests, assets, README.md, .ci.)
@@ -36,4 +36,13 @@ fi
 # A 10k show planned, flown on the GPU and certified, with its phases.
 "$bin" show assets/shows/logo_10k.toml --out "$out/logo_10k" --backend gpu --quiet \
   | tee "$out/show.txt" | grep -E "simulated|phases|min distance" || true
-echo "wrote $out/{adapter.txt,bench.md,bench.json,kernels.md,bench_filter.md,kernels_filter.md,stages.md,sample.md,show.txt}"
+# The verdict over 20 seeds, the seeds as one GPU swarm against one flight after another
+# (--worlds 1), for the 64-drone first show and the 500-drone dense show.
+for sh in first_show dense_500; do
+  for k in 20 1; do
+    "$bin" show "assets/shows/$sh.toml" --seeds 20 --backend gpu --worlds "$k" --quiet \
+      --out "$out/verdict_${sh}_worlds$k" 2>/dev/null | grep "seeds in" \
+      | tee -a "$out/verdict_worlds.txt" || true
+  done
+done
+echo "wrote $out/{adapter.txt,bench.md,bench.json,kernels.md,bench_filter.md,kernels_filter.md,stages.md,sample.md,show.txt,verdict_worlds.txt}"
