@@ -22,7 +22,7 @@ use crate::gpu::GpuContext;
 use crate::world::faults::FaultMode;
 use glam::DVec3;
 use layout::*;
-use step::{StepBuffers, StepKernels};
+use step::{kernel, StepBuffers, StepKernels};
 use wgpu::util::DeviceExt;
 
 /// Threads per workgroup of every kernel (`WG` in WGSL).
@@ -435,8 +435,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 states: [&bufs.states[0], &bufs.states[1]],
                 faults: &bufs.faults,
                 world: &bufs.world,
-                clear: &kernels.pipelines[3],
-                scan: &kernels.pipelines[4],
+                clear: &kernels.pipelines[kernel::GRID_CLEAR],
+                scan: &kernels.pipelines[kernel::GRID_SCAN],
             };
             sampler::Sampler::new(dev, &params_host, inputs, &constants)
         });
@@ -685,19 +685,19 @@ impl<V: GpuVehicle> GpuBackend<V> {
         for _ in 0..steps {
             let k = &self.kernels;
             if let Some((g, clear_groups)) = &k.grid_groups {
-                list.push((3, &g[0], *clear_groups));
+                list.push((kernel::GRID_CLEAR, &g[0], *clear_groups));
             }
-            list.push((0, &k.groups[0][cur], groups));
+            list.push((kernel::ERRORS, &k.groups[0][cur], groups));
             if let Some((g, _)) = &k.grid_groups {
-                list.push((4, &g[1], 1));
-                list.push((5, &g[2], groups));
+                list.push((kernel::GRID_SCAN, &g[1], 1));
+                list.push((kernel::GRID_SCATTER, &g[2], groups));
             }
-            list.push((1, &k.groups[1][cur], groups));
+            list.push((kernel::CONTROL, &k.groups[1][cur], groups));
             if k_worlds == 1 {
-                list.push((2, &k.reduce_group, 1));
+                list.push((kernel::REDUCE, &k.reduce_group, 1));
             } else {
-                list.push((6, &k.reduce_lanes_group, lane_groups));
-                list.push((7, &k.reduce_worlds_group, 1));
+                list.push((kernel::REDUCE_LANES, &k.reduce_lanes_group, lane_groups));
+                list.push((kernel::REDUCE_WORLDS, &k.reduce_worlds_group, 1));
             }
             cur = 1 - cur;
         }
@@ -1098,7 +1098,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let from = (0..2).find(|&k| last.is_some() && self.prev_written[k] == last);
         let out = from.map_or(0, |k| 1 - k);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
-        let clear_scan = [&self.kernels.pipelines[3], &self.kernels.pipelines[4]];
+        let pipes = &self.kernels.pipelines;
+        let clear_scan = [&pipes[kernel::GRID_CLEAR], &pipes[kernel::GRID_SCAN]];
         let read = sm.record(&self.ctx.queue, &mut enc, clear_scan, self.cur, out, &sp);
         self.ctx.queue.submit([enc.finish()]);
         let size = std::mem::size_of::<sampler::GpuSampleResult>() as u64;

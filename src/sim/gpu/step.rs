@@ -24,8 +24,28 @@ pub const STEP_KERNELS: [&str; 8] = [
     "reduce_worlds",
 ];
 
-/// The kernels among [`STEP_KERNELS`] that read the world's bits (indices).
-const READ_WORLD: [usize; 3] = [0, 1, 5];
+/// Each step kernel's index in [`STEP_KERNELS`] and [`StepKernels::pipelines`].
+pub mod kernel {
+    /// `errors.wgsl`.
+    pub const ERRORS: usize = 0;
+    /// `control.wgsl`.
+    pub const CONTROL: usize = 1;
+    /// `reduce.wgsl` (one world).
+    pub const REDUCE: usize = 2;
+    /// `grid_clear.wgsl`.
+    pub const GRID_CLEAR: usize = 3;
+    /// `grid_scan.wgsl`.
+    pub const GRID_SCAN: usize = 4;
+    /// `grid_scatter.wgsl`.
+    pub const GRID_SCATTER: usize = 5;
+    /// `reduce_lanes.wgsl` (many worlds).
+    pub const REDUCE_LANES: usize = 6;
+    /// `reduce_worlds.wgsl` (many worlds).
+    pub const REDUCE_WORLDS: usize = 7;
+}
+
+/// The kernels among [`STEP_KERNELS`] that read the world's bits.
+const READ_WORLD: [usize; 3] = [kernel::ERRORS, kernel::CONTROL, kernel::GRID_SCATTER];
 
 /// The pipeline constants of a run: the vehicle (`VEHICLE_*`), the law (`LAW_*`) and the
 /// world's bits (`WORLD_*`, `super::world_bits`).
@@ -108,7 +128,7 @@ impl StepKernels {
         let groups = [
             [0usize, 1].map(|c| {
                 bind(
-                    0,
+                    kernel::ERRORS,
                     &[
                         &b.params,
                         &b.counter,
@@ -128,7 +148,7 @@ impl StepKernels {
             [0usize, 1].map(|c| {
                 let (src, dst) = (&b.states[c], &b.states[1 - c]);
                 bind(
-                    1,
+                    kernel::CONTROL,
                     &[
                         &b.params,
                         &b.counter,
@@ -151,16 +171,25 @@ impl StepKernels {
                 )
             }),
         ];
-        let reduce_group = bind(2, &[&b.params, &b.counter, &b.partials, &b.records]);
-        let reduce_lanes_group = bind(6, &[&b.params, &b.drone_parts, &b.lane_parts]);
-        let reduce_worlds_group = bind(7, &[&b.params, &b.counter, &b.lane_parts, &b.records]);
+        let reduce_group = bind(
+            kernel::REDUCE,
+            &[&b.params, &b.counter, &b.partials, &b.records],
+        );
+        let reduce_lanes_group = bind(
+            kernel::REDUCE_LANES,
+            &[&b.params, &b.drone_parts, &b.lane_parts],
+        );
+        let reduce_worlds_group = bind(
+            kernel::REDUCE_WORLDS,
+            &[&b.params, &b.counter, &b.lane_parts, &b.records],
+        );
         let grid_groups = b.table.map(|table| {
             (
                 [
-                    bind(3, &[&b.params, &b.grid]),
-                    bind(4, &[&b.params, &b.grid]),
+                    bind(kernel::GRID_CLEAR, &[&b.params, &b.grid]),
+                    bind(kernel::GRID_SCAN, &[&b.params, &b.grid]),
                     bind(
-                        5,
+                        kernel::GRID_SCATTER,
                         &[
                             &b.params, &b.counter, &b.sense, &b.grid, &b.sorted, &b.faults,
                         ],
@@ -176,6 +205,29 @@ impl StepKernels {
             reduce_lanes_group,
             reduce_worlds_group,
             grid_groups,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{kernel, STEP_KERNELS};
+
+    #[test]
+    fn each_kernel_index_names_its_kernel() {
+        let named = [
+            (kernel::ERRORS, "errors"),
+            (kernel::CONTROL, "control"),
+            (kernel::REDUCE, "reduce"),
+            (kernel::GRID_CLEAR, "grid_clear"),
+            (kernel::GRID_SCAN, "grid_scan"),
+            (kernel::GRID_SCATTER, "grid_scatter"),
+            (kernel::REDUCE_LANES, "reduce_lanes"),
+            (kernel::REDUCE_WORLDS, "reduce_worlds"),
+        ];
+        assert_eq!(named.len(), STEP_KERNELS.len());
+        for (k, name) in named {
+            assert_eq!(STEP_KERNELS[k], name);
         }
     }
 }
