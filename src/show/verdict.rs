@@ -375,7 +375,9 @@ pub fn fly_list(
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<(Vec<SeedFlight>, String, Option<String>)> {
     let fleet = Fleet::new(on.threads).for_cpu_runs(seeds.len());
-    let lane = fleet.lane(on.backend, show.drones, crate::control::Law::Ph);
+    let k = worlds_per_swarm(on.worlds, seeds.len(), show.drones);
+    // `auto` weighs the swarm the GPU would fly: k seeds' drones at once.
+    let lane = fleet.lane(on.backend, k * show.drones, crate::control::Law::Ph);
     let said = |r: &SeedResult| {
         if let Ok((f, name, _)) = r {
             log(&format!(
@@ -384,7 +386,6 @@ pub fn fly_list(
             ));
         }
     };
-    let k = worlds_per_swarm(on.worlds, seeds.len(), show.drones);
     let runs = if lane == Lane::Gpu && k > 1 {
         let mut runs = Vec::with_capacity(seeds.len());
         for group in seeds.chunks(k) {
