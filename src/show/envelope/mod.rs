@@ -294,10 +294,19 @@ pub fn run(
         )
         .map(|r| r.0)
     };
+    // A cell's seeds fly a core's worth at a time on the CPU (stopping at the first chunk
+    // that fails), and all at once on the GPU, where they are one swarm: more seeds there
+    // cost little more than one.
+    let drones = c.show.drones;
+    let fleet = crate::sim::fleet::Fleet::new(threads);
+    let all = super::verdict::worlds_per_swarm(0, grid.seeds, drones);
+    let on_gpu =
+        fleet.lane(backend, all * drones, crate::control::Law::Ph) == crate::sim::fleet::Lane::Gpu;
+    let batch = if on_gpu { all } else { threads };
     let (directions, flights, resumed) = walk::walk(
         &c.show,
         &part,
-        threads,
+        batch,
         &cell_show,
         &fly,
         &|f, s| store.stored(f, s),
