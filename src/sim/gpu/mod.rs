@@ -610,33 +610,34 @@ impl<V: GpuVehicle> GpuBackend<V> {
         Ok(out)
     }
 
-    /// The frame of world `w` at `step`, from the references' frame `f` at that instant.
-    fn frame_of(&mut self, w: usize, step: u64, f: &crate::reference::Frame) -> GpuFrame {
+    /// The references' part of the frame at `step` (the leader, the rotation, the timeline),
+    /// the same for every world; [`Self::world_frame`] fills in a world's part.
+    fn reference_frame(&self, step: u64) -> GpuFrame {
         let sw = &self.swarm;
         let n = sw.len();
-        let slot = &mut self.worlds[w];
-        let ws = slot.world.at_step(&mut slot.common, step, sw.dt);
+        let t = step as f64 * sw.dt;
+        let f = sw.reference.frame(t);
         let (p, p_lo) = split3(f.leader.p - self.origin);
-        let v4 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32, 0.0];
         GpuFrame {
             p,
             p_lo,
             v: v4(f.leader.v),
             a: v4(f.leader.a),
             j: v4(f.leader.j),
-            rot: [
-                f.cos as f32,
-                f.sin as f32,
-                f.rate as f32,
-                (step as f64 * sw.dt) as f32,
-            ],
+            rot: [f.cos as f32, f.sin as f32, f.rate as f32, t as f32],
             blend: f.blend.map(|b| b.map(|x| x as f32)),
-            keys: [
-                (f.from * n) as u32,
-                (f.to * n) as u32,
-                ws.event.active,
-                ws.event.ended,
-            ],
+            keys: [(f.from * n) as u32, (f.to * n) as u32, 0, 0],
+            ..Default::default()
+        }
+    }
+
+    /// `base` (the references' frame at `step`) with world `w`'s wind, position error and
+    /// event.
+    fn world_frame(&mut self, w: usize, step: u64, base: &GpuFrame) -> GpuFrame {
+        let slot = &mut self.worlds[w];
+        let ws = slot.world.at_step(&mut slot.common, step, self.swarm.dt);
+        GpuFrame {
+            keys: [base.keys[0], base.keys[1], ws.event.active, ws.event.ended],
             wind: v4(ws.wind),
             shift: v4(ws.shift),
             mean: v4(slot.world.mean),
@@ -648,6 +649,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 if ws.event.start { 1.0 } else { 0.0 },
             ],
             event_common: v4(ws.event.common),
+            ..*base
         }
     }
 
@@ -658,9 +660,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let mut frames = Vec::with_capacity(steps * k_worlds);
         for k in 0..steps {
             let step = self.step + k as u64;
-            let f = self.swarm.reference.frame(step as f64 * self.swarm.dt);
+            let base = self.reference_frame(step);
             for w in 0..k_worlds {
-                frames.push(self.frame_of(w, step, &f));
+                frames.push(self.world_frame(w, step, &base));
             }
         }
         let q = &self.ctx.queue;
@@ -858,6 +860,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let word = self.worlds[w].world.faults.word(i);
         crate::world::faults::failed(word, step).is_some()
     }
+}
+
+/// A vector as a WGSL `vec4<f32>` (w = 0).
+fn v4(v: DVec3) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, 0.0]
 }
 
 /// The positions a sample read, when it read them at `step` (the collision check right after
@@ -1187,9 +1194,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
 
     /// Each drone's wind as the last step held it (world frame, m/s), read back: world 0's.
     pub fn winds(&mut self) -> Result<Vec<DVec3>> {
-        let mut w = self.gpu_winds(1)?;
-        w.truncate(self.swarm.len());
-        Ok(w)
+        self.gpu_winds(1)
     }
 
     /// The winds of the first `count` worlds' slots (m/s), read back.
