@@ -15,6 +15,7 @@ const WORLD_FAILURES: u32 = 4u;
 const WORLD_LINKS: u32 = 8u;
 const WORLD_BURSTS: u32 = 16u;
 const WORLD_FILTER: u32 = 32u;
+const WORLD_DOWNWASH: u32 = 64u;
 // Fault words (src/world/faults.rs).
 const STEP_MASK: u32 = 0x3fffffffu;
 const MODE_HOVER: u32 = 0u;
@@ -57,7 +58,8 @@ struct Params {
     mr_t_min: f32, mr_xy_p: f32, mr_z_p: f32, mr_xy_vel_p: f32,
     mr_xy_vel_i: f32, mr_xy_vel_d: f32, mr_z_vel_p: f32, mr_z_vel_i: f32,
     mr_z_vel_d: f32, ki_range: f32, worlds: u32, nnz: u32,
-    world_groups: u32, _pad1: u32, _pad2: u32, _pad3: u32,
+    world_groups: u32, wake_cell: f32, wake_u0: f32, wake_zc: f32,
+    wake_r0: f32, wake_z_end: f32, wake_spread: f32, _pad1: u32,
 }
 
 // K = P.worlds worlds of one plan fly as one swarm (src/sim/gpu/worlds.rs): slot i is drone
@@ -125,6 +127,16 @@ fn cbf_cell(p: vec3<f32>) -> vec3<i32> {
 fn cbf_slot(c: vec3<i32>, w: u32) -> u32 {
     return ((u32(c.x) * 73856093u) ^ (u32(c.y) * 19349663u) ^ (u32(c.z) * 83492791u)
         ^ (w * 2654435761u)) & P.grid_mask;
+}
+
+// Where drone state s is, for the rotor wake (relative to the origin, m), and its cell of the
+// wake's grid (src/world/wake.rs; the CPU's grid is of the absolute position, f64).
+fn wake_position(s: State) -> vec3<f32> {
+    return s.a.xyz + s.lo.xyz;
+}
+
+fn wake_cell_of(p: vec3<f32>) -> vec3<i32> {
+    return vec3<i32>(floor(p / P.wake_cell));
 }
 
 // Whether fault word f has failed at step (src/world/faults.rs `failed`).

@@ -25,6 +25,9 @@
 // Each drone's partial, where worlds share workgroups (P.worlds > 1: `reduce_groups`
 // reduces them world by world).
 @group(0) @binding(16) var<storage, read_write> drone_parts: array<Partial>;
+// The rotor wake's grid (wake_count, grid_scan, wake_scatter; 16 bytes with downwash off).
+@group(0) @binding(17) var<storage, read> wake_grid: array<u32>;
+@group(0) @binding(18) var<storage, read> wake_sorted: array<vec4<f32>>;
 
 // src/control/cbf.rs CBF_MAX_CONSTRAINTS, CBF_SWEEPS, CBF_SLACK.
 const CBF_K: u32 = 16u;
@@ -473,6 +476,61 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
 // Writes drone i's next state. A fixed-wing's eps_p, eps_v and vel_int are zero in both
 // state buffers and never change, so only its a, b, c and lo are stored (and the loads of
 // the others drop out): on lavapipe each field stored costs a loop over the lanes.
+// The wake's downward speed at offset d = p_below - p_source (m) from a drone whose air moves
+// at rel = (w - v)_xy (m/s) past it; 0 outside the wake (src/world/wake.rs `Wake::wake_speed`).
+fn wake_speed(d: vec3<f32>, rel: vec2<f32>) -> f32 {
+    let dz = -d.z;
+    if (dz <= 0.0 || dz >= P.wake_z_end) {
+        return 0.0;
+    }
+    let uc = P.wake_u0 * min(P.wake_zc / dz, 1.0);
+    let skew = clamp(2.0 - 4.0 * length(rel) / uc, 0.0, 1.0);
+    if (skew <= 0.0) {
+        return 0.0;
+    }
+    var tau = dz / P.wake_u0;
+    if (dz > P.wake_zc) {
+        tau = (P.wake_zc + (dz * dz - P.wake_zc * P.wake_zc) / (2.0 * P.wake_zc)) / P.wake_u0;
+    }
+    let off = d.xy - rel * tau;
+    let b = max(P.wake_r0, P.wake_spread * dz);
+    let q = dot(off, off) / (b * b);
+    if (q >= 9.0) {
+        return 0.0;
+    }
+    let depth = min(4.0 * (1.0 - dz / P.wake_z_end), 1.0);
+    return uc * exp(-0.6931472 * q) * skew * depth;
+}
+
+// The downward wind at drone i (at p) from every other drone of its world above it that has
+// not failed, m/s: the 18 cells of its cell, those beside it and the layer above, each entry
+// taken in the cell it lies in (src/world/wake.rs `Wake::wake_at`, `CellGrid::above`).
+fn wake_at(i: u32, p: vec3<f32>) -> f32 {
+    let w = world_of(i);
+    let c = wake_cell_of(p);
+    let t = P.grid_mask + 1u;
+    var sum = 0.0;
+    for (var d = 0; d < 18; d = d + 1) {
+        let cc = c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9);
+        let s = cbf_slot(cc, w);
+        let st = wake_grid[t + s];
+        let end = st + wake_grid[s];
+        for (var k = st; k < end; k = k + 1u) {
+            let e0 = wake_sorted[2u * k];
+            if (e0.z <= p.z || any(wake_cell_of(e0.xyz) != cc)) {
+                continue;
+            }
+            let j = bitcast<u32>(e0.w);
+            let e1 = wake_sorted[2u * k + 1u];
+            if (j == i || world_of(j) != w || e1.w != 0.0) {
+                continue;
+            }
+            sum = sum + wake_speed(p - e0.xyz, -e1.xy);
+        }
+    }
+    return sum;
+}
+
 fn store_state(i: u32, s: State) {
     if (VEHICLE == VEHICLE_FIXED_WING) {
         states_out[i].a = s.a;
@@ -535,7 +593,12 @@ fn control(i: u32) -> Partial {
     let trig = vec2<f32>(err.e.w, err.edot.w);
     // The world's fields one by one (see errors.wgsl): the held wind, and the integrator
     // only where there is integral action.
-    let wind = world[i].wind.xyz;
+    var wind = world[i].wind.xyz;
+    if ((WORLD & WORLD_DOWNWASH) != 0u) {
+        // The wakes of the drones above, added to the held wind (src/sim/cpu/control.rs).
+        wind.z = wind.z - wake_at(i, wake_position(s));
+        world[i].wind = vec4<f32>(wind, world[i].wind.w);
+    }
     if (is_failed) {
         let next = failed_step(s, fault >> 30u, wind, trig);
         store_state(i, next);

@@ -168,7 +168,13 @@ fn shared_structs_match_naga_layouts() {
             ki_range,
             worlds,
             nnz,
-            world_groups
+            world_groups,
+            wake_cell,
+            wake_u0,
+            wake_zc,
+            wake_r0,
+            wake_z_end,
+            wake_spread
         ]
     );
     check!(

@@ -168,6 +168,10 @@ pub trait Vehicle: Send + Sync {
     fn integral_range(&self) -> f64 {
         f64::INFINITY
     }
+    /// The rotor wake the drone leaves below it (None: none modelled).
+    fn wake(&self) -> Option<crate::world::wake::Wake> {
+        None
+    }
     /// Whether the drone rests on the ground (the integral action holds still there: no
     /// wind-up while a drone waits for its takeoff).
     fn on_ground(&self, _s: &Self::State, _ground_z: f64) -> bool {

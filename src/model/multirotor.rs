@@ -187,6 +187,9 @@ pub struct Multirotor {
     /// `tan(envelope.tilt_max_deg)`, taken once by [`Multirotor::new`] (the cascade needs
     /// it for every drone and step; build a new `Multirotor` to change the envelope).
     pub(super) tilt_tan: f64,
+    /// Its rotor wake, felt by the drones below it (None: `[drones] downwash = false`,
+    /// the default).
+    pub wake: Option<crate::world::wake::Wake>,
 }
 
 impl Default for Multirotor {
@@ -208,6 +211,7 @@ impl Multirotor {
             gains,
             a_max,
             tilt_tan: envelope.tilt_max_deg.to_radians().tan(),
+            wake: None,
         }
     }
 
@@ -565,6 +569,10 @@ impl Vehicle for Multirotor {
     #[inline(always)]
     fn velocity(&self, s: &MultirotorState, _pre: &(), _wind: DVec3) -> DVec3 {
         s.v
+    }
+
+    fn wake(&self) -> Option<crate::world::wake::Wake> {
+        self.wake
     }
 
     #[inline(always)]

@@ -7,6 +7,7 @@ pub mod faults;
 pub mod hash;
 pub mod position;
 pub mod step;
+pub mod wake;
 pub mod wind;
 
 use faults::Faults;

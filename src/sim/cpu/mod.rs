@@ -14,7 +14,7 @@ pub use stages::{Stage, StageClock};
 
 use super::sample::Sample;
 use super::{Backend, StepPartial, StepRecord, Swarm};
-use crate::control::cbf::{Neighbours, Sensed};
+use crate::control::cbf::{CellGrid, Neighbours, Sensed};
 use crate::control::dmpc::Dmpc;
 use crate::control::verlet::{Moves, Reach};
 use crate::control::DroneError;
@@ -33,6 +33,16 @@ const _: () = assert!(CHUNK == crate::control::verlet::VERLET_BLOCK);
 /// Unit roundoff of f64 (the rounding allowance of `H_d`).
 const EPS_F64: f64 = f64::EPSILON / 2.0;
 
+/// What the control pass reads of the drones near each drone: what they sense for the
+/// filter, its neighbour lists and how much nearer a listed pair can be now than at their
+/// build (m), and the rotor wake's grid.
+struct Near<'a> {
+    sense: &'a [Sensed],
+    nbrs: &'a Neighbours,
+    nearer: f64,
+    wake_grid: &'a CellGrid,
+}
+
 /// The control pass's parameters for `step`, reading `errs` and `pres` of every drone.
 fn control_params<'a, V: Vehicle>(
     sw: &'a Swarm<V>,
@@ -40,7 +50,7 @@ fn control_params<'a, V: Vehicle>(
     pres: &'a [V::Pre],
     step: u64,
     commands: Option<&'a [DVec3]>,
-    sensed: (&'a [Sensed], &'a Neighbours, f64),
+    near: Near<'a>,
     clock: Option<&'a StageClock>,
 ) -> ControlParams<'a, V> {
     ControlParams {
@@ -62,7 +72,8 @@ fn control_params<'a, V: Vehicle>(
         filter: sw
             .filter
             .as_ref()
-            .map(|f| (Reach::new(f), sensed.0, sensed.1, sensed.2)),
+            .map(|f| (Reach::new(f), near.sense, near.nbrs, near.nearer)),
+        wake: sw.vehicle.wake().map(|w| (w, near.wake_grid)),
         clock,
     }
 }
@@ -77,6 +88,20 @@ fn errors_world<'a, V: Vehicle>(sw: &'a Swarm<V>, ws: WorldStep) -> ErrorsWorld<
         noise_ab: sw.world.position.as_ref().map_or((0.0, 0.0), |pe| {
             PositionError::coeffs(pe.sigma_m, pe.tau_s, sw.dt)
         }),
+    }
+}
+
+/// What the wake grid holds of each drone: where it is and how its air moves past it
+/// (`air[k]` of `states[k]`, its wind as the `errors` pass held it).
+fn wake_sources<V: Vehicle>(
+    vehicle: &V,
+    states: &[V::State],
+    pres: &[V::Pre],
+    dw: &[DroneWorld],
+    air: &mut [Sensed],
+) {
+    for (((a, s), pre), d) in air.iter_mut().zip(states).zip(pres).zip(dw) {
+        *a = crate::world::wake::source(vehicle.body(s), vehicle.velocity(s, pre, d.wind), d.wind);
     }
 }
 
@@ -129,6 +154,10 @@ pub struct CpuBackend<V: Vehicle> {
     last_pair: Option<[usize; 2]>,
     /// Where the step's time goes, while `time_stages` has it on.
     clock: Option<std::sync::Arc<StageClock>>,
+    /// Each drone's position and its velocity relative to its air (`downwash` on; empty
+    /// otherwise), and their grid (cells of the wake's [`crate::world::wake::Wake::cell`]).
+    air: Vec<Sensed>,
+    wake_grid: CellGrid,
 }
 
 impl<V: Vehicle> CpuBackend<V> {
@@ -163,6 +192,8 @@ impl<V: Vehicle> CpuBackend<V> {
             kept: CloseList::default(),
             last_pair: None,
             clock: None,
+            air: Vec::new(),
+            wake_grid: CellGrid::default(),
         }
     }
 
@@ -268,6 +299,12 @@ impl<V: Vehicle> CpuBackend<V> {
         let moves = team::Shared::new(&mut moves_v);
         let blocks = team::Shared::new(self.nbrs.blocks_mut());
         let nbrs = team::Shared::new(std::slice::from_mut(&mut self.nbrs));
+        let wake = sw.vehicle.wake();
+        if wake.is_some() {
+            self.air.resize(n, Sensed::default());
+        }
+        let air = team::Shared::new(&mut self.air);
+        let wake_grid = team::Shared::new(std::slice::from_mut(&mut self.wake_grid));
         let clock = self.clock.as_deref();
         let mut h_prev = self.h_prev;
         let mut result: Result<()> = Ok(());
@@ -309,6 +346,15 @@ impl<V: Vehicle> CpuBackend<V> {
                         let m = &mut moves.part(t..t + 1)[0];
                         nbrs.all()[0].moves(n, d0, sense.part(d0..d1), m);
                     }
+                    if wake.is_some() {
+                        wake_sources(
+                            &sw.vehicle,
+                            &states.all()[d0..d1],
+                            &pres.all()[d0..d1],
+                            &dw.all()[d0..d1],
+                            air.part(d0..d1),
+                        );
+                    }
                 }
                 stages::lap(clock, Stage::Errors, &mut since);
                 barrier.wait();
@@ -342,14 +388,27 @@ impl<V: Vehicle> CpuBackend<V> {
                     }
                     barrier.wait();
                 }
+                if let Some(w) = &wake {
+                    // The wake grid by thread 0, of every drone's `air` (written before the
+                    // barrier that ended the errors pass, read only after the next one).
+                    if t == 0 {
+                        unsafe { wake_grid.part(0..1)[0].build(air.all(), w.cell) };
+                    }
+                    barrier.wait();
+                }
                 stages::lap(clock, Stage::Lists, &mut since);
                 // The control pass: each thread its own chunks, then the others' left over
                 // (the dealer hands each chunk out once: the thread that draws it alone
                 // writes it).
                 unsafe {
-                    let sensed = (sense.all(), &nbrs.all()[0], held.unwrap_or(0.0));
+                    let near = Near {
+                        sense: sense.all(),
+                        nbrs: &nbrs.all()[0],
+                        nearer: held.unwrap_or(0.0),
+                        wake_grid: &wake_grid.all()[0],
+                    };
                     let params =
-                        control_params(sw, errs.all(), pres.all(), step, None, sensed, clock);
+                        control_params(sw, errs.all(), pres.all(), step, None, near, clock);
                     while let Some(c) = dealer.deal(k, t) {
                         let (a, b) = (c * CHUNK, ((c + 1) * CHUNK).min(n));
                         let lk = if links_on {
@@ -428,6 +487,17 @@ impl<V: Vehicle> CpuBackend<V> {
         if let Some(f) = &sw.filter {
             self.nbrs.update(&self.sense, f.radius);
         }
+        if let Some(w) = sw.vehicle.wake() {
+            self.air.resize(n, Sensed::default());
+            wake_sources(
+                &sw.vehicle,
+                &self.states,
+                &self.pres,
+                &self.dw,
+                &mut self.air,
+            );
+            self.wake_grid.build(&self.air, w.cell);
+        }
         stages::lap(clock, Stage::Lists, &mut since);
         if let Some(d) = self.dmpc.as_mut() {
             let t = self.step as f64 * sw.dt;
@@ -448,7 +518,12 @@ impl<V: Vehicle> CpuBackend<V> {
             &self.pres,
             self.step,
             commands,
-            (&self.sense, &self.nbrs, self.nbrs.nearer()),
+            Near {
+                sense: &self.sense,
+                nbrs: &self.nbrs,
+                nearer: self.nbrs.nearer(),
+                wake_grid: &self.wake_grid,
+            },
             clock,
         );
         let links_on = !self.links.is_empty();

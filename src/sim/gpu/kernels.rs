@@ -5,7 +5,7 @@
 pub const COMMON: &str = include_str!("../../../shaders/common.wgsl");
 
 /// The kernels, by the name of the CPU function each mirrors.
-pub const KERNELS: [(&str, &str); 12] = [
+pub const KERNELS: [(&str, &str); 14] = [
     ("errors", include_str!("../../../shaders/errors.wgsl")),
     ("control", include_str!("../../../shaders/control.wgsl")),
     ("reduce", include_str!("../../../shaders/reduce.wgsl")),
@@ -25,6 +25,14 @@ pub const KERNELS: [(&str, &str); 12] = [
     (
         "grid_scatter",
         include_str!("../../../shaders/grid_scatter.wgsl"),
+    ),
+    (
+        "wake_count",
+        include_str!("../../../shaders/wake_count.wgsl"),
+    ),
+    (
+        "wake_scatter",
+        include_str!("../../../shaders/wake_scatter.wgsl"),
     ),
     (
         "sample_count",

@@ -155,8 +155,20 @@ pub struct GpuParams {
     pub nnz: u32,
     /// Lanes of the packed reduction a world (`ceil(n / LANE)`; `reduce_lanes`).
     pub world_groups: u32,
+    /// The rotor wake's grid cell, m (`Wake::cell`; 0 with `downwash` off).
+    pub wake_cell: f32,
+    /// Its far-wake speed `U0`, m/s (`Wake::u0`).
+    pub wake_u0: f32,
+    /// Its potential core's length, m (`Wake::zc`).
+    pub wake_zc: f32,
+    /// Its contracted tube's half-width, m (`Wake::r0`).
+    pub wake_r0: f32,
+    /// The depth where it ends, m (`Wake::z_end`).
+    pub wake_z_end: f32,
+    /// The jet's spreading rate (`JET_SPREAD_S`).
+    pub wake_spread: f32,
     /// Padding to 16 bytes.
-    pub _pad: [u32; 3],
+    pub _pad: [u32; 1],
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
@@ -304,7 +316,7 @@ pub struct GpuPartial {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<GpuParams>() == 304);
+    assert!(std::mem::size_of::<GpuParams>() == 320);
     assert!(std::mem::size_of::<GpuFrame>() == 224 + 16 * (crate::reference::STAGGER_LEVELS - 1));
     assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);

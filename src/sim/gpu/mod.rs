@@ -393,6 +393,10 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let sense = zeros("sense", if filter_on { 32 * slots } else { 0 }, st);
         let grid = zeros("grid", if filter_on { 8 * table } else { 0 }, st);
         let sorted = zeros("sorted", if filter_on { 32 * slots } else { 0 }, st);
+        // The rotor wake's (16 bytes with downwash off).
+        let wake_on = swarm.vehicle.wake().is_some();
+        let wake_grid = zeros("wake grid", if wake_on { 8 * table } else { 0 }, st);
+        let wake_sorted = zeros("wake sorted", if wake_on { 32 * slots } else { 0 }, st);
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(Error::Backend(format!(
                 "{}: allocating {k} world(s) of {n} drones failed: {e}",
@@ -426,6 +430,9 @@ impl<V: GpuVehicle> GpuBackend<V> {
             grid,
             sorted,
             table: filter_on.then_some(table),
+            wake_grid,
+            wake_sorted,
+            wake_table: wake_on.then_some(table),
         };
         let kernels = StepKernels::new(dev, &bufs, &constants);
         // The sample's kernels know one world: many worlds are sampled on the host.
@@ -689,10 +696,18 @@ impl<V: GpuVehicle> GpuBackend<V> {
             if let Some((g, clear_groups)) = &k.grid_groups {
                 list.push((kernel::GRID_CLEAR, &g[0], *clear_groups));
             }
+            if let Some(wg) = &k.wake_groups {
+                list.push((kernel::GRID_CLEAR, &wg.clear_scan[0], wg.clear_groups));
+                list.push((kernel::WAKE_COUNT, &wg.fill[0][cur], groups));
+            }
             list.push((kernel::ERRORS, &k.groups[0][cur], groups));
             if let Some((g, _)) = &k.grid_groups {
                 list.push((kernel::GRID_SCAN, &g[1], 1));
                 list.push((kernel::GRID_SCATTER, &g[2], groups));
+            }
+            if let Some(wg) = &k.wake_groups {
+                list.push((kernel::GRID_SCAN, &wg.clear_scan[1], 1));
+                list.push((kernel::WAKE_SCATTER, &wg.fill[1][cur], groups));
             }
             list.push((kernel::CONTROL, &k.groups[1][cur], groups));
             if k_worlds == 1 {
@@ -890,6 +905,8 @@ pub mod world_bits {
     pub const BURSTS: u32 = 16;
     /// The CBF safety filter is on.
     pub const FILTER: u32 = 32;
+    /// The drones' rotor wakes push down on the drones below (`[drones] downwash`).
+    pub const DOWNWASH: u32 = 64;
 }
 
 /// The world's and the integral action's parameters (`origin`: the positions' origin).
@@ -927,6 +944,15 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
         p.cbf_r = f.radius as f32;
         p.cbf_a = f.a_s as f32;
         p.cbf_gamma = f.gamma as f32;
+    }
+    if let Some(wk) = sw.vehicle.wake() {
+        bits |= world_bits::DOWNWASH;
+        p.wake_cell = wk.cell as f32;
+        p.wake_u0 = wk.u0 as f32;
+        p.wake_zc = wk.zc as f32;
+        p.wake_r0 = wk.r0 as f32;
+        p.wake_z_end = wk.z_end as f32;
+        p.wake_spread = crate::world::wake::JET_SPREAD_S as f32;
     }
     p.world = bits;
     // The filter's grid and the sample's have this many slots.

@@ -13,7 +13,7 @@ use super::kernels;
 use super::WORKGROUP;
 
 /// The names of the step's kernels, in the order of [`StepKernels::pipelines`].
-pub const STEP_KERNELS: [&str; 8] = [
+pub const STEP_KERNELS: [&str; 10] = [
     "errors",
     "control",
     "reduce",
@@ -22,6 +22,8 @@ pub const STEP_KERNELS: [&str; 8] = [
     "grid_scatter",
     "reduce_lanes",
     "reduce_worlds",
+    "wake_count",
+    "wake_scatter",
 ];
 
 /// Each step kernel's index in [`STEP_KERNELS`] and [`StepKernels::pipelines`].
@@ -42,10 +44,19 @@ pub mod kernel {
     pub const REDUCE_LANES: usize = 6;
     /// `reduce_worlds.wgsl` (many worlds).
     pub const REDUCE_WORLDS: usize = 7;
+    /// `wake_count.wgsl` (the rotor wake's grid).
+    pub const WAKE_COUNT: usize = 8;
+    /// `wake_scatter.wgsl`.
+    pub const WAKE_SCATTER: usize = 9;
 }
 
 /// The kernels among [`STEP_KERNELS`] that read the world's bits.
-const READ_WORLD: [usize; 3] = [kernel::ERRORS, kernel::CONTROL, kernel::GRID_SCATTER];
+const READ_WORLD: [usize; 4] = [
+    kernel::ERRORS,
+    kernel::CONTROL,
+    kernel::GRID_SCATTER,
+    kernel::WAKE_SCATTER,
+];
 
 /// The pipeline constants of a run: the vehicle (`VEHICLE_*`), the law (`LAW_*`) and the
 /// world's bits (`WORLD_*`, `super::world_bits`).
@@ -87,11 +98,16 @@ pub struct StepBuffers {
     pub sorted: wgpu::Buffer,
     /// Slots of the filter's grid; None when the filter is off.
     pub table: Option<usize>,
+    /// The rotor wake's grid and its drones slot by slot (16 bytes with downwash off).
+    pub wake_grid: wgpu::Buffer,
+    pub wake_sorted: wgpu::Buffer,
+    /// Slots of the wake's grid; None with downwash off.
+    pub wake_table: Option<usize>,
 }
 
 /// The step's pipelines (in [`STEP_KERNELS`] order) and their bind groups.
 pub struct StepKernels {
-    pub pipelines: [wgpu::ComputePipeline; 8],
+    pub pipelines: [wgpu::ComputePipeline; 10],
     /// `[errors, control][cur]`: `cur` is the state buffer read this step.
     pub groups: [[wgpu::BindGroup; 2]; 2],
     pub reduce_group: wgpu::BindGroup,
@@ -101,6 +117,19 @@ pub struct StepKernels {
     /// The safety filter's grid kernels' groups (clear, scan, scatter) and workgroups of
     /// the clear, when the filter is on.
     pub grid_groups: Option<([wgpu::BindGroup; 3], u32)>,
+    /// The wake grid's groups (clear, scan; then `[count, scatter][cur]`) and workgroups of
+    /// the clear, when downwash is on.
+    pub wake_groups: Option<WakeGroups>,
+}
+
+/// The rotor wake grid's bind groups.
+pub struct WakeGroups {
+    /// `grid_clear` and `grid_scan` on the wake's grid.
+    pub clear_scan: [wgpu::BindGroup; 2],
+    /// `[wake_count, wake_scatter][cur]`.
+    pub fill: [[wgpu::BindGroup; 2]; 2],
+    /// Workgroups of the clear.
+    pub clear_groups: u32,
 }
 
 impl StepKernels {
@@ -121,7 +150,7 @@ impl StepKernels {
         *self = Self::bind(dev, b, pipelines);
     }
 
-    fn bind(dev: &wgpu::Device, b: &StepBuffers, pipelines: [wgpu::ComputePipeline; 8]) -> Self {
+    fn bind(dev: &wgpu::Device, b: &StepBuffers, pipelines: [wgpu::ComputePipeline; 10]) -> Self {
         let bind = |k: usize, bufs: &[&wgpu::Buffer]| {
             super::bind_group(dev, &pipelines[k], STEP_KERNELS[k], bufs)
         };
@@ -167,6 +196,8 @@ impl StepKernels {
                         &b.sorted,
                         &b.seeds,
                         &b.drone_parts,
+                        &b.wake_grid,
+                        &b.wake_sorted,
                     ],
                 )
             }),
@@ -198,6 +229,31 @@ impl StepKernels {
                 (table as u32).div_ceil(WORKGROUP),
             )
         });
+        let wake_groups = b.wake_table.map(|table| WakeGroups {
+            clear_scan: [
+                bind(kernel::GRID_CLEAR, &[&b.params, &b.wake_grid]),
+                bind(kernel::GRID_SCAN, &[&b.params, &b.wake_grid]),
+            ],
+            fill: [
+                [0usize, 1]
+                    .map(|c| bind(kernel::WAKE_COUNT, &[&b.params, &b.states[c], &b.wake_grid])),
+                [0usize, 1].map(|c| {
+                    bind(
+                        kernel::WAKE_SCATTER,
+                        &[
+                            &b.params,
+                            &b.counter,
+                            &b.states[c],
+                            &b.world,
+                            &b.wake_grid,
+                            &b.wake_sorted,
+                            &b.faults,
+                        ],
+                    )
+                }),
+            ],
+            clear_groups: (table as u32).div_ceil(WORKGROUP),
+        });
         Self {
             pipelines,
             groups,
@@ -205,6 +261,7 @@ impl StepKernels {
             reduce_lanes_group,
             reduce_worlds_group,
             grid_groups,
+            wake_groups,
         }
     }
 }
@@ -224,6 +281,8 @@ mod tests {
             (kernel::GRID_SCATTER, "grid_scatter"),
             (kernel::REDUCE_LANES, "reduce_lanes"),
             (kernel::REDUCE_WORLDS, "reduce_worlds"),
+            (kernel::WAKE_COUNT, "wake_count"),
+            (kernel::WAKE_SCATTER, "wake_scatter"),
         ];
         assert_eq!(named.len(), STEP_KERNELS.len());
         for (k, name) in named {

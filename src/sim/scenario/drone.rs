@@ -5,6 +5,7 @@
 use crate::config::Check;
 use crate::error::Result;
 use crate::model::{AutopilotGains, Envelope, Multirotor};
+use crate::world::wake::Wake;
 
 /// Declares a file struct with its own fields followed by the drone's keys (serde cannot
 /// flatten into a struct that refuses unknown keys), and `DroneKeys` for it.
@@ -31,6 +32,9 @@ macro_rules! with_drone_keys {
             pub(crate) z_vel_p: Option<f64>,
             pub(crate) z_vel_i: Option<f64>,
             pub(crate) z_vel_d: Option<f64>,
+            pub(crate) downwash: Option<bool>,
+            pub(crate) rotors: Option<f64>,
+            pub(crate) rotor_diameter_m: Option<f64>,
         }
 
         impl $crate::sim::scenario::drone::DroneKeys for $name {
@@ -54,6 +58,9 @@ macro_rules! with_drone_keys {
                     z_vel_p: self.z_vel_p,
                     z_vel_i: self.z_vel_i,
                     z_vel_d: self.z_vel_d,
+                    downwash: self.downwash,
+                    rotors: self.rotors,
+                    rotor_diameter_m: self.rotor_diameter_m,
                 }
             }
         }
@@ -82,6 +89,13 @@ pub(crate) struct Keys {
     pub(crate) z_vel_p: Option<f64>,
     pub(crate) z_vel_i: Option<f64>,
     pub(crate) z_vel_d: Option<f64>,
+    /// Whether each drone's rotor wake pushes down on the drones below it (default false:
+    /// the flight of the releases before the wake model, bit for bit).
+    pub(crate) downwash: Option<bool>,
+    /// Rotors per drone (default 4, a quadrotor).
+    pub(crate) rotors: Option<f64>,
+    /// Rotor diameter, m (default 0.1524: the Shooting Star's 6-inch propellers).
+    pub(crate) rotor_diameter_m: Option<f64>,
 }
 
 impl Keys {
@@ -104,6 +118,9 @@ impl Keys {
             ("z_vel_p", self.z_vel_p),
             ("z_vel_i", self.z_vel_i),
             ("z_vel_d", self.z_vel_d),
+            ("rotors", self.rotors),
+            ("rotor_diameter_m", self.rotor_diameter_m),
+            ("downwash", self.downwash.map(f64::from)),
         ];
         all.iter()
             .filter(|(_, v)| v.is_some())
@@ -178,7 +195,19 @@ pub(crate) fn drone(ck: &Check, section: &str, k: &Keys, a_max: f64) -> Result<M
         z_vel_i: ck.non_negative(&key("z_vel_i"), k.z_vel_i, g.z_vel_i)?,
         z_vel_d: ck.non_negative(&key("z_vel_d"), k.z_vel_d, g.z_vel_d)?,
     };
-    Ok(Multirotor::new(envelope, gains, a_max))
+    let mut drone = Multirotor::new(envelope, gains, a_max);
+    let rotors = ck.positive(&key("rotors"), k.rotors, 4.0)?;
+    if rotors.fract() != 0.0 {
+        return Err(ck.fail(
+            &key("rotors"),
+            format!("= {rotors}: a drone has a whole number of rotors (4 on a quadrotor)"),
+        ));
+    }
+    let rotor_d = ck.positive(&key("rotor_diameter_m"), k.rotor_diameter_m, 0.1524)?;
+    if k.downwash.unwrap_or(false) {
+        drone.wake = Wake::of(&envelope, rotors, rotor_d);
+    }
+    Ok(drone)
 }
 
 /// Planning limits above the drone's envelope: the first one, as an error on the limit's
