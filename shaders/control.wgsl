@@ -531,6 +531,27 @@ fn wake_at(i: u32, p: vec3<f32>) -> f32 {
     return sum;
 }
 
+// The electrical power of multirotor state s in wind `wind`, W; `grounded`: resting on the
+// ground, disarmed (src/model/energy.rs `Power::power`).
+fn power(s: State, wind: vec3<f32>, grounded: bool) -> f32 {
+    if (grounded) {
+        return 0.0;
+    }
+    let t = length(s.c.xyz);
+    let air = length(s.b.xyz - wind);
+    return P.energy_induced * t * sqrt(t) + P.energy_parasite * air * air * air
+        + P.energy_climb * max(s.b.z, 0.0) + P.energy_avionics;
+}
+
+// Drone i's energy drawn over the period ending in state s, added in world[i].z_rate.w, J
+// (src/sim/cpu/control.rs; `DroneWorld::energy_j`).
+fn draw_energy(i: u32, s: State, wind: vec3<f32>) {
+    if (VEHICLE == VEHICLE_MULTIROTOR) {
+        let grounded = s.a.z + s.lo.z <= P.ground_z;
+        world[i].z_rate.w = world[i].z_rate.w + P.dt * power(s, wind, grounded);
+    }
+}
+
 fn store_state(i: u32, s: State) {
     if (VEHICLE == VEHICLE_FIXED_WING) {
         states_out[i].a = s.a;
@@ -601,6 +622,10 @@ fn control(i: u32) -> Partial {
     }
     if (is_failed) {
         let next = failed_step(s, fault >> 30u, wind, trig);
+        // A drone that hovers or lands still draws power; one that falls has its motors off.
+        if ((fault >> 30u) == MODE_HOVER || (fault >> 30u) == MODE_LAND) {
+            draw_energy(i, next, wind);
+        }
         store_state(i, next);
         if (state_not_finite(next)) {
             part.nonfinite = li;
@@ -658,7 +683,7 @@ fn control(i: u32) -> Partial {
         let beyond = length(grad) > P.ki_range;
         let rate = select(P.ki * grad, vec3<f32>(0.0), grounded || cmd.saturated || filtered || beyond);
         world[i].z = vec4<f32>(z + P.dt * rate, world[i].z.w);
-        world[i].z_rate = vec4<f32>(rate, 0.0);
+        world[i].z_rate = vec4<f32>(rate, world[i].z_rate.w);
         part.h_d = 0.5 * dot(z - shift_z, z - shift_z);
     }
     // The plant over one period under the drone's wind.
@@ -673,6 +698,8 @@ fn control(i: u32) -> Partial {
         next.s.eps_v = vec4<f32>(0.0);
         next.clamped = true;
     }
+    // The energy drawn over the period, at the power of its end.
+    draw_energy(i, next.s, wind);
     // The lagged multirotor's mismatch at the period's end too (src/sim/cpu/control.rs).
     if (VEHICLE == VEHICLE_MULTIROTOR && step > 0u) {
         let delta1 = length(held_accel(next.s, trig, wind) - u_law);

@@ -161,11 +161,31 @@ pub fn summary_at(m: &Metrics, during: Option<&str>) -> String {
             m.lambda2_min.map_or("n/a".into(), |l| format!("{l:.4e}"))
         );
     }
+    let battery = m.battery.as_ref().map_or(String::new(), |b| {
+        format!(
+            "\nbattery: {used:.2} Wh used on average of {cap} Wh, the most {max:.2} Wh (drone {w}): lowest left {left:.1} % (reserve {res} %){landed}",
+            used = b.used_mean_wh,
+            cap = b.battery_wh,
+            max = b.used_max_wh,
+            w = b.worst_drone,
+            left = b.lowest_left_pct,
+            res = b.reserve_pct,
+            landed = if b.reserve_landings.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; {} drone(s) reached the reserve and landed, the first at {:.1} s",
+                    b.reserve_landings.len(),
+                    b.reserve_landings[0].t_s
+                )
+            }
+        )
+    });
     format!(
         "{name}: {n} {veh} drones, {ctl} on {backend}, {sim:.1} s simulated in {wall:.2} s ({rate:.3e} drone-steps/s)\n\
          {world}\n\
          {errors}\n\
-         cohesion max {coh:.3} m, min separation {sep}, var(Vc-dot) {var:.4e}; graph: {edges} edges, {comp} component(s), lambda2 {l2}",
+         cohesion max {coh:.3} m, min separation {sep}, var(Vc-dot) {var:.4e}; graph: {edges} edges, {comp} component(s), lambda2 {l2}{battery}",
         name = m.scenario,
         n = m.drones,
         veh = m.vehicle,

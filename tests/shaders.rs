@@ -174,7 +174,12 @@ fn shared_structs_match_naga_layouts() {
             wake_zc,
             wake_r0,
             wake_z_end,
-            wake_spread
+            wake_spread,
+            _pad,
+            energy_induced,
+            energy_parasite,
+            energy_climb,
+            energy_avionics
         ]
     );
     check!(

@@ -2,6 +2,7 @@
 //! integrator, and an *input map* that turns a desired control-point acceleration `u` into
 //! the vehicle's own commands (DESIGN §1).
 
+pub mod energy;
 pub mod fixed_wing;
 mod groups;
 pub mod lanes;
@@ -171,6 +172,15 @@ pub trait Vehicle: Send + Sync {
     /// The rotor wake the drone leaves below it (None: none modelled).
     fn wake(&self) -> Option<crate::world::wake::Wake> {
         None
+    }
+    /// Its power train and battery (None: no energy model for this vehicle).
+    fn power(&self) -> Option<energy::Power> {
+        None
+    }
+    /// The electrical power it draws in state `s` in wind `wind` (m/s) over ground at
+    /// `ground_z` (m), W (0 without an energy model).
+    fn power_w(&self, _s: &Self::State, _wind: DVec3, _ground_z: f64) -> f64 {
+        0.0
     }
     /// Whether the drone rests on the ground (the integral action holds still there: no
     /// wind-up while a drone waits for its takeoff).

@@ -40,6 +40,9 @@ use glam::DVec3;
 /// Air density of the ISA sea-level atmosphere, kg/m³.
 pub const RHO_AIR: f64 = 1.225;
 
+/// The show drone's rotor diameter, m (the Shooting Star's 6-inch propellers).
+pub const DEFAULT_ROTOR_D_M: f64 = 0.1524;
+
 /// The drone's physical envelope. Defaults: the Intel Shooting Star show drone (280 g,
 /// 6-inch propellers, flies in 10 m/s wind: Intel's 2016 announcement) with PX4's
 /// multicopter defaults where the maker publishes nothing; see README "The show drone".
@@ -190,6 +193,8 @@ pub struct Multirotor {
     /// Its rotor wake, felt by the drones below it (None: `[drones] downwash = false`,
     /// the default).
     pub wake: Option<crate::world::wake::Wake>,
+    /// Its power train and battery (the show drone's by default).
+    pub power: Option<super::energy::Power>,
 }
 
 impl Default for Multirotor {
@@ -212,6 +217,12 @@ impl Multirotor {
             a_max,
             tilt_tan: envelope.tilt_max_deg.to_radians().tan(),
             wake: None,
+            power: Some(super::energy::Power::of(
+                &envelope,
+                4.0,
+                DEFAULT_ROTOR_D_M,
+                Default::default(),
+            )),
         }
     }
 
@@ -573,6 +584,17 @@ impl Vehicle for Multirotor {
 
     fn wake(&self) -> Option<crate::world::wake::Wake> {
         self.wake
+    }
+
+    fn power(&self) -> Option<super::energy::Power> {
+        self.power
+    }
+
+    #[inline(always)]
+    fn power_w(&self, s: &MultirotorState, wind: DVec3, ground_z: f64) -> f64 {
+        self.power.map_or(0.0, |p| {
+            p.power(s.thrust, s.v, wind, self.on_ground(s, ground_z))
+        })
     }
 
     #[inline(always)]

@@ -97,7 +97,10 @@ pub fn fly_monitored(
         monitor.sample(s);
         also(s);
     })?;
-    let report = monitor.report(&output.metrics.collisions);
+    let mut report = monitor.report(&output.metrics.collisions);
+    if let Some(b) = &output.metrics.battery {
+        report.items.push(super::safety::battery_item(b));
+    }
     let impacts = super::site_fit::impacts(show.site.as_ref(), &output.metrics);
     Ok(Flight {
         output,

@@ -431,6 +431,27 @@ impl FlightMonitor {
     }
 }
 
+/// The flight's battery item: the least any drone lands with against the reserve, %.
+pub fn battery_item(b: &crate::sim::battery::BatteryReport) -> Item {
+    let landed = b.reserve_landings.len();
+    Item {
+        name: if landed == 0 {
+            "battery at landing (% left, at least the reserve)".into()
+        } else {
+            format!(
+                "battery at landing (% left, at least the reserve; {landed} drone(s) reached it and landed)"
+            )
+        },
+        limit: b.reserve_pct,
+        worst: b.lowest_left_pct,
+        drones: vec![b.worst_drone],
+        time_s: b.reserve_landings.first().map_or(0.0, |l| l.t_s),
+        ok: b.lowest_left_pct >= b.reserve_pct && landed == 0,
+        over_s: None,
+        envelope: None,
+    }
+}
+
 /// `Error::Safety` naming every broken limit of `reports`, or Ok.
 pub fn verdict(reports: &[&Report]) -> crate::error::Result<()> {
     let broken: Vec<String> = reports

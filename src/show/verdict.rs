@@ -82,6 +82,10 @@ pub struct SeedFlight {
     pub fell_in_audience: usize,
     /// Where each fallen drone lies, site coordinates (the show's frame without a site), m.
     pub impacts_m: Vec<[f64; 2]>,
+    /// The least battery any drone landed with, % (None: no energy model).
+    pub battery_left_pct: Option<f64>,
+    /// Drones the reserve failsafe landed.
+    pub reserve_landings: usize,
     /// The closest approach at every sample: (t s, m).
     #[serde(skip)]
     pub trace: Vec<(f64, f64)>,
@@ -120,6 +124,10 @@ pub struct Verdict {
     pub failed: usize,
     /// Each position-error event over the seeds.
     pub events: Vec<EventVerdict>,
+    /// The least battery any drone of any seed landed with, % (None: no energy model).
+    pub battery_lowest_left_pct: Option<f64>,
+    /// The reserve, %.
+    pub reserve_pct: Option<f64>,
     /// Every seed.
     pub flights: Vec<SeedFlight>,
 }
@@ -127,8 +135,22 @@ pub struct Verdict {
 impl Verdict {
     /// The line a designer reads.
     pub fn line(&self) -> String {
+        let battery = match (self.battery_lowest_left_pct, self.reserve_pct) {
+            (Some(l), Some(r)) => {
+                let landed: usize = self.flights.iter().map(|f| f.reserve_landings).sum();
+                format!(
+                    "; battery at landing: lowest {l:.1} % (reserve {r} %){}",
+                    if landed > 0 {
+                        format!(", {landed} drone(s) landed on the reserve")
+                    } else {
+                        String::new()
+                    }
+                )
+            }
+            _ => String::new(),
+        };
         format!(
-            "{}: {} of {} seeds below {:.2} m (closest: min {:.3}, 1st percentile {:.3}, median {:.3} m), {}; worst tracking error {:.2} m",
+            "{}: {} of {} seeds below {:.2} m (closest: min {:.3}, 1st percentile {:.3}, median {:.3} m), {}; worst tracking error {:.2} m{battery}",
             self.world,
             self.below_min,
             self.seeds,
@@ -165,7 +187,7 @@ impl Verdict {
             }
             s += "\n";
         }
-        s += "| seed | closest (m) | at (s) | collisions | worst error (m) | over the limits |\n|---:|---:|---:|:-:|---:|---|\n";
+        s += "| seed | closest (m) | at (s) | collisions | worst error (m) | battery left (%) | over the limits |\n|---:|---:|---:|:-:|---:|---:|---|\n";
         for f in &self.flights {
             let over: Vec<String> = f
                 .over
@@ -175,7 +197,7 @@ impl Verdict {
                 .map(|(n, w, l, t)| format!("{n} {w:.3} > {l:.2} for {t:.1} s"))
                 .collect();
             s += &format!(
-                "| {} | {:.3} | {:.1} | {} | {:.3} | {} |\n",
+                "| {} | {:.3} | {:.1} | {} | {:.3} | {} | {} |\n",
                 f.seed,
                 f.closest_m,
                 f.closest_at_s,
@@ -185,6 +207,7 @@ impl Verdict {
                     "no".into()
                 },
                 f.worst_error_m,
+                f.battery_left_pct.map_or("—".into(), |l| format!("{l:.1}")),
                 if over.is_empty() {
                     "none".into()
                 } else {
@@ -223,6 +246,8 @@ impl SeedFlight {
             fell: 0,
             fell_in_audience: 0,
             impacts_m: Vec::new(),
+            battery_left_pct: None,
+            reserve_landings: 0,
             trace: Vec::new(),
         }
     }
@@ -287,6 +312,8 @@ fn fly_seed_on(
         fell: impacts.len(),
         impacts_m: impacts.iter().map(|i| i.site_m).collect(),
         fell_in_audience: impacts.iter().filter(|i| i.in_audience()).count(),
+        battery_left_pct: m.battery.as_ref().map(|b| b.lowest_left_pct),
+        reserve_landings: m.battery.as_ref().map_or(0, |b| b.reserve_landings.len()),
         seed,
         closest_m: dist.worst,
         closest_at_s: dist.time_s,
@@ -509,6 +536,11 @@ pub fn fly_seeds(
         worst_error_m: flights.iter().map(|f| f.worst_error_m).fold(0.0, f64::max),
         failed: flights.iter().filter(|f| f.fails).count(),
         events,
+        battery_lowest_left_pct: flights
+            .iter()
+            .filter_map(|f| f.battery_left_pct)
+            .min_by(f64::total_cmp),
+        reserve_pct: sc.power().map(|p| p.train.reserve_pct),
         flights,
     })
 }
@@ -615,6 +647,8 @@ mod tests {
             worst_error_m: 0.49,
             failed: 0,
             events: Vec::new(),
+            battery_lowest_left_pct: None,
+            reserve_pct: None,
             flights: vec![flight],
         };
         let md = v.markdown();

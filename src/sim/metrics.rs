@@ -122,6 +122,9 @@ pub struct Metrics {
     /// What the show firmware's failsafes saw and did (shows; absent for scenarios).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub failsafe: Option<super::failsafe::FailsafeReport>,
+    /// What each drone used of its battery and lands with (vehicles with an energy model).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub battery: Option<super::battery::BatteryReport>,
     /// Fraction of (directed) graph edges down per control period, averaged over the run.
     pub links_dropped_fraction: f64,
     /// Smallest lambda_2 of the live graph (links up, drones healthy) over the sampled

@@ -1,6 +1,7 @@
 //! The simulator: a scenario flown by a backend, step records reduced into metrics and
 //! telemetry. Backends (CPU now, GPU next) only step and reduce; everything else is here.
 
+pub mod battery;
 pub mod collide;
 pub mod cpu;
 pub mod failsafe;
@@ -275,6 +276,11 @@ pub trait Backend {
     }
     /// Which CSR entries' links are down now (None when links never drop).
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
+        Ok(None)
+    }
+    /// Each drone's energy drawn from its battery so far, J (None: the vehicle has no
+    /// energy model).
+    fn energies(&mut self) -> Result<Option<Vec<f64>>> {
         Ok(None)
     }
     /// The GPU adapter (name and API), for GPU backends.

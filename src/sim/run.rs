@@ -363,7 +363,21 @@ pub fn run_recorded(
     // The largest move of the tracking error in one control period: both the drone and
     // its planned place move at most 30 m/s (a show drone's envelope is far below).
     let e_step = 2.0 * 30.0 * dt;
+    let mut battery = sc
+        .power()
+        .map(|p| super::battery::Watch::new(p, sc.drones(), dt));
     let mut sample = |backend: &mut dyn Backend, e_max: Option<f64>| -> Result<f64> {
+        if let Some(b) = battery.as_mut() {
+            let t = backend.time();
+            let step = (t / dt).round() as usize;
+            let hit = b.check(backend, step, t)?;
+            if !hit.is_empty() {
+                live.on = true;
+                let at = step as u64;
+                live.faults
+                    .extend(hit.iter().map(|&i| (i, at, FaultMode::Land)));
+            }
+        }
         let s = backend.sample(opts.kinematics)?;
         monitor(&s);
         dmpc = s.dmpc;
@@ -484,6 +498,10 @@ pub fn run_recorded(
     m.collisions = collisions.map_or(Vec::new(), |c| c.events);
     live.finish(sc, &mut m, &end_positions);
     m.failsafe = failsafe.map(|f| f.finish());
+    m.battery = match battery {
+        Some(b) => b.finish(backend)?,
+        None => None,
+    };
     Ok(RunOutput {
         metrics: m,
         telemetry,

@@ -34,6 +34,8 @@ pub struct DroneWorld {
     pub noise: DVec3,
     /// Integral action's state (see [`crate::control::integral`]).
     pub integ: crate::control::integral::Integrator,
+    /// Energy drawn from the battery so far, J (`model/energy.rs`; 0 without a model).
+    pub energy_j: f64,
 }
 
 impl World {

@@ -12,7 +12,7 @@ use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
 use crate::graph::Csr;
 use crate::model::{Command, InputCtx, Vehicle};
 use crate::sim::StepPartial;
-use crate::world::faults::{failed, Faults};
+use crate::world::faults::{failed, FaultMode, Faults};
 use crate::world::step::DroneWorld;
 use crate::world::wake::Wake;
 use glam::DVec3;
@@ -233,7 +233,7 @@ fn coupling_stage<V: Vehicle>(
     p: &ControlParams<V>,
     first: usize,
     states: &mut [V::State],
-    dw: &[DroneWorld],
+    dw: &mut [DroneWorld],
     links: &mut [bool],
     gathered: &mut [Gathered],
     live: &mut [bool],
@@ -242,7 +242,7 @@ fn coupling_stage<V: Vehicle>(
     let g = p.gains;
     let lk = p.faults.links;
     let base = p.graph.row_ptr[first] as usize;
-    for (k, (s, d)) in states.iter_mut().zip(dw).enumerate() {
+    for (k, (s, d)) in states.iter_mut().zip(dw.iter_mut()).enumerate() {
         let i = first + k;
         let err = &p.errs[i];
         let fault = failed(p.faults.word(i), p.step);
@@ -279,6 +279,11 @@ fn coupling_stage<V: Vehicle>(
         };
         if let Some(mode) = fault {
             p.vehicle.failed_step(s, mode, d.wind, p.ground_z, p.dt);
+            // A drone that hovers or lands still draws power; one that falls has its
+            // motors off.
+            if mode != FaultMode::Fall {
+                d.energy_j += p.dt * p.vehicle.power_w(s, d.wind, p.ground_z);
+            }
             live[k] = false;
             continue;
         }
@@ -455,6 +460,8 @@ fn reductions<V: Vehicle>(
             part.h_d += h.h_z;
         }
         let clamped = p.vehicle.ground_contact(s, p.ground_z) || clamped[k];
+        // The energy drawn over the period, at the power of its end.
+        dw[k].energy_j += p.dt * p.vehicle.power_w(s, wind, p.ground_z);
         // A lagged actuator's mismatch moves within the period: the bound takes the larger
         // of its values at the period's ends (the thrust moves on a near-straight line, so
         // |a - u| is largest at an end), and |m| grown by at most dt (|u - hddot_d| + |a - u|)

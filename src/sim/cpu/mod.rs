@@ -602,4 +602,9 @@ impl<V: Vehicle> Backend for CpuBackend<V> {
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         Ok((!self.links.is_empty()).then(|| self.links.clone()))
     }
+
+    fn energies(&mut self) -> Result<Option<Vec<f64>>> {
+        let on = self.swarm.vehicle.power().is_some();
+        Ok(on.then(|| self.dw.iter().map(|d| d.energy_j).collect()))
+    }
 }

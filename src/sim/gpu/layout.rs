@@ -167,8 +167,17 @@ pub struct GpuParams {
     pub wake_z_end: f32,
     /// The jet's spreading rate (`JET_SPREAD_S`).
     pub wake_spread: f32,
-    /// Padding to 16 bytes.
-    pub _pad: [u32; 1],
+    /// Padding.
+    pub _pad: u32,
+    /// The energy model's induced power per (m/s²)^{3/2} of specific thrust (`Power::k_induced`;
+    /// 0: no energy model).
+    pub energy_induced: f32,
+    /// Its parasite power per (m/s)³ of airspeed (`Power::k_parasite`).
+    pub energy_parasite: f32,
+    /// Its climb power per m/s (`Power::k_climb`).
+    pub energy_climb: f32,
+    /// The avionics' power, W (`PowerTrain::avionics_w`).
+    pub energy_avionics: f32,
 }
 
 /// Leader state and offset rotation at one control instant (`Frame`): `rot = (cos, sin, rate, t)`.
@@ -316,7 +325,7 @@ pub struct GpuPartial {
 }
 
 const _: () = {
-    assert!(std::mem::size_of::<GpuParams>() == 320);
+    assert!(std::mem::size_of::<GpuParams>() == 336);
     assert!(std::mem::size_of::<GpuFrame>() == 224 + 16 * (crate::reference::STAGGER_LEVELS - 1));
     assert!(std::mem::size_of::<GpuWorld>() == 64);
     assert!(std::mem::size_of::<GpuCounter>() == 16);

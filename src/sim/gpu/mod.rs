@@ -954,6 +954,12 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
         p.wake_z_end = wk.z_end as f32;
         p.wake_spread = crate::world::wake::JET_SPREAD_S as f32;
     }
+    if let Some(pw) = sw.vehicle.power() {
+        p.energy_induced = pw.k_induced as f32;
+        p.energy_parasite = pw.k_parasite as f32;
+        p.energy_climb = pw.k_climb as f32;
+        p.energy_avionics = pw.train.avionics_w as f32;
+    }
     p.world = bits;
     // The filter's grid and the sample's have this many slots.
     p.grid_mask = crate::control::cbf::table_size(sw.len()) as u32 - 1;
@@ -1055,6 +1061,10 @@ impl<V: GpuVehicle> Backend for GpuBackend<V> {
 
     fn links_down(&mut self) -> Result<Option<Vec<bool>>> {
         self.links_down_world(0)
+    }
+
+    fn energies(&mut self) -> Result<Option<Vec<f64>>> {
+        self.energies_world(0)
     }
 
     fn state_buffer(&self) -> Option<super::StateBuffer<'_>> {
@@ -1221,6 +1231,25 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// Each drone's wind as the last step held it (world frame, m/s), read back: world 0's.
     pub fn winds(&mut self) -> Result<Vec<DVec3>> {
         self.gpu_winds(1)
+    }
+
+    /// Each drone's energy drawn so far in world `w`, J (None: no energy model).
+    pub(crate) fn energies_world(&mut self, w: usize) -> Result<Option<Vec<f64>>> {
+        if self.swarm.vehicle.power().is_none() {
+            return Ok(None);
+        }
+        let per = (self.swarm.len() * std::mem::size_of::<GpuWorld>()) as u64;
+        let mut enc = self.ctx.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(
+            &self.bufs.world,
+            w as u64 * per,
+            &self.world_read,
+            0,
+            per.max(16),
+        );
+        self.ctx.queue.submit([enc.finish()]);
+        let g: Vec<GpuWorld> = self.read(&self.world_read, per)?;
+        Ok(Some(g.iter().map(|g| g.z_rate[3] as f64).collect()))
     }
 
     /// The winds of the first `count` worlds' slots (m/s), read back.

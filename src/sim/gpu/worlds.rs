@@ -329,6 +329,10 @@ impl<V: GpuVehicle> Backend for WorldView<V> {
         self.hub.lock().be.links_down_world(self.w)
     }
 
+    fn energies(&mut self) -> Result<Option<Vec<f64>>> {
+        self.hub.lock().be.energies_world(self.w)
+    }
+
     fn adapter(&self) -> Option<String> {
         Some(self.adapter.clone())
     }

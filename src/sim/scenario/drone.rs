@@ -4,6 +4,8 @@
 
 use crate::config::Check;
 use crate::error::Result;
+use crate::model::energy::{Power, PowerTrain};
+use crate::model::multirotor::DEFAULT_ROTOR_D_M;
 use crate::model::{AutopilotGains, Envelope, Multirotor};
 use crate::world::wake::Wake;
 
@@ -35,6 +37,11 @@ macro_rules! with_drone_keys {
             pub(crate) downwash: Option<bool>,
             pub(crate) rotors: Option<f64>,
             pub(crate) rotor_diameter_m: Option<f64>,
+            pub(crate) battery_wh: Option<f64>,
+            pub(crate) reserve_pct: Option<f64>,
+            pub(crate) figure_of_merit: Option<f64>,
+            pub(crate) drive_efficiency: Option<f64>,
+            pub(crate) avionics_w: Option<f64>,
         }
 
         impl $crate::sim::scenario::drone::DroneKeys for $name {
@@ -61,6 +68,11 @@ macro_rules! with_drone_keys {
                     downwash: self.downwash,
                     rotors: self.rotors,
                     rotor_diameter_m: self.rotor_diameter_m,
+                    battery_wh: self.battery_wh,
+                    reserve_pct: self.reserve_pct,
+                    figure_of_merit: self.figure_of_merit,
+                    drive_efficiency: self.drive_efficiency,
+                    avionics_w: self.avionics_w,
                 }
             }
         }
@@ -96,6 +108,12 @@ pub(crate) struct Keys {
     pub(crate) rotors: Option<f64>,
     /// Rotor diameter, m (default 0.1524: the Shooting Star's 6-inch propellers).
     pub(crate) rotor_diameter_m: Option<f64>,
+    /// The power train and battery (`model/energy.rs` `PowerTrain`, its defaults there).
+    pub(crate) battery_wh: Option<f64>,
+    pub(crate) reserve_pct: Option<f64>,
+    pub(crate) figure_of_merit: Option<f64>,
+    pub(crate) drive_efficiency: Option<f64>,
+    pub(crate) avionics_w: Option<f64>,
 }
 
 impl Keys {
@@ -121,6 +139,11 @@ impl Keys {
             ("rotors", self.rotors),
             ("rotor_diameter_m", self.rotor_diameter_m),
             ("downwash", self.downwash.map(f64::from)),
+            ("battery_wh", self.battery_wh),
+            ("reserve_pct", self.reserve_pct),
+            ("figure_of_merit", self.figure_of_merit),
+            ("drive_efficiency", self.drive_efficiency),
+            ("avionics_w", self.avionics_w),
         ];
         all.iter()
             .filter(|(_, v)| v.is_some())
@@ -203,11 +226,60 @@ pub(crate) fn drone(ck: &Check, section: &str, k: &Keys, a_max: f64) -> Result<M
             format!("= {rotors}: a drone has a whole number of rotors (4 on a quadrotor)"),
         ));
     }
-    let rotor_d = ck.positive(&key("rotor_diameter_m"), k.rotor_diameter_m, 0.1524)?;
+    let rotor_d = ck.positive(
+        &key("rotor_diameter_m"),
+        k.rotor_diameter_m,
+        DEFAULT_ROTOR_D_M,
+    )?;
+    if rotor_d < 0.02 || rotor_d > envelope.size_m {
+        return Err(ck.fail(
+            &key("rotor_diameter_m"),
+            format!(
+                "= {rotor_d} m: a rotor is between 0.02 m and the drone's size ({} m, size_m)",
+                envelope.size_m
+            ),
+        ));
+    }
     if k.downwash.unwrap_or(false) {
         drone.wake = Wake::of(&envelope, rotors, rotor_d);
     }
+    drone.power = Some(Power::of(
+        &envelope,
+        rotors,
+        rotor_d,
+        train(ck, section, k)?,
+    ));
     Ok(drone)
+}
+
+/// The power train and battery of section `section`, each key checked.
+fn train(ck: &Check, section: &str, k: &Keys) -> Result<PowerTrain> {
+    let key = |name: &str| format!("{section}.{name}");
+    let d = PowerTrain::default();
+    let share = |name: &str, v: Option<f64>, def: f64| -> Result<f64> {
+        let x = ck.positive(&key(name), v, def)?;
+        if x > 1.0 {
+            return Err(ck.fail(
+                &key(name),
+                format!("= {x}: an efficiency is a share of the power, in (0, 1]"),
+            ));
+        }
+        Ok(x)
+    };
+    let reserve = ck.non_negative(&key("reserve_pct"), k.reserve_pct, d.reserve_pct)?;
+    if reserve >= 100.0 {
+        return Err(ck.fail(
+            &key("reserve_pct"),
+            format!("= {reserve}: the reserve is a share of the battery, 0 <= reserve < 100 (%)"),
+        ));
+    }
+    Ok(PowerTrain {
+        figure_of_merit: share("figure_of_merit", k.figure_of_merit, d.figure_of_merit)?,
+        drive_efficiency: share("drive_efficiency", k.drive_efficiency, d.drive_efficiency)?,
+        avionics_w: ck.non_negative(&key("avionics_w"), k.avionics_w, d.avionics_w)?,
+        battery_wh: ck.positive(&key("battery_wh"), k.battery_wh, d.battery_wh)?,
+        reserve_pct: reserve,
+    })
 }
 
 /// Planning limits above the drone's envelope: the first one, as an error on the limit's

@@ -22,8 +22,10 @@ pub(crate) mod sections;
 /// Most drones a scenario may hold (memory of the CPU backend stays under a few GiB).
 pub const MAX_DRONES: usize = 20_000_000;
 
-/// The vehicle model of a scenario.
+/// The vehicle model of a scenario (one per scenario: the multirotor's wake and power
+/// train make it the larger variant, which costs nothing worth boxing).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[allow(clippy::large_enum_variant)]
 pub enum VehicleSpec {
     /// The seed's fixed-wing.
     FixedWing(FixedWing),
@@ -302,6 +304,14 @@ impl Scenario {
     /// `lambda_2` of the graph (None when not asked for), waiting for its thread.
     pub fn lambda2(&self) -> Option<f64> {
         self.lambda2_job.as_ref().map(|j| j.wait().0.value)
+    }
+
+    /// The drones' power train and battery (None: the vehicle has no energy model).
+    pub fn power(&self) -> Option<crate::model::energy::Power> {
+        match &self.vehicle {
+            VehicleSpec::Multirotor(m) => m.power,
+            _ => None,
+        }
     }
 
     /// Number of drones.
