@@ -811,7 +811,17 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
             ground_z: sc.ground_z,
         };
         let wind = sc.world.windy().then_some(&wind);
-        let k = show::export::write_csv(plan, &a.out.join("trajectories"), a.export_dt, wind)?;
+        let power = sh.drone.power.map(|power| show::export::PlanPower {
+            power,
+            drag_k: sh.drone.envelope.drag_k(),
+        });
+        let k = show::export::write_csv(
+            plan,
+            &a.out.join("trajectories"),
+            a.export_dt,
+            wind,
+            power.as_ref(),
+        )?;
         println!("wrote {k} trajectories to {}/trajectories", a.out.display());
     }
     if written > 0 {
@@ -1004,7 +1014,7 @@ fn bench_export(path: &std::path::Path, dt: f64, reps: usize) -> Result<()> {
     let mut bytes = 0u64;
     for _ in 0..reps.max(1) {
         let t0 = Instant::now();
-        show::export::write_csv(&plan, &dir, dt, None)?;
+        show::export::write_csv(&plan, &dir, dt, None, None)?;
         secs.push(t0.elapsed().as_secs_f64());
         bytes = std::fs::read_dir(&dir)
             .map_err(|e| swarmlight::Error::io(&dir, e))?

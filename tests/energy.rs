@@ -203,3 +203,60 @@ fn an_impossible_battery_names_its_key() {
         common::assert_invalid_at(Show::from_toml(&text, &path), &text, key, needle, says);
     }
 }
+
+/// `show` writes each drone's planned power and energy (`power_w,energy_wh`) beside its
+/// trajectory: on `first_show` the planned energy of the fleet is within 3 % of what the
+/// flight drew (measured: 1.181 against 1.194 Wh a drone, the flight's tracking and its
+/// cascade's own motion costing the rest), every hold draws the hover power (to the
+/// export's 1 mW), the energy never falls, and a drone on the ground draws nothing.
+#[test]
+fn the_export_has_each_drones_power_and_energy() {
+    let dir = tempfile::tempdir().unwrap();
+    let show = common::asset("shows/first_show.toml");
+    common::cli_ok([
+        "show".as_ref(),
+        show.as_os_str(),
+        "--out".as_ref(),
+        dir.path().as_os_str(),
+        "--backend".as_ref(),
+        "cpu".as_ref(),
+        "--export-dt".as_ref(),
+        "0.5".as_ref(),
+    ]);
+    let m = common::json(dir.path().join("metrics.json"));
+    let flown = m["battery"]["used_mean_wh"].as_f64().unwrap();
+    let hover = hover_w_by_hand();
+    let mut planned = 0.0;
+    let mut holds = 0;
+    for i in 0..64 {
+        let text =
+            std::fs::read_to_string(dir.path().join(format!("trajectories/drone_{i:05}.csv")))
+                .unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("t,x,y,z,r,g,b,power_w,energy_wh"));
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+            .collect();
+        for w in rows.windows(3) {
+            assert!(
+                w[1][8] >= w[0][8],
+                "drone {i}: energy falls at t = {}",
+                w[1][0]
+            );
+            if w[1][3] == 0.0 {
+                assert_eq!(w[1][7], 0.0, "drone {i} on the ground at t = {}", w[1][0]);
+            }
+            // A hold: the same position three rows running, in the air.
+            if w[0][1..4] == w[1][1..4] && w[1][1..4] == w[2][1..4] && w[1][3] > 0.0 {
+                assert!((w[1][7] - hover).abs() < 2e-3, "drone {i}: {} W", w[1][7]);
+                holds += 1;
+            }
+        }
+        planned += rows.last().unwrap()[8] / 64.0;
+    }
+    assert!(holds > 64, "{holds}");
+    assert!(
+        (planned - flown).abs() < 0.03 * flown,
+        "{planned} vs {flown}"
+    );
+}

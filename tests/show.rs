@@ -86,7 +86,10 @@ fn demo_plans_green_and_flies_within_every_limit() {
     assert!(worst < 0.1, "worst tracking error {worst} m");
     // Where the drones are at each arrival is the planned keyframe.
     let dir = tempfile::tempdir().unwrap();
-    assert_eq!(export::write_csv(&p, dir.path(), 0.25, None).unwrap(), 100);
+    assert_eq!(
+        export::write_csv(&p, dir.path(), 0.25, None, None).unwrap(),
+        100
+    );
     let csv = std::fs::read_to_string(dir.path().join("drone_00007.csv")).unwrap();
     let mut rows = csv.lines();
     assert_eq!(rows.next(), Some("t,x,y,z,r,g,b"));
@@ -268,8 +271,9 @@ fn cli_show_writes_everything_and_exits_zero() {
     let reports = safety.as_array().unwrap();
     assert_eq!(reports.len(), 2, "plan and flight");
     for r in reports {
-        // The flight adds the collision check (centres within drones.size_m).
-        let want = if r["source"] == "flight" { 8 } else { 7 };
+        // The flight adds the collision check (centres within drones.size_m) and the
+        // battery at landing.
+        let want = if r["source"] == "flight" { 9 } else { 7 };
         assert_eq!(r["items"].as_array().unwrap().len(), want);
         assert!(
             r["items"]

@@ -1,6 +1,8 @@
 //! Trajectories as CSV, one file per drone (`t,x,y,z,r,g,b`: seconds, metres, 0..255 sRGB,
-//! and in wind `wind_x,wind_y,wind_z`, m/s: what the drone flew through), the form show
-//! tools import; sampled from the plan every `dt` seconds and at every segment boundary.
+//! and in wind `wind_x,wind_y,wind_z`, m/s: what the drone flew through; with an energy
+//! model `power_w,energy_wh`: the electrical power of the planned motion and the energy
+//! since takeoff), the form show tools import; sampled from the plan every `dt` seconds and
+//! at every segment boundary.
 
 use super::plan::Plan;
 use super::rows::{push_milli, push_rgb, push_uint, Rows, TimeColumn};
@@ -171,6 +173,7 @@ fn blend8(plan: &Plan, seg: &Segment, i: usize, q: f32) -> [u8; 3] {
 
 /// Drone `i`'s CSV at the times `ts` (their text in `tcol`, None where a time is too large
 /// for a row).
+#[allow(clippy::too_many_arguments)]
 fn drone_csv(
     plan: &Plan,
     i: usize,
@@ -178,21 +181,30 @@ fn drone_csv(
     tcol: Option<&TimeColumn>,
     scalings: &Scalings,
     wind: Option<&WindAlong>,
+    power: Option<&PlanPower>,
     s: &mut Vec<u8>,
 ) {
-    s.reserve(64 * ts.len() + 40);
+    s.reserve(80 * ts.len() + 60);
     s.extend_from_slice(if wind.is_some() {
-        b"t,x,y,z,r,g,b,wind_x,wind_y,wind_z\n"
+        b"t,x,y,z,r,g,b,wind_x,wind_y,wind_z"
     } else {
-        b"t,x,y,z,r,g,b\n"
+        b"t,x,y,z,r,g,b"
+    });
+    s.extend_from_slice(if power.is_some() {
+        b",power_w,energy_wh\n"
+    } else {
+        b"\n"
     });
     let mut track = Track::new(plan, scalings, i);
     let mut rows = Rows::default();
+    // The energy since the start (trapezoids between the rows), J, and the last row's power.
+    let (mut energy, mut last) = (0.0f64, None::<(f64, f64)>);
     for (k, &t) in ts.iter().enumerate() {
         let Some((p, c)) = track.at(k, t) else {
             continue;
         };
         let w = wind.map(|w| w.at(plan, i, t));
+        let row_end = s.len();
         match tcol {
             Some(tcol) if rows.push(s, tcol.padded(k), p, c, w) => {}
             _ => {
@@ -208,6 +220,45 @@ fn drone_csv(
                 s.push(b'\n');
             }
         }
+        if let Some(pp) = power {
+            let watts = pp.at(plan, i, t, w.unwrap_or_default());
+            if let Some((t0, w0)) = last {
+                energy += 0.5 * (w0 + watts) * (t - t0);
+            }
+            last = Some((t, watts));
+            debug_assert!(s.len() > row_end && s.last() == Some(&b'\n'));
+            s.pop();
+            for x in [watts, energy / crate::model::energy::J_PER_WH] {
+                s.push(b',');
+                push_milli(s, x);
+            }
+            s.push(b'\n');
+        }
+    }
+}
+
+/// The electrical power of each drone's planned motion, for the export: the thrust that
+/// flies the plan's acceleration against gravity and the drag of the air it flies in,
+/// through the drone's energy model (`model/energy.rs`); a drone on the ground draws none.
+pub struct PlanPower {
+    /// The energy model.
+    pub power: crate::model::energy::Power,
+    /// The drone's drag per unit mass `k`, 1/m.
+    pub drag_k: f64,
+}
+
+impl PlanPower {
+    /// Drone `i`'s power at show time `t` in wind `w` (m/s), W.
+    pub fn at(&self, plan: &Plan, i: usize, t: f64, w: glam::DVec3) -> f64 {
+        const H: f64 = 1e-3;
+        let (p, v) = plan.motion(i, t);
+        let a = (plan.motion(i, t + H).1 - plan.motion(i, (t - H).max(0.0)).1)
+            / (t + H - (t - H).max(0.0));
+        let air = v - w;
+        let thrust = a
+            + glam::DVec3::new(0.0, 0.0, crate::world::GRAVITY)
+            + self.drag_k * air.length() * air;
+        self.power.power(thrust, v, w, p.z <= 1e-9)
     }
 }
 
@@ -249,11 +300,17 @@ impl WindAlong<'_> {
 
 /// Writes the folder `dir` of `drone_00000.csv`, ... for every drone, replacing it whole;
 /// returns how many files.
-pub fn write_csv(plan: &Plan, dir: &Path, dt: f64, wind: Option<&WindAlong>) -> Result<usize> {
+pub fn write_csv(
+    plan: &Plan,
+    dir: &Path,
+    dt: f64,
+    wind: Option<&WindAlong>,
+    power: Option<&PlanPower>,
+) -> Result<usize> {
     let ts = times(&plan.segments, plan.duration_s, dt);
     let (tcol, scalings) = (TimeColumn::seconds(&ts), Scalings::new(plan, &ts));
     write_dir_atomic(dir, plan.n, |i, s| {
-        drone_csv(plan, i, &ts, tcol.as_ref(), &scalings, wind, s);
+        drone_csv(plan, i, &ts, tcol.as_ref(), &scalings, wind, power, s);
         format!("drone_{i:05}.csv")
     })?;
     Ok(plan.n)

@@ -88,6 +88,7 @@ struct FileLimits {
     a_max: Option<f64>,
     ceiling_m: Option<f64>,
     floor_m: Option<f64>,
+    min_vertical_m: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -127,6 +128,10 @@ pub struct Limits {
     pub ceiling_m: f64,
     /// Altitude floor, m (default 0: the ground the drones take off from).
     pub floor_m: f64,
+    /// Vertical minimum distance, m: the kept volume becomes an ellipsoid `min_distance_m`
+    /// wide and this tall (None, the default: the sphere of `min_distance_m`; see
+    /// `show/stacked.rs`). At least the drone's size.
+    pub min_vertical_m: Option<f64>,
 }
 
 /// How the planner keeps drones apart where synchronised straight lines do not.
@@ -358,6 +363,10 @@ impl Show {
             a_max: ck.positive("limits.a_max", l.a_max.or(v.a_max), 4.0)?,
             ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m.or(v.ceiling_m), 150.0)?,
             floor_m: ck.finite("limits.floor_m", l.floor_m.or(v.floor_m), 0.0)?,
+            min_vertical_m: match l.min_vertical_m {
+                Some(x) => Some(ck.positive("limits.min_vertical_m", Some(x), x)?),
+                None => None,
+            },
         };
         let drone = crate::sim::scenario::drone::drone(
             &ck,
@@ -366,6 +375,15 @@ impl Show {
             limits.a_max,
         )?;
         let en = &drone.envelope;
+        if let Some(v) = limits.min_vertical_m.filter(|&v| v < en.size_m) {
+            return Err(ck.fail(
+                "limits.min_vertical_m",
+                format!(
+                    "= {v} m is below the drone's size ({} m, drones.size_m): drones that far apart vertically touch; need at least the size",
+                    en.size_m
+                ),
+            ));
+        }
         crate::sim::scenario::drone::limits_within(
             &ck,
             &[

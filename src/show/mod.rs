@@ -21,6 +21,7 @@ pub mod site_fit;
 pub mod skyc;
 pub mod spread;
 pub mod srgb;
+pub mod stacked;
 pub mod stagger;
 pub mod timeline;
 pub mod verdict;
@@ -67,6 +68,7 @@ pub fn world_checks(show: &file::Show, p: &plan::Plan, rep: &mut safety::Report)
     let mut fits = world_fit::check(show, p, rep);
     fits.extend(wind_fit::check(show, p, rep));
     fits.extend(site_fit::check(show.site.as_ref(), p, rep));
+    fits.extend(stacked::check(show, p, rep));
     fits
 }
 

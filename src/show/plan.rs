@@ -756,6 +756,21 @@ pub fn plan(show: &Show) -> Result<Plan> {
                 )));
             }
         }
+        if let Some(v) = show.limits.min_vertical_m {
+            // The ellipsoid d_min wide and v tall: a sphere where z is scaled by d_min / v.
+            let tall: Vec<DVec3> = f
+                .points
+                .iter()
+                .map(|p| DVec3::new(p.x, p.y, p.z * d_min / v))
+                .collect();
+            if let Some((d, i, j)) = min_separation(&tall).filter(|s| s.0 < d_min) {
+                let (a, b) = (f.points[i], f.points[j]);
+                return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
+                    "({} {:?}): points {i} and {j} of the formation are {:.2} m apart in height and {:.2} m across, inside the {d_min} m wide, {v} m tall volume of limits.min_vertical_m (scaled distance {d:.3} m): spread its layers {v} m apart or stagger them {d_min} m sideways",
+                    sc.source.kind(), sc.name, (a.z - b.z).abs(), a.truncate().distance(b.truncate())
+                )));
+            }
+        }
         let c = scene_colors(&sc.lights, &f);
         steps.push((
             sc.name.clone(),
