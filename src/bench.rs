@@ -74,6 +74,11 @@ heading_error_rad = 0.1
 /// 5 m apart (a show's density: about 20 neighbours within the 12 m sensing radius), 1 m
 /// initial position error, without or with the CBF filter.
 pub fn filter_scenario(n: usize, cbf: bool) -> Result<Scenario> {
+    filter_scenario_with(n, cbf, false)
+}
+
+/// [`filter_scenario`] with the drones' rotor wakes on or off (`downwash`).
+pub fn filter_scenario_with(n: usize, cbf: bool, downwash: bool) -> Result<Scenario> {
     let text = format!(
         r#"
 name = "bench_filter_{n}"
@@ -82,6 +87,7 @@ duration_s = 1.0
 seed = 7
 [vehicle]
 kind = "multirotor"
+downwash = {downwash}
 [controller]
 kind = "ph"
 [graph]
@@ -107,19 +113,20 @@ filter = "{}"
 }
 
 /// Measures the filter's cost: each size on each backend without (`BACKEND`) and with the
-/// filter (`BACKEND+cbf`), like [`run`].
+/// filter (`BACKEND+cbf`), like [`run`]; `downwash`: with the rotor wakes on.
 pub fn run_filter(
     backends: &[BackendChoice],
     drones: &[usize],
     target_drone_steps: f64,
     min_steps: usize,
     reps: usize,
+    downwash: bool,
 ) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
     for &n in drones {
         let steps = ((target_drone_steps / n as f64).ceil() as usize).max(min_steps);
         for cbf in [false, true] {
-            let sc = filter_scenario(n, cbf)?;
+            let sc = filter_scenario_with(n, cbf, downwash)?;
             measure(
                 &mut rows,
                 &sc,

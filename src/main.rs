@@ -366,6 +366,10 @@ struct BenchArgs {
     /// BACKEND and BACKEND+cbf).
     #[arg(long)]
     filter: bool,
+    /// With --filter: the drones' rotor wakes on (`[drones] downwash`; the lattice is flat,
+    /// so this times the wake's search where no drone is in another's wake).
+    #[arg(long)]
+    downwash: bool,
     /// Instead, plan this show and time its trajectory export (`show --export-dt`: one CSV
     /// per drone) into a temporary folder, --reps times.
     #[arg(long)]
@@ -1123,7 +1127,14 @@ fn cmd_bench(a: BenchArgs) -> Result<()> {
     let choices: Vec<BackendChoice> = a.backend.iter().map(|b| b.choice()).collect();
     let rows = if a.filter {
         println!("(the rows below: the multirotor show step, 5 m hexagonal lattice, without and with the CBF filter)");
-        bench::run_filter(&choices, &a.drones, a.work, a.min_steps, a.reps.max(1))?
+        bench::run_filter(
+            &choices,
+            &a.drones,
+            a.work,
+            a.min_steps,
+            a.reps.max(1),
+            a.downwash,
+        )?
     } else {
         bench::run(
             &choices,

@@ -263,7 +263,10 @@ fn the_exported_wind_is_the_worlds() {
     ]);
     let csv = std::fs::read_to_string(out_dir.join("trajectories/drone_00003.csv")).unwrap();
     let mut rows = csv.lines();
-    assert_eq!(rows.next(), Some("t,x,y,z,r,g,b,wind_x,wind_y,wind_z"));
+    assert_eq!(
+        rows.next(),
+        Some("t,x,y,z,r,g,b,wind_x,wind_y,wind_z,power_w,energy_wh")
+    );
     let w: Vec<[f64; 3]> = rows
         .map(|l| {
             let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
@@ -281,7 +284,7 @@ fn the_exported_wind_is_the_worlds() {
         "{mean:?}"
     );
     assert!((0.2..2.5).contains(&sd_x), "{sd_x}");
-    // Calm: the plain columns.
+    // Calm: no wind columns (the power and energy stay).
     std::fs::write(
         &path,
         text.replace(
@@ -298,5 +301,5 @@ fn the_exported_wind_is_the_worlds() {
         "--quiet".as_ref(),
     ]);
     let csv = std::fs::read_to_string(out_dir.join("trajectories/drone_00003.csv")).unwrap();
-    assert_eq!(csv.lines().next(), Some("t,x,y,z,r,g,b"));
+    assert_eq!(csv.lines().next(), Some("t,x,y,z,r,g,b,power_w,energy_wh"));
 }

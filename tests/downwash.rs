@@ -235,3 +235,58 @@ fn no_drone_below_another_flies_as_without_the_wake() {
         assert_eq!(ra.last().unwrap().h_d, rb.last().unwrap().h_d);
     }
 }
+
+/// The shipped stacked show (two layers 3.5 m apart, one straight above the other) with its
+/// wake on and off, on the CPU, sampled every 0.1 s: the lower layer sinks below where it
+/// flies without the wake, at most by the hand-worked step response — the wake at 3.5 m is
+/// `U_c = U0 z_c / 3.5` = 2.80 m/s, a drag of 0.257 m/s², and a step of it sinks a drone
+/// 6.45 cm × 0.257 / 0.788 = 2.1 cm (the cascade is linear in it) — where the wake builds up
+/// as the layers arrive rather than at once (measured: 7.4 mm, drone 9 at 17.6 s); the upper
+/// layer, in no wake, is pulled down by the formation's coupling to the lower, a third as
+/// much (2.3 mm).
+#[test]
+fn the_stacked_shows_lower_layer_sinks_under_the_upper() {
+    use swarmlight::show::{file::Show, fly, plan};
+    let path = common::asset("shows/stacked.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let fly_it = |downwash: bool| {
+        let t = if downwash {
+            text.clone()
+        } else {
+            text.replace("downwash = true", "downwash = false")
+        };
+        let sh = Show::from_toml(&t, &path).unwrap();
+        let p = plan::plan(&sh).unwrap();
+        let sc = fly::scenario(&sh, &p).unwrap();
+        let mut be = CpuBackend::new(sc.swarm(multirotor(&sc)), true);
+        let mut zs = Vec::new();
+        for _ in 0..300 {
+            be.advance(5, &mut Vec::new()).unwrap();
+            zs.push(be.positions().unwrap());
+        }
+        zs
+    };
+    let (on, off) = (fly_it(true), fly_it(false));
+    // The layers at the hold, about their centre at 30 m: the lower at 28.25 m, the upper
+    // at 31.75 m.
+    let hold = on.len() - 1;
+    let lower: Vec<usize> = (0..32).filter(|&i| (on[hold][i].z - 28.25).abs() < 0.5).collect();
+    assert_eq!(lower.len(), 16);
+    let (mut sink, mut at, mut upper_sink) = (0.0f64, (0, 0), 0.0f64);
+    for (k, (a, b)) in on.iter().zip(&off).enumerate() {
+        for i in 0..32 {
+            let d = b[i].z - a[i].z;
+            if lower.contains(&i) {
+                if d > sink {
+                    (sink, at) = (d, (i, k));
+                }
+            } else {
+                upper_sink = upper_sink.max(d);
+            }
+        }
+    }
+    eprintln!("lower layer sinks {sink:.4} m (drone {} at {:.1} s); upper {upper_sink:.5} m", at.0, (at.1 + 1) as f64 * 0.1);
+    let step = 0.0645 * (wake_by_hand(3.5).powi(2) / wake_by_hand(2.0).powi(2));
+    assert!(sink > 0.002 && sink < step, "{sink} vs the step's {step}");
+    assert!(upper_sink < 0.5 * sink, "{upper_sink}");
+}
