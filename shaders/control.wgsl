@@ -502,6 +502,11 @@ fn wake_speed(d: vec3<f32>, rel: vec2<f32>) -> f32 {
     return uc * exp(-0.6931472 * q) * skew * depth;
 }
 
+// The wakes are summed in fixed point, 2^-20 m/s (1e-6), so that the sum does not depend on
+// the order `wake_scatter`'s atomics left the drones of a slot in: a run, and a world of
+// many, are the same bits every time (src/world/wake.rs sums in f64, in index order).
+const WAKE_FIXED: f32 = 1048576.0;
+
 // The downward wind at drone i (at p) from every other drone of its world above it that has
 // not failed, m/s: the 18 cells of its cell, those beside it and the layer above, each entry
 // taken in the cell it lies in (src/world/wake.rs `Wake::wake_at`, `CellGrid::above`).
@@ -509,7 +514,7 @@ fn wake_at(i: u32, p: vec3<f32>) -> f32 {
     let w = world_of(i);
     let c = wake_cell_of(p);
     let t = P.grid_mask + 1u;
-    var sum = 0.0;
+    var sum = 0u;
     for (var d = 0; d < 18; d = d + 1) {
         let cc = c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9);
         let s = cbf_slot(cc, w);
@@ -525,10 +530,10 @@ fn wake_at(i: u32, p: vec3<f32>) -> f32 {
             if (j == i || world_of(j) != w || e1.w != 0.0) {
                 continue;
             }
-            sum = sum + wake_speed(p - e0.xyz, -e1.xy);
+            sum = sum + u32(round(wake_speed(p - e0.xyz, -e1.xy) * WAKE_FIXED));
         }
     }
-    return sum;
+    return f32(sum) / WAKE_FIXED;
 }
 
 // The electrical power of multirotor state s in wind `wind`, W; `grounded`: resting on the

@@ -46,6 +46,7 @@ min_distance_m = 2.5
 [initial]"#,
         )
         .replace("r_z = 1.5", "r_z = 1.5\nki = 0.5")
+        .replace("kind = \"multirotor\"", "kind = \"multirotor\"\ndownwash = true")
 }
 
 /// A flight's records, metrics and end positions.
@@ -184,6 +185,7 @@ fn each_world_flies_as_its_single_flight() {
         };
         assert_eq!(fails(ma), fails(mb), "seed {seed}: failed drones");
         assert_eq!(ma.collisions.len(), mb.collisions.len());
+        assert_eq!(ma.battery, mb.battery, "seed {seed}: batteries");
         println!(
             "seed {seed}: {} failed, {} collisions, filter acted in {} periods, links down {:.4}, closest {:.3} m; sums' worst relative difference {worst:.1e}",
             ma.failed_drones.len(),
