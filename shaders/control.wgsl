@@ -483,6 +483,11 @@ fn wake_speed(d: vec3<f32>, rel: vec2<f32>) -> f32 {
     if (dz <= 0.0 || dz >= P.wake_z_end) {
         return 0.0;
     }
+    // Beyond the lean's bound (half the depth, the skew cut) and three half-widths.
+    let reach = 0.5 * dz + 3.0 * max(P.wake_r0, P.wake_spread * dz);
+    if (dot(d.xy, d.xy) >= reach * reach) {
+        return 0.0;
+    }
     let uc = P.wake_u0 * min(P.wake_zc / dz, 1.0);
     let skew = clamp(2.0 - 4.0 * length(rel) / uc, 0.0, 1.0);
     if (skew <= 0.0) {
@@ -508,21 +513,41 @@ fn wake_speed(d: vec3<f32>, rel: vec2<f32>) -> f32 {
 const WAKE_FIXED: f32 = 1048576.0;
 
 // The downward wind at drone i (at p) from every other drone of its world above it that has
-// not failed, m/s: the 18 cells of its cell, those beside it and the layer above, each entry
-// taken in the cell it lies in (src/world/wake.rs `Wake::wake_at`, `CellGrid::above`).
+// not failed, m/s: the slots of the cells that meet the box the wake reaches sideways around
+// p and down onto it (at most 2 x 2 x 2 cells), each slot once (src/world/wake.rs
+// `Wake::wake_at`, `CellGrid::above`).
 fn wake_at(i: u32, p: vec3<f32>) -> f32 {
     let w = world_of(i);
-    let c = wake_cell_of(p);
+    let reach = 0.5 * P.wake_z_end + 3.0 * max(P.wake_r0, P.wake_spread * P.wake_z_end);
+    let lo = wake_cell_of(p - vec3<f32>(reach, reach, 0.0));
+    let hi = min(wake_cell_of(p + vec3<f32>(reach, reach, P.wake_z_end)), lo + vec3<i32>(2));
     let t = P.grid_mask + 1u;
     var sum = 0u;
-    for (var d = 0; d < 18; d = d + 1) {
-        let cc = c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9);
-        let s = cbf_slot(cc, w);
+    var seen: array<u32, 27>;
+    var ns = 0u;
+    var bits = 0u;
+    for (var cz = lo.z; cz <= hi.z; cz = cz + 1) {
+    for (var cy = lo.y; cy <= hi.y; cy = cy + 1) {
+    for (var cx = lo.x; cx <= hi.x; cx = cx + 1) {
+        let s = cbf_slot(vec3<i32>(cx, cy, cz), w);
+        let bit = 1u << (s & 31u);
+        var dup = false;
+        if ((bits & bit) != 0u) {
+            for (var q = 0u; q < ns; q = q + 1u) {
+                dup = dup || seen[q] == s;
+            }
+        }
+        if (dup) {
+            continue;
+        }
+        bits = bits | bit;
+        seen[ns] = s;
+        ns = ns + 1u;
         let st = wake_grid[t + s];
         let end = st + wake_grid[s];
         for (var k = st; k < end; k = k + 1u) {
             let e0 = wake_sorted[2u * k];
-            if (e0.z <= p.z || any(wake_cell_of(e0.xyz) != cc)) {
+            if (e0.z <= p.z) {
                 continue;
             }
             let j = bitcast<u32>(e0.w);
@@ -532,6 +557,8 @@ fn wake_at(i: u32, p: vec3<f32>) -> f32 {
             }
             sum = sum + u32(round(wake_speed(p - e0.xyz, -e1.xy) * WAKE_FIXED));
         }
+    }
+    }
     }
     return f32(sum) / WAKE_FIXED;
 }

@@ -270,7 +270,9 @@ fn the_stacked_shows_lower_layer_sinks_under_the_upper() {
     // The layers at the hold, about their centre at 30 m: the lower at 28.25 m, the upper
     // at 31.75 m.
     let hold = on.len() - 1;
-    let lower: Vec<usize> = (0..32).filter(|&i| (on[hold][i].z - 28.25).abs() < 0.5).collect();
+    let lower: Vec<usize> = (0..32)
+        .filter(|&i| (on[hold][i].z - 28.25).abs() < 0.5)
+        .collect();
     assert_eq!(lower.len(), 16);
     let (mut sink, mut at, mut upper_sink) = (0.0f64, (0, 0), 0.0f64);
     for (k, (a, b)) in on.iter().zip(&off).enumerate() {
@@ -285,7 +287,11 @@ fn the_stacked_shows_lower_layer_sinks_under_the_upper() {
             }
         }
     }
-    eprintln!("lower layer sinks {sink:.4} m (drone {} at {:.1} s); upper {upper_sink:.5} m", at.0, (at.1 + 1) as f64 * 0.1);
+    eprintln!(
+        "lower layer sinks {sink:.4} m (drone {} at {:.1} s); upper {upper_sink:.5} m",
+        at.0,
+        (at.1 + 1) as f64 * 0.1
+    );
     let step = 0.0645 * (wake_by_hand(3.5).powi(2) / wake_by_hand(2.0).powi(2));
     assert!(sink > 0.002 && sink < step, "{sink} vs the step's {step}");
     assert!(upper_sink < 0.5 * sink, "{upper_sink}");

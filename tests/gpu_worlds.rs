@@ -46,7 +46,10 @@ min_distance_m = 2.5
 [initial]"#,
         )
         .replace("r_z = 1.5", "r_z = 1.5\nki = 0.5")
-        .replace("kind = \"multirotor\"", "kind = \"multirotor\"\ndownwash = true")
+        .replace(
+            "kind = \"multirotor\"",
+            "kind = \"multirotor\"\ndownwash = true",
+        )
 }
 
 /// A flight's records, metrics and end positions.

@@ -83,7 +83,8 @@ pub struct CellGrid {
     pub mask: u32,
     /// Cell size, m.
     pub cell: f64,
-    /// First entry of each slot.
+    /// First entry of each slot, and the end of the last (`start[s + 1] - start[s]` is
+    /// `count[s]`).
     pub start: Vec<u32>,
     /// Entries per slot.
     pub count: Vec<u32>,
@@ -92,6 +93,9 @@ pub struct CellGrid {
     /// What they sense, in the same order (read contiguously, as the GPU's `sorted`
     /// buffer).
     pub packed: Vec<Sensed>,
+    /// Each drone's slot, and each slot's entries placed so far (kept between builds).
+    slots: Vec<u32>,
+    fill: Vec<u32>,
 }
 
 /// The table size for `n` drones: the power of two >= 2n (at least 64).
@@ -107,13 +111,13 @@ impl CellGrid {
         self.cell = cell;
         self.count.clear();
         self.count.resize(size, 0);
-        self.start.resize(size, 0);
+        self.start.resize(size + 1, 0);
         self.sorted.resize(sense.len(), 0);
-        let slots: Vec<u32> = sense
-            .iter()
-            .map(|s| slot_of(cell_of(s.p, cell), self.mask))
-            .collect();
-        for &s in &slots {
+        let mask = self.mask;
+        self.slots.clear();
+        self.slots
+            .extend(sense.iter().map(|s| slot_of(cell_of(s.p, cell), mask)));
+        for &s in &self.slots {
             self.count[s as usize] += 1;
         }
         let mut acc = 0u32;
@@ -121,11 +125,13 @@ impl CellGrid {
             *st = acc;
             acc += c;
         }
-        let mut fill = vec![0u32; size];
-        for (i, &s) in slots.iter().enumerate() {
-            let k = self.start[s as usize] + fill[s as usize];
-            fill[s as usize] += 1;
-            self.sorted[k as usize] = i as u32;
+        self.start[size] = acc;
+        self.fill.clear();
+        self.fill.extend_from_slice(&self.start[..size]);
+        for (i, &s) in self.slots.iter().enumerate() {
+            let k = &mut self.fill[s as usize];
+            self.sorted[*k as usize] = i as u32;
+            *k += 1;
         }
         self.packed.clear();
         self.packed

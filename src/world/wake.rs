@@ -59,8 +59,9 @@ pub struct Wake {
     pub r0: f64,
     /// Depth below the drone where the wake ends, m.
     pub z_end: f64,
-    /// The side of the grid cells the wake is searched through, m: wider than the wake
-    /// reaches sideways ([`Wake::reach_xy`]) and down.
+    /// The side of the grid cells the wake is searched through, m: twice as wide as the
+    /// wake reaches sideways ([`Wake::reach_xy`]) and at least as deep as it reaches down,
+    /// so a drone's search covers at most 2 × 2 × 2 cells.
     pub cell: f64,
 }
 
@@ -84,7 +85,7 @@ impl Wake {
             z_end,
             cell: 0.0,
         };
-        w.cell = w.reach_xy().max(z_end);
+        w.cell = (2.0 * w.reach_xy()).max(z_end);
         (z_end > w.r0).then_some(w)
     }
 
@@ -115,6 +116,11 @@ impl Wake {
     pub fn wake_speed(&self, d: DVec3, rel: DVec2) -> f64 {
         let dz = -d.z;
         if dz <= 0.0 || dz >= self.z_end {
+            return 0.0;
+        }
+        // Beyond the lean's bound (half the depth, the skew cut) and three half-widths.
+        let reach = 0.5 * dz + 3.0 * self.half_width(dz);
+        if d.x * d.x + d.y * d.y >= reach * reach {
             return 0.0;
         }
         let uc = self.centreline(dz);
@@ -150,7 +156,7 @@ impl Wake {
         failed: impl Fn(usize) -> bool,
     ) -> f64 {
         let mut sum = 0.0;
-        grid.above(me, |q| {
+        grid.above(me, self.reach_xy(), self.z_end, |q| {
             let j = grid.sorted[q] as usize;
             let src = &grid.packed[q];
             if j != i && !failed(j) {
@@ -162,21 +168,32 @@ impl Wake {
 }
 
 impl CellGrid {
-    /// Calls `f(q)` for every entry `q` of `sorted` above `p` (higher, in the cell of `p`,
-    /// the cells beside it and the layer above them: 18 cells), each once: an entry is
-    /// taken only in the cell it lies in, so cells that share a slot are not counted twice.
+    /// Calls `f(q)` for every entry `q` of `sorted` higher than `p` in the slots of the cells
+    /// that meet the box `reach` (m) around `p` sideways and `depth` (m) above it, each slot
+    /// once (two cells may share one): every drone in the box is among them, and the
+    /// others a shared slot brings lie outside it. Cells twice as wide as `reach` and as
+    /// deep as `depth` make it at most 2 × 2 × 2 cells.
     #[inline(always)]
-    pub fn above(&self, p: DVec3, mut f: impl FnMut(usize)) {
-        let c = cell_of(p, self.cell);
-        for dz in 0..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let cc = [c[0] + dx, c[1] + dy, c[2] + dz];
-                    let s = slot_of(cc, self.mask) as usize;
-                    let st = self.start[s] as usize;
-                    for q in st..st + self.count[s] as usize {
-                        let o = &self.packed[q];
-                        if o.p.z > p.z && cell_of(o.p, self.cell) == cc {
+    pub fn above(&self, p: DVec3, reach: f64, depth: f64, mut f: impl FnMut(usize)) {
+        let lo = cell_of(p - DVec3::new(reach, reach, 0.0), self.cell);
+        let hi = cell_of(p + DVec3::new(reach, reach, depth), self.cell);
+        let mut seen = [u32::MAX; 27];
+        let mut m = 0;
+        let mut bits = 0u32;
+        for cz in lo[2]..=hi[2].min(lo[2] + 2) {
+            for cy in lo[1]..=hi[1].min(lo[1] + 2) {
+                for cx in lo[0]..=hi[0].min(lo[0] + 2) {
+                    let s = slot_of([cx, cy, cz], self.mask);
+                    let bit = 1u32 << (s & 31);
+                    if bits & bit != 0 && seen[..m].contains(&s) {
+                        continue;
+                    }
+                    bits |= bit;
+                    seen[m] = s;
+                    m += 1;
+                    let (st, end) = (self.start[s as usize], self.start[s as usize + 1]);
+                    for q in st as usize..end as usize {
+                        if self.packed[q].p.z > p.z {
                             f(q);
                         }
                     }
