@@ -143,7 +143,8 @@ fn a_published_drone_flies_about_as_long_as_its_maker_says() {
     assert!((minutes - 31.0).abs() < 0.15 * 31.0, "{minutes}");
 }
 
-/// An impossible power train is refused with its file, line and key.
+/// An impossible power train, or a vertical minimum below the drone's size, is refused with
+/// its file, line and key.
 #[test]
 fn an_impossible_battery_names_its_key() {
     let base = "name = \"b\"\n[drones]\ncount = 4\nbattery_wh = 11.1\n[[scene]]\nformation = { kind = \"grid\", spacing_m = 4.0 }\ncenter = [0.0, 0.0, 20.0]\n";
@@ -202,6 +203,15 @@ fn an_impossible_battery_names_its_key() {
         let needle = to.split(" =").next().unwrap();
         common::assert_invalid_at(Show::from_toml(&text, &path), &text, key, needle, says);
     }
+    // A vertical minimum below the drone's size (0.38 m): drones that far apart touch.
+    let text = format!("{base}[limits]\nmin_vertical_m = 0.2\n");
+    common::assert_invalid_at(
+        Show::from_toml(&text, &path),
+        &text,
+        "limits.min_vertical_m",
+        "min_vertical_m",
+        "below the drone's size",
+    );
 }
 
 /// `show` writes each drone's planned power and energy (`power_w,energy_wh`) beside its
