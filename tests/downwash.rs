@@ -196,11 +196,23 @@ fn a_stack_flies_the_same_on_both_backends() {
     let mut cpu = CpuBackend::new(sc.swarm(m), true);
     let mut gpu = GpuBackend::new(sc.swarm(m), ctx).unwrap();
     let mut calm = CpuBackend::new(off.swarm(multirotor(&off)), true);
+    let mut serial = CpuBackend::new(sc.swarm(m), false);
     let (mut worst, mut sank) = (0.0f64, 0.0f64);
     for _ in 0..50 {
-        for be in [&mut cpu as &mut dyn Backend, &mut gpu, &mut calm] {
+        for be in [
+            &mut cpu as &mut dyn Backend,
+            &mut gpu,
+            &mut calm,
+            &mut serial,
+        ] {
             be.advance(10, &mut Vec::new()).unwrap();
         }
+        // The CPU's serial and parallel paths build the same wake lists: the same bits.
+        assert!(cpu
+            .states()
+            .iter()
+            .zip(serial.states())
+            .all(|(x, y)| x == y));
         let (a, b) = (cpu.positions().unwrap(), gpu.positions().unwrap());
         let c = calm.positions().unwrap();
         for ((x, y), z) in a.iter().zip(&b).zip(&c) {
@@ -295,4 +307,40 @@ fn the_stacked_shows_lower_layer_sinks_under_the_upper() {
     let step = 0.0645 * (wake_by_hand(3.5).powi(2) / wake_by_hand(2.0).powi(2));
     assert!(sink > 0.002 && sink < step, "{sink} vs the step's {step}");
     assert!(upper_sink < 0.5 * sink, "{upper_sink}");
+}
+
+/// 1,200 drones on a vertical 3 m lattice drifting at 0.3 m/s, each row 2.6 m under the next
+/// and 1.5 m aside, so they fly in each other's wakes:
+/// the CPU's serial path and its team of threads (three chunks; each thread fills its own
+/// drones' wake lists between barriers) fly the same bits, and the wake acts.
+#[test]
+fn a_crowd_flies_the_same_bits_on_one_thread_and_many() {
+    let wall = common::multirotor_lattice(1200, 2.0)
+        .replace("spacing_m = 3.0", "spacing_m = 3.0\nplane = \"vertical\"")
+        .replace("velocity = [2.0, 1.0, 0.0]", "velocity = [0.3, 0.0, 0.0]");
+    let text = wall.replace(
+        "kind = \"multirotor\"",
+        "kind = \"multirotor\"\ndownwash = true",
+    );
+    let sc = common::parse(&text).unwrap();
+    let off = common::parse(&wall).unwrap();
+    let mut serial = CpuBackend::new(sc.swarm(multirotor(&sc)), false);
+    let mut team = CpuBackend::new(sc.swarm(multirotor(&sc)), true);
+    let mut calm = CpuBackend::new(off.swarm(multirotor(&off)), true);
+    for be in [&mut serial as &mut dyn Backend, &mut team, &mut calm] {
+        be.advance(100, &mut Vec::new()).unwrap();
+    }
+    assert!(serial
+        .states()
+        .iter()
+        .zip(team.states())
+        .all(|(x, y)| x == y));
+    let moved = team
+        .positions()
+        .unwrap()
+        .iter()
+        .zip(calm.positions().unwrap())
+        .map(|(a, b)| a.distance(b))
+        .fold(0.0f64, f64::max);
+    assert!(moved > 1e-4, "the wake should act somewhere: {moved}");
 }

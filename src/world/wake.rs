@@ -249,3 +249,156 @@ mod tests {
         assert_eq!(w.wake_speed(DVec3::new(0.0, 0.0, -2.0), strong), 0.0);
     }
 }
+
+/// Sources a drone's list holds at most; beyond, it searches the grid each step.
+pub const WAKE_LIST: usize = 15;
+
+/// Each drone's possible wake sources, kept between steps (the CPU's Verlet lists of the
+/// wake, as the safety filter keeps its own): the drones that at the last build were above
+/// it within the wake's reach widened by `skin` on every side. Built again once any drone
+/// has moved more than half the skin since, so between builds no drone has moved more than
+/// half a skin and a source that can reach a drone now is on its list. The GPU searches its
+/// grid every step instead; the sums are the same sources.
+#[derive(Clone, Debug, Default)]
+pub struct WakeLists {
+    /// The widening, m.
+    pub skin: f64,
+    /// The grid of the last build.
+    pub grid: CellGrid,
+    /// Each drone's position at the last build, m.
+    pub at_build: Vec<DVec3>,
+    /// Each drone's sources (`len` 255: more than [`WAKE_LIST`], search the grid).
+    pub lists: Vec<WakeList>,
+}
+
+/// One drone's wake sources.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WakeList {
+    len: u8,
+    ids: [u32; WAKE_LIST],
+}
+
+/// The skin of the wake's lists, m (our choice: at hover nothing is rebuilt; a show drone at
+/// 8 m/s rebuilds every 3 control periods).
+pub const WAKE_SKIN_M: f64 = 1.0;
+
+impl WakeLists {
+    /// Lists for `n` drones, none built (every drone's position at the build is at
+    /// infinity, so the first step builds them).
+    pub fn size_for(&mut self, n: usize) {
+        self.skin = WAKE_SKIN_M;
+        if self.at_build.len() != n {
+            self.at_build = vec![DVec3::INFINITY; n];
+            self.lists = vec![WakeList::default(); n];
+        }
+    }
+
+    /// How far the drones `first..first + air.len()` (at `air`) moved since the build, the
+    /// most, m (infinite before the first build).
+    pub fn moved(at_build: &[DVec3], air: &[Sensed]) -> f64 {
+        air.iter()
+            .zip(at_build)
+            .map(|(a, b)| a.p.distance_squared(*b))
+            .fold(0.0, f64::max)
+            .sqrt()
+    }
+
+    /// Whether a build is due, from each part's [`WakeLists::moved`].
+    pub fn due(skin: f64, moved: impl Iterator<Item = f64>) -> bool {
+        moved.fold(0.0, f64::max) > 0.5 * skin
+    }
+
+    /// The grid of `air` (every drone) for the lists' build, cells widened by the skin.
+    pub fn regrid(grid: &mut CellGrid, wake: &Wake, air: &[Sensed]) {
+        grid.build(air, wake.cell + 2.0 * WAKE_SKIN_M);
+    }
+
+    /// Fills the lists of drones `first..first + lists.len()` (and their positions at the
+    /// build) from the grid of [`WakeLists::regrid`].
+    pub fn fill(
+        grid: &CellGrid,
+        skin: f64,
+        wake: &Wake,
+        first: usize,
+        air: &[Sensed],
+        lists: &mut [WakeList],
+        at_build: &mut [DVec3],
+    ) {
+        let (reach, depth) = list_box(wake, skin);
+        for (k, (l, b)) in lists.iter_mut().zip(at_build.iter_mut()).enumerate() {
+            let i = first + k;
+            let me = air[i].p;
+            *b = me;
+            *l = WakeList::default();
+            grid.above(me - DVec3::new(0.0, 0.0, skin), reach, depth, |q| {
+                let j = grid.sorted[q] as usize;
+                let d = grid.packed[q].p - me;
+                // In the box: the cells hold drones beyond it too.
+                let inside = d.x * d.x + d.y * d.y < reach * reach && d.z < depth - skin;
+                if j == i || !inside || l.len == u8::MAX {
+                    return;
+                }
+                if l.len as usize == WAKE_LIST {
+                    l.len = u8::MAX;
+                    return;
+                }
+                l.ids[l.len as usize] = j as u32;
+                l.len += 1;
+            });
+        }
+    }
+}
+
+/// The box a list covers around its drone: sideways, and from a skin below it to the wake's
+/// depth and a skin above, m.
+fn list_box(wake: &Wake, skin: f64) -> (f64, f64) {
+    (wake.reach_xy() + skin, wake.z_end + 2.0 * skin)
+}
+
+/// What the control pass reads of the wake: the lists, their grid and every drone's
+/// position and air now.
+#[derive(Clone, Copy)]
+pub struct WakeView<'a> {
+    /// The wake.
+    pub wake: Wake,
+    /// The lists' skin, m.
+    pub skin: f64,
+    /// The grid of the lists' build.
+    pub grid: &'a CellGrid,
+    /// Each drone's sources.
+    pub lists: &'a [WakeList],
+    /// Each drone's position and its velocity relative to its air now.
+    pub air: &'a [Sensed],
+}
+
+impl WakeView<'_> {
+    /// The downward wind at drone `i` from its sources that have not failed, at their
+    /// positions now, m/s.
+    #[inline(always)]
+    pub fn wake_at(&self, i: usize, failed: impl Fn(usize) -> bool) -> f64 {
+        let me = self.air[i].p;
+        let mut sum = 0.0;
+        let mut add = |j: usize| {
+            let src = &self.air[j];
+            if src.p.z > me.z && !failed(j) {
+                sum += self.wake.wake_speed(me - src.p, -src.v.truncate());
+            }
+        };
+        let l = &self.lists[i];
+        if l.len == u8::MAX {
+            let (reach, depth) = list_box(&self.wake, self.skin);
+            let g = self.grid;
+            g.above(me - DVec3::new(0.0, 0.0, self.skin), reach, depth, |q| {
+                let j = g.sorted[q] as usize;
+                if j != i {
+                    add(j);
+                }
+            });
+        } else {
+            l.ids[..l.len as usize]
+                .iter()
+                .for_each(|&j| add(j as usize));
+        }
+        sum
+    }
+}

@@ -5,7 +5,7 @@
 //! Mirrors `shaders/control.wgsl` (same names, same order).
 
 use super::stages::{lap, Stage, StageClock};
-use crate::control::cbf::{cbf, CellGrid, Neighbours, Sensed};
+use crate::control::cbf::{cbf, Neighbours, Sensed};
 use crate::control::integral::Shift;
 use crate::control::verlet::Reach;
 use crate::control::{hamiltonian, law, Coupling, DroneError, Gains, Law};
@@ -14,7 +14,7 @@ use crate::model::{Command, InputCtx, Vehicle};
 use crate::sim::StepPartial;
 use crate::world::faults::{failed, FaultMode, Faults};
 use crate::world::step::DroneWorld;
-use crate::world::wake::Wake;
+use crate::world::wake::WakeView;
 use glam::DVec3;
 use std::time::Instant;
 
@@ -55,9 +55,9 @@ pub struct ControlParams<'a, V: Vehicle> {
     /// drone senses, their neighbour lists and how much nearer than at the lists' build a
     /// listed pair can be now, m (None: off).
     pub filter: Option<(Reach, &'a [Sensed], &'a Neighbours, f64)>,
-    /// The drones' rotor wake and the grid of where each drone is and how its air moves
-    /// past it (None: `downwash` is off).
-    pub wake: Option<(Wake, &'a CellGrid)>,
+    /// The drones' rotor wake: each drone's sources and where each drone is and how its air
+    /// moves past it (None: `downwash` is off).
+    pub wake: Option<WakeView<'a>>,
     /// Where the time goes, when `bench --stages` asks (None: not timed).
     pub clock: Option<&'a StageClock>,
 }
@@ -140,12 +140,12 @@ pub fn control<V: Vehicle>(
 ) -> StepPartial {
     let mut part = StepPartial::default();
     let n = states.len();
-    if let Some((wake, grid)) = &p.wake {
+    if let Some(wake) = &p.wake {
         // The wakes of the drones above, added to each drone's wind (the held wind the
         // plant, the autopilot and the checks read).
         let failed_j = |j: usize| failed(p.faults.word(j), p.step).is_some();
-        for (k, (s, d)) in states.iter().zip(dw.iter_mut()).enumerate() {
-            d.wind.z -= wake.wake_at(first + k, p.vehicle.body(s), grid, failed_j);
+        for (k, d) in dw.iter_mut().enumerate() {
+            d.wind.z -= wake.wake_at(first + k, failed_j);
         }
     }
     let base = p.graph.row_ptr[first] as usize;

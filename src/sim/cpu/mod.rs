@@ -23,6 +23,7 @@ use crate::model::Vehicle;
 use crate::spatial::kept::CloseList;
 use crate::world::position::{CommonTrack, PositionError};
 use crate::world::step::{DroneWorld, WorldStep};
+use crate::world::wake::{WakeList, WakeLists, WakeView};
 use glam::DVec3;
 
 /// Drones per work item. Fixed (not derived from the thread count) so reductions are the
@@ -35,12 +36,12 @@ const EPS_F64: f64 = f64::EPSILON / 2.0;
 
 /// What the control pass reads of the drones near each drone: what they sense for the
 /// filter, its neighbour lists and how much nearer a listed pair can be now than at their
-/// build (m), and the rotor wake's grid.
+/// build (m), and the rotor wake's lists, their grid and every drone's air.
 struct Near<'a> {
     sense: &'a [Sensed],
     nbrs: &'a Neighbours,
     nearer: f64,
-    wake_grid: &'a CellGrid,
+    wake: (f64, &'a CellGrid, &'a [WakeList], &'a [Sensed]),
 }
 
 /// The control pass's parameters for `step`, reading `errs` and `pres` of every drone.
@@ -73,7 +74,13 @@ fn control_params<'a, V: Vehicle>(
             .filter
             .as_ref()
             .map(|f| (Reach::new(f), near.sense, near.nbrs, near.nearer)),
-        wake: sw.vehicle.wake().map(|w| (w, near.wake_grid)),
+        wake: sw.vehicle.wake().map(|wake| WakeView {
+            wake,
+            skin: near.wake.0,
+            grid: near.wake.1,
+            lists: near.wake.2,
+            air: near.wake.3,
+        }),
         clock,
     }
 }
@@ -155,9 +162,9 @@ pub struct CpuBackend<V: Vehicle> {
     /// Where the step's time goes, while `time_stages` has it on.
     clock: Option<std::sync::Arc<StageClock>>,
     /// Each drone's position and its velocity relative to its air (`downwash` on; empty
-    /// otherwise), and their grid (cells of the wake's [`crate::world::wake::Wake::cell`]).
+    /// otherwise), and each drone's wake sources with their grid.
     air: Vec<Sensed>,
-    wake_grid: CellGrid,
+    wake: WakeLists,
 }
 
 impl<V: Vehicle> CpuBackend<V> {
@@ -193,7 +200,7 @@ impl<V: Vehicle> CpuBackend<V> {
             last_pair: None,
             clock: None,
             air: Vec::new(),
-            wake_grid: CellGrid::default(),
+            wake: WakeLists::default(),
         }
     }
 
@@ -302,9 +309,15 @@ impl<V: Vehicle> CpuBackend<V> {
         let wake = sw.vehicle.wake();
         if wake.is_some() {
             self.air.resize(n, Sensed::default());
+            self.wake.size_for(n);
         }
         let air = team::Shared::new(&mut self.air);
-        let wake_grid = team::Shared::new(std::slice::from_mut(&mut self.wake_grid));
+        let skin = self.wake.skin;
+        let wake_grid = team::Shared::new(std::slice::from_mut(&mut self.wake.grid));
+        let wake_lists = team::Shared::new(&mut self.wake.lists);
+        let wake_at_build = team::Shared::new(&mut self.wake.at_build);
+        let mut wake_moved_v = vec![0.0f64; threads];
+        let wake_moved = team::Shared::new(&mut wake_moved_v);
         let clock = self.clock.as_deref();
         let mut h_prev = self.h_prev;
         let mut result: Result<()> = Ok(());
@@ -354,6 +367,9 @@ impl<V: Vehicle> CpuBackend<V> {
                             &dw.all()[d0..d1],
                             air.part(d0..d1),
                         );
+                        // How far this thread's drones moved since the lists' build.
+                        wake_moved.part(t..t + 1)[0] =
+                            WakeLists::moved(&wake_at_build.all()[d0..d1], &air.all()[d0..d1]);
                     }
                 }
                 stages::lap(clock, Stage::Errors, &mut since);
@@ -388,13 +404,34 @@ impl<V: Vehicle> CpuBackend<V> {
                     }
                     barrier.wait();
                 }
+                // The wake's lists, when some drone has moved half their skin: the grid by
+                // thread 0 (of every drone's `air`, written before the barrier that ended the
+                // errors pass), then each thread its own drones' lists. Every thread reaches
+                // the same verdict from the same moves.
+                // SAFETY: the moves are written before the barrier above and again only after
+                // the control pass's barrier; the grid, lists and build positions are
+                // written only here, between barriers, and read in the control pass.
                 if let Some(w) = &wake {
-                    // The wake grid by thread 0, of every drone's `air` (written before the
-                    // barrier that ended the errors pass, read only after the next one).
-                    if t == 0 {
-                        unsafe { wake_grid.part(0..1)[0].build(air.all(), w.cell) };
+                    if WakeLists::due(skin, unsafe { wake_moved.all() }.iter().copied()) {
+                        if t == 0 {
+                            unsafe {
+                                WakeLists::regrid(&mut wake_grid.part(0..1)[0], w, air.all())
+                            };
+                        }
+                        barrier.wait();
+                        unsafe {
+                            WakeLists::fill(
+                                &wake_grid.all()[0],
+                                skin,
+                                w,
+                                d0,
+                                air.all(),
+                                wake_lists.part(d0..d1),
+                                wake_at_build.part(d0..d1),
+                            );
+                        }
+                        barrier.wait();
                     }
-                    barrier.wait();
                 }
                 stages::lap(clock, Stage::Lists, &mut since);
                 // The control pass: each thread its own chunks, then the others' left over
@@ -405,7 +442,7 @@ impl<V: Vehicle> CpuBackend<V> {
                         sense: sense.all(),
                         nbrs: &nbrs.all()[0],
                         nearer: held.unwrap_or(0.0),
-                        wake_grid: &wake_grid.all()[0],
+                        wake: (skin, &wake_grid.all()[0], wake_lists.all(), air.all()),
                     };
                     let params =
                         control_params(sw, errs.all(), pres.all(), step, None, near, clock);
@@ -496,7 +533,14 @@ impl<V: Vehicle> CpuBackend<V> {
                 &self.dw,
                 &mut self.air,
             );
-            self.wake_grid.build(&self.air, w.cell);
+            let wl = &mut self.wake;
+            wl.size_for(n);
+            let moved = WakeLists::moved(&wl.at_build, &self.air);
+            if WakeLists::due(wl.skin, std::iter::once(moved)) {
+                WakeLists::regrid(&mut wl.grid, &w, &self.air);
+                let lists = &mut wl.lists;
+                WakeLists::fill(&wl.grid, wl.skin, &w, 0, &self.air, lists, &mut wl.at_build);
+            }
         }
         stages::lap(clock, Stage::Lists, &mut since);
         if let Some(d) = self.dmpc.as_mut() {
@@ -522,7 +566,7 @@ impl<V: Vehicle> CpuBackend<V> {
                 sense: &self.sense,
                 nbrs: &self.nbrs,
                 nearer: self.nbrs.nearer(),
-                wake_grid: &self.wake_grid,
+                wake: (self.wake.skin, &self.wake.grid, &self.wake.lists, &self.air),
             },
             clock,
         );
