@@ -484,7 +484,8 @@ fn wake_speed(d: vec3<f32>, rel: vec2<f32>) -> f32 {
         return 0.0;
     }
     // Beyond the lean's bound (half the depth, the skew cut) and three half-widths.
-    let reach = 0.5 * dz + 3.0 * max(P.wake_r0, P.wake_spread * dz);
+    let b = max(P.wake_r0, P.wake_spread * dz);
+    let reach = 0.5 * dz + 3.0 * b;
     if (dot(d.xy, d.xy) >= reach * reach) {
         return 0.0;
     }
@@ -498,7 +499,6 @@ fn wake_speed(d: vec3<f32>, rel: vec2<f32>) -> f32 {
         tau = (P.wake_zc + (dz * dz - P.wake_zc * P.wake_zc) / (2.0 * P.wake_zc)) / P.wake_u0;
     }
     let off = d.xy - rel * tau;
-    let b = max(P.wake_r0, P.wake_spread * dz);
     let q = dot(off, off) / (b * b);
     if (q >= 9.0) {
         return 0.0;

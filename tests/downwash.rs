@@ -9,52 +9,11 @@ use swarmlight::sim::cpu::CpuBackend;
 use swarmlight::sim::gpu::GpuBackend;
 use swarmlight::sim::{Backend, Scenario, VehicleSpec};
 
-/// A multirotor scenario of drones hovering at `offsets` (m) around a leader at 30 m moving
-/// at `velocity` (m/s), no edges (each drone on its own), in `wind` (m/s).
+/// Drones hovering at `offsets` (m) around a leader at 30 m moving at `velocity` (m/s), each
+/// on its own, in `wind` (m/s), for 30 s.
 fn hover(offsets: &[[f64; 3]], downwash: bool, velocity: [f64; 3], wind: [f64; 3]) -> Scenario {
-    let offs: Vec<String> = offsets
-        .iter()
-        .map(|o| format!("[{:?}, {:?}, {:?}]", o[0], o[1], o[2]))
-        .collect();
-    let text = format!(
-        r#"
-name = "hover"
-[sim]
-duration_s = 30.0
-seed = 1
-[vehicle]
-kind = "multirotor"
-downwash = {downwash}
-[controller]
-kind = "ph"
-k1 = 0.4
-r = 1.5
-r_z = 1.5
-[graph]
-kind = "edges"
-edges = []
-[leader]
-kind = "line"
-start = [0.0, 0.0, 30.0]
-velocity = [{:?}, {:?}, {:?}]
-[formation]
-kind = "offsets"
-offsets = [{}]
-[initial]
-position_error_m = 0.0
-altitude_error_m = 0.0
-[wind]
-mean_mps = [{:?}, {:?}, {:?}]
-"#,
-        velocity[0],
-        velocity[1],
-        velocity[2],
-        offs.join(", "),
-        wind[0],
-        wind[1],
-        wind[2],
-    );
-    common::parse(&text).unwrap()
+    let keys = format!("downwash = {downwash}");
+    common::offsets_scenario(&keys, offsets, velocity, wind, 30.0)
 }
 
 fn multirotor(sc: &Scenario) -> Multirotor {

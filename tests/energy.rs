@@ -14,36 +14,7 @@ use swarmlight::sim::{run, Backend, RunOptions, Scenario, VehicleSpec};
 /// A lone multirotor flying a straight line at `speed` m/s at 30 m for `duration` s, with
 /// `vehicle` keys added to its `[vehicle]`.
 fn lone(vehicle: &str, speed: f64, duration: f64) -> Scenario {
-    let text = format!(
-        r#"
-name = "lone"
-[sim]
-duration_s = {duration:?}
-seed = 1
-[vehicle]
-kind = "multirotor"
-{vehicle}
-[controller]
-kind = "ph"
-k1 = 0.4
-r = 1.5
-r_z = 1.5
-[graph]
-kind = "edges"
-edges = []
-[leader]
-kind = "line"
-start = [0.0, 0.0, 30.0]
-velocity = [{speed:?}, 0.0, 0.0]
-[formation]
-kind = "offsets"
-offsets = [[0.0, 0.0, 0.0]]
-[initial]
-position_error_m = 0.0
-altitude_error_m = 0.0
-"#
-    );
-    common::parse(&text).unwrap()
+    common::offsets_scenario(vehicle, &[[0.0; 3]], [speed, 0.0, 0.0], [0.0; 3], duration)
 }
 
 /// The show drone's hover power by hand: `T = 0.28 · 9.81 N` on `A = 4 π 0.0762² m²`,

@@ -119,7 +119,8 @@ impl Wake {
             return 0.0;
         }
         // Beyond the lean's bound (half the depth, the skew cut) and three half-widths.
-        let reach = 0.5 * dz + 3.0 * self.half_width(dz);
+        let b = self.half_width(dz);
+        let reach = 0.5 * dz + 3.0 * b;
         if d.x * d.x + d.y * d.y >= reach * reach {
             return 0.0;
         }
@@ -135,7 +136,6 @@ impl Wake {
             (self.zc + (dz * dz - self.zc * self.zc) / (2.0 * self.zc)) / self.u0
         };
         let off = d.truncate() - rel * tau;
-        let b = self.half_width(dz);
         let q = off.length_squared() / (b * b);
         if q >= 9.0 {
             return 0.0;

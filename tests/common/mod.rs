@@ -61,6 +61,56 @@ altitude_error_m = 0.5
     )
 }
 
+/// Multirotors each on their own (no edges) at `offsets` (m) around a leader at 30 m moving at
+/// `velocity` (m/s), in `wind` (m/s), for `duration` s, with `vehicle` keys added to their
+/// `[vehicle]`, starting on their references.
+#[allow(dead_code)]
+pub fn offsets_scenario(
+    vehicle: &str,
+    offsets: &[[f64; 3]],
+    velocity: [f64; 3],
+    wind: [f64; 3],
+    duration: f64,
+) -> Scenario {
+    let v3 = |v: [f64; 3]| format!("[{:?}, {:?}, {:?}]", v[0], v[1], v[2]);
+    let offs: Vec<String> = offsets.iter().map(|&o| v3(o)).collect();
+    let text = format!(
+        r#"
+name = "offsets"
+[sim]
+duration_s = {duration:?}
+seed = 1
+[vehicle]
+kind = "multirotor"
+{vehicle}
+[controller]
+kind = "ph"
+k1 = 0.4
+r = 1.5
+r_z = 1.5
+[graph]
+kind = "edges"
+edges = []
+[leader]
+kind = "line"
+start = [0.0, 0.0, 30.0]
+velocity = {}
+[formation]
+kind = "offsets"
+offsets = [{}]
+[initial]
+position_error_m = 0.0
+altitude_error_m = 0.0
+[wind]
+mean_mps = {}
+"#,
+        v3(velocity),
+        offs.join(", "),
+        v3(wind),
+    );
+    parse(&text).unwrap()
+}
+
 /// The GPU, or `None` with a visible skip message; a failure when `SWARMLIGHT_REQUIRE_GPU`
 /// is set (CI sets it, so GPU tests never skip silently there).
 pub fn gpu(test: &str) -> Option<swarmlight::gpu::GpuContext> {
