@@ -59,7 +59,7 @@ struct Params {
     mr_xy_vel_i: f32, mr_xy_vel_d: f32, mr_z_vel_p: f32, mr_z_vel_i: f32,
     mr_z_vel_d: f32, ki_range: f32, worlds: u32, nnz: u32,
     world_groups: u32, wake_cell: f32, wake_u0: f32, wake_zc: f32,
-    wake_r0: f32, wake_z_end: f32, wake_spread: f32, _pad: u32,
+    wake_r0: f32, wake_z_end: f32, wake_spread: f32, cbf_zs: f32,
     energy_induced: f32, energy_parasite: f32, energy_climb: f32, energy_avionics: f32,
 }
 

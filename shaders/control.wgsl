@@ -680,8 +680,10 @@ fn control(i: u32) -> Partial {
     let grounded = VEHICLE == VEHICLE_MULTIROTOR && s.a.z + s.lo.z <= P.ground_z;
     if ((WORLD & WORLD_FILTER) != 0u && !grounded) {
         // No matched disturbance: the autopilot's integrator cancels the wind.
-        let f = cbf(i, u, vec3<f32>(0.0));
-        u = f.u;
+        // In the filter's coordinates and back (src/control/cbf.rs `cbf`, `to_kept`).
+        let zs = vec3<f32>(1.0, 1.0, P.cbf_zs);
+        let f = cbf(i, u * zs, vec3<f32>(0.0));
+        u = select(f.u / zs, u, all(f.u == u * zs));
         filtered = f.acted;
         part.barrier_min = f.h_min;
     }

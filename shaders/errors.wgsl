@@ -120,9 +120,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         est = own + f.common_error.xyz;
     }
     if ((WORLD & WORLD_FILTER) != 0u) {
-        let ps = s.a.xyz + s.lo.xyz + own;
+        // In the filter's coordinates, z scaled (src/control/cbf.rs `to_kept`).
+        let zs = vec3<f32>(1.0, 1.0, P.cbf_zs);
+        let ps = (s.a.xyz + s.lo.xyz + own) * zs;
         sense[2u * i] = vec4<f32>(ps, 0.0);
-        sense[2u * i + 1u] = vec4<f32>(s.b.xyz, 0.0);
+        sense[2u * i + 1u] = vec4<f32>(s.b.xyz * zs, 0.0);
         atomicAdd(&grid[cbf_slot(cbf_cell(ps), w)], 1u);
     }
     var hp = control_point(P, p, s, trig);

@@ -14,19 +14,19 @@ use swarmlight::sim::{Backend, StepRecord, VehicleSpec};
 
 /// Seven drones: six on a 7 m hexagon (slightly irregular, so no symmetry is left for
 /// rounding to break) crossing to the opposite vertex through the centre in 10 s, where the
-/// seventh holds.
-fn seven() -> (Show, Plan) {
+/// seventh holds; every other one `lift` m higher, and `limits` added to the show's text.
+fn seven_with(limits: &str, lift: f64) -> (Show, Plan) {
     // γ = 1 (not the default 3): the backends' decisions are compared where a rounding
     // difference cannot tip one (at γ = 3 the barrier gap measured 3.9e-3 m/s).
-    let text = "name = \"seven\"\n[safety]\ngamma_per_s = 1.0\n[drones]\ncount = 7\n[[scene]]\nformation = { kind = \"grid\", spacing_m = 8.0 }\ncenter = [0.0, 0.0, 30.0]\n";
-    let sh = Show::from_toml(text, &asset("shows/test.toml")).unwrap();
+    let text = format!("name = \"seven\"\n[safety]\ngamma_per_s = 1.0\n[drones]\ncount = 7\n{limits}[[scene]]\nformation = {{ kind = \"grid\", spacing_m = 8.0 }}\ncenter = [0.0, 0.0, 30.0]\n");
+    let sh = Show::from_toml(&text, &asset("shows/test.toml")).unwrap();
     let mut a = vec![DVec3::new(0.0, 0.0, 30.0)];
     for k in 0..6 {
         let th = k as f64 * std::f64::consts::PI / 3.0 + 0.05 * k as f64;
         a.push(DVec3::new(
             7.0 * th.cos(),
             7.0 * th.sin(),
-            30.0 + 0.3 * k as f64,
+            30.0 + 0.3 * k as f64 + lift * (k % 2) as f64,
         ));
     }
     let mut b = vec![a[0]];
@@ -56,6 +56,22 @@ fn seven() -> (Show, Plan) {
     (sh, plan)
 }
 
+/// Filtered drone-periods of a run.
+fn total(r: &[StepRecord]) -> f64 {
+    r.iter().map(|x| x.filtered as f64).sum()
+}
+
+/// Its lowest barrier, m/s.
+fn lowest(r: &[StepRecord]) -> f64 {
+    r.iter()
+        .map(|x| x.barrier_min)
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn seven() -> (Show, Plan) {
+    seven_with("", 0.0)
+}
+
 fn both(sh: &Show, p: &Plan, steps: usize) -> Option<(Vec<StepRecord>, Vec<StepRecord>, f64)> {
     let ctx = common::gpu("gpu filter")?;
     let sc = fly::scenario(sh, p).unwrap();
@@ -72,20 +88,14 @@ fn both(sh: &Show, p: &Plan, steps: usize) -> Option<(Vec<StepRecord>, Vec<StepR
 /// lagged cascade the filtered closed loop amplifies f32 rounding (the flights part by
 /// centimetres over 20 s even while every decision agrees), so the comparison is what the
 /// flight shows: the same decisions at every step until a constraint at its boundary first
-/// tips (measured: step 1003 of 1500), the same total of filtered drone-periods within 5 %
-/// and the same lowest barrier within 1e-2 m/s (measured: -0.524 on both). A sign error in the
+/// tips (measured: step 942 of 1500), the same total of filtered drone-periods within 5 %
+/// and the same lowest barrier within 1e-2 m/s (measured: -0.199 on both). A sign error in the
 /// barrier on either side fails all three.
 #[test]
 fn seven_drones_get_the_same_filter_decisions() {
     let (sh, p) = seven();
     let Some((rc, rg, worst)) = both(&sh, &p, 1500) else {
         return;
-    };
-    let total = |r: &[StepRecord]| r.iter().map(|x| x.filtered as f64).sum::<f64>();
-    let lowest = |r: &[StepRecord]| {
-        r.iter()
-            .map(|x| x.barrier_min)
-            .fold(f64::INFINITY, f64::min)
     };
     let first_tip = rc
         .iter()
@@ -98,6 +108,33 @@ fn seven_drones_get_the_same_filter_decisions() {
     assert!(ac > 50.0, "the case must exercise the filter: {ac}");
     assert!(first_tip >= 300, "decisions part at step {first_tip}");
     assert!((ac - ag).abs() <= 0.05 * ac, "{ac} {ag}");
+    assert!((lc - lg).abs() < 1e-2, "{lc} {lg}");
+}
+
+/// The seven with every other drone 2.5 m higher and the ellipsoid of a 6 m vertical
+/// minimum (`[limits] min_vertical_m`): the filter works where z is halved, on the GPU as on
+/// the CPU (`zs` in errors.wgsl and control.wgsl). The same checks as above; the sphere's
+/// filter acts on a different number of drone-periods (so a GPU that ignored the scale
+/// would fail the 5 %; measured: 5,878 and 5,881 against the sphere's 4,839).
+#[test]
+fn seven_drones_get_the_same_decisions_in_the_ellipsoid() {
+    let (sh, p) = seven_with("[limits]\nmin_vertical_m = 6.0\n", 2.5);
+    let Some((rc, rg, _)) = both(&sh, &p, 1500) else {
+        return;
+    };
+    let (round, pr) = seven_with("", 2.5);
+    let Some((rs, _, _)) = both(&round, &pr, 1500) else {
+        return;
+    };
+    let (ac, ag, asp) = (total(&rc), total(&rg), total(&rs));
+    let (lc, lg) = (lowest(&rc), lowest(&rg));
+    eprintln!("seven, ellipsoid: filtered drone-periods cpu {ac} gpu {ag} (sphere {asp}); lowest barrier cpu {lc:.4} gpu {lg:.4}");
+    assert!(ac > 50.0, "the case must exercise the filter: {ac}");
+    assert!((ac - ag).abs() <= 0.05 * ac, "{ac} {ag}");
+    assert!(
+        (ac - asp).abs() > 0.1 * ac,
+        "the ellipsoid must change the case: {ac} {asp}"
+    );
     assert!((lc - lg).abs() < 1e-2, "{lc} {lg}");
 }
 

@@ -175,7 +175,7 @@ fn shared_structs_match_naga_layouts() {
             wake_r0,
             wake_z_end,
             wake_spread,
-            _pad,
+            cbf_zs,
             energy_induced,
             energy_parasite,
             energy_climb,

@@ -46,6 +46,18 @@ pub struct CbfParams {
     pub a_s: f64,
     /// Class-K gain `γ`, 1/s (default 3: γ = 1 braked planned arrivals into a crush, see the README).
     pub gamma: f64,
+    /// The kept volume's vertical scale `min_distance_m / min_vertical_m` (default 1, a
+    /// sphere): the filter works in coordinates whose z is multiplied by it ([`to_kept`]),
+    /// where the ellipsoid of `limits.min_vertical_m` is a sphere; `d_s`, `radius` and `a_s`
+    /// are in them.
+    pub z_scale: f64,
+}
+
+/// `v` in the filter's coordinates, z multiplied by `z_scale` (the identity at 1). Named like
+/// the shader's `zs` factor in `errors.wgsl` and `control.wgsl`.
+#[inline(always)]
+pub fn to_kept(v: DVec3, z_scale: f64) -> DVec3 {
+    DVec3::new(v.x, v.y, v.z * z_scale)
 }
 
 /// What a drone knows of itself and broadcasts: estimated position and velocity.
@@ -366,12 +378,22 @@ pub fn cbf(
     h_floor: f64,
     cands: &mut Vec<(u32, DVec3, f64)>,
 ) -> Filtered {
-    gather_listed(i, u_nom, dist, sense, nb, failed, rc, h_floor, cands).finish(
-        u_nom,
-        dist,
+    // The command in the filter's coordinates, and back: a command the filter passes as it
+    // is comes back bit for bit.
+    let zs = rc.params().z_scale;
+    let (un, dn) = (to_kept(u_nom, zs), to_kept(dist, zs));
+    let mut f = gather_listed(i, un, dn, sense, nb, failed, rc, h_floor, cands).finish(
+        un,
+        dn,
         rc.params(),
         cands,
-    )
+    );
+    f.u = if f.u == un {
+        u_nom
+    } else {
+        DVec3::new(f.u.x, f.u.y, f.u.z / zs)
+    };
+    f
 }
 
 /// The quiet skip's distance for a drone whose command plus disturbance is `a` (m/s²): a
@@ -451,6 +473,7 @@ mod tests {
         radius: 12.0,
         a_s: 4.0,
         gamma: 1.0,
+        z_scale: 1.0,
     };
 
     /// Head-on at the stopping distance: h = 0 and each drone must brake by a_s / 2.
@@ -463,6 +486,7 @@ mod tests {
             radius: 12.0,
             a_s: 4.0,
             gamma: 3.0,
+            z_scale: 1.0,
         };
         let rc = Reach::new(&k);
         let filter = |sense: &[Sensed], u: DVec3| {
@@ -503,6 +527,71 @@ mod tests {
             !f.acted && (f.u - DVec3::new(4.0, 0.0, 0.0)).length() < 1e-12,
             "{f:?}"
         );
+    }
+
+    /// A drone told to descend onto one hovering straight below it, both filtered, as
+    /// double integrators (0.01 s Euler steps, 20 s): with the ellipsoid of a 6 m vertical
+    /// minimum (`z_scale = 3 / 6`, `D_s` = 3.5 m, braking `a_s · 0.5`) the filter holds them
+    /// `D_s / z_scale` = 7 m apart vertically (at least the 6 m asked: the barrier's own
+    /// margin), and no command it returns asks more than the 4 m/s² acceleration limit; the
+    /// sphere lets the upper drone down to `D_s` = 3.5 m (so a filter that ignored the scale
+    /// fails the first assertion).
+    #[test]
+    fn the_ellipsoid_keeps_a_drone_above_another_at_its_height() {
+        let gap = |z_scale: f64| {
+            let k = CbfParams {
+                d_s: 3.5,
+                radius: 12.0,
+                a_s: 4.0 * z_scale.min(1.0),
+                gamma: 3.0,
+                z_scale,
+            };
+            let rc = Reach::new(&k);
+            let (mut p, mut v) = ([DVec3::ZERO, DVec3::new(0.5, 0.0, 12.0)], [DVec3::ZERO; 2]);
+            let (mut least, mut most_u) = (f64::INFINITY, 0.0f64);
+            let mut nb = Neighbours::default();
+            for _ in 0..2000 {
+                let sense: Vec<Sensed> = (0..2)
+                    .map(|i| Sensed {
+                        p: to_kept(p[i], z_scale),
+                        v: to_kept(v[i], z_scale),
+                    })
+                    .collect();
+                nb.update(&sense, k.radius);
+                // Both steer for the lower drone's point (the upper one onto its head).
+                let u: Vec<DVec3> = (0..2)
+                    .map(|i| {
+                        let u_nom = (-2.0 * p[i] - 2.0 * v[i]).clamp_length_max(4.0);
+                        let l = nb.listed_at(i, 0.0);
+                        let f = cbf(
+                            i,
+                            u_nom,
+                            DVec3::ZERO,
+                            &sense,
+                            l,
+                            |_| false,
+                            &rc,
+                            f64::INFINITY,
+                            &mut Vec::new(),
+                        );
+                        f.u
+                    })
+                    .collect();
+                for i in 0..2 {
+                    most_u = most_u.max(u[i].length());
+                    v[i] += 0.01 * u[i];
+                    p[i] += 0.01 * v[i];
+                }
+                least = least.min(p[1].z - p[0].z);
+            }
+            (least, most_u)
+        };
+        let (tall, u_tall) = gap(0.5);
+        let (round, _) = gap(1.0);
+        eprintln!("ellipsoid {tall:.3} m (largest command {u_tall:.3} m/s²), sphere {round:.3} m");
+        assert!((6.0..7.2).contains(&tall), "{tall}");
+        assert!(u_tall <= 4.0 + 1e-9, "{u_tall}");
+        assert!(round < 4.0, "{round}");
     }
 
     #[test]

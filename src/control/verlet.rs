@@ -453,6 +453,7 @@ mod tests {
             radius: 12.0,
             a_s: 4.0,
             gamma: 3.0,
+            z_scale: 1.0,
         };
         let mut rng = crate::rng::SplitMix64::new(3);
         let mut unit = || {

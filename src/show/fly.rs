@@ -54,6 +54,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
             min_distance_m: l.min_distance_m,
             a_max: Some(l.a_max),
             position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
+            min_vertical_m: l.min_vertical_m,
         },
     )?;
     // D_s never sits above what the plan keeps (its closest formation or transition): a

@@ -10,6 +10,7 @@ use super::assign::assign;
 use super::file::{Method, SceneLights, Show, Timing};
 use super::formation::{build, Formation};
 use super::spread::{bound_factors, horizontal_radius, lifted, smallest_factor, spread};
+use super::stacked::kept;
 use super::stagger::{closest_timed, path_pairs, stagger, Lines};
 use crate::error::{Error, Result};
 use crate::reference::profile::{Profile, SCurve};
@@ -76,7 +77,9 @@ pub struct PlannedScene {
     pub closest_approach_s: f64,
     /// Pricing rounds of the assignment's optimality proof.
     pub assignment_rounds: usize,
-    /// Smallest distance within the formation, m.
+    /// Smallest distance within the formation, m (with `limits.min_vertical_m`, the kept
+    /// volume's: z scaled by `min_distance_m / min_vertical_m`, `stacked::kept`; so is the
+    /// CAPT check's).
     pub formation_spacing_m: f64,
     /// The CAPT check of the synchronised transition, or (staggered) the closest approach
     /// of the planned curves.
@@ -533,7 +536,9 @@ fn spread_legs(
                 ),
             })
         };
-        let safe = |x: f64| copies(x).is_some_and(|(wa, wb)| sync_safe(&wa, &wb, d));
+        let safe = |x: f64| {
+            copies(x).is_some_and(|(wa, wb)| sync_safe(&kept(show, &wa), &kept(show, &wb), d))
+        };
         let Some(x) = smallest_factor(fa.max(fb), safe) else {
             continue;
         };
@@ -552,7 +557,8 @@ fn spread_legs(
         let mut joint: Option<Capt> = None;
         let mut from = a;
         for lg in &legs {
-            let c = capt_timed(from, &lg.to, d, lg.seg.t0, lg.seg.t1, lg.seg.profile);
+            let (k0, k1) = (kept(show, from), kept(show, &lg.to));
+            let c = capt_timed(&k0, &k1, d, lg.seg.t0, lg.seg.t1, lg.seg.profile);
             joint = Some(match joint {
                 Some(j) if j.min_distance_m <= c.min_distance_m => j,
                 _ => c,
@@ -597,7 +603,13 @@ fn keep_apart(
     let delays = if show.method == Method::Spread {
         Err("start delays not tried ([planning] method = \"spread\")".to_string())
     } else {
-        start_delays(a, &direct.to, &mut delayed, d_min, &sync)
+        start_delays(
+            &kept(show, a),
+            &kept(show, &direct.to),
+            &mut delayed,
+            d_min,
+            &sync,
+        )
     };
     let spread = (show.method != Method::StartDelays)
         .then(|| {
@@ -810,7 +822,9 @@ pub fn plan(show: &Show) -> Result<Plan> {
         } else {
             &steps[k - 1].1.points
         };
-        assign(from, &steps[k].1.points)
+        // In the kept volume's coordinates: an assignment optimal there is CAPT's, whose
+        // synchronised lines keep the ellipsoid as they keep a sphere.
+        assign(&kept(show, from), &kept(show, &steps[k].1.points))
     });
     let assignment_s = t_assign.elapsed().as_secs_f64();
     // `at[i]`: the index of drone i's position among the current transition's start points.
@@ -838,9 +852,17 @@ pub fn plan(show: &Show) -> Result<Plan> {
         let t_apart = Instant::now();
         // Transitions keep the world's distance (world_fit.rs); formations are checked
         // against it after planning, with the scale factor that would fit.
-        let spacing = |p: &[DVec3]| min_separation(p).map_or(f64::INFINITY, |m| m.0);
+        // (In the kept volume's coordinates: `stacked::kept`.)
+        let spacing = |p: &[DVec3]| min_separation(&kept(show, p)).map_or(f64::INFINITY, |m| m.0);
         let d = super::world_fit::transition_distance_m(show, spacing(&current), spacing(&goal));
-        let sync = capt_timed(&current, &goal, d, t, t + dur, profile);
+        let sync = capt_timed(
+            &kept(show, &current),
+            &kept(show, &goal),
+            d,
+            t,
+            t + dur,
+            profile,
+        );
         let direct = Leg::moving(&goal, &col, t, dur, profile);
         let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
             let ground = (k == 0, show.land && k == n_steps - 1);
@@ -884,7 +906,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             assignment_s: a.seconds,
             closest_approach_s,
             assignment_rounds: a.rounds,
-            formation_spacing_m: min_separation(&goal).map_or(f64::INFINITY, |m| m.0),
+            formation_spacing_m: spacing(&goal),
             capt,
             collision_free: note,
             stagger,

@@ -15,6 +15,26 @@ use super::safety::{Item, Report};
 use crate::control::cbf::{CellGrid, Sensed};
 use glam::DVec3;
 
+/// `points` where the kept volume is a sphere (`limits.min_vertical_m`: z scaled by
+/// `min_distance_m / min_vertical_m`; without it, `points` as they are). Straight lines stay
+/// straight and a time scaling stays the same under it, so the planner's closest approaches,
+/// start delays and spread checks on these points keep the ellipsoid; its timing (speeds,
+/// climb, acceleration) is worked out on the points themselves.
+pub fn kept<'a>(show: &Show, points: &'a [DVec3]) -> std::borrow::Cow<'a, [DVec3]> {
+    match show.limits.min_vertical_m {
+        None => std::borrow::Cow::Borrowed(points),
+        Some(v) => {
+            let s = show.limits.min_distance_m / v;
+            std::borrow::Cow::Owned(
+                points
+                    .iter()
+                    .map(|p| DVec3::new(p.x, p.y, p.z * s))
+                    .collect(),
+            )
+        }
+    }
+}
+
 /// Sampling period of the checks, s.
 pub const SAMPLE_S: f64 = 0.1;
 

@@ -2,7 +2,7 @@
 //! tracking errors at one control instant. Mirrors `shaders/errors.wgsl` (same names, same
 //! order).
 
-use crate::control::cbf::Sensed;
+use crate::control::cbf::{to_kept, Sensed};
 use crate::control::DroneError;
 use crate::model::Vehicle;
 use crate::reference::{reference, rounding, Frame, Reference};
@@ -22,6 +22,9 @@ pub struct ErrorsWorld<'a> {
     pub ground_z: f64,
     /// The position error's recursion coefficients `(a, b)` at the control period.
     pub noise_ab: (f64, f64),
+    /// The safety filter's vertical scale (`CbfParams::z_scale`; 1 without a filter): what
+    /// it senses is in its coordinates.
+    pub sense_z_scale: f64,
 }
 
 /// Fills `errs[k]` (and the prepared quantities `pres[k]` the control pass reuses, and the
@@ -72,9 +75,10 @@ pub fn errors<V: Vehicle>(
         // What the safety filter broadcasts: the position estimate (the common part cancels
         // in differences; an event's does not, it moves its members alone) and the velocity.
         if let Some(out) = sense.get_mut(k) {
+            let zs = wd.sense_z_scale;
             *out = Sensed {
-                p: p + own,
-                v: vehicle.velocity(s, pre, d.wind),
+                p: to_kept(p + own, zs),
+                v: to_kept(vehicle.velocity(s, pre, d.wind), zs),
             };
         }
         let (h, mut hdot) = vehicle.control_point(s, pre);

@@ -95,6 +95,7 @@ fn errors_world<'a, V: Vehicle>(sw: &'a Swarm<V>, ws: WorldStep) -> ErrorsWorld<
         noise_ab: sw.world.position.as_ref().map_or((0.0, 0.0), |pe| {
             PositionError::coeffs(pe.sigma_m, pe.tau_s, sw.dt)
         }),
+        sense_z_scale: sw.filter.as_ref().map_or(1.0, |f| f.z_scale),
     }
 }
 

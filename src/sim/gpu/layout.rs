@@ -167,8 +167,9 @@ pub struct GpuParams {
     pub wake_z_end: f32,
     /// The jet's spreading rate (`JET_SPREAD_S`).
     pub wake_spread: f32,
-    /// Padding.
-    pub _pad: u32,
+    /// The safety filter's vertical scale `min_distance_m / min_vertical_m` (`CbfParams::z_scale`;
+    /// 1: a sphere).
+    pub cbf_zs: f32,
     /// The energy model's induced power per (m/s²)^{3/2} of specific thrust (`Power::k_induced`;
     /// 0: no energy model).
     pub energy_induced: f32,

@@ -944,6 +944,7 @@ fn world_params<V: crate::model::Vehicle>(p: &mut GpuParams, sw: &Swarm<V>, orig
         p.cbf_r = f.radius as f32;
         p.cbf_a = f.a_s as f32;
         p.cbf_gamma = f.gamma as f32;
+        p.cbf_zs = f.z_scale as f32;
     }
     if let Some(wk) = sw.vehicle.wake() {
         bits |= world_bits::DOWNWASH;

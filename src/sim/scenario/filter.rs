@@ -29,6 +29,8 @@ pub struct FilterFacts {
     pub a_max: Option<f64>,
     /// Per-drone position error's standard deviation per axis, m (0 without one).
     pub position_sigma_m: f64,
+    /// The vertical minimum, m (`limits.min_vertical_m`; None: the sphere).
+    pub min_vertical_m: Option<f64>,
 }
 
 /// Default standard deviations of the difference of two drones' position errors along their
@@ -104,7 +106,10 @@ pub fn position_allowance(sigmas: f64, sigma_m: f64) -> f64 {
 }
 
 /// The filter of `file` (None when off): `D_s = min distance + margin + k √2 σ`, the
-/// braking acceleration the vehicle's acceleration limit.
+/// braking acceleration the vehicle's acceleration limit. With a vertical minimum the filter
+/// keeps the ellipsoid: it works where z is scaled by `s = min_distance / min_vertical`, and
+/// brakes by `a_max · min(s, 1)` there, so that no command it returns asks more than `a_max`
+/// in any direction (along z a scaled acceleration `a` is `a / s` in truth).
 pub(crate) fn filter(
     ck: &Check,
     file: &Option<FileSafety>,
@@ -141,10 +146,12 @@ pub(crate) fn filter(
             ),
         ));
     }
+    let z_scale = f.min_vertical_m.map_or(1.0, |v| f.min_distance_m / v);
     Ok(Some(CbfParams {
         d_s,
         radius,
-        a_s: a_max,
+        a_s: a_max * z_scale.min(1.0),
         gamma,
+        z_scale,
     }))
 }

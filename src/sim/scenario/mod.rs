@@ -226,6 +226,7 @@ impl Scenario {
                     VehicleSpec::FixedWing(_) => None,
                 },
                 position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
+                min_vertical_m: None,
             },
         )?;
         let f0 = reference.frame(0.0);
