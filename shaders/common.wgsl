@@ -1,21 +1,10 @@
 // Shared structs and functions of the simulation kernels, prepended to each kernel file.
 // Keep in sync with src/sim/gpu/layout.rs (a test compares the layouts with naga's).
 // Names and order follow the CPU reference backend (src/sim/cpu, src/model, src/control).
+// The constants shared with Rust (vehicle, law, world bits, workgroup, lane, gravity) come
+// before it, generated from Rust's (src/sim/gpu/kernels.rs `shared_header`).
 
-const VEHICLE_FIXED_WING: u32 = 0u;
-const VEHICLE_MULTIROTOR: u32 = 1u;
-const LAW_PH: u32 = 0u;
-const LAW_CB: u32 = 1u;
-const WG: u32 = 256u;
 const NONE: u32 = 0xffffffffu;
-// Bits of Params.world (src/sim/gpu/mod.rs `world_bits`).
-const WORLD_TURBULENCE: u32 = 1u;
-const WORLD_POSITION: u32 = 2u;
-const WORLD_FAILURES: u32 = 4u;
-const WORLD_LINKS: u32 = 8u;
-const WORLD_BURSTS: u32 = 16u;
-const WORLD_FILTER: u32 = 32u;
-const WORLD_DOWNWASH: u32 = 64u;
 // Fault words (src/world/faults.rs).
 const STEP_MASK: u32 = 0x3fffffffu;
 const MODE_HOVER: u32 = 0u;
@@ -26,7 +15,6 @@ const SALT_LINK: u32 = 0x9e3779b9u;
 // Random Fourier modes per turbulence set (src/world/wind.rs MODES), MODE_F32 f32 each.
 const MODES: u32 = 64u;
 const MODE_F32: u32 = 8u;
-const GRAVITY: f32 = 9.81;
 
 // The vehicle and the law, fixed per pipeline (set as pipeline-overridable constants when
 // the GPU backend builds its pipelines, from the same values as Params.vehicle and

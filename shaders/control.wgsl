@@ -2,6 +2,7 @@
 // integral action, the input map and the RK4 integration of one drone under its wind (or the
 // failed drone's own motion), then the workgroup's share of the step's reductions.
 // Mirrors src/sim/cpu/control.rs (and src/control, src/model).
+// Twin: src/sim/cpu/control.rs `control` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> counter: Counter;

@@ -2,6 +2,7 @@
 // SUBGROUP feature): each subgroup folds its invocations' partials with subgroup
 // arithmetic, its first invocation writes one slot, and one barrier later the workgroup's
 // first invocation folds those slots: one barrier, not two (src/sim/gpu/kernels.rs).
+// Twin: src/sim/cpu/control.rs `control` (src/sim/gpu/kernels.rs TWINS).
 
 fn subgroup_partial(p: Partial) -> Partial {
     return Partial(subgroupAdd(p.h_d), subgroupAdd(p.edot_delta), subgroupMax(p.e_max_sq),

@@ -1,5 +1,6 @@
 // The `errors` pass: every drone's wind and position estimate, its reference and its
 // tracking errors at one control instant. Mirrors src/sim/cpu/errors.rs.
+// Twin: src/sim/cpu/errors.rs `errors` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> counter: Counter;

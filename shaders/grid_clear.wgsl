@@ -1,4 +1,5 @@
 // The safety filter's grid, step 1: empty the slot counts (src/control/cbf.rs CellGrid).
+// Twin: src/control/cbf.rs `build` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read_write> grid: array<u32>;

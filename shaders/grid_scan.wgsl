@@ -1,6 +1,7 @@
 // The safety filter's grid, step 3 (after `errors` counted the drones per slot): the
 // exclusive prefix sum of the counts into the slot starts (grid[T + s]), counts zeroed for
 // `grid_scatter` to count again. One workgroup: each thread scans a contiguous run.
+// Twin: src/control/cbf.rs `build` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read_write> grid: array<u32>;

@@ -1,6 +1,7 @@
 // The safety filter's grid, step 4: every drone's sensed position and velocity copied into
 // its slot's run (`sorted`: (p, drone) and (v, failed)), so the filter's gathers read
 // neighbours contiguously. The order within a slot varies; the filter does not depend on it.
+// Twin: src/control/cbf.rs `build` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> counter: Counter;

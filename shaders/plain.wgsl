@@ -4,6 +4,7 @@
 // no world, faults, integral action, filter or reductions: `plain_errors` (reference, hand
 // point, errors), then `plain_control` (CSR coupling, the PH law, the input map, RK4).
 // Self-contained: it does not include common.wgsl.
+// Twin: none: bench's GPU baseline, the plainest fixed-wing step; what it is measured against is the full step, not a CPU function (src/sim/gpu/kernels.rs TWINS).
 
 struct Plain {
     // drones, steps in the batch (unused), 0, 0

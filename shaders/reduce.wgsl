@@ -1,6 +1,7 @@
 // The `reduce` pass: combines the control pass's per-workgroup partials into the step's
 // record and advances the step counter (time moves on the GPU, nothing is uploaded per step).
 // Mirrors the fold over chunk partials in src/sim/cpu/mod.rs.
+// Twin: src/sim/cpu/mod.rs `reduce_step` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read_write> counter: Counter;

@@ -2,13 +2,12 @@
 // LANE drones of one world folds their partials, in drone order, into lane_parts[w L + l]
 // (L = P.world_groups lanes a world). Mirrors the fold over chunk partials in
 // src/sim/cpu/mod.rs; `reduce_worlds` folds the lanes.
+// Twin: src/sim/cpu/mod.rs `reduce_step` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> drone_parts: array<Partial>;
 @group(0) @binding(2) var<storage, read_write> lane_parts: array<Partial>;
 
-// Drones per lane (src/sim/gpu/mod.rs LANE).
-const LANE: u32 = 32u;
 
 @compute @workgroup_size(256)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {

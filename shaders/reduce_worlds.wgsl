@@ -2,6 +2,7 @@
 // world folds its lanes (`reduce_lanes`) into its record of the step, records[k K + w],
 // and the step counter advances once every world has read it. One workgroup (at most WG
 // worlds). Mirrors the fold over chunk partials in src/sim/cpu/mod.rs.
+// Twin: src/sim/cpu/mod.rs `reduce_step` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read_write> counter: Counter;

@@ -1,5 +1,6 @@
 // A sample on the GPU, step 1 (after `grid_clear` on the sample's grid): each drone counted
 // in its slot of a grid whose side is the search radius (src/sim/gpu/sampler.rs).
+// Twin: src/sim/cpu/sampling.rs `sample_now` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> sp: SampleParams;

@@ -2,6 +2,7 @@
 // search radius (the 27 cells around it), its altitude and (multirotors, when asked) its
 // speeds and acceleration, and its move since the previous sample's position (`prev_in`;
 // this sample's goes to `prev_out`), folded into the workgroup's share (src/sim/sample.rs).
+// Twin: src/sim/cpu/sampling.rs `sample_now` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> sp: SampleParams;

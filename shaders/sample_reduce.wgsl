@@ -1,6 +1,7 @@
 // A sample on the GPU, step 5: the workgroups' shares folded into the sample, and the state
 // (and wind) of each drone it names copied beside it, so the host measures each value in
 // f64 from those few drones and reads nothing else back.
+// Twin: src/sim/cpu/sampling.rs `sample_now` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> partials: array<SamplePartial>;

@@ -1,6 +1,7 @@
 // A sample on the GPU, step 3 (after `grid_scan` made the counts slot starts): every
 // drone's position, as the double-float (a, lo), copied into its slot's run (`sorted`:
 // (a, drone) and (lo, 0)).
+// Twin: src/sim/cpu/sampling.rs `sample_now` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> sp: SampleParams;

@@ -1,5 +1,6 @@
 // Light-show sprites: one camera-facing quad per drone, its position pulled from a buffer
-// of records (a simulation's state read in place, or positions uploaded from the host), a Gaussian glow added into an HDR target. Mirrors src/render/mod.rs.
+// of records (a simulation's state read in place, or positions uploaded from the host), a Gaussian glow added into an HDR target (driven by src/render/mod.rs).
+// Twin: none: the glow is drawn on the GPU only; src/render/mod.rs is its host driver, and the frames tests check the sprites where they land (src/sim/gpu/kernels.rs TWINS).
 
 // Keep in sync with src/render/layout.rs.
 struct View {

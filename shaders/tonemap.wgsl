@@ -1,6 +1,7 @@
 // Night sky and tonemapping: a full-screen pass that adds the sky gradient (and the ground
 // below the horizon) to the HDR light and maps it to [0, 1] (exponential tonemap); the
 // target is sRGB, so the hardware encodes. Mirrors `render::background` on the CPU.
+// Twin: src/render/mod.rs `background` (src/sim/gpu/kernels.rs TWINS).
 
 // Keep in sync with src/render/layout.rs.
 struct Post {

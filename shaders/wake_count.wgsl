@@ -1,5 +1,6 @@
 // The rotor wake's grid, step 2 (after `grid_clear` on the wake's grid): each drone counted
 // in its slot (src/control/cbf.rs `CellGrid::build` of src/sim/cpu/mod.rs `wake_sources`).
+// Twin: src/sim/cpu/mod.rs `wake_sources` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> states: array<State>;

@@ -2,6 +2,7 @@
 // `errors` held each drone's wind): every drone's position and its velocity relative to its
 // air copied into its slot's run (`sorted`: (p, drone) and (v - w, failed); src/sim/cpu/mod.rs
 // `wake_sources`, src/control/cbf.rs `CellGrid::build`).
+// Twin: src/sim/cpu/mod.rs `wake_sources` (src/sim/gpu/kernels.rs TWINS).
 
 @group(0) @binding(0) var<uniform> P: Params;
 @group(0) @binding(1) var<storage, read> counter: Counter;

@@ -22,7 +22,7 @@ use crate::gpu::GpuContext;
 use crate::world::faults::FaultMode;
 use glam::DVec3;
 use layout::*;
-use step::{kernel, StepBuffers, StepKernels};
+use step::{StepBuffers, StepKernel, StepKernels};
 use wgpu::util::DeviceExt;
 
 /// Threads per workgroup of every kernel (`WG` in WGSL).
@@ -203,8 +203,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let origin = f0.leader.p;
         let g = &swarm.gains;
         let law = match swarm.law {
-            Law::Ph => 0,
-            Law::Cb | Law::Dmpc => 1,
+            Law::Ph => law_ids::PH,
+            Law::Cb | Law::Dmpc => law_ids::CB,
         };
         let mut params = GpuParams {
             n: n as u32,
@@ -442,8 +442,8 @@ impl<V: GpuVehicle> GpuBackend<V> {
                 states: [&bufs.states[0], &bufs.states[1]],
                 faults: &bufs.faults,
                 world: &bufs.world,
-                clear: &kernels.pipelines[kernel::GRID_CLEAR],
-                scan: &kernels.pipelines[kernel::GRID_SCAN],
+                clear: &kernels.pipelines[StepKernel::GridClear as usize],
+                scan: &kernels.pipelines[StepKernel::GridScan as usize],
             };
             sampler::Sampler::new(dev, &params_host, inputs, &constants)
         });
@@ -513,7 +513,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// in a pass of its own, so timed batches are slower than untimed ones).
     pub fn time_kernels(&mut self) -> Result<()> {
         let adapter = self.ctx.adapter.to_string();
-        let names = step::STEP_KERNELS;
+        let names = StepKernel::ALL.map(StepKernel::name);
         self.timing = Some(timing::KernelTiming::new(
             &self.ctx.device,
             &self.ctx.queue,
@@ -689,32 +689,32 @@ impl<V: GpuVehicle> GpuBackend<V> {
         // Each step's dispatches in order: (kernel, bind group, workgroups).
         let groups = self.n_groups;
         let lane_groups = (self.lanes * k_worlds as u32).div_ceil(WORKGROUP);
-        let mut list: Vec<(usize, &wgpu::BindGroup, u32)> = Vec::with_capacity(steps * 7);
+        let mut list: Vec<(StepKernel, &wgpu::BindGroup, u32)> = Vec::with_capacity(steps * 7);
         let mut cur = self.cur;
         for _ in 0..steps {
             let k = &self.kernels;
             if let Some((g, clear_groups)) = &k.grid_groups {
-                list.push((kernel::GRID_CLEAR, &g[0], *clear_groups));
+                list.push((StepKernel::GridClear, &g[0], *clear_groups));
             }
             if let Some(wg) = &k.wake_groups {
-                list.push((kernel::GRID_CLEAR, &wg.clear_scan[0], wg.clear_groups));
-                list.push((kernel::WAKE_COUNT, &wg.fill[0][cur], groups));
+                list.push((StepKernel::GridClear, &wg.clear_scan[0], wg.clear_groups));
+                list.push((StepKernel::WakeCount, &wg.fill[0][cur], groups));
             }
-            list.push((kernel::ERRORS, &k.groups[0][cur], groups));
+            list.push((StepKernel::Errors, &k.groups[0][cur], groups));
             if let Some((g, _)) = &k.grid_groups {
-                list.push((kernel::GRID_SCAN, &g[1], 1));
-                list.push((kernel::GRID_SCATTER, &g[2], groups));
+                list.push((StepKernel::GridScan, &g[1], 1));
+                list.push((StepKernel::GridScatter, &g[2], groups));
             }
             if let Some(wg) = &k.wake_groups {
-                list.push((kernel::GRID_SCAN, &wg.clear_scan[1], 1));
-                list.push((kernel::WAKE_SCATTER, &wg.fill[1][cur], groups));
+                list.push((StepKernel::GridScan, &wg.clear_scan[1], 1));
+                list.push((StepKernel::WakeScatter, &wg.fill[1][cur], groups));
             }
-            list.push((kernel::CONTROL, &k.groups[1][cur], groups));
+            list.push((StepKernel::Control, &k.groups[1][cur], groups));
             if k_worlds == 1 {
-                list.push((kernel::REDUCE, &k.reduce_group, 1));
+                list.push((StepKernel::Reduce, &k.reduce_group, 1));
             } else {
-                list.push((kernel::REDUCE_LANES, &k.reduce_lanes_group, lane_groups));
-                list.push((kernel::REDUCE_WORLDS, &k.reduce_worlds_group, 1));
+                list.push((StepKernel::ReduceLanes, &k.reduce_lanes_group, lane_groups));
+                list.push((StepKernel::ReduceWorlds, &k.reduce_worlds_group, 1));
             }
             cur = 1 - cur;
         }
@@ -723,10 +723,10 @@ impl<V: GpuVehicle> GpuBackend<V> {
             Some(tm) => {
                 for (k, (kernel, group, n)) in list.iter().enumerate() {
                     let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                        label: Some(step::STEP_KERNELS[*kernel]),
+                        label: Some(kernel.name()),
                         timestamp_writes: Some(tm.writes(k)),
                     });
-                    pass.set_pipeline(&self.kernels.pipelines[*kernel]);
+                    pass.set_pipeline(&self.kernels.pipelines[*kernel as usize]);
                     pass.set_bind_group(0, *group, &[]);
                     pass.dispatch_workgroups(*n, 1, 1);
                 }
@@ -738,7 +738,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     timestamp_writes: None,
                 });
                 for (kernel, group, n) in &list {
-                    pass.set_pipeline(&self.kernels.pipelines[*kernel]);
+                    pass.set_pipeline(&self.kernels.pipelines[*kernel as usize]);
                     pass.set_bind_group(0, *group, &[]);
                     pass.dispatch_workgroups(*n, 1, 1);
                 }
@@ -746,7 +746,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
         }
         // Which kernel each timed dispatch ran (only kept while timing).
         let kernels: Vec<usize> = match self.timing {
-            Some(_) => list.iter().map(|d| d.0).collect(),
+            Some(_) => list.iter().map(|d| d.0 as usize).collect(),
             None => Vec::new(),
         };
         let size = (steps * k_worlds * std::mem::size_of::<GpuPartial>()) as u64;
@@ -889,6 +889,14 @@ fn sampled_at(sampled: &Option<(u64, Vec<DVec3>)>, step: u64) -> Option<Vec<DVec
         .as_ref()
         .filter(|(at, _)| *at == step)
         .map(|(_, pos)| pos.clone())
+}
+
+/// `Params.law` (WGSL `LAW_*`): the consensus law also stands for the MPC one on the GPU.
+pub mod law_ids {
+    /// The PH-IDA-PBC law.
+    pub const PH: u32 = 0;
+    /// The consensus-based law.
+    pub const CB: u32 = 1;
 }
 
 /// Bits of `Params.world` (WGSL `WORLD_*`).
@@ -1143,7 +1151,10 @@ impl<V: GpuVehicle> GpuBackend<V> {
         let out = from.map_or(0, |k| 1 - k);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         let pipes = &self.kernels.pipelines;
-        let clear_scan = [&pipes[kernel::GRID_CLEAR], &pipes[kernel::GRID_SCAN]];
+        let clear_scan = [
+            &pipes[StepKernel::GridClear as usize],
+            &pipes[StepKernel::GridScan as usize],
+        ];
         let read = sm.record(&self.ctx.queue, &mut enc, clear_scan, self.cur, out, &sp);
         self.ctx.queue.submit([enc.finish()]);
         let size = std::mem::size_of::<sampler::GpuSampleResult>() as u64;

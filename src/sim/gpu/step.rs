@@ -12,51 +12,73 @@
 use super::kernels;
 use super::WORKGROUP;
 
-/// The names of the step's kernels, in the order of [`StepKernels::pipelines`].
-pub const STEP_KERNELS: [&str; 10] = [
-    "errors",
-    "control",
-    "reduce",
-    "grid_clear",
-    "grid_scan",
-    "grid_scatter",
-    "reduce_lanes",
-    "reduce_worlds",
-    "wake_count",
-    "wake_scatter",
-];
-
-/// Each step kernel's index in [`STEP_KERNELS`] and [`StepKernels::pipelines`].
-pub mod kernel {
-    /// `errors.wgsl`.
-    pub const ERRORS: usize = 0;
-    /// `control.wgsl`.
-    pub const CONTROL: usize = 1;
-    /// `reduce.wgsl` (one world).
-    pub const REDUCE: usize = 2;
-    /// `grid_clear.wgsl`.
-    pub const GRID_CLEAR: usize = 3;
-    /// `grid_scan.wgsl`.
-    pub const GRID_SCAN: usize = 4;
-    /// `grid_scatter.wgsl`.
-    pub const GRID_SCATTER: usize = 5;
-    /// `reduce_lanes.wgsl` (many worlds).
-    pub const REDUCE_LANES: usize = 6;
-    /// `reduce_worlds.wgsl` (many worlds).
-    pub const REDUCE_WORLDS: usize = 7;
-    /// `wake_count.wgsl` (the rotor wake's grid).
-    pub const WAKE_COUNT: usize = 8;
-    /// `wake_scatter.wgsl`.
-    pub const WAKE_SCATTER: usize = 9;
+/// The step's kernels, in the order of [`StepKernels::pipelines`] (`k as usize`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepKernel {
+    /// `errors.wgsl`: each drone's error, its wind and what the filter senses.
+    Errors,
+    /// `control.wgsl`: the law, the filter, the cascade and the plant.
+    Control,
+    /// `reduce.wgsl`: one world's step record.
+    Reduce,
+    /// `grid_clear.wgsl`: a neighbour grid's counts zeroed (the filter's and the wake's).
+    GridClear,
+    /// `grid_scan.wgsl`: a grid's counts into slot offsets.
+    GridScan,
+    /// `grid_scatter.wgsl`: the filter's drones into their slots.
+    GridScatter,
+    /// `reduce_lanes.wgsl`: many worlds' lanes.
+    ReduceLanes,
+    /// `reduce_worlds.wgsl`: many worlds' step records.
+    ReduceWorlds,
+    /// `wake_count.wgsl`: the rotor wake's grid counts.
+    WakeCount,
+    /// `wake_scatter.wgsl`: the wake's sources into their slots.
+    WakeScatter,
 }
 
-/// The kernels among [`STEP_KERNELS`] that read the world's bits.
-const READ_WORLD: [usize; 4] = [
-    kernel::ERRORS,
-    kernel::CONTROL,
-    kernel::GRID_SCATTER,
-    kernel::WAKE_SCATTER,
-];
+impl StepKernel {
+    /// Every step kernel, in pipeline order.
+    pub const ALL: [StepKernel; 10] = [
+        StepKernel::Errors,
+        StepKernel::Control,
+        StepKernel::Reduce,
+        StepKernel::GridClear,
+        StepKernel::GridScan,
+        StepKernel::GridScatter,
+        StepKernel::ReduceLanes,
+        StepKernel::ReduceWorlds,
+        StepKernel::WakeCount,
+        StepKernel::WakeScatter,
+    ];
+
+    /// Its kernel's name (its file in `shaders/`, its entry in `kernels::KERNELS`).
+    pub const fn name(self) -> &'static str {
+        match self {
+            StepKernel::Errors => "errors",
+            StepKernel::Control => "control",
+            StepKernel::Reduce => "reduce",
+            StepKernel::GridClear => "grid_clear",
+            StepKernel::GridScan => "grid_scan",
+            StepKernel::GridScatter => "grid_scatter",
+            StepKernel::ReduceLanes => "reduce_lanes",
+            StepKernel::ReduceWorlds => "reduce_worlds",
+            StepKernel::WakeCount => "wake_count",
+            StepKernel::WakeScatter => "wake_scatter",
+        }
+    }
+
+    /// Whether it reads the world's bits (compiled again when they change).
+    pub const fn reads_world(self) -> bool {
+        matches!(
+            self,
+            StepKernel::Errors
+                | StepKernel::Control
+                | StepKernel::GridScatter
+                | StepKernel::WakeScatter
+        )
+    }
+}
 
 /// The pipeline constants of a run: the vehicle (`VEHICLE_*`), the law (`LAW_*`) and the
 /// world's bits (`WORLD_*`, `super::world_bits`).
@@ -105,7 +127,7 @@ pub struct StepBuffers {
     pub wake_table: Option<usize>,
 }
 
-/// The step's pipelines (in [`STEP_KERNELS`] order) and their bind groups.
+/// The step's pipelines (in [`StepKernel::ALL`] order) and their bind groups.
 pub struct StepKernels {
     pub pipelines: [wgpu::ComputePipeline; 10],
     /// `[errors, control][cur]`: `cur` is the state buffer read this step.
@@ -135,7 +157,7 @@ pub struct WakeGroups {
 impl StepKernels {
     /// Every step kernel compiled with `constants` and bound to `b`.
     pub fn new(dev: &wgpu::Device, b: &StepBuffers, constants: &[(&str, f64)]) -> Self {
-        let pipelines = STEP_KERNELS.map(|k| kernels::pipeline(dev, k, constants));
+        let pipelines = StepKernel::ALL.map(|k| kernels::pipeline(dev, k.name(), constants));
         Self::bind(dev, b, pipelines)
     }
 
@@ -144,20 +166,20 @@ impl StepKernels {
     /// `grid_scan`).
     pub fn recompile(&mut self, dev: &wgpu::Device, b: &StepBuffers, constants: &[(&str, f64)]) {
         let mut pipelines = self.pipelines.clone();
-        for k in READ_WORLD {
-            pipelines[k] = kernels::pipeline(dev, STEP_KERNELS[k], constants);
+        for k in StepKernel::ALL.into_iter().filter(|k| k.reads_world()) {
+            pipelines[k as usize] = kernels::pipeline(dev, k.name(), constants);
         }
         *self = Self::bind(dev, b, pipelines);
     }
 
     fn bind(dev: &wgpu::Device, b: &StepBuffers, pipelines: [wgpu::ComputePipeline; 10]) -> Self {
-        let bind = |k: usize, bufs: &[&wgpu::Buffer]| {
-            super::bind_group(dev, &pipelines[k], STEP_KERNELS[k], bufs)
+        let bind = |k: StepKernel, bufs: &[&wgpu::Buffer]| {
+            super::bind_group(dev, &pipelines[k as usize], k.name(), bufs)
         };
         let groups = [
             [0usize, 1].map(|c| {
                 bind(
-                    kernel::ERRORS,
+                    StepKernel::Errors,
                     &[
                         &b.params,
                         &b.counter,
@@ -177,7 +199,7 @@ impl StepKernels {
             [0usize, 1].map(|c| {
                 let (src, dst) = (&b.states[c], &b.states[1 - c]);
                 bind(
-                    kernel::CONTROL,
+                    StepKernel::Control,
                     &[
                         &b.params,
                         &b.counter,
@@ -203,24 +225,24 @@ impl StepKernels {
             }),
         ];
         let reduce_group = bind(
-            kernel::REDUCE,
+            StepKernel::Reduce,
             &[&b.params, &b.counter, &b.partials, &b.records],
         );
         let reduce_lanes_group = bind(
-            kernel::REDUCE_LANES,
+            StepKernel::ReduceLanes,
             &[&b.params, &b.drone_parts, &b.lane_parts],
         );
         let reduce_worlds_group = bind(
-            kernel::REDUCE_WORLDS,
+            StepKernel::ReduceWorlds,
             &[&b.params, &b.counter, &b.lane_parts, &b.records],
         );
         let grid_groups = b.table.map(|table| {
             (
                 [
-                    bind(kernel::GRID_CLEAR, &[&b.params, &b.grid]),
-                    bind(kernel::GRID_SCAN, &[&b.params, &b.grid]),
+                    bind(StepKernel::GridClear, &[&b.params, &b.grid]),
+                    bind(StepKernel::GridScan, &[&b.params, &b.grid]),
                     bind(
-                        kernel::GRID_SCATTER,
+                        StepKernel::GridScatter,
                         &[
                             &b.params, &b.counter, &b.sense, &b.grid, &b.sorted, &b.faults,
                         ],
@@ -231,15 +253,19 @@ impl StepKernels {
         });
         let wake_groups = b.wake_table.map(|table| WakeGroups {
             clear_scan: [
-                bind(kernel::GRID_CLEAR, &[&b.params, &b.wake_grid]),
-                bind(kernel::GRID_SCAN, &[&b.params, &b.wake_grid]),
+                bind(StepKernel::GridClear, &[&b.params, &b.wake_grid]),
+                bind(StepKernel::GridScan, &[&b.params, &b.wake_grid]),
             ],
             fill: [
-                [0usize, 1]
-                    .map(|c| bind(kernel::WAKE_COUNT, &[&b.params, &b.states[c], &b.wake_grid])),
                 [0usize, 1].map(|c| {
                     bind(
-                        kernel::WAKE_SCATTER,
+                        StepKernel::WakeCount,
+                        &[&b.params, &b.states[c], &b.wake_grid],
+                    )
+                }),
+                [0usize, 1].map(|c| {
+                    bind(
+                        StepKernel::WakeScatter,
                         &[
                             &b.params,
                             &b.counter,
@@ -268,25 +294,15 @@ impl StepKernels {
 
 #[cfg(test)]
 mod tests {
-    use super::{kernel, STEP_KERNELS};
+    use super::StepKernel;
 
+    /// Each kernel's place in the pipelines is its discriminant, and its name a kernel of
+    /// `kernels::KERNELS`.
     #[test]
-    fn each_kernel_index_names_its_kernel() {
-        let named = [
-            (kernel::ERRORS, "errors"),
-            (kernel::CONTROL, "control"),
-            (kernel::REDUCE, "reduce"),
-            (kernel::GRID_CLEAR, "grid_clear"),
-            (kernel::GRID_SCAN, "grid_scan"),
-            (kernel::GRID_SCATTER, "grid_scatter"),
-            (kernel::REDUCE_LANES, "reduce_lanes"),
-            (kernel::REDUCE_WORLDS, "reduce_worlds"),
-            (kernel::WAKE_COUNT, "wake_count"),
-            (kernel::WAKE_SCATTER, "wake_scatter"),
-        ];
-        assert_eq!(named.len(), STEP_KERNELS.len());
-        for (k, name) in named {
-            assert_eq!(STEP_KERNELS[k], name);
+    fn each_step_kernel_names_a_kernel_in_its_place() {
+        for (k, sk) in StepKernel::ALL.into_iter().enumerate() {
+            assert_eq!(sk as usize, k);
+            assert!(super::kernels::source(sk.name()).is_some(), "{sk:?}");
         }
     }
 }
