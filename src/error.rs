@@ -74,4 +74,20 @@ impl Error {
             source,
         }
     }
+
+    /// [`Error::Invalid`]: `key` at `line` (1-based, when known) of `path` is wrong, and
+    /// `message` says what is allowed.
+    pub fn invalid(
+        path: impl Into<PathBuf>,
+        line: Option<usize>,
+        key: impl Into<String>,
+        message: impl Into<String>,
+    ) -> Self {
+        Error::Invalid {
+            path: path.into(),
+            line,
+            key: key.into(),
+            message: message.into(),
+        }
+    }
 }

@@ -16,6 +16,7 @@ pub mod lock;
 pub mod look;
 pub mod model;
 pub mod par;
+pub mod plot;
 pub mod reference;
 pub mod render;
 pub mod report;

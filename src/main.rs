@@ -747,12 +747,6 @@ fn cmd_show(a: ShowArgs) -> Result<()> {
             format!("= {}: must be a number of seconds >= 0", a.export_dt),
         ));
     }
-    if a.seeds == Some(0) {
-        return Err(cli_error(
-            "--seeds",
-            "= 0: fly at least one seed (for one flight, leave --seeds out)".into(),
-        ));
-    }
     let start = Instant::now();
     let c = show::pipeline::check_path(&a.show, &a.world.flags())?;
     let _lock = swarmlight::lock::lock_dir(&a.out)?;

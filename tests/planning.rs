@@ -187,7 +187,7 @@ fn spread_waypoints_turn_the_dense_show_green() {
     let mut t = logo.t_start;
     while t <= logo.t_arrive {
         let pos: Vec<_> = (0..pf.n).map(|i| pf.position(i, t).0).collect();
-        let (d, _, _) = swarmlight::spatial::min_separation(&pos).unwrap();
+        let (d, _, _) = swarmlight::spatial::closest_pair(&pos, None).unwrap();
         assert!(d >= 3.0 - 1e-9, "t = {t}: {d}");
         t += 0.05;
     }

@@ -4,7 +4,7 @@
 mod common;
 use common::{multirotor_lattice, parse};
 use swarmlight::sim::{run, RunOptions};
-use swarmlight::spatial::{min_separation, min_separation_brute};
+use swarmlight::spatial::{closest_pair, min_separation_brute};
 
 #[test]
 fn thousand_multirotors_converge_and_separation_is_exact() {
@@ -34,7 +34,7 @@ fn thousand_multirotors_converge_and_separation_is_exact() {
     // reported run minimum equals brute force at the instant it was found (t = 0 here is
     // not assumed: recompute at the reported time by re-flying to it).
     let pos = be.positions().unwrap();
-    let grid = min_separation(&pos).unwrap();
+    let grid = closest_pair(&pos, None).unwrap();
     let brute = min_separation_brute(&pos).unwrap();
     assert_eq!(grid.0, brute.0, "grid {grid:?} vs brute force {brute:?}");
     assert!(

@@ -85,12 +85,12 @@ pub(crate) struct Check<'a> {
 impl Check<'_> {
     pub(crate) fn fail(&self, key: &str, message: impl Into<String>) -> Error {
         let (section, k) = key.split_once('.').unwrap_or(("", key));
-        Error::Invalid {
-            path: self.path.to_path_buf(),
-            line: line_of(self.text, section, k.split('[').next().unwrap_or(k)),
-            key: key.to_string(),
-            message: message.into(),
-        }
+        Error::invalid(
+            self.path,
+            line_of(self.text, section, k.split('[').next().unwrap_or(k)),
+            key.to_string(),
+            message,
+        )
     }
 
     /// A finite number > 0.

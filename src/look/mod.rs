@@ -105,12 +105,7 @@ pub fn error_scale(sc: &Scenario) -> f64 {
 
 /// An error in a command-line flag.
 pub fn cli_error(flag: &str, message: String) -> Error {
-    Error::Invalid {
-        path: flag.into(),
-        line: None,
-        key: flag.trim_start_matches('-').into(),
-        message,
-    }
+    Error::invalid(flag, None, flag.trim_start_matches('-'), message)
 }
 
 /// `--size WIDTHxHEIGHT` (each 1..16384 px), for frames and the renderer benchmark alike.

@@ -105,7 +105,7 @@ pub fn sphere(count: usize, radius: f64) -> Vec<DVec3> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::spatial::min_separation;
+    use crate::spatial::closest_pair;
 
     #[test]
     fn shapes_have_the_count_and_spacing() {
@@ -121,7 +121,7 @@ mod tests {
                 assert_eq!(s.len(), n);
             }
         }
-        let d = min_separation(&hex_lattice(1000, 3.0, Plane::Horizontal))
+        let d = closest_pair(&hex_lattice(1000, 3.0, Plane::Horizontal), None)
             .unwrap()
             .0;
         assert!((d - 3.0).abs() < 1e-9);

@@ -1,7 +1,7 @@
 //! The perspective camera, and its modes: fixed (the file's position and target), an
 //! audience on the ground, a view from above at an angle, or following the formation.
 
-use glam::{DMat4, DVec3, Mat4, Vec2};
+use glam::{DMat4, DVec3, Vec2};
 
 /// A perspective camera in world coordinates (m).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,11 +105,6 @@ impl Camera {
         let view = DMat4::look_at_rh(self.position - origin, self.target - origin, self.up);
         let proj = DMat4::perspective_rh(self.fov_y_deg.to_radians(), aspect, NEAR, FAR);
         proj * view
-    }
-
-    /// `view_proj` in f32 for the shaders.
-    pub fn view_proj_f32(&self, origin: DVec3, aspect: f64) -> Mat4 {
-        self.view_proj(origin, aspect).as_mat4()
     }
 
     /// Focal length in pixels for an image `height` pixels tall.

@@ -130,8 +130,3 @@ impl FrameWriter {
         }
     }
 }
-
-/// Writes one RGBA8 frame as PNG, atomically.
-pub fn write_png(path: &Path, rgba: &[u8], w: u32, h: u32) -> Result<()> {
-    write_atomic(path, &encode_png(rgba, w, h)?)
-}

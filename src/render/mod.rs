@@ -502,15 +502,31 @@ impl Renderer {
     }
 }
 
-/// sRGB encoding of a linear value in [0, 1] (what the Rgba8UnormSrgb target does).
-pub fn srgb_encode(x: f64) -> f64 {
-    let x = x.clamp(0.0, 1.0);
-    if x <= 0.0031308 {
-        12.92 * x
-    } else {
-        1.055 * x.powf(1.0 / 2.4) - 0.055
-    }
+/// IEC 61966-2-1's transfer curve, one text for both precisions.
+macro_rules! srgb_curve {
+    ($(#[$doc:meta])* $name:ident, $t:ty) => {
+        $(#[$doc])*
+        pub fn $name(x: $t) -> $t {
+            let x = x.clamp(0.0, 1.0);
+            if x <= 0.003_130_8 {
+                12.92 * x
+            } else {
+                1.055 * x.powf(1.0 / 2.4) - 0.055
+            }
+        }
+    };
 }
+
+srgb_curve!(
+    /// sRGB encoding of a linear value in [0, 1] (what the Rgba8UnormSrgb target does).
+    srgb_encode,
+    f64
+);
+srgb_curve!(
+    /// [`srgb_encode`] in f32 (the export's colour bytes, `show::srgb::srgb8`).
+    srgb_encode_f32,
+    f32
+);
 
 /// The CPU mirror of `tonemap.wgsl`'s empty-sky pixel at pixel centre `(px, py)`: sky or
 /// ground, tonemapped and sRGB-encoded to 8 bits.

@@ -79,12 +79,7 @@ struct Track {
 }
 
 fn invalid(at: String, message: String) -> Error {
-    Error::Invalid {
-        path: at.into(),
-        line: None,
-        key: "timeline.csv".into(),
-        message,
-    }
+    Error::invalid(at, None, "timeline.csv", message)
 }
 
 /// Parses one drone's CSV text; `at` names it in errors (`file` or `archive.zip:entry`).

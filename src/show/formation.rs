@@ -390,7 +390,7 @@ pub fn even_subset(pts: &[DVec3], n: usize) -> Result<Vec<usize>, usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::spatial::min_separation;
+    use crate::spatial::closest_pair;
 
     #[test]
     fn every_generator_gives_exactly_n() {
@@ -434,7 +434,7 @@ mod tests {
         let keep = even_subset(&pts, 500).unwrap();
         assert_eq!(keep.len(), 500);
         let sel: Vec<DVec3> = keep.iter().map(|&k| pts[k]).collect();
-        let d = min_separation(&sel).unwrap().0;
+        let d = closest_pair(&sel, None).unwrap().0;
         assert!(d >= 0.6 / 500f64.sqrt(), "min spacing {d}");
         assert_eq!(even_subset(&pts[..10], 11), Err(10));
     }
@@ -474,7 +474,7 @@ mod tests {
             let keep = even_subset(pts, n).unwrap();
             assert_eq!(keep.len(), n, "{name}");
             let sel: Vec<DVec3> = keep.iter().map(|&k| pts[k]).collect();
-            let d = min_separation(&sel).unwrap().0;
+            let d = closest_pair(&sel, None).unwrap().0;
             assert!(d >= least, "{name}: min spacing {d} < {least}");
         }
     }

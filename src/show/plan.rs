@@ -16,7 +16,7 @@ use crate::error::{Error, Result};
 use crate::reference::profile::{Profile, SCurve};
 use crate::reference::shapes::{self, Plane};
 use crate::reference::{blend, Segment, QUINTIC_PEAK_ACCEL, QUINTIC_PEAK_SPEED};
-use crate::spatial::min_separation;
+use crate::spatial::closest_pair;
 use crate::spatial::motion::{closest, MotionTree};
 use glam::DVec3;
 use serde::Serialize;
@@ -307,8 +307,8 @@ pub fn capt_timed(
     t1: f64,
     profile: Profile,
 ) -> Capt {
-    let start = min_separation(a).map_or(f64::INFINITY, |m| m.0);
-    let goal = min_separation(b).map_or(f64::INFINITY, |m| m.0);
+    let start = closest_pair(a, None).map_or(f64::INFINITY, |m| m.0);
+    let goal = closest_pair(b, None).map_or(f64::INFINITY, |m| m.0);
     // Every pair within 2 d_min at its closest approach, in closed form: the minimum below
     // that is exact, and the pairs at risk are all the pairs below d_min.
     let mut cand = Vec::new();
@@ -581,8 +581,17 @@ fn spread_legs(
     best
 }
 
-/// What [`keep_apart`] planned: the legs, their check, the note, the spread factors.
-type KeptApart = (Vec<Leg>, Capt, Option<String>, [f64; 2]);
+/// What [`keep_apart`] planned.
+struct KeptApart {
+    /// The legs of the transition.
+    legs: Vec<Leg>,
+    /// Their check.
+    capt: Capt,
+    /// What was done and what the other way would have cost (None: nothing was needed).
+    note: Option<String>,
+    /// The spread factors of the start and the goal (1: not spread).
+    spread: [f64; 2],
+}
 
 /// A transition whose synchronised lines `direct` (from `a`, checked by `sync`) break the
 /// minimum distance: start delays and spread waypoints (`slow` and `ground` as for
@@ -644,7 +653,12 @@ fn keep_apart(
                 levels: lv,
                 ..direct
             };
-            (vec![leg], c, Some(head + &why + &alt), [1.0, 1.0])
+            KeptApart {
+                legs: vec![leg],
+                capt: c,
+                note: Some(head + &why + &alt),
+                spread: [1.0, 1.0],
+            }
         }
         (delays, Some((legs, c, (fa, fb)))) => {
             let side = |f: f64, on_ground: bool, what: &str| {
@@ -671,7 +685,12 @@ fn keep_apart(
                 "{head}through {which} (+{:.1} s; {alt})",
                 arrival(&legs) - t - dur
             );
-            (legs, c, Some(note), [fa, fb])
+            KeptApart {
+                legs,
+                capt: c,
+                note: Some(note),
+                spread: [fa, fb],
+            }
         }
         (Err(why), _) => {
             let no_spread = if show.method == Method::StartDelays {
@@ -681,7 +700,12 @@ fn keep_apart(
             };
             let note =
                 format!("{head}{why}; {no_spread}; change the formations or their placement");
-            (vec![direct], sync, Some(note), [1.0, 1.0])
+            KeptApart {
+                legs: vec![direct],
+                capt: sync,
+                note: Some(note),
+                spread: [1.0, 1.0],
+            }
         }
         (Ok(_), None) => unreachable!("start delays are taken when no spread fits"),
     }
@@ -718,7 +742,22 @@ fn scene_colors(lights: &SceneLights, f: &Formation) -> Vec<[f32; 3]> {
 
 /// One step of the timeline before timing: name, formation, colours, timing, hold (s),
 /// line and key of its timing (for messages).
-type Step = (String, Formation, Vec<[f32; 3]>, Timing, f64, usize, String);
+/// One transition the planner makes, in show order: to a scene's formation, or the landing.
+struct Step {
+    /// The scene's name (`land` for the landing).
+    name: String,
+    /// The formation it reaches.
+    formation: Formation,
+    /// Each formation point's colour.
+    colors: Vec<[f32; 3]>,
+    /// Its timing (`auto` or seconds).
+    timing: Timing,
+    /// The hold after it, s.
+    hold_s: f64,
+    /// The line of its `transition_s` (0: none), and that key, for errors.
+    line: usize,
+    key: String,
+}
 
 /// Plans `show`. Errors name the scene (file, line, key) and what to change.
 pub fn plan(show: &Show) -> Result<Plan> {
@@ -728,14 +767,11 @@ pub fn plan(show: &Show) -> Result<Plan> {
     let start = Instant::now();
     let n = show.drones;
     let d_min = show.limits.min_distance_m;
-    let fail = |line: usize, key: String, message: String| Error::Invalid {
-        path: show.path.clone(),
-        line: (line > 0).then_some(line),
-        key,
-        message,
+    let fail = |line: usize, key: String, message: String| {
+        Error::invalid(show.path.clone(), (line > 0).then_some(line), key, message)
     };
     let grid = takeoff_grid(show);
-    if let Some((d, i, j)) = min_separation(&grid) {
+    if let Some((d, i, j)) = closest_pair(&grid, None) {
         if d < d_min {
             return Err(fail(0, "takeoff.spacing_m".into(), format!("= {}: takeoff points {i} and {j} are {d:.3} m apart, below limits.min_distance_m = {d_min} m", show.takeoff_spacing_m)));
         }
@@ -754,7 +790,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
     let built = crate::par::map(show.scenes.len(), |k| {
         let sc = &show.scenes[k];
         build(&sc.source, n, &sc.placement).map(|f| {
-            let spacing = min_separation(&f.points);
+            let spacing = closest_pair(&f.points, None);
             (f, spacing)
         })
     });
@@ -775,7 +811,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
                 .iter()
                 .map(|p| DVec3::new(p.x, p.y, p.z * d_min / v))
                 .collect();
-            if let Some((d, i, j)) = min_separation(&tall).filter(|s| s.0 < d_min) {
+            if let Some((d, i, j)) = closest_pair(&tall, None).filter(|s| s.0 < d_min) {
                 let (a, b) = (f.points[i], f.points[j]);
                 return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
                     "({} {:?}): points {i} and {j} of the formation are {:.2} m apart in height and {:.2} m across, inside the {d_min} m wide, {v} m tall volume of limits.min_vertical_m (scaled distance {d:.3} m): spread its layers {v} m apart or stagger them {d_min} m sideways",
@@ -784,32 +820,32 @@ pub fn plan(show: &Show) -> Result<Plan> {
             }
         }
         let c = scene_colors(&sc.lights, &f);
-        steps.push((
-            sc.name.clone(),
-            f,
-            c,
-            sc.transition,
-            sc.hold_s,
-            sc.transition_line,
-            format!("scene[{k}].transition_s"),
-        ));
+        steps.push(Step {
+            name: sc.name.clone(),
+            formation: f,
+            colors: c,
+            timing: sc.transition,
+            hold_s: sc.hold_s,
+            line: sc.transition_line,
+            key: format!("scene[{k}].transition_s"),
+        });
     }
     let formation_s = t_build.elapsed().as_secs_f64();
     if show.land {
-        let last = steps.last().map(|s| s.2.clone()).unwrap_or_default();
+        let last = steps.last().map(|s| s.colors.clone()).unwrap_or_default();
         let f = Formation {
             points: grid.clone(),
             colors: None,
         };
-        steps.push((
-            "land".into(),
-            f,
-            last,
-            Timing::Auto,
-            0.0,
-            0,
-            "sim.land".into(),
-        ));
+        steps.push(Step {
+            name: "land".into(),
+            formation: f,
+            colors: last,
+            timing: Timing::Auto,
+            hold_s: 0.0,
+            line: 0,
+            key: "sim.land".into(),
+        });
     }
     let n_steps = steps.len();
     // Every transition's assignment at once, on every core: a transition starts from the
@@ -820,17 +856,26 @@ pub fn plan(show: &Show) -> Result<Plan> {
         let from = if k == 0 {
             &grid
         } else {
-            &steps[k - 1].1.points
+            &steps[k - 1].formation.points
         };
         // In the kept volume's coordinates: an assignment optimal there is CAPT's, whose
         // synchronised lines keep the ellipsoid as they keep a sphere.
-        assign(&kept(show, from), &kept(show, &steps[k].1.points))
+        assign(&kept(show, from), &kept(show, &steps[k].formation.points))
     });
     let assignment_s = t_assign.elapsed().as_secs_f64();
     // `at[i]`: the index of drone i's position among the current transition's start points.
     let mut at: Vec<usize> = (0..n).collect();
     let steps = steps.into_iter().zip(assigned);
-    for (k, ((name, f, c, timing, hold, line, key), a)) in steps.enumerate() {
+    for (k, (step, a)) in steps.enumerate() {
+        let Step {
+            name,
+            formation: f,
+            colors: c,
+            timing,
+            hold_s: hold,
+            line,
+            key,
+        } = step;
         let target: Vec<usize> = at.iter().map(|&p| a.target_of[p]).collect();
         let goal: Vec<DVec3> = target.iter().map(|&j| f.points[j]).collect();
         let col: Vec<[f32; 3]> = target.iter().map(|&j| c[j]).collect();
@@ -853,7 +898,8 @@ pub fn plan(show: &Show) -> Result<Plan> {
         // Transitions keep the world's distance (world_fit.rs); formations are checked
         // against it after planning, with the scale factor that would fit.
         // (In the kept volume's coordinates: `stacked::kept`.)
-        let spacing = |p: &[DVec3]| min_separation(&kept(show, p)).map_or(f64::INFINITY, |m| m.0);
+        let spacing =
+            |p: &[DVec3]| closest_pair(&kept(show, p), None).map_or(f64::INFINITY, |m| m.0);
         let d = super::world_fit::transition_distance_m(show, spacing(&current), spacing(&goal));
         let sync = capt_timed(
             &kept(show, &current),
@@ -864,13 +910,23 @@ pub fn plan(show: &Show) -> Result<Plan> {
             profile,
         );
         let direct = Leg::moving(&goal, &col, t, dur, profile);
-        let (legs, capt, note, spread) = if show.collision_free && sync.pairs_at_risk > 0 {
+        let KeptApart {
+            legs,
+            capt,
+            note,
+            spread,
+        } = if show.collision_free && sync.pairs_at_risk > 0 {
             let ground = (k == 0, show.land && k == n_steps - 1);
             let slow = if auto { 1.0 } else { dur / req.max(1e-9) };
             let start_colors = &colors[colors.len() - n..];
             keep_apart(show, (&current, start_colors), direct, sync, slow, ground)
         } else {
-            (vec![direct], sync, None, [1.0, 1.0])
+            KeptApart {
+                legs: vec![direct],
+                capt: sync,
+                note: None,
+                spread: [1.0, 1.0],
+            }
         };
         let closest_approach_s = t_apart.elapsed().as_secs_f64();
         let stagger = (legs[0].seg.levels.max(1), legs[0].seg.stagger_s);

@@ -7,7 +7,7 @@ use super::file::Limits;
 use super::plan::Plan;
 use super::rows::thousandths;
 use crate::reference::profile::Profile;
-use crate::spatial::min_separation;
+use crate::spatial::closest_pair;
 use glam::DVec3;
 use serde::Serialize;
 
@@ -65,6 +65,11 @@ pub struct Report {
 }
 
 impl Report {
+    /// The item named `name` (one of [`item`]'s, or another check's).
+    pub fn item(&self, name: &str) -> Option<&Item> {
+        self.items.iter().find(|i| i.name == name)
+    }
+
     /// Whether every limit holds.
     pub fn ok(&self) -> bool {
         self.items.iter().all(|i| i.ok)
@@ -100,8 +105,65 @@ impl Report {
     }
 }
 
-/// A worst value: (value, drones, time s).
-type Worst = (f64, Vec<usize>, f64);
+/// The names of the limit items every report (plan and flight) starts with, in this order.
+pub mod item {
+    /// The item `min distance (m)`.
+    pub const MIN_DISTANCE: &str = "min distance (m)";
+    /// The item `horizontal speed (m/s)`.
+    pub const HORIZONTAL_SPEED: &str = "horizontal speed (m/s)";
+    /// The item `climb rate (m/s)`.
+    pub const CLIMB: &str = "climb rate (m/s)";
+    /// The item `descent rate (m/s)`.
+    pub const DESCENT: &str = "descent rate (m/s)";
+    /// The item `acceleration (m/s²)`.
+    pub const ACCELERATION: &str = "acceleration (m/s²)";
+    /// The item `altitude ceiling (m)`.
+    pub const CEILING: &str = "altitude ceiling (m)";
+    /// The item `altitude floor (m)`.
+    pub const FLOOR: &str = "altitude floor (m)";
+    /// The motion and altitude limits (all but the distance).
+    pub const MOTION: [&str; 6] = [
+        HORIZONTAL_SPEED,
+        CLIMB,
+        DESCENT,
+        ACCELERATION,
+        CEILING,
+        FLOOR,
+    ];
+}
+
+/// A worst value, the drones that have it, and when.
+#[derive(Clone, Debug)]
+struct Worst {
+    /// The value (in the limit's unit).
+    value: f64,
+    /// The drones.
+    drones: Vec<usize>,
+    /// When, s.
+    time_s: f64,
+}
+
+impl Worst {
+    /// `value` so far, no drone yet.
+    fn start(value: f64) -> Self {
+        Worst {
+            value,
+            drones: vec![],
+            time_s: 0.0,
+        }
+    }
+
+    /// Takes `value` of `drones` at `t` when `better` says it is worse than the one kept.
+    fn offer(&mut self, value: f64, drones: &[usize], t: f64, better: bool) {
+        if better {
+            *self = Worst {
+                value,
+                drones: drones.to_vec(),
+                time_s: t,
+            };
+        }
+    }
+}
 
 /// Resolution of the flight checks: 1 mm on distances and altitudes, 1 mm/s on speeds,
 /// 1 mm/s² on accelerations — below it the simulated values are tracking noise (a landing
@@ -122,52 +184,45 @@ struct Worsts {
 
 impl Worsts {
     fn new() -> Self {
-        let z = || (0.0, vec![], 0.0);
         Self {
-            dist: (f64::INFINITY, vec![], 0.0),
-            vh: z(),
-            up: z(),
-            down: z(),
-            acc: z(),
-            top: (f64::NEG_INFINITY, vec![], 0.0),
-            bottom: (f64::INFINITY, vec![], 0.0),
+            dist: Worst::start(f64::INFINITY),
+            vh: Worst::start(0.0),
+            up: Worst::start(0.0),
+            down: Worst::start(0.0),
+            acc: Worst::start(0.0),
+            top: Worst::start(f64::NEG_INFINITY),
+            bottom: Worst::start(f64::INFINITY),
         }
     }
 
     fn distance(&mut self, d: f64, pair: [usize; 2], t: f64) {
-        if d < self.dist.0 {
-            self.dist = (d, pair.to_vec(), t);
-        }
+        let better = d < self.dist.value;
+        self.dist.offer(d, &pair, t, better);
     }
 
     /// Drone `i`'s velocity `v` (m/s) at `t`: horizontal speed, climb and descent.
     fn velocity(&mut self, i: usize, v: DVec3, t: f64) {
         let h = (v.x * v.x + v.y * v.y).sqrt();
-        if h > self.vh.0 {
-            self.vh = (h, vec![i], t);
-        }
-        if v.z > self.up.0 {
-            self.up = (v.z, vec![i], t);
-        }
-        if -v.z > self.down.0 {
-            self.down = (-v.z, vec![i], t);
-        }
+        let (vh, up, down) = (
+            h > self.vh.value,
+            v.z > self.up.value,
+            -v.z > self.down.value,
+        );
+        self.vh.offer(h, &[i], t, vh);
+        self.up.offer(v.z, &[i], t, up);
+        self.down.offer(-v.z, &[i], t, down);
     }
 
     fn accel(&mut self, i: usize, a: f64, t: f64) {
-        if a > self.acc.0 {
-            self.acc = (a, vec![i], t);
-        }
+        let better = a > self.acc.value;
+        self.acc.offer(a, &[i], t, better);
     }
 
     fn altitudes(&mut self, pos: &[DVec3], t: f64) {
         for (i, p) in pos.iter().enumerate() {
-            if p.z > self.top.0 {
-                self.top = (p.z, vec![i], t);
-            }
-            if p.z < self.bottom.0 {
-                self.bottom = (p.z, vec![i], t);
-            }
+            let (top, bottom) = (p.z > self.top.value, p.z < self.bottom.value);
+            self.top.offer(p.z, &[i], t, top);
+            self.bottom.offer(p.z, &[i], t, bottom);
         }
     }
 
@@ -176,9 +231,9 @@ impl Worsts {
         let item = |name: &str, limit: f64, w: &Worst, ok: bool| Item {
             name: name.into(),
             limit,
-            worst: w.0,
-            drones: w.1.clone(),
-            time_s: w.2,
+            worst: w.value,
+            drones: w.drones.clone(),
+            time_s: w.time_s,
             ok,
             over_s: None,
             envelope: None,
@@ -187,46 +242,41 @@ impl Worsts {
             source: source.into(),
             items: vec![
                 item(
-                    "min distance (m)",
+                    item::MIN_DISTANCE,
                     l.min_distance_m,
                     &self.dist,
-                    self.dist.0 + eps >= l.min_distance_m,
+                    self.dist.value + eps >= l.min_distance_m,
                 ),
                 item(
-                    "horizontal speed (m/s)",
+                    item::HORIZONTAL_SPEED,
                     l.v_max_h,
                     &self.vh,
-                    self.vh.0 <= l.v_max_h + eps,
+                    self.vh.value <= l.v_max_h + eps,
                 ),
+                item(item::CLIMB, l.v_up, &self.up, self.up.value <= l.v_up + eps),
                 item(
-                    "climb rate (m/s)",
-                    l.v_up,
-                    &self.up,
-                    self.up.0 <= l.v_up + eps,
-                ),
-                item(
-                    "descent rate (m/s)",
+                    item::DESCENT,
                     l.v_down,
                     &self.down,
-                    self.down.0 <= l.v_down + eps,
+                    self.down.value <= l.v_down + eps,
                 ),
                 item(
-                    "acceleration (m/s²)",
+                    item::ACCELERATION,
                     l.a_max,
                     &self.acc,
-                    self.acc.0 <= l.a_max + eps,
+                    self.acc.value <= l.a_max + eps,
                 ),
                 item(
-                    "altitude ceiling (m)",
+                    item::CEILING,
                     l.ceiling_m,
                     &self.top,
-                    self.top.0 <= l.ceiling_m + eps,
+                    self.top.value <= l.ceiling_m + eps,
                 ),
                 item(
-                    "altitude floor (m)",
+                    item::FLOOR,
                     l.floor_m,
                     &self.bottom,
-                    self.bottom.0 + eps >= l.floor_m,
+                    self.bottom.value + eps >= l.floor_m,
                 ),
             ],
         }
@@ -268,7 +318,7 @@ pub fn check_plan(plan: &Plan, l: &Limits) -> Report {
         }
         if seg.from == seg.to {
             // A hold: the formation's own spacing.
-            if let Some((d, i, j)) = min_separation(plan.keyframe(seg.to)) {
+            if let Some((d, i, j)) = closest_pair(plan.keyframe(seg.to), None) {
                 w.distance(d, [i, j], seg.t0);
             }
             continue;
@@ -373,12 +423,12 @@ impl FlightMonitor {
             (&mut w.acc, e.accel),
             (&mut w.top, e.top),
         ] {
-            if let Some(i) = x.drone.filter(|_| x.value > worst.0) {
-                *worst = (x.value, vec![i], s.t);
+            if let Some(i) = x.drone.filter(|_| x.value > worst.value) {
+                worst.offer(x.value, &[i], s.t, true);
             }
         }
-        if let Some(i) = e.bottom.drone.filter(|_| e.bottom.value < w.bottom.0) {
-            w.bottom = (e.bottom.value, vec![i], s.t);
+        if let Some(i) = e.bottom.drone.filter(|_| e.bottom.value < w.bottom.value) {
+            w.bottom.offer(e.bottom.value, &[i], s.t, true);
         }
     }
 
@@ -409,10 +459,10 @@ impl FlightMonitor {
                 ),
                 None => (
                     "collision (centres within drones.size_m)".into(),
-                    d.0,
-                    d.1.clone(),
-                    d.2,
-                    d.0 >= size || d.0.is_nan(),
+                    d.value,
+                    d.drones.clone(),
+                    d.time_s,
+                    d.value >= size || d.value.is_nan(),
                 ),
             };
             let item = Item {
@@ -488,7 +538,10 @@ pub fn filter_warning(
     planned: &Report,
     flown: &Report,
 ) -> Option<String> {
-    let (p, f) = (&planned.items[0], &flown.items[0]);
+    let (p, f) = (
+        planned.item(item::MIN_DISTANCE)?,
+        flown.item(item::MIN_DISTANCE)?,
+    );
     (sc.filter.is_some() && f.fails() && p.ok).then(|| {
         format!(
             "the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: the filter pushed drones together (README, \"The filter against the plan\"); fly it with [safety] filter = \"none\" to compare",

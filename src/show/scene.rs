@@ -81,11 +81,13 @@ pub(super) fn scene_line(text: &str, k: usize, key: &str) -> Option<usize> {
 }
 
 pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene) -> Result<Scene> {
-    let at = |key: &str, message: String| Error::Invalid {
-        path: ck.path.to_path_buf(),
-        line: scene_line(text, k, key),
-        key: format!("scene[{k}].{key}"),
-        message,
+    let at = |key: &str, message: String| {
+        Error::invalid(
+            ck.path,
+            scene_line(text, k, key),
+            format!("scene[{k}].{key}"),
+            message,
+        )
     };
     let pos = |key: &str, v: Option<f64>, def: Option<f64>| -> Result<f64> {
         match v.or(def) {

@@ -3,15 +3,10 @@
 
 use std::sync::OnceLock;
 
-/// A linear light level in 0..1 as an 8-bit sRGB value (IEC 61966-2-1's transfer curve).
+/// A linear light level in 0..1 as an 8-bit sRGB value (IEC 61966-2-1's transfer curve,
+/// `render::srgb_encode_f32`: the frames' curve in f32).
 pub fn srgb8(x: f32) -> u8 {
-    let x = x.clamp(0.0, 1.0);
-    let s = if x <= 0.003_130_8 {
-        12.92 * x
-    } else {
-        1.055 * x.powf(1.0 / 2.4) - 0.055
-    };
-    (s * 255.0).round() as u8
+    (crate::render::srgb_encode_f32(x) * 255.0).round() as u8
 }
 
 /// Where [`srgb8`] steps up: `steps[v - 1]` is the least `x` in `0..=1` with

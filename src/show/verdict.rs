@@ -11,9 +11,9 @@
 
 use super::file::Show;
 use super::plan::Plan;
-use crate::compare::plot::{err, png, tidy};
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
+use crate::plot::{err, png, tidy};
 use crate::sim::fleet::{Fleet, Lane};
 use plotters::prelude::*;
 use serde::Serialize;
@@ -47,6 +47,25 @@ pub struct EventVerdict {
     pub below_min: usize,
 }
 
+/// A limit a flight went over; written as `[what, worst, limit, seconds over]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Over {
+    /// The item's name (`safety::item`).
+    pub what: String,
+    /// Its worst value.
+    pub worst: f64,
+    /// The limit.
+    pub limit: f64,
+    /// Seconds over it.
+    pub over_s: f64,
+}
+
+impl Serialize for Over {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        (&self.what, self.worst, self.limit, self.over_s).serialize(s)
+    }
+}
+
 /// One seed's flight.
 #[derive(Clone, Debug, Serialize)]
 pub struct SeedFlight {
@@ -64,8 +83,8 @@ pub struct SeedFlight {
     pub worst_error_m: f64,
     /// RMS tracking error at the end, m.
     pub rms_error_m: f64,
-    /// Limits the flight went over: (what, worst, limit, seconds over).
-    pub over: Vec<(String, f64, f64, f64)>,
+    /// Limits the flight went over.
+    pub over: Vec<Over>,
     /// Whether the flight fails the verdict (see `safety::Item::fails`).
     pub fails: bool,
     /// Drone-periods in which the safety filter acted.
@@ -194,7 +213,12 @@ impl Verdict {
                 .iter()
                 // The worst value to the flight checks' resolution (1 mm/s, 1 mm/s²), as the
                 // safety table prints it: at two decimals 2.003 read as "2.00 > 2.00".
-                .map(|(n, w, l, t)| format!("{n} {w:.3} > {l:.2} for {t:.1} s"))
+                .map(|o| {
+                    format!(
+                        "{} {:.3} > {:.2} for {:.1} s",
+                        o.what, o.worst, o.limit, o.over_s
+                    )
+                })
                 .collect();
             s += &format!(
                 "| {} | {:.3} | {:.1} | {} | {:.3} | {} | {} |\n",
@@ -290,7 +314,9 @@ fn fly_seed_on(
         }
     })?;
     let (out, rep, impacts) = (flight.output, flight.report, flight.impacts);
-    let dist = &rep.items[0];
+    let dist = rep
+        .item(super::safety::item::MIN_DISTANCE)
+        .ok_or_else(|| Error::Backend("the flight's report has no distance item".into()))?;
     let events = event_windows(&sc.world)
         .into_iter()
         .map(|(_, t0, t1)| {
@@ -321,13 +347,16 @@ fn fly_seed_on(
         collisions: m.collisions.len(),
         worst_error_m: m.worst_error_m,
         rms_error_m: m.final_rms_error_m,
-        over: rep
-            .items
+        over: super::safety::item::MOTION
             .iter()
-            .skip(1)
-            .take(6)
+            .filter_map(|&name| rep.item(name))
             .filter(|i| !i.ok)
-            .map(|i| (i.name.clone(), i.worst, i.limit, i.over_s.unwrap_or(0.0)))
+            .map(|i| Over {
+                what: i.name.clone(),
+                worst: i.worst,
+                limit: i.limit,
+                over_s: i.over_s.unwrap_or(0.0),
+            })
             .collect(),
         fails: !rep.passes(),
         filtered: m.filter_periods,
@@ -486,12 +515,12 @@ pub fn fly_seeds(
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<Verdict> {
     if n == 0 {
-        return Err(Error::Invalid {
-            path: "--seeds".into(),
-            line: None,
-            key: "--seeds".into(),
-            message: "= 0: fly at least one seed".into(),
-        });
+        return Err(Error::invalid(
+            "--seeds",
+            None,
+            "--seeds",
+            "= 0: fly at least one seed (for one flight, leave --seeds out)",
+        ));
     }
     let seeds: Vec<u64> = (0..n as u64).map(|k| first + k).collect();
     let (flights, name, adapter) = fly_list(show, plan, &seeds, on, log)?;
@@ -611,7 +640,7 @@ fn plot(v: &Verdict, path: &Path) -> Result<()> {
                 .label(format!("{label} {y:.2} m"))
                 .legend(move |(x, yy)| PathElement::new(vec![(x, yy), (x + 20, yy)], c));
         }
-        crate::compare::plot::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+        crate::plot::legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
@@ -628,7 +657,12 @@ mod tests {
             closest_at_s: 98.0,
             worst_error_m: 0.49,
             rms_error_m: 0.1,
-            over: vec![("descent rate (m/s)".into(), 2.003, 2.0, 0.1)],
+            over: vec![Over {
+                what: "descent rate (m/s)".into(),
+                worst: 2.003,
+                limit: 2.0,
+                over_s: 0.1,
+            }],
             ..SeedFlight::quiet(2, 3.001)
         };
         let v = Verdict {

@@ -1,5 +1,5 @@
 //! The simulator: a scenario flown by a backend, step records reduced into metrics and
-//! telemetry. Backends (CPU now, GPU next) only step and reduce; everything else is here.
+//! telemetry. Backends (the CPU reference, `cpu/`, and the GPU, `gpu/`) only step and reduce; everything else is here.
 
 pub mod battery;
 pub mod collide;

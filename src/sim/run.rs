@@ -352,7 +352,12 @@ pub fn run_recorded(
     let every = opts.sample_every.unwrap_or(sc.telemetry_every).max(1);
     let mut records = Vec::with_capacity(steps);
     let mut telemetry = Vec::with_capacity(steps / every + 2);
-    let mut sep_min = (f64::INFINITY, [0usize, 0usize], 0.0);
+    // The run's closest pair: distance (m), drones, when (s).
+    let mut sep_min = Closest {
+        d: f64::INFINITY,
+        pair: [0, 0],
+        t: 0.0,
+    };
     let mut live = Live::new(sc, steps, every);
     let mut collisions = collision_size(sc).map(|size| Collisions::new(size, sc.drones()));
     let mut dmpc = None;
@@ -407,8 +412,12 @@ pub fn run_recorded(
             }
         }
         Ok(s.closest.map_or(f64::INFINITY, |(d, i, j)| {
-            if d < sep_min.0 {
-                sep_min = (d, [i, j], s.t);
+            if d < sep_min.d {
+                sep_min = Closest {
+                    d,
+                    pair: [i, j],
+                    t: s.t,
+                };
             }
             d
         }))
@@ -488,9 +497,9 @@ pub fn run_recorded(
         Vec::new()
     };
     let mut m = Metrics {
-        min_separation_m: sep_min.0.is_finite().then_some(sep_min.0),
-        min_separation_pair: sep_min.1,
-        min_separation_time_s: sep_min.2,
+        min_separation_m: sep_min.d.is_finite().then_some(sep_min.d),
+        min_separation_pair: sep_min.pair,
+        min_separation_time_s: sep_min.t,
         ..metrics_of(sc, &*backend, &records, wall)
     };
     m.adapter = backend.adapter();
@@ -507,4 +516,15 @@ pub fn run_recorded(
         telemetry,
         records,
     })
+}
+
+/// The closest pair a run has seen.
+#[derive(Clone, Copy, Debug)]
+struct Closest {
+    /// Their distance, m.
+    d: f64,
+    /// The drones.
+    pair: [usize; 2],
+    /// When, s.
+    t: f64,
 }

@@ -108,12 +108,7 @@ impl Source {
         } else {
             format!("{full}.{key}")
         };
-        Error::Invalid {
-            path: self.path.clone(),
-            line,
-            key,
-            message,
-        }
+        Error::invalid(self.path.clone(), line, key, message)
     }
 }
 

@@ -189,12 +189,6 @@ impl Grid {
     }
 }
 
-/// Minimum distance between any two distinct points, with the pair `(d, i, j)`, `i < j`.
-/// `None` for fewer than two points. Exact: equals the brute-force minimum.
-pub fn min_separation(points: &[DVec3]) -> Option<(f64, usize, usize)> {
-    closest_pair(points, None)
-}
-
 /// Every pair `(i, j)`, `i < j`, of points closer than `r` (m), through a grid of side `r`
 /// whose occupied cells are visited with half of their neighbours (each pair of adjacent
 /// cells once); in no particular order.
@@ -241,7 +235,7 @@ mod tests {
                     )
                 })
                 .collect();
-            let a = min_separation(&pts).unwrap();
+            let a = closest_pair(&pts, None).unwrap();
             let b = min_separation_brute(&pts).unwrap();
             assert_eq!(a.0, b.0, "n = {n}");
         }
@@ -277,6 +271,6 @@ mod tests {
     #[test]
     fn coincident_points_give_zero() {
         let pts = vec![DVec3::ONE, DVec3::ZERO, DVec3::ONE];
-        assert_eq!(min_separation(&pts).unwrap().0, 0.0);
+        assert_eq!(closest_pair(&pts, None).unwrap().0, 0.0);
     }
 }

@@ -6,10 +6,10 @@
 
 use super::run::{RunResult, DONE};
 use super::Entry;
-use crate::compare::plot::{err, png};
 use crate::compare::Summary;
 use crate::error::{Error, Result};
 use crate::io::write_atomic;
+use crate::plot::{err, png};
 use plotters::prelude::*;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -244,7 +244,7 @@ fn plot(path: &Path, pts: &[Point], limit: f64) -> Result<()> {
                 .x_labels(2 * n + 1)
                 .x_label_formatter(&label)
                 .y_desc(desc)
-                .y_label_formatter(&|y| crate::compare::plot::tidy(*y))
+                .y_label_formatter(&|y| crate::plot::tidy(*y))
                 .draw()
                 .map_err(err)?;
             let c = if k == 0 {

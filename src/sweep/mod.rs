@@ -289,11 +289,13 @@ pub fn slice(
     let (i, what) = match (index, from_env) {
         (Some(i), _) => (i, "--index".to_string()),
         (None, Some((var, x))) => (
-            x.trim().parse::<usize>().map_err(|_| Error::Invalid {
-                path: var.clone().into(),
-                line: None,
-                key: var.clone(),
-                message: format!("= {x:?}: must be a task index (0, 1, ...)"),
+            x.trim().parse::<usize>().map_err(|_| {
+                Error::invalid(
+                    var.clone(),
+                    None,
+                    var.clone(),
+                    format!("= {x:?}: must be a task index (0, 1, ...)"),
+                )
             })?,
             var,
         ),

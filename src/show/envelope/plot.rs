@@ -45,7 +45,7 @@ impl SitePicture {
 /// The top view: fence, audience areas, the show's footprint and every impact over all
 /// seeds and cells (north up, east right: x north is drawn up, y west is drawn left).
 pub(super) fn site_png(e: &Envelope, p: &SitePicture, path: &std::path::Path) -> Result<()> {
-    use crate::compare::plot::{err, png};
+    use crate::plot::{err, png};
     use plotters::prelude::*;
     let impacts: Vec<[f64; 2]> = e
         .directions
@@ -136,7 +136,7 @@ pub(super) fn site_png(e: &Envelope, p: &SitePicture, path: &std::path::Path) ->
             .map_err(err)?
             .label("impact points (all cells and seeds)")
             .legend(|(x, y)| Cross::new((x + 10, y), 4, RED.stroke_width(2)));
-        crate::compare::plot::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
+        crate::plot::legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     })
 }
@@ -144,7 +144,7 @@ pub(super) fn site_png(e: &Envelope, p: &SitePicture, path: &std::path::Path) ->
 /// The polar chart: per direction the highest wind that holds (north up, east right), the
 /// speeds' rings, and the drone's own limit.
 pub(super) fn plot(e: &Envelope, path: &std::path::Path) -> Result<()> {
-    use crate::compare::plot::{err, png};
+    use crate::plot::{err, png};
     use plotters::prelude::*;
     let top = e
         .directions
@@ -220,7 +220,7 @@ pub(super) fn plot(e: &Envelope, path: &std::path::Path) -> Result<()> {
         chart
             .draw_series(pts.iter().map(|&p| Circle::new(p, 4, RED.filled())))
             .map_err(err)?;
-        crate::compare::plot::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
+        crate::plot::legend(&mut chart, SeriesLabelPosition::LowerRight)?;
         Ok(())
     })
 }

@@ -215,12 +215,12 @@ mod tests {
         // without a flight, and the walk goes on to the next direction.
         let refusing = |v: [f64; 3]| {
             if glam::DVec3::from_array(v).length() > 2.5 {
-                Err(Error::Invalid {
-                    path: "f.toml".into(),
-                    line: Some(3),
-                    key: "wind.mean_mps".into(),
-                    message: "= 3 m/s: too much".into(),
-                })
+                Err(Error::invalid(
+                    "f.toml",
+                    Some(3),
+                    "wind.mean_mps",
+                    "= 3 m/s: too much",
+                ))
             } else {
                 cell_show(v)
             }

@@ -70,12 +70,7 @@ struct Archive<'a> {
 
 impl Archive<'_> {
     fn fail(&self, key: &str, message: impl Into<String>) -> Error {
-        Error::Invalid {
-            path: self.path.to_path_buf(),
-            line: None,
-            key: key.into(),
-            message: message.into(),
-        }
+        Error::invalid(self.path, None, key, message)
     }
 
     /// Entry `name` parsed as JSON.
@@ -404,19 +399,21 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         .map_err(|e| Error::io(path, e))?
         .len();
     if len > MAX_FILE_BYTES {
-        return Err(Error::Invalid {
-            path: path.to_path_buf(),
-            line: None,
-            key: "timeline.skyc".into(),
-            message: format!("is {len} bytes, more than {MAX_FILE_BYTES} (1 GiB)"),
-        });
+        return Err(Error::invalid(
+            path,
+            None,
+            "timeline.skyc",
+            format!("is {len} bytes, more than {MAX_FILE_BYTES} (1 GiB)"),
+        ));
     }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    let zip = zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| Error::Invalid {
-        path: path.to_path_buf(),
-        line: None,
-        key: "timeline.skyc".into(),
-        message: format!("is not a zip archive ({e}): a .skyc is a zip holding show.json"),
+    let zip = zip::ZipArchive::new(std::io::Cursor::new(bytes)).map_err(|e| {
+        Error::invalid(
+            path,
+            None,
+            "timeline.skyc",
+            format!("is not a zip archive ({e}): a .skyc is a zip holding show.json"),
+        )
     })?;
     let mut a = Archive { path, zip };
     let text = a.text("show.json", "show.json")?;

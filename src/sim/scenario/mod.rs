@@ -141,7 +141,7 @@ fn check_start(
         ));
     }
     if let VehicleSpec::Multirotor(m) = vehicle {
-        if let Some((d, i, j)) = crate::spatial::min_separation(&start) {
+        if let Some((d, i, j)) = crate::spatial::closest_pair(&start, None) {
             if d < m.envelope.size_m {
                 return Err(ck.fail(
                     "formation.kind",
@@ -233,7 +233,7 @@ impl Scenario {
         let refs: Vec<DVec3> = (0..reference.offsets.len())
             .map(|i| reference.eval(&f0, i).p)
             .collect();
-        let spacing = crate::spatial::min_separation(&refs).map(|m| m.0);
+        let spacing = crate::spatial::closest_pair(&refs, None).map(|m| m.0);
         check_start(&ck, &vehicle, &refs, &initial)?;
         warnings.extend(filter::spacing_warning(&filter, spacing, "the formation"));
         if law == Law::Dmpc && (!world.is_calm() || filter.is_some()) {
