@@ -295,136 +295,19 @@ impl Show {
         let file: ShowToml = toml::from_str(text).map_err(|e| parse_error(text, path, &e))?;
         let ck = Check { path, text };
         let base = path.parent().unwrap_or(Path::new("."));
-        let l = &file.limits;
-        let (animation, validation) = match &file.timeline {
-            None => (None, Default::default()),
-            Some(t) => {
-                let key = if t.skyc.is_some() {
-                    "timeline.skyc"
-                } else {
-                    "timeline.csv"
-                };
-                if !file.scene.is_empty() {
-                    return Err(ck.fail(
-                        key,
-                        "and [[scene]] exclude each other: a timeline is the whole show",
-                    ));
-                }
-                match (&t.csv, &t.skyc) {
-                    (Some(csv), None) => (
-                        Some(std::sync::Arc::new(super::animation::read(&base.join(csv))?)),
-                        Default::default(),
-                    ),
-                    (None, Some(skyc)) => {
-                        // The descent to a landAt spot is timed at the limits as written
-                        // (Skybrush's defaults where the file gives none).
-                        let v_down = l.v_down.filter(|v| *v > 0.0).unwrap_or(2.0);
-                        let v_h = l.v_max_h.filter(|v| *v > 0.0).unwrap_or(8.0);
-                        let im = super::skyc::read::read(&base.join(skyc), v_down, v_h)?;
-                        (Some(std::sync::Arc::new(im.animation)), im.validation)
-                    }
-                    _ => {
-                        return Err(ck.fail(
-                            "timeline",
-                            "takes exactly one of csv (a folder or zip of per-drone CSVs) and skyc (a .skyc file)",
-                        ))
-                    }
-                }
-            }
-        };
-        let count = match (file.drones.count, &animation) {
-            (Some(c), Some(a)) if c != a.len() as i64 => {
-                return Err(ck.fail(
-                    "drones.count",
-                    format!("= {c}, but the timeline holds {} drones (files)", a.len()),
-                ))
-            }
-            (_, Some(a)) => a.len() as i64,
-            (Some(c), None) => c,
-            (None, None) => return Err(ck.fail("drones.count", "is required")),
-        };
-        if !(1..=MAX_SHOW_DRONES as i64).contains(&count) {
-            return Err(ck.fail(
-                "drones.count",
-                format!("= {count}: must be an integer from 1 to {MAX_SHOW_DRONES}"),
-            ));
-        }
-        // Defaults: a .skyc's own validation settings, else Skybrush's defaults.
-        let v = validation;
-        let limits = Limits {
-            min_distance_m: ck.positive(
-                "limits.min_distance_m",
-                l.min_distance_m.or(v.min_distance_m),
-                3.0,
-            )?,
-            v_max_h: ck.positive("limits.v_max_h", l.v_max_h.or(v.v_max_h), 8.0)?,
-            v_up: ck.positive("limits.v_up", l.v_up.or(v.v_up), 3.0)?,
-            v_down: ck.positive("limits.v_down", l.v_down.or(v.v_down), 2.0)?,
-            a_max: ck.positive("limits.a_max", l.a_max.or(v.a_max), 4.0)?,
-            ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m.or(v.ceiling_m), 150.0)?,
-            floor_m: ck.finite("limits.floor_m", l.floor_m.or(v.floor_m), 0.0)?,
-            min_vertical_m: match l.min_vertical_m {
-                Some(x) => Some(ck.positive("limits.min_vertical_m", Some(x), x)?),
-                None => None,
-            },
-        };
-        let drone = crate::sim::scenario::drone::drone(
-            &ck,
-            "drones",
-            &file.drones.drone_keys(),
-            limits.a_max,
-        )?;
+        let (animation, validation) = timeline(&ck, &file, base)?;
+        let count = drone_count(&ck, &file, &animation)?;
+        let limits = limits(&ck, &file.limits, &validation)?;
+        let drone = drone_within(&ck, &file, &limits)?;
         let en = &drone.envelope;
-        if let Some(v) = limits.min_vertical_m.filter(|&v| v < en.size_m) {
-            return Err(ck.fail(
-                "limits.min_vertical_m",
-                format!(
-                    "= {v} m is below the drone's size ({} m, drones.size_m): drones that far apart vertically touch; need at least the size",
-                    en.size_m
-                ),
-            ));
-        }
-        crate::sim::scenario::drone::limits_within(
-            &ck,
-            &[
-                (
-                    "limits.v_max_h",
-                    limits.v_max_h,
-                    "drones.v_max_h",
-                    en.v_max_h,
-                ),
-                ("limits.v_up", limits.v_up, "drones.v_up", en.v_up),
-                ("limits.v_down", limits.v_down, "drones.v_down", en.v_down),
-                (
-                    "limits.a_max",
-                    limits.a_max,
-                    "g tan(drones.tilt_max_deg)",
-                    en.a_max_h().min(en.a_max_up()),
-                ),
-            ],
-        )?;
-        let (mean, profile, sigma_u) = crate::world::config::planning_wind(
-            &ck,
-            &crate::world::config::FileWorld {
-                wind: file.wind.clone(),
-                position_error: None,
-                faults: None,
-            },
-            super::wind_fit::PLANNING_ALTITUDE_M,
-        )?;
-        let wind_plan = super::wind_fit::PlanWind::new(mean, profile, sigma_u, en);
-        if let Some(w) = wind_plan.filter(|w| w.wind_h() >= w.airspeed_mps) {
-            return Err(ck.fail(
-                "wind.mean_mps",
-                format!(
-                    "= {:.1} m/s horizontally: the drone holds {:.1} m/s of airspeed ({:.0} % of its tilt's thrust against drag, {:.1} m/s kept for gusts); it cannot hold station in this wind",
-                    w.wind_h(),
-                    w.airspeed_mps,
-                    100.0 * super::wind_fit::CRUISE_SHARE,
-                    super::wind_fit::GUST_SIGMAS * w.sigma_u
-                ),
-            ));
-        }
+        // The world sections, kept as written (fly.rs resolves them against the plan's
+        // duration); the plan reads the wind's mean and the position error's sigma now.
+        let world = crate::world::config::FileWorld {
+            wind: file.wind.clone(),
+            position_error: file.position_error.clone(),
+            faults: file.faults.clone(),
+        };
+        let wind_plan = wind_plan(&ck, &world, en)?;
         if limits.floor_m >= limits.ceiling_m {
             return Err(ck.fail(
                 "limits.floor_m",
@@ -488,23 +371,12 @@ impl Show {
             drone,
             world_allowance_m: crate::sim::scenario::filter::position_allowance(
                 crate::sim::scenario::filter::position_sigmas(&ck, &file.safety)?,
-                crate::world::config::position_sigma(
-                    &ck,
-                    &crate::world::config::FileWorld {
-                        wind: None,
-                        position_error: file.position_error.clone(),
-                        faults: None,
-                    },
-                )?,
+                crate::world::config::position_sigma(&ck, &world)?,
             ),
             wind_plan,
             ki: ck.non_negative("controller.ki", file.controller.ki, 0.0)?,
             seed: file.sim.seed.unwrap_or(1),
-            world: crate::world::config::FileWorld {
-                wind: file.wind.clone(),
-                position_error: file.position_error.clone(),
-                faults: file.faults.clone(),
-            },
+            world,
             text: text.to_string(),
             scurve: ck.kind(
                 "planning.profile",
@@ -562,4 +434,162 @@ impl Show {
         show.check_site()?;
         Ok(show)
     }
+}
+
+/// `[timeline]`: the animation it imports and (a .skyc) its validation settings, the show's
+/// default limits.
+fn timeline(
+    ck: &Check,
+    file: &ShowToml,
+    base: &Path,
+) -> Result<(
+    Option<std::sync::Arc<super::animation::Animation>>,
+    super::skyc::read::Validation,
+)> {
+    let l = &file.limits;
+    match &file.timeline {
+        None => Ok((None, Default::default())),
+        Some(t) => {
+            let key = if t.skyc.is_some() {
+                "timeline.skyc"
+            } else {
+                "timeline.csv"
+            };
+            if !file.scene.is_empty() {
+                return Err(ck.fail(
+                    key,
+                    "and [[scene]] exclude each other: a timeline is the whole show",
+                ));
+            }
+            match (&t.csv, &t.skyc) {
+                (Some(csv), None) => Ok((
+                    Some(std::sync::Arc::new(super::animation::read(&base.join(csv))?)),
+                    Default::default(),
+                )),
+                (None, Some(skyc)) => {
+                    // The descent to a landAt spot is timed at the limits as written
+                    // (Skybrush's defaults where the file gives none).
+                    let v_down = l.v_down.filter(|v| *v > 0.0).unwrap_or(2.0);
+                    let v_h = l.v_max_h.filter(|v| *v > 0.0).unwrap_or(8.0);
+                    let im = super::skyc::read::read(&base.join(skyc), v_down, v_h)?;
+                    Ok((Some(std::sync::Arc::new(im.animation)), im.validation))
+                }
+                _ => {
+                    Err(ck.fail(
+                        "timeline",
+                        "takes exactly one of csv (a folder or zip of per-drone CSVs) and skyc (a .skyc file)",
+                    ))
+                }
+            }
+        }
+    }
+}
+
+/// `drones.count`, or the timeline's (they must agree when both are given).
+fn drone_count(
+    ck: &Check,
+    file: &ShowToml,
+    animation: &Option<std::sync::Arc<super::animation::Animation>>,
+) -> Result<usize> {
+    let count = match (file.drones.count, animation) {
+        (Some(c), Some(a)) if c != a.len() as i64 => {
+            return Err(ck.fail(
+                "drones.count",
+                format!("= {c}, but the timeline holds {} drones (files)", a.len()),
+            ))
+        }
+        (_, Some(a)) => a.len() as i64,
+        (Some(c), None) => c,
+        (None, None) => return Err(ck.fail("drones.count", "is required")),
+    };
+    if !(1..=MAX_SHOW_DRONES as i64).contains(&count) {
+        return Err(ck.fail(
+            "drones.count",
+            format!("= {count}: must be an integer from 1 to {MAX_SHOW_DRONES}"),
+        ));
+    }
+    Ok(count as usize)
+}
+
+/// `[limits]`; defaults: a .skyc's own validation settings `v`, else Skybrush's.
+fn limits(ck: &Check, l: &FileLimits, v: &super::skyc::read::Validation) -> Result<Limits> {
+    Ok(Limits {
+        min_distance_m: ck.positive(
+            "limits.min_distance_m",
+            l.min_distance_m.or(v.min_distance_m),
+            3.0,
+        )?,
+        v_max_h: ck.positive("limits.v_max_h", l.v_max_h.or(v.v_max_h), 8.0)?,
+        v_up: ck.positive("limits.v_up", l.v_up.or(v.v_up), 3.0)?,
+        v_down: ck.positive("limits.v_down", l.v_down.or(v.v_down), 2.0)?,
+        a_max: ck.positive("limits.a_max", l.a_max.or(v.a_max), 4.0)?,
+        ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m.or(v.ceiling_m), 150.0)?,
+        floor_m: ck.finite("limits.floor_m", l.floor_m.or(v.floor_m), 0.0)?,
+        min_vertical_m: match l.min_vertical_m {
+            Some(x) => Some(ck.positive("limits.min_vertical_m", Some(x), x)?),
+            None => None,
+        },
+    })
+}
+
+/// `[drones]`' vehicle keys (src/sim/scenario/drone.rs), the vertical minimum at least its
+/// size, and the limits within what it can do.
+fn drone_within(ck: &Check, file: &ShowToml, limits: &Limits) -> Result<crate::model::Multirotor> {
+    let drone =
+        crate::sim::scenario::drone::drone(ck, "drones", &file.drones.drone_keys(), limits.a_max)?;
+    let en = &drone.envelope;
+    if let Some(v) = limits.min_vertical_m.filter(|&v| v < en.size_m) {
+        return Err(ck.fail(
+            "limits.min_vertical_m",
+            format!(
+                "= {v} m is below the drone's size ({} m, drones.size_m): drones that far apart vertically touch; need at least the size",
+                en.size_m
+            ),
+        ));
+    }
+    crate::sim::scenario::drone::limits_within(
+        ck,
+        &[
+            (
+                "limits.v_max_h",
+                limits.v_max_h,
+                "drones.v_max_h",
+                en.v_max_h,
+            ),
+            ("limits.v_up", limits.v_up, "drones.v_up", en.v_up),
+            ("limits.v_down", limits.v_down, "drones.v_down", en.v_down),
+            (
+                "limits.a_max",
+                limits.a_max,
+                "g tan(drones.tilt_max_deg)",
+                en.a_max_h().min(en.a_max_up()),
+            ),
+        ],
+    )?;
+    Ok(drone)
+}
+
+/// The wind the plan is made for (`[wind]`'s mean, profile and turbulence at the planning
+/// altitude), refused when the drone cannot hold station in it.
+fn wind_plan(
+    ck: &Check,
+    world: &crate::world::config::FileWorld,
+    en: &crate::model::multirotor::Envelope,
+) -> Result<Option<super::wind_fit::PlanWind>> {
+    let (mean, profile, sigma_u) =
+        crate::world::config::planning_wind(ck, world, super::wind_fit::PLANNING_ALTITUDE_M)?;
+    let wind_plan = super::wind_fit::PlanWind::new(mean, profile, sigma_u, en);
+    if let Some(w) = wind_plan.filter(|w| w.wind_h() >= w.airspeed_mps) {
+        return Err(ck.fail(
+            "wind.mean_mps",
+            format!(
+                "= {:.1} m/s horizontally: the drone holds {:.1} m/s of airspeed ({:.0} % of its tilt's thrust against drag, {:.1} m/s kept for gusts); it cannot hold station in this wind",
+                w.wind_h(),
+                w.airspeed_mps,
+                100.0 * super::wind_fit::CRUISE_SHARE,
+                super::wind_fit::GUST_SIGMAS * w.sigma_u
+            ),
+        ));
+    }
+    Ok(wind_plan)
 }
