@@ -28,7 +28,8 @@ enum BackendArg {
     CpuSerial,
     /// GPU backend (wgpu); fails when no adapter exists.
     Gpu,
-    /// GPU when an adapter exists, else the CPU.
+    /// The faster for this swarm: the GPU on a hardware adapter from 5,000 drones, else
+    /// the CPU (always for DMPC or a software adapter such as llvmpipe); says which and why.
     Auto,
 }
 
@@ -561,7 +562,29 @@ fn cmd_run(a: RunArgs) -> Result<()> {
 /// `check`: validate a scenario and say what it holds.
 fn cmd_check(a: CheckArgs) -> Result<()> {
     // The look's sections are checked too.
-    let (sc, _) = swarmlight::look::load_scenario(&a.scenario)?;
+    let (sc, _) = swarmlight::look::load_scenario(&a.scenario).map_err(|e| {
+        // A show file is not a scenario: say which command reads it.
+        let text = std::fs::read_to_string(&a.scenario).unwrap_or_default();
+        let show = text.lines().any(|l| {
+            let l = l.trim();
+            l == "[[scene]]" || l == "[drones]" || l == "[timeline]"
+        });
+        match e {
+            Error::Parse {
+                path,
+                line,
+                message,
+            } if show => Error::Parse {
+                path,
+                line,
+                message: format!(
+                    "{message}\n  this is a show file ([drones], [[scene]]): `check` reads scenario files; plan and check a show with `swarmlight validate {}`",
+                    a.scenario.display()
+                ),
+            },
+            e => e,
+        }
+    })?;
     print_warnings(&a.scenario, &sc.warnings);
     println!("{}", sc.describe());
     Ok(())

@@ -6,18 +6,20 @@
 #   (change the code, build)
 #   assets/scripts/golden.sh target/release/swarmlight /tmp/after
 #   diff -r -x '*.json' /tmp/before /tmp/after   # the .norm copies stand for the JSON
-# SKIP (space-separated names) leaves cases out, e.g. SKIP="record_16k logo_10k".
+# SKIP (space-separated names) leaves cases out, e.g. SKIP="record_16k logo_10k";
+# NORMALISE_ONLY=1 redoes the .norm copies of a tree already flown.
 set -euo pipefail
 bin=${1:?usage: golden.sh BINARY OUT}
 out=${2:?usage: golden.sh BINARY OUT}
 mkdir -p "$out"
 skip=" ${SKIP:-} "
-for f in assets/scenarios/*.toml; do
+if [[ ${NORMALISE_ONLY:-0} == 1 ]]; then skip_fly=1; else skip_fly=0; fi
+for f in $( ((skip_fly)) || echo assets/scenarios/*.toml); do
   n=$(basename "$f" .toml)
   [[ $skip == *" $n "* ]] && continue
   "$bin" run "$f" --out "$out/$n" --backend cpu --quiet >"$out/$n.log" 2>&1 || echo "exit $?" >>"$out/$n.log"
 done
-for f in assets/shows/*.toml; do
+for f in $( ((skip_fly)) || echo assets/shows/*.toml); do
   n=$(basename "$f" .toml)
   [[ $skip == *" $n "* ]] && continue
   "$bin" show "$f" --out "$out/$n" --backend cpu --skyc --skybrush-csv --quiet >"$out/$n.log" 2>&1 || echo "exit $?" >>"$out/$n.log"
@@ -25,10 +27,13 @@ done
 # Timing fields (seconds of wall time, rates, dates) are dropped from the JSON and the logs.
 python3 - "$out" <<'PY'
 import json, pathlib, re, sys
-TIMING = re.compile(r"(^|_)(seconds|secs|wall|elapsed|per_s|rate_per_s|steps_per_s|drone_steps_per_s|timing|timings|phases|created|date|version|commit)($|_)")
+# Wall-clock fields: the run's and the planner's timings (phases.json is all of them).
+TIMING = re.compile(r"(^|_)(seconds|secs|wall|elapsed|per_s|timing|timings|phases|created|date|version|commit)($|_)")
+PHASES = {"planning_s", "assignment_s", "closest_approach_s", "export_s", "flight_s", "formation_s",
+          "plan_check_s", "planning_other_s", "setup_s", "total_s"}
 def clean(x):
     if isinstance(x, dict):
-        return {k: clean(v) for k, v in x.items() if not TIMING.search(k) and not k.endswith("_s_wall")}
+        return {k: clean(v) for k, v in x.items() if not TIMING.search(k) and k not in PHASES}
     if isinstance(x, list):
         return [clean(v) for v in x]
     return x
@@ -37,5 +42,6 @@ for p in root.rglob("*.json"):
     p.with_suffix(".norm").write_text(json.dumps(clean(json.loads(p.read_text())), indent=1, sort_keys=True))
 for p in root.glob("*.log"):
     text = re.sub(r"[0-9.]+e?[0-9]* ?(s|µs|us|ms)\b|[0-9.]+e[0-9]+ drone-steps/s|in [0-9.]+ s", "T", p.read_text())
+    text = text.replace(str(root), "OUT")
     p.write_text(text)
 PY

@@ -222,13 +222,13 @@ fn columns(csv: &str) -> (Vec<String>, Vec<Vec<f64>>) {
 /// telemetry columns, positions (samples, N, 3) or None, their times or None, backend
 /// notice or None).
 #[pyfunction]
-#[pyo3(signature = (text, path, backend="auto", duration=None, progress=true, keep_positions=false))]
+#[pyo3(signature = (text, path, backend=None, duration=None, progress=true, keep_positions=false))]
 #[allow(clippy::type_complexity)]
 fn run<'py>(
     py: Python<'py>,
     text: &str,
     path: &str,
-    backend: &str,
+    backend: Option<&str>,
     duration: Option<f64>,
     progress: bool,
     keep_positions: bool,
@@ -239,7 +239,8 @@ fn run<'py>(
     Option<Bound<'py, PyArray1<f64>>>,
     Option<String>,
 )> {
-    let choice = choice(backend)?;
+    // None: the file's `[sim] backend`, else `auto` (as the command line's `run`).
+    let asked = backend.map(choice).transpose()?;
     if let Some(d) = duration {
         if !(d.is_finite() && d > 0.0) {
             return Err(PyValueError::new_err(format!(
@@ -250,6 +251,8 @@ fn run<'py>(
     let path = PathBuf::from(path);
     let result = py.allow_threads(|| -> Result<_, Stop> {
         let sc = Scenario::from_toml(text, &path)?;
+        let choice =
+            asked.unwrap_or(BackendChoice::parse(&sc.backend).unwrap_or(BackendChoice::Auto));
         let (mut be, notice) = sc.backend(choice)?;
         let opts = RunOptions {
             duration,

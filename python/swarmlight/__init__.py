@@ -79,7 +79,16 @@ class Scenario:
         """A copy with dotted keys set, e.g. ``sc.with_(**{"controller.k1": 0.3})``.
         Checked as the file is: a bad key or value raises :class:`ConfigError` naming it."""
         out = Scenario(_ext.with_overrides(self.text, self.path, json.dumps(overrides)), self.path)
-        out.check()
+        try:
+            out.check()
+        except ConfigError as e:
+            # Say which value came from here, not from the file (its line holds it now).
+            named = [k for k in overrides if f"`{k}`" in str(e)]
+            if named:
+                raise ConfigError(
+                    f"{e} (the value set by with_({named[0]}=...), not the file's)"
+                ) from None
+            raise
         return out
 
     def check(self) -> Dict[str, Any]:
@@ -175,15 +184,16 @@ class Run:
                 f"t5 = {m.get('t5_s')} s, steady state {m.get('steady_state_error_m')} m)")
 
 
-def run(scenario: Union[Scenario, PathLike], backend: str = "auto",
+def run(scenario: Union[Scenario, PathLike], backend: Optional[str] = None,
         duration: Optional[float] = None, progress: bool = True,
         keep_positions: bool = False) -> Run:
     """Flies a scenario as ``swarmlight run`` does, without writing files.
 
     Args:
         scenario: a :class:`Scenario` or the path of a scenario file.
-        backend: ``"auto"`` (the faster one here, as the CLI picks), ``"cpu"``,
-            ``"cpu-serial"`` or ``"gpu"``.
+        backend: None (the file's ``[sim] backend``, else ``"auto"``, as ``swarmlight run``),
+            ``"auto"`` (the faster for this swarm: the GPU on a hardware adapter from 5,000
+            drones, else the CPU), ``"cpu"``, ``"cpu-serial"`` or ``"gpu"``.
         duration: seconds to fly instead of the file's ``sim.duration_s``.
         progress: show the progress bar on the terminal.
         keep_positions: also keep every drone's position at the telemetry instants.

@@ -19,7 +19,7 @@ def describe(text: str, path: str) -> str: ...
 def run(
     text: str,
     path: str,
-    backend: str = "auto",
+    backend: Optional[str] = None,
     duration: Optional[float] = None,
     progress: bool = True,
     keep_positions: bool = False,

@@ -53,6 +53,9 @@ def test_overrides_are_checked_like_the_file():
         sc.with_(**{"controller.k1": -0.5})
     with pytest.raises(sl.ConfigError, match=r"unknown field `k9`"):
         sc.with_(**{"controller.k9": 1.0})
+    # A value of the wrong type names its dotted key and says it was set here.
+    with pytest.raises(sl.ConfigError, match=r"`controller\.k1`: invalid type.*set by with_\(controller\.k1=\.\.\.\)"):
+        sc.with_(**{"controller.k1": "x"})
 
 
 def test_from_dict_flies_as_the_file():

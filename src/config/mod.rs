@@ -54,11 +54,50 @@ pub(crate) fn parse_error(text: &str, path: &Path, e: &toml::de::Error) -> Error
             line = Some(n + 1);
         }
     }
+    // A value of the wrong type: name the dotted key of its line (`controller.k1`).
+    let message = match (line, unknown) {
+        (Some(n), None)
+            if message.starts_with("invalid type") || message.starts_with("invalid value") =>
+        {
+            match dotted_key_at(text, n) {
+                Some(key) => format!("`{key}`: {message}"),
+                None => message,
+            }
+        }
+        _ => message,
+    };
     Error::Parse {
         path: path.to_path_buf(),
         line,
         message,
     }
+}
+
+/// The dotted key set on line `n` (1-based) of `text`: its `key =` under the nearest
+/// `[section]` or `[[section]]` header above it (`None` when the line sets no key).
+pub(crate) fn dotted_key_at(text: &str, n: usize) -> Option<String> {
+    let lines: Vec<&str> = text.lines().collect();
+    let here = lines.get(n.checked_sub(1)?)?.trim();
+    let (key, _) = here.split_once('=')?;
+    let key = key.trim().trim_matches('"');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    let section = lines[..n - 1].iter().rev().find_map(|l| {
+        let l = l.trim();
+        l.starts_with('[').then(|| {
+            l.trim_start_matches('[')
+                .split(']')
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        })
+    });
+    Some(match section {
+        Some(s) if !s.is_empty() => format!("{s}.{key}"),
+        _ => key.to_string(),
+    })
 }
 
 /// An `[r, g, b]` colour, each in 0..1 (linear), or `def` when absent; the message says

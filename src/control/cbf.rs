@@ -44,7 +44,7 @@ pub struct CbfParams {
     /// Relative braking acceleration `a_s`, m/s² (the vehicle's acceleration limit: each
     /// drone of a healthy pair spends half).
     pub a_s: f64,
-    /// Class-K gain `γ`, 1/s (default 3: γ = 1 braked planned arrivals into a crush, see the README).
+    /// Class-K gain `γ`, 1/s (default 3: γ = 1 braked planned arrivals into a crush, see docs/theory.md, "Staying apart").
     pub gamma: f64,
     /// The kept volume's vertical scale `min_distance_m / min_vertical_m` (default 1, a
     /// sphere): the filter works in coordinates whose z is multiplied by it ([`to_kept`]),

@@ -223,7 +223,7 @@ pub fn check(
         .collect();
     (!bad.is_empty()).then(|| {
         format!(
-            "the formation loop is not stable on this drone (attitude lag tau = {} s, graph lambda_max {lmax:.1}): {}; README, \"The show drone\"",
+            "the formation loop is not stable on this drone (attitude lag tau = {} s, graph lambda_max {lmax:.1}): {}; docs/theory.md, \"The show drone\"",
             drone.envelope.tau_s,
             bad.join("; ")
         )

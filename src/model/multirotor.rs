@@ -45,7 +45,7 @@ pub const DEFAULT_ROTOR_D_M: f64 = 0.1524;
 
 /// The drone's physical envelope. Defaults: the Intel Shooting Star show drone (280 g,
 /// 6-inch propellers, flies in 10 m/s wind: Intel's 2016 announcement) with PX4's
-/// multicopter defaults where the maker publishes nothing; see README "The show drone".
+/// multicopter defaults where the maker publishes nothing; see docs/theory.md, "The show drone".
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Envelope {
     /// Take-off mass, kg (default 0.28, Intel Shooting Star).

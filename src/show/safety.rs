@@ -544,7 +544,7 @@ pub fn filter_warning(
     );
     (sc.filter.is_some() && f.fails() && p.ok).then(|| {
         format!(
-            "the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: the filter pushed drones together (README, \"The filter against the plan\"); fly it with [safety] filter = \"none\" to compare",
+            "the plan keeps {:.3} m but the flight with the safety filter came to {:.3} m: the filter pushed drones together (docs/theory.md, \"Staying apart\"); fly it with [safety] filter = \"none\" to compare",
             p.worst, f.worst
         )
     })

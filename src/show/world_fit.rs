@@ -92,8 +92,22 @@ pub fn check(show: &Show, plan: &Plan, rep: &mut Report) -> Vec<String> {
         })
         .collect();
     if !ok && out.is_empty() {
+        // The formations keep the distance; the transition does not. A longer transition
+        // changes nothing (the lines are the same), so the advice is what the planner's
+        // note says stopped it.
+        let note = plan
+            .scenes
+            .iter()
+            .find(|s| s.name == scene)
+            .and_then(|s| s.collision_free.as_deref())
+            .unwrap_or("");
+        let lever = if note.contains("no spread waypoint fits within the altitude limits") {
+            "no start delay separates its closest paths and no spread waypoint fits within the altitude limits: raise limits.ceiling_m (or lower the scenes) so that the spread fits"
+        } else {
+            "the planner could not keep it apart: space the two formations wider or place them apart"
+        };
         out.push(format!(
-            "the transition into scene {scene:?} brings drones to {keeps:.2} m at t = {at:.2} s, below the {need:.2} m this world needs and the planner could not keep it apart: lengthen the transition (transition_s) or fly with better positioning"
+            "the transition into scene {scene:?} brings drones to {keeps:.2} m at t = {at:.2} s, below the {need:.2} m this world needs (both formations keep it): {lever}, or fly with better positioning"
         ));
     }
     out

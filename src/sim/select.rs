@@ -16,7 +16,8 @@ pub enum BackendChoice {
     CpuSerial,
     /// GPU (wgpu); an error when no adapter exists.
     Gpu,
-    /// GPU when an adapter exists, else CPU.
+    /// The faster for this swarm ([`auto_pick`]): the GPU on a hardware adapter from
+    /// [`AUTO_GPU_MIN_DRONES`] drones, else the CPU (always for DMPC or a software adapter).
     Auto,
 }
 
