@@ -436,3 +436,23 @@ fn the_architectures_twin_table_is_the_twin_map() {
         );
     }
 }
+
+/// The scenario reference's example, every key written out, is a scenario `check` accepts
+/// without a warning (it is not the shipped `hexagon_line`, and says so).
+#[test]
+fn the_scenario_references_example_passes_check() {
+    let text = std::fs::read_to_string(root().join("docs/reference/scenario.md")).unwrap();
+    let start = text.find("```toml\n").expect("a toml block") + 8;
+    let block = &text[start..start + text[start..].find("```").unwrap()];
+    assert!(
+        block.starts_with("name = \"every_key\""),
+        "{}",
+        &block[..40]
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("every_key.toml");
+    std::fs::write(&path, block).unwrap();
+    let out = bin().arg("check").arg(&path).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && !err.contains("warning"), "{err}");
+}
