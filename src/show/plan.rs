@@ -767,9 +767,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
     let start = Instant::now();
     let n = show.drones;
     let d_min = show.limits.min_distance_m;
-    let fail = |line: usize, key: String, message: String| {
-        Error::invalid(show.path.clone(), (line > 0).then_some(line), key, message)
-    };
+    let fail = |line: usize, key: String, message: String| invalid_at(show, line, key, message);
     let grid = takeoff_grid(show);
     if let Some((d, i, j)) = closest_pair(&grid, None) {
         if d < d_min {
@@ -783,70 +781,9 @@ pub fn plan(show: &Show) -> Result<Plan> {
     let mut scenes = Vec::new();
     let mut t = PRE_ROLL_S;
     let mut current = grid.clone();
-    // The scenes, then the landing back onto the takeoff grid.
-    let mut steps: Vec<Step> = Vec::new();
     let t_build = Instant::now();
-    // Each scene's formation and its spacing, on every core.
-    let built = crate::par::map(show.scenes.len(), |k| {
-        let sc = &show.scenes[k];
-        build(&sc.source, n, &sc.placement).map(|f| {
-            let spacing = closest_pair(&f.points, None);
-            (f, spacing)
-        })
-    });
-    for (k, (sc, b)) in show.scenes.iter().zip(built).enumerate() {
-        let (f, spacing) = b.map_err(|m| fail(sc.line, format!("scene[{k}].formation"), m))?;
-        if let Some((d, i, j)) = spacing {
-            if d < d_min {
-                return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
-                    "({} {:?}): points {i} and {j} of the formation are {d:.3} m apart, below limits.min_distance_m = {d_min} m: make it larger or use fewer drones",
-                    sc.source.kind(), sc.name
-                )));
-            }
-        }
-        if let Some(v) = show.limits.min_vertical_m {
-            // The ellipsoid d_min wide and v tall: a sphere where z is scaled by d_min / v.
-            let tall: Vec<DVec3> = f
-                .points
-                .iter()
-                .map(|p| DVec3::new(p.x, p.y, p.z * d_min / v))
-                .collect();
-            if let Some((d, i, j)) = closest_pair(&tall, None).filter(|s| s.0 < d_min) {
-                let (a, b) = (f.points[i], f.points[j]);
-                return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
-                    "({} {:?}): points {i} and {j} of the formation are {:.2} m apart in height and {:.2} m across, inside the {d_min} m wide, {v} m tall volume of limits.min_vertical_m (scaled distance {d:.3} m): spread its layers {v} m apart or stagger them {d_min} m sideways",
-                    sc.source.kind(), sc.name, (a.z - b.z).abs(), a.truncate().distance(b.truncate())
-                )));
-            }
-        }
-        let c = scene_colors(&sc.lights, &f);
-        steps.push(Step {
-            name: sc.name.clone(),
-            formation: f,
-            colors: c,
-            timing: sc.transition,
-            hold_s: sc.hold_s,
-            line: sc.transition_line,
-            key: format!("scene[{k}].transition_s"),
-        });
-    }
+    let steps = formation_steps(show, &grid)?;
     let formation_s = t_build.elapsed().as_secs_f64();
-    if show.land {
-        let last = steps.last().map(|s| s.colors.clone()).unwrap_or_default();
-        let f = Formation {
-            points: grid.clone(),
-            colors: None,
-        };
-        steps.push(Step {
-            name: "land".into(),
-            formation: f,
-            colors: last,
-            timing: Timing::Auto,
-            hold_s: 0.0,
-            line: 0,
-            key: "sim.land".into(),
-        });
-    }
     let n_steps = steps.len();
     // Every transition's assignment at once, on every core: a transition starts from the
     // previous formation's points (whichever drone holds which), and the optimal assignment
@@ -983,4 +920,74 @@ pub fn plan(show: &Show) -> Result<Plan> {
         formation_s,
         assignment_s,
     })
+}
+
+/// An error at `line` (0: none) of the show file, on `key`.
+fn invalid_at(show: &Show, line: usize, key: String, message: String) -> Error {
+    Error::invalid(show.path.clone(), (line > 0).then_some(line), key, message)
+}
+
+/// Each scene's formation (built on every core) checked against the minimum distance and
+/// the kept volume, with its colours and timing, then the landing back onto `grid`.
+fn formation_steps(show: &Show, grid: &[DVec3]) -> Result<Vec<Step>> {
+    let (n, d_min) = (show.drones, show.limits.min_distance_m);
+    let fail = |line: usize, key: String, message: String| invalid_at(show, line, key, message);
+    let mut steps: Vec<Step> = Vec::new();
+    // Each scene's formation and its spacing, on every core.
+    let built = crate::par::map(show.scenes.len(), |k| {
+        let sc = &show.scenes[k];
+        build(&sc.source, n, &sc.placement).map(|f| {
+            let spacing = closest_pair(&f.points, None);
+            (f, spacing)
+        })
+    });
+    for (k, (sc, b)) in show.scenes.iter().zip(built).enumerate() {
+        let (f, spacing) = b.map_err(|m| fail(sc.line, format!("scene[{k}].formation"), m))?;
+        if let Some((d, i, j)) = spacing {
+            if d < d_min {
+                return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
+                    "({} {:?}): points {i} and {j} of the formation are {d:.3} m apart, below limits.min_distance_m = {d_min} m: make it larger or use fewer drones",
+                    sc.source.kind(), sc.name
+                )));
+            }
+        }
+        if let Some(v) = show.limits.min_vertical_m {
+            // The ellipsoid d_min wide and v tall: a sphere where z is scaled by d_min / v.
+            let tall = kept(show, &f.points);
+            if let Some((d, i, j)) = closest_pair(&tall, None).filter(|s| s.0 < d_min) {
+                let (a, b) = (f.points[i], f.points[j]);
+                return Err(fail(sc.line, format!("scene[{k}].formation"), format!(
+                    "({} {:?}): points {i} and {j} of the formation are {:.2} m apart in height and {:.2} m across, inside the {d_min} m wide, {v} m tall volume of limits.min_vertical_m (scaled distance {d:.3} m): spread its layers {v} m apart or stagger them {d_min} m sideways",
+                    sc.source.kind(), sc.name, (a.z - b.z).abs(), a.truncate().distance(b.truncate())
+                )));
+            }
+        }
+        let c = scene_colors(&sc.lights, &f);
+        steps.push(Step {
+            name: sc.name.clone(),
+            formation: f,
+            colors: c,
+            timing: sc.transition,
+            hold_s: sc.hold_s,
+            line: sc.transition_line,
+            key: format!("scene[{k}].transition_s"),
+        });
+    }
+    if show.land {
+        let last = steps.last().map(|s| s.colors.clone()).unwrap_or_default();
+        let f = Formation {
+            points: grid.to_vec(),
+            colors: None,
+        };
+        steps.push(Step {
+            name: "land".into(),
+            formation: f,
+            colors: last,
+            timing: Timing::Auto,
+            hold_s: 0.0,
+            line: 0,
+            key: "sim.land".into(),
+        });
+    }
+    Ok(steps)
 }

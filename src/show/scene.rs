@@ -80,26 +80,64 @@ pub(super) fn scene_line(text: &str, k: usize, key: &str) -> Option<usize> {
     header
 }
 
-pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene) -> Result<Scene> {
-    let at = |key: &str, message: String| {
+/// Where a scene's keys are, for its errors: the file, its text, the scene's index and its
+/// formation's kind.
+struct At<'a> {
+    ck: &'a Check<'a>,
+    text: &'a str,
+    k: usize,
+    kind: &'a str,
+}
+
+impl At<'_> {
+    /// `scene[k].key` is wrong: `message` says what is allowed.
+    fn at(&self, key: &str, message: String) -> Error {
         Error::invalid(
-            ck.path,
-            scene_line(text, k, key),
-            format!("scene[{k}].{key}"),
+            self.ck.path,
+            scene_line(self.text, self.k, key),
+            format!("scene[{}].{key}", self.k),
             message,
         )
-    };
-    let pos = |key: &str, v: Option<f64>, def: Option<f64>| -> Result<f64> {
+    }
+
+    /// `v` (else `def`), a finite number > 0; required for this kind when both are None.
+    fn pos(&self, key: &str, v: Option<f64>, def: Option<f64>) -> Result<f64> {
         match v.or(def) {
             Some(x) if x.is_finite() && x > 0.0 => Ok(x),
-            Some(x) => Err(at(key, format!("= {x}: must be a finite number > 0"))),
-            None => Err(at(
+            Some(x) => Err(self.at(key, format!("= {x}: must be a finite number > 0"))),
+            None => Err(self.at(
                 key,
-                format!("is required for formation kind = {:?}", s.formation.kind),
+                format!("is required for formation kind = {:?}", self.kind),
             )),
         }
+    }
+}
+
+pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene) -> Result<Scene> {
+    let a = At {
+        ck,
+        text,
+        k,
+        kind: &s.formation.kind,
     };
-    let f = &s.formation;
+    let source = formation_source(&a, base, &s.formation)?;
+    let placement = placement(&a, s)?;
+    let (transition, hold_s) = timing(&a, s)?;
+    let lights = lights(&a, s, &source)?;
+    Ok(Scene {
+        name: s.name.clone().unwrap_or_else(|| format!("scene {}", k + 1)),
+        source,
+        placement,
+        transition,
+        hold_s,
+        lights,
+        line: scene_line(text, k, "formation").unwrap_or(0),
+        transition_line: scene_line(text, k, "transition_s").unwrap_or(0),
+    })
+}
+
+/// `formation`: its kind, the keys that kind uses (and no other), and its source.
+fn formation_source(a: &At, base: &Path, f: &FileFormation) -> Result<Source> {
     const KINDS: [&str; 9] = [
         "grid",
         "disc",
@@ -112,7 +150,7 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
         "points",
     ];
     if !KINDS.contains(&f.kind.as_str()) {
-        return Err(at(
+        return Err(a.at(
             "kind",
             format!(
                 "= {:?} is an unknown formation kind; allowed: {}",
@@ -134,7 +172,7 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
     ];
     for (key, present, kinds) in uses {
         if present && !kinds.split('|').any(|x| x == f.kind) {
-            return Err(at(
+            return Err(a.at(
                 key,
                 format!(
                     "is not used by formation kind = {:?} (it applies to: {})",
@@ -146,14 +184,14 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
     }
     let file_path = |key: &str| -> Result<PathBuf> {
         let p = f.path.as_ref().ok_or_else(|| {
-            at(
+            a.at(
                 key,
                 format!("is required for formation kind = {:?}", f.kind),
             )
         })?;
         let p = base.join(p);
         if !p.is_file() {
-            return Err(at(
+            return Err(a.at(
                 key,
                 format!(
                     "= {:?}: no such file (paths are relative to the show file)",
@@ -163,26 +201,26 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
         }
         Ok(p)
     };
-    let source = match f.kind.as_str() {
+    Ok(match f.kind.as_str() {
         "grid" => Source::Grid {
-            spacing: pos("spacing_m", f.spacing_m, None)?,
+            spacing: a.pos("spacing_m", f.spacing_m, None)?,
         },
         "hex_lattice" => Source::HexLattice {
-            spacing: pos("spacing_m", f.spacing_m, None)?,
+            spacing: a.pos("spacing_m", f.spacing_m, None)?,
         },
         "disc" => Source::Disc {
-            radius: pos("radius_m", f.radius_m, None)?,
+            radius: a.pos("radius_m", f.radius_m, None)?,
         },
         "ring" => Source::Ring {
-            radius: pos("radius_m", f.radius_m, None)?,
+            radius: a.pos("radius_m", f.radius_m, None)?,
         },
         "sphere" => Source::Sphere {
-            radius: pos("radius_m", f.radius_m, None)?,
+            radius: a.pos("radius_m", f.radius_m, None)?,
         },
         "helix" => Source::Helix {
-            radius: pos("radius_m", f.radius_m, None)?,
-            height: pos("height_m", f.height_m, None)?,
-            turns: pos("turns", f.turns, Some(3.0))?,
+            radius: a.pos("radius_m", f.radius_m, None)?,
+            height: a.pos("height_m", f.height_m, None)?,
+            turns: a.pos("turns", f.turns, Some(3.0))?,
         },
         "text" => Source::Text {
             text: f
@@ -190,37 +228,41 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
                 .clone()
                 .filter(|t| !t.trim().is_empty())
                 .ok_or_else(|| {
-                    at(
+                    a.at(
                         "text",
                         "is required for formation kind = \"text\" (non-empty)".into(),
                     )
                 })?,
-            height: pos("height_m", f.height_m, None)?,
+            height: a.pos("height_m", f.height_m, None)?,
         },
         "image" => {
             let threshold = f.threshold.unwrap_or(0.2);
             if !(threshold.is_finite() && (0.0..=1.0).contains(&threshold)) {
-                return Err(at(
+                return Err(a.at(
                     "threshold",
                     format!("= {threshold}: must be in 0..1 (luminance)"),
                 ));
             }
             Source::Image {
                 path: file_path("path")?,
-                width: pos("width_m", f.width_m, None)?,
+                width: a.pos("width_m", f.width_m, None)?,
                 threshold,
             }
         }
         _ => Source::Points {
             path: file_path("path")?,
-            scale: pos("scale", f.scale, Some(1.0))?,
+            scale: a.pos("scale", f.scale, Some(1.0))?,
         },
-    };
+    })
+}
+
+/// `center` (default [0, 0, 60] m) and `plane` (default vertical).
+fn placement(a: &At, s: &FileScene) -> Result<Placement> {
     let center = match &s.center {
         None => DVec3::new(0.0, 0.0, 60.0),
         Some(c) if c.len() == 3 && c.iter().all(|x| x.is_finite()) => DVec3::new(c[0], c[1], c[2]),
         Some(c) => {
-            return Err(at(
+            return Err(a.at(
                 "center",
                 format!("= {c:?}: must be three finite numbers [x, y, z] in m"),
             ))
@@ -229,20 +271,20 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
     let plane = match s.plane.as_deref() {
         None | Some("vertical") => Plane::Vertical,
         Some("horizontal") => Plane::Horizontal,
-        Some(p) => {
-            return Err(at(
-                "plane",
-                format!("= {p:?}: allowed: vertical, horizontal"),
-            ))
-        }
+        Some(p) => return Err(a.at("plane", format!("= {p:?}: allowed: vertical, horizontal"))),
     };
+    Ok(Placement { center, plane })
+}
+
+/// `transition_s` (default `auto`) and `hold_s` (default 4 s).
+fn timing(a: &At, s: &FileScene) -> Result<(Timing, f64)> {
     let transition = match &s.transition_s {
         None => Timing::Auto,
         Some(toml::Value::String(a)) if a == "auto" => Timing::Auto,
         Some(v) => match v.as_float().or(v.as_integer().map(|i| i as f64)) {
             Some(x) if x.is_finite() && x > 0.0 => Timing::Seconds(x),
             _ => {
-                return Err(at(
+                return Err(a.at(
                     "transition_s",
                     format!("= {v}: must be \"auto\" or a number of seconds > 0"),
                 ))
@@ -252,18 +294,18 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
     let hold_s = match s.hold_s {
         None => 4.0,
         Some(x) if x.is_finite() && x >= 0.0 => x,
-        Some(x) => {
-            return Err(at(
-                "hold_s",
-                format!("= {x}: must be a number of seconds >= 0"),
-            ))
-        }
+        Some(x) => return Err(a.at("hold_s", format!("= {x}: must be a number of seconds >= 0"))),
     };
+    Ok((transition, hold_s))
+}
+
+/// `lights` (default: the source's colours where it has them, else warm white).
+fn lights(a: &At, s: &FileScene, source: &Source) -> Result<SceneLights> {
     let color = |key: &str, v: &Option<Vec<f64>>, def: Vec3| -> Result<Vec3> {
-        crate::config::rgb(v, def).map_err(|m| at(key, m))
+        crate::config::rgb(v, def).map_err(|m| a.at(key, m))
     };
     let has_colors = matches!(source, Source::Image { .. } | Source::Points { .. });
-    let lights = match &s.lights {
+    Ok(match &s.lights {
         None if has_colors => SceneLights::Source,
         None => SceneLights::Constant(Vec3::new(1.0, 0.85, 0.6)),
         Some(l) => match l.kind.as_str() {
@@ -277,35 +319,25 @@ pub(super) fn scene(ck: &Check, text: &str, base: &Path, k: usize, s: &FileScene
                     None | Some("z") => 2,
                     Some("x") => 0,
                     Some("y") => 1,
-                    Some(a) => return Err(at("axis", format!("= {a:?}: allowed: x, y, z"))),
+                    Some(x) => return Err(a.at("axis", format!("= {x:?}: allowed: x, y, z"))),
                 },
             },
             "source" if has_colors => SceneLights::Source,
             "source" => {
-                return Err(at(
+                return Err(a.at(
                     "lights",
                     format!(
                     "kind = \"source\" needs a formation with colours (image or points), not {:?}",
-                    f.kind
+                    s.formation.kind
                 ),
                 ))
             }
             other => {
-                return Err(at(
+                return Err(a.at(
                     "lights",
                     format!("kind = {other:?} is unknown; allowed: constant, gradient, source"),
                 ))
             }
         },
-    };
-    Ok(Scene {
-        name: s.name.clone().unwrap_or_else(|| format!("scene {}", k + 1)),
-        source,
-        placement: Placement { center, plane },
-        transition,
-        hold_s,
-        lights,
-        line: scene_line(text, k, "formation").unwrap_or(0),
-        transition_line: scene_line(text, k, "transition_s").unwrap_or(0),
     })
 }
