@@ -456,3 +456,32 @@ fn the_scenario_references_example_passes_check() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success() && !err.contains("warning"), "{err}");
 }
+
+/// The `[limits]` table's defaults are `Limits::DEFAULT`, the one place the parser takes
+/// them from.
+#[test]
+fn the_limits_tables_defaults_are_the_parsers() {
+    let d = swarmlight::show::file::Limits::DEFAULT;
+    let want = [
+        ("min_distance_m", d.min_distance_m),
+        ("v_max_h", d.v_max_h),
+        ("v_up", d.v_up),
+        ("v_down", d.v_down),
+        ("a_max", d.a_max),
+        ("ceiling_m", d.ceiling_m),
+        ("floor_m", d.floor_m),
+    ];
+    let text = std::fs::read_to_string(root().join("docs/reference/show.md")).unwrap();
+    let table = text.split("\n`[limits]`").nth(1).expect("a [limits] table");
+    for (key, value) in want {
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("| `{key}` |")))
+            .unwrap_or_else(|| panic!("no row for {key}"));
+        let default: f64 = row.split('|').nth(3).unwrap().trim().parse().unwrap();
+        assert_eq!(
+            default, value,
+            "{key}: the table says {default}, the parser {value}"
+        );
+    }
+}

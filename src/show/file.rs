@@ -134,6 +134,23 @@ pub struct Limits {
     pub min_vertical_m: Option<f64>,
 }
 
+impl Limits {
+    /// The defaults of every key, in one place: Skybrush Studio's default safety settings
+    /// (the `settings.validation` a `.skyc` carries: 3 m apart, 8 m/s horizontally, 3 m/s
+    /// up, 2 m/s down, 4 m/s², a 150 m ceiling), the floor the ground, and no vertical
+    /// minimum (a sphere). A `.skyc`'s own settings replace them where it has them.
+    pub const DEFAULT: Limits = Limits {
+        min_distance_m: 3.0,
+        v_max_h: 8.0,
+        v_up: 3.0,
+        v_down: 2.0,
+        a_max: 4.0,
+        ceiling_m: 150.0,
+        floor_m: 0.0,
+        min_vertical_m: None,
+    };
+}
+
 /// How the planner keeps drones apart where synchronised straight lines do not.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -468,9 +485,10 @@ fn timeline(
                 )),
                 (None, Some(skyc)) => {
                     // The descent to a landAt spot is timed at the limits as written
-                    // (Skybrush's defaults where the file gives none).
-                    let v_down = l.v_down.filter(|v| *v > 0.0).unwrap_or(2.0);
-                    let v_h = l.v_max_h.filter(|v| *v > 0.0).unwrap_or(8.0);
+                    // (the defaults where the file gives none).
+                    let d = Limits::DEFAULT;
+                    let v_down = l.v_down.filter(|v| *v > 0.0).unwrap_or(d.v_down);
+                    let v_h = l.v_max_h.filter(|v| *v > 0.0).unwrap_or(d.v_max_h);
                     let im = super::skyc::read::read(&base.join(skyc), v_down, v_h)?;
                     Ok((Some(std::sync::Arc::new(im.animation)), im.validation))
                 }
@@ -511,20 +529,21 @@ fn drone_count(
     Ok(count as usize)
 }
 
-/// `[limits]`; defaults: a .skyc's own validation settings `v`, else Skybrush's.
+/// `[limits]`; defaults: a .skyc's own validation settings `v`, else [`Limits::DEFAULT`].
 fn limits(ck: &Check, l: &FileLimits, v: &super::skyc::read::Validation) -> Result<Limits> {
+    let d = Limits::DEFAULT;
     Ok(Limits {
         min_distance_m: ck.positive(
             "limits.min_distance_m",
             l.min_distance_m.or(v.min_distance_m),
-            3.0,
+            d.min_distance_m,
         )?,
-        v_max_h: ck.positive("limits.v_max_h", l.v_max_h.or(v.v_max_h), 8.0)?,
-        v_up: ck.positive("limits.v_up", l.v_up.or(v.v_up), 3.0)?,
-        v_down: ck.positive("limits.v_down", l.v_down.or(v.v_down), 2.0)?,
-        a_max: ck.positive("limits.a_max", l.a_max.or(v.a_max), 4.0)?,
-        ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m.or(v.ceiling_m), 150.0)?,
-        floor_m: ck.finite("limits.floor_m", l.floor_m.or(v.floor_m), 0.0)?,
+        v_max_h: ck.positive("limits.v_max_h", l.v_max_h.or(v.v_max_h), d.v_max_h)?,
+        v_up: ck.positive("limits.v_up", l.v_up.or(v.v_up), d.v_up)?,
+        v_down: ck.positive("limits.v_down", l.v_down.or(v.v_down), d.v_down)?,
+        a_max: ck.positive("limits.a_max", l.a_max.or(v.a_max), d.a_max)?,
+        ceiling_m: ck.positive("limits.ceiling_m", l.ceiling_m.or(v.ceiling_m), d.ceiling_m)?,
+        floor_m: ck.finite("limits.floor_m", l.floor_m.or(v.floor_m), d.floor_m)?,
         min_vertical_m: match l.min_vertical_m {
             Some(x) => Some(ck.positive("limits.min_vertical_m", Some(x), x)?),
             None => None,
