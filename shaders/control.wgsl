@@ -313,6 +313,26 @@ fn failed_step(s0: State, mode: u32, wind: vec3<f32>, trig: vec2<f32>) -> State 
 
 struct Pair { n: vec3<f32>, c: f32, h: f32 }
 
+// The grid slots a scan has read (cells can share a slot; each slot is read once): a bit per
+// slot mod 32 to skip the search, and the slots themselves.
+struct Visited { seen: array<u32, 27>, ns: u32, bits: u32 }
+
+// Whether slot s is read for the first time by the scan `v` (and marks it read).
+fn first_visit(v: ptr<function, Visited>, s: u32) -> bool {
+    let bit = 1u << (s & 31u);
+    if (((*v).bits & bit) != 0u) {
+        for (var q = 0u; q < (*v).ns; q = q + 1u) {
+            if ((*v).seen[q] == s) {
+                return false;
+            }
+        }
+    }
+    (*v).bits = (*v).bits | bit;
+    (*v).seen[(*v).ns] = s;
+    (*v).ns = (*v).ns + 1u;
+    return true;
+}
+
 // The half-space n . a_i >= c neighbour j imposes and the signed barrier value
 // (src/control/cbf.rs `cbf_pair`; the caller has checked 0 < |dp| < radius).
 fn cbf_pair(dp: vec3<f32>, r: f32, dv: vec3<f32>, other_failed: bool) -> Pair {
@@ -364,24 +384,12 @@ fn cbf(i: u32, u_in: vec3<f32>, dist: vec3<f32>) -> Filtered {
     if (round == 1u && worst <= 0.0) {
         break;
     }
-    var seen: array<u32, 27>;
-    var ns = 0u;
-    var bits = 0u;
+    var vis: Visited;
     for (var d = 0; d < 27; d = d + 1) {
         let s = cbf_slot(c + vec3<i32>(d % 3 - 1, (d / 3) % 3 - 1, d / 9 - 1), w);
-        let bit = 1u << (s & 31u);
-        var dup = false;
-        if ((bits & bit) != 0u) {
-            for (var q = 0u; q < ns; q = q + 1u) {
-                dup = dup || seen[q] == s;
-            }
-        }
-        if (dup) {
+        if (!first_visit(&vis, s)) {
             continue;
         }
-        bits = bits | bit;
-        seen[ns] = s;
-        ns = ns + 1u;
         let st = grid[t + s];
         let end = st + grid[s];
         for (var k = st; k < end; k = k + 1u) {
@@ -524,26 +532,14 @@ fn wake_at(i: u32, p: vec3<f32>) -> f32 {
     let hi = min(wake_cell_of(p + vec3<f32>(reach, reach, P.wake_z_end)), lo + vec3<i32>(2));
     let t = P.grid_mask + 1u;
     var sum = 0u;
-    var seen: array<u32, 27>;
-    var ns = 0u;
-    var bits = 0u;
+    var vis: Visited;
     for (var cz = lo.z; cz <= hi.z; cz = cz + 1) {
     for (var cy = lo.y; cy <= hi.y; cy = cy + 1) {
     for (var cx = lo.x; cx <= hi.x; cx = cx + 1) {
         let s = cbf_slot(vec3<i32>(cx, cy, cz), w);
-        let bit = 1u << (s & 31u);
-        var dup = false;
-        if ((bits & bit) != 0u) {
-            for (var q = 0u; q < ns; q = q + 1u) {
-                dup = dup || seen[q] == s;
-            }
-        }
-        if (dup) {
+        if (!first_visit(&vis, s)) {
             continue;
         }
-        bits = bits | bit;
-        seen[ns] = s;
-        ns = ns + 1u;
         let st = wake_grid[t + s];
         let end = st + wake_grid[s];
         for (var k = st; k < end; k = k + 1u) {

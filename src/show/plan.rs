@@ -593,6 +593,10 @@ struct KeptApart {
     spread: [f64; 2],
 }
 
+/// The words of a transition's note when no spread waypoint fits (`world_fit.rs` reads
+/// them to say what to change).
+pub const NO_SPREAD_FITS: &str = "no spread waypoint fits within the altitude limits";
+
 /// A transition whose synchronised lines `direct` (from `a`, checked by `sync`) break the
 /// minimum distance: start delays and spread waypoints (`slow` and `ground` as for
 /// [`spread_legs`]) as `[planning] method` allows, and the one that adds less show time; the
@@ -696,7 +700,7 @@ fn keep_apart(
             let no_spread = if show.method == Method::StartDelays {
                 "spread waypoints not tried ([planning] method = \"start_delays\")"
             } else {
-                "no spread waypoint fits within the altitude limits"
+                NO_SPREAD_FITS
             };
             let note =
                 format!("{head}{why}; {no_spread}; change the formations or their placement");
@@ -835,17 +839,11 @@ pub fn plan(show: &Show) -> Result<Plan> {
         // Transitions keep the world's distance (world_fit.rs); formations are checked
         // against it after planning, with the scale factor that would fit.
         // (In the kept volume's coordinates: `stacked::kept`.)
-        let spacing =
-            |p: &[DVec3]| closest_pair(&kept(show, p), None).map_or(f64::INFINITY, |m| m.0);
-        let d = super::world_fit::transition_distance_m(show, spacing(&current), spacing(&goal));
-        let sync = capt_timed(
-            &kept(show, &current),
-            &kept(show, &goal),
-            d,
-            t,
-            t + dur,
-            profile,
-        );
+        let (kc, kg) = (kept(show, &current), kept(show, &goal));
+        let spacing = |p: &[DVec3]| closest_pair(p, None).map_or(f64::INFINITY, |m| m.0);
+        let goal_spacing = spacing(&kg);
+        let d = super::world_fit::transition_distance_m(show, spacing(&kc), goal_spacing);
+        let sync = capt_timed(&kc, &kg, d, t, t + dur, profile);
         let direct = Leg::moving(&goal, &col, t, dur, profile);
         let KeptApart {
             legs,
@@ -899,7 +897,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
             assignment_s: a.seconds,
             closest_approach_s,
             assignment_rounds: a.rounds,
-            formation_spacing_m: spacing(&goal),
+            formation_spacing_m: goal_spacing,
             capt,
             collision_free: note,
             stagger,

@@ -153,15 +153,26 @@ impl Worst {
         }
     }
 
-    /// Takes `value` of `drones` at `t` when `better` says it is worse than the one kept.
-    fn offer(&mut self, value: f64, drones: &[usize], t: f64, better: bool) {
-        if better {
-            *self = Worst {
-                value,
-                drones: drones.to_vec(),
-                time_s: t,
-            };
+    /// Takes `value` of `drones` at `t` when it is above the one kept (a maximum).
+    fn above(&mut self, value: f64, drones: &[usize], t: f64) {
+        if value > self.value {
+            self.set(value, drones, t);
         }
+    }
+
+    /// Takes `value` of `drones` at `t` when it is below the one kept (a minimum).
+    fn below(&mut self, value: f64, drones: &[usize], t: f64) {
+        if value < self.value {
+            self.set(value, drones, t);
+        }
+    }
+
+    fn set(&mut self, value: f64, drones: &[usize], t: f64) {
+        *self = Worst {
+            value,
+            drones: drones.to_vec(),
+            time_s: t,
+        };
     }
 }
 
@@ -196,33 +207,25 @@ impl Worsts {
     }
 
     fn distance(&mut self, d: f64, pair: [usize; 2], t: f64) {
-        let better = d < self.dist.value;
-        self.dist.offer(d, &pair, t, better);
+        self.dist.below(d, &pair, t);
     }
 
     /// Drone `i`'s velocity `v` (m/s) at `t`: horizontal speed, climb and descent.
     fn velocity(&mut self, i: usize, v: DVec3, t: f64) {
         let h = (v.x * v.x + v.y * v.y).sqrt();
-        let (vh, up, down) = (
-            h > self.vh.value,
-            v.z > self.up.value,
-            -v.z > self.down.value,
-        );
-        self.vh.offer(h, &[i], t, vh);
-        self.up.offer(v.z, &[i], t, up);
-        self.down.offer(-v.z, &[i], t, down);
+        self.vh.above(h, &[i], t);
+        self.up.above(v.z, &[i], t);
+        self.down.above(-v.z, &[i], t);
     }
 
     fn accel(&mut self, i: usize, a: f64, t: f64) {
-        let better = a > self.acc.value;
-        self.acc.offer(a, &[i], t, better);
+        self.acc.above(a, &[i], t);
     }
 
     fn altitudes(&mut self, pos: &[DVec3], t: f64) {
         for (i, p) in pos.iter().enumerate() {
-            let (top, bottom) = (p.z > self.top.value, p.z < self.bottom.value);
-            self.top.offer(p.z, &[i], t, top);
-            self.bottom.offer(p.z, &[i], t, bottom);
+            self.top.above(p.z, &[i], t);
+            self.bottom.below(p.z, &[i], t);
         }
     }
 
@@ -423,12 +426,12 @@ impl FlightMonitor {
             (&mut w.acc, e.accel),
             (&mut w.top, e.top),
         ] {
-            if let Some(i) = x.drone.filter(|_| x.value > worst.value) {
-                worst.offer(x.value, &[i], s.t, true);
+            if let Some(i) = x.drone {
+                worst.above(x.value, &[i], s.t);
             }
         }
-        if let Some(i) = e.bottom.drone.filter(|_| e.bottom.value < w.bottom.value) {
-            w.bottom.offer(e.bottom.value, &[i], s.t, true);
+        if let Some(i) = e.bottom.drone {
+            w.bottom.below(e.bottom.value, &[i], s.t);
         }
     }
 

@@ -12,7 +12,7 @@
 use super::file::Show;
 use super::plan::Plan;
 use super::safety::{Item, Report};
-use crate::control::cbf::{CellGrid, Sensed};
+use crate::control::cbf::{to_kept, CellGrid, Sensed};
 use glam::DVec3;
 
 /// `points` where the kept volume is a sphere (`limits.min_vertical_m`: z scaled by
@@ -25,12 +25,7 @@ pub fn kept<'a>(show: &Show, points: &'a [DVec3]) -> std::borrow::Cow<'a, [DVec3
         None => std::borrow::Cow::Borrowed(points),
         Some(v) => {
             let s = show.limits.min_distance_m / v;
-            std::borrow::Cow::Owned(
-                points
-                    .iter()
-                    .map(|p| DVec3::new(p.x, p.y, p.z * s))
-                    .collect(),
-            )
+            std::borrow::Cow::Owned(points.iter().map(|&p| to_kept(p, s)).collect())
         }
     }
 }
@@ -76,7 +71,7 @@ pub fn check(show: &Show, plan: &Plan, rep: &mut Report) -> Vec<String> {
         if let Some(v) = tall {
             let s = show.limits.min_distance_m / v;
             for (q, a) in scaled.iter_mut().zip(&air) {
-                *q = DVec3::new(a.p.x, a.p.y, a.p.z * s);
+                *q = to_kept(a.p, s);
             }
             if let Some((d, i, j)) = crate::spatial::closest_pair(&scaled, hint) {
                 hint = Some([i, j]);

@@ -101,7 +101,7 @@ pub fn check(show: &Show, plan: &Plan, rep: &mut Report) -> Vec<String> {
             .find(|s| s.name == scene)
             .and_then(|s| s.collision_free.as_deref())
             .unwrap_or("");
-        let lever = if note.contains("no spread waypoint fits within the altitude limits") {
+        let lever = if note.contains(super::plan::NO_SPREAD_FITS) {
             "no start delay separates its closest paths and no spread waypoint fits within the altitude limits: raise limits.ceiling_m (or lower the scenes) so that the spread fits"
         } else {
             "the planner could not keep it apart: space the two formations wider or place them apart"
