@@ -617,7 +617,7 @@ fn cmd_validate(a: ValidateArgs) -> Result<()> {
         .map(swarmlight::lock::lock_dir)
         .transpose()?;
     print_warnings(&a.show, &c.scenario.warnings);
-    if !c.scenario.world.is_calm() || c.show.ki > 0.0 {
+    if !c.scenario.world.is_calm() || c.show.controller.ki > 0.0 {
         println!("world: {}", c.scenario.world.summary());
     }
     print_checked(&a.show, &c);
@@ -681,7 +681,7 @@ fn cmd_envelope(a: EnvelopeArgs) -> Result<()> {
     let threads = swarmlight::par::cores();
     let backend = a
         .backend
-        .map_or(c.show.backend.as_str(), |b| b.choice().name())
+        .map_or(c.show.sim.backend.as_str(), |b| b.choice().name())
         .to_string();
     let quiet = a.quiet;
     let log = |line: &str| {
@@ -861,7 +861,7 @@ fn show_seeds(a: &ShowArgs, c: &show::pipeline::Checked, n: usize) -> Result<()>
     let threads = swarmlight::par::cores();
     let backend = a
         .backend
-        .map_or(c.show.backend.as_str(), |b| b.choice().name());
+        .map_or(c.show.sim.backend.as_str(), |b| b.choice().name());
     let t0 = Instant::now();
     let quiet = a.quiet;
     let worlds = a.worlds.unwrap_or(0) as usize;

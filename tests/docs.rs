@@ -459,29 +459,130 @@ fn the_scenario_references_example_passes_check() {
 
 /// The `[limits]` table's defaults are `Limits::DEFAULT`, the one place the parser takes
 /// them from.
+/// The default column (the third) of `key`'s row in the table that follows `heading` in
+/// `doc`, or a panic naming what is missing.
+fn default_cell<'a>(doc: &'a str, heading: &str, key: &str) -> &'a str {
+    let table = doc
+        .split(&format!("\n{heading}"))
+        .nth(1)
+        .unwrap_or_else(|| panic!("no {heading} table"));
+    let row = table
+        .lines()
+        .skip_while(|l| !l.starts_with('|'))
+        .take_while(|l| l.starts_with('|'))
+        .find(|l| l.starts_with(&format!("| `{key}` |")))
+        .unwrap_or_else(|| panic!("{heading}: no row for {key}"));
+    row.split('|').nth(3).unwrap().trim()
+}
+
+/// Whether a table's default cell says `value` (a number, a bool, or a string in
+/// backticked quotes); `None` for a value the struct leaves to the flight (null).
+fn cell_says(cell: &str, value: &serde_json::Value) -> Option<bool> {
+    use serde_json::Value;
+    Some(match value {
+        Value::Null => return None,
+        Value::Bool(b) => cell == b.to_string(),
+        Value::Number(x) => cell.parse::<f64>().ok() == x.as_f64(),
+        Value::String(t) => cell == format!("`\"{t}\"`"),
+        _ => false,
+    })
+}
+
+/// Every key of a section's defaults (`defaults`, the struct serialized) has a row in the
+/// reference's table after `heading`, and each default the struct fixes is the table's.
+fn section_table_agrees(doc: &str, heading: &str, defaults: impl serde::Serialize) {
+    let serde_json::Value::Object(map) = serde_json::to_value(defaults).unwrap() else {
+        panic!("{heading}: the defaults are not a struct");
+    };
+    assert!(!map.is_empty());
+    for (key, value) in &map {
+        let cell = default_cell(doc, heading, key);
+        if let Some(agrees) = cell_says(cell, value) {
+            assert!(
+                agrees,
+                "{heading} {key}: the table says {cell}, the parser's default is {value}"
+            );
+        }
+    }
+}
+
 #[test]
-fn the_limits_tables_defaults_are_the_parsers() {
-    let d = swarmlight::show::file::Limits::DEFAULT;
-    let want = [
-        ("min_distance_m", d.min_distance_m),
-        ("v_max_h", d.v_max_h),
-        ("v_up", d.v_up),
-        ("v_down", d.v_down),
-        ("a_max", d.a_max),
-        ("ceiling_m", d.ceiling_m),
-        ("floor_m", d.floor_m),
-    ];
-    let text = std::fs::read_to_string(root().join("docs/reference/show.md")).unwrap();
-    let table = text.split("\n`[limits]`").nth(1).expect("a [limits] table");
-    for (key, value) in want {
-        let row = table
-            .lines()
-            .find(|l| l.starts_with(&format!("| `{key}` |")))
-            .unwrap_or_else(|| panic!("no row for {key}"));
-        let default: f64 = row.split('|').nth(3).unwrap().trim().parse().unwrap();
+fn the_show_sections_tables_defaults_are_the_parsers() {
+    use swarmlight::show::file::{Controller, Limits, Planning, Sim};
+    use swarmlight::sim::scenario::filter::Safety;
+    let doc = std::fs::read_to_string(root().join("docs/reference/show.md")).unwrap();
+    section_table_agrees(&doc, "`[limits]`", Limits::DEFAULT);
+    section_table_agrees(&doc, "`[controller]`", Controller::DEFAULT);
+    section_table_agrees(&doc, "`[sim]`", Sim::defaults());
+    section_table_agrees(&doc, "`[planning]`", Planning::DEFAULT);
+    let mut safety = serde_json::to_value(Safety::defaults(true)).unwrap();
+    // A show refuses min_distance_m (its row says so); the rest are the filter's.
+    safety.as_object_mut().unwrap()["min_distance_m"] = serde_json::Value::Null;
+    section_table_agrees(&doc, "`[safety]`", safety);
+}
+
+/// The scenario reference's one-row `[safety]` line lists its keys and their defaults in
+/// the same order: they are the parser's (a scenario's filter is off by default).
+#[test]
+fn the_scenario_safety_row_is_the_parsers() {
+    let doc = std::fs::read_to_string(root().join("docs/reference/scenario.md")).unwrap();
+    let row = doc
+        .lines()
+        .find(|l| l.starts_with("| `[safety]` |"))
+        .expect("a [safety] row");
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let keys: Vec<&str> = cells[2].split(", ").map(|k| k.trim_matches('`')).collect();
+    let values: Vec<&str> = cells[4].split(", ").collect();
+    assert_eq!(keys.len(), values.len(), "{row}");
+    let defaults =
+        serde_json::to_value(swarmlight::sim::scenario::filter::Safety::defaults(false)).unwrap();
+    for (key, cell) in keys.iter().zip(&values) {
+        let value = &defaults[*key];
+        // The filter's name is written bare in this row: `none`.
+        let cell = match value {
+            serde_json::Value::String(_) => format!("`\"{}\"`", cell.trim_matches('`')),
+            _ => cell.to_string(),
+        };
         assert_eq!(
-            default, value,
-            "{key}: the table says {default}, the parser {value}"
+            cell_says(&cell, value),
+            Some(true),
+            "{key}: {cell} against {value}"
         );
+    }
+    assert_eq!(
+        keys.len(),
+        defaults.as_object().unwrap().len(),
+        "every key listed"
+    );
+}
+
+/// The `[failsafe]` block of the show reference is the firmware's defaults as the parser
+/// holds them.
+#[test]
+fn the_failsafe_blocks_values_are_the_parsers() {
+    use swarmlight::sim::failsafe::Failsafe;
+    let doc = std::fs::read_to_string(root().join("docs/reference/show.md")).unwrap();
+    let block = doc
+        .split("```toml\n[failsafe]")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("a [failsafe] block");
+    let table: toml::Table = toml::from_str(block).unwrap();
+    let d = Failsafe::DEFAULT;
+    let (distance, timeout) = Failsafe::HARD_FENCE;
+    let want: [(&str, toml::Value); 9] = [
+        ("drift_xy_m", d.drift_xy_m.into()),
+        ("drift_z_m", d.drift_z_m.into()),
+        ("bubble_xy_m", d.bubble_xy_m.into()),
+        ("bubble_z_m", d.bubble_z_m.into()),
+        ("bubble_timeout_s", d.bubble_timeout_s.into()),
+        ("bubble_action", d.bubble_action.name().into()),
+        ("hard_fence", true.into()),
+        ("hard_fence_distance_m", distance.into()),
+        ("hard_fence_timeout_s", timeout.into()),
+    ];
+    assert_eq!(table.len(), want.len(), "every key, once");
+    for (key, value) in want {
+        assert_eq!(table.get(key), Some(&value), "failsafe.{key}");
     }
 }

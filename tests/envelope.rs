@@ -46,7 +46,7 @@ fn the_highest_holding_wind_holds_and_the_next_fails() {
         };
         let sh = open::open(&asset("shows/first_show.toml"), &flags).unwrap();
         let p = plan::plan(&sh).unwrap();
-        let seeds: Vec<u64> = (0..3).map(|k| sh.seed + k).collect();
+        let seeds: Vec<u64> = (0..3).map(|k| sh.sim.seed + k).collect();
         let (fl, _, _) = verdict::fly_list(
             &sh,
             &p,

@@ -334,7 +334,11 @@ fn s_curve_transitions_shorten_the_demo_and_stay_within_the_limits() {
     let path = common::asset("shows/demo_100_quintic.toml"); // resolves the logo's relative path
     let q_show = swarmlight::show::file::Show::from_toml(&quintic_text, &path).unwrap();
     let sc_show = demo_unfiltered();
-    assert!(sc_show.scurve, "S-curves are the default");
+    assert_eq!(
+        sc_show.planning.profile,
+        swarmlight::show::file::Profile::Scurve,
+        "S-curves are the default"
+    );
     let quintic = plan(&q_show).unwrap();
     let p = plan(&sc_show).unwrap();
     println!(

@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use glam::DVec3;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Finds the 1-based line of `key` in `[section]` (or of the section header when the key
 /// is absent), for error messages.
@@ -121,15 +121,39 @@ pub(crate) struct Check<'a> {
     pub(crate) text: &'a str,
 }
 
+/// Where a key sits in its file, found when the file is parsed: a check that needs the
+/// flight (the plan's duration, the drone count, the seed) comes after the parse, and
+/// names the key with this.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct At {
+    /// The file.
+    pub path: PathBuf,
+    /// The key's line (1-based; its section's header when the key is absent), when found.
+    pub line: Option<usize>,
+    /// The dotted key (`wind.gusts[0].start_s`).
+    pub key: String,
+}
+
+impl At {
+    /// The error: this key is wrong, and `message` says what is allowed.
+    pub fn fail(&self, message: impl Into<String>) -> Error {
+        Error::invalid(&self.path, self.line, self.key.clone(), message)
+    }
+}
+
 impl Check<'_> {
-    pub(crate) fn fail(&self, key: &str, message: impl Into<String>) -> Error {
+    /// Where `key` (dotted, `section.key` or `section.list[k].key`) sits in the file.
+    pub(crate) fn at(&self, key: &str) -> At {
         let (section, k) = key.split_once('.').unwrap_or(("", key));
-        Error::invalid(
-            self.path,
-            line_of(self.text, section, k.split('[').next().unwrap_or(k)),
-            key.to_string(),
-            message,
-        )
+        At {
+            path: self.path.to_path_buf(),
+            line: line_of(self.text, section, k.split('[').next().unwrap_or(k)),
+            key: key.to_string(),
+        }
+    }
+
+    pub(crate) fn fail(&self, key: &str, message: impl Into<String>) -> Error {
+        self.at(key).fail(message)
     }
 
     /// A finite number > 0.

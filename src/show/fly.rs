@@ -18,45 +18,30 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
     let n = plan.n;
     let l = &show.limits;
     let grid = plan.keyframe(0).to_vec();
-    let topology = Topology::KNearest(show.graph_k.min(n.saturating_sub(1)).max(1));
+    let topology = Topology::KNearest(show.controller.graph_k.min(n.saturating_sub(1)).max(1));
     let graph = Csr::build(&topology, &grid, 1.0)?;
     let (_, components) = graph.components();
-    let ck = crate::config::Check {
-        path: &show.path,
-        text: &show.text,
-    };
+    let rate = show.sim.control_rate_hz;
     // The same run-length check as a scenario file's, on the planned duration.
-    crate::sim::scenario::sections::run_length(
-        &ck,
-        "sim.control_rate_hz",
-        plan.duration_s,
-        show.control_rate_hz,
-    )?;
-    let dt = 1.0 / show.control_rate_hz;
+    let rate_at = show
+        .sim
+        .rate_at
+        .clone()
+        .unwrap_or_else(|| crate::config::At {
+            path: show.path.clone(),
+            line: None,
+            key: "sim.control_rate_hz".into(),
+        });
+    crate::sim::scenario::sections::run_length(&rate_at, plan.duration_s, rate)?;
     let zs: Vec<f64> = plan.keyframes.iter().map(|p| p.z).collect();
-    let world = crate::world::config::world(
-        &ck,
-        &show.world,
-        &crate::world::config::RunFacts {
-            n,
-            duration: plan.duration_s,
-            dt,
-            seed: show.seed,
-            altitude_m: zs.iter().sum::<f64>() / zs.len().max(1) as f64,
-            multirotor: true,
-        },
-    )?;
-    let mut filter = crate::sim::scenario::filter::filter(
-        &ck,
-        &show.safety,
-        &crate::sim::scenario::filter::FilterFacts {
-            default_on: true,
-            min_distance_m: l.min_distance_m,
-            a_max: Some(l.a_max),
-            position_sigma_m: world.position.as_ref().map_or(0.0, |p| p.sigma_m),
-            min_vertical_m: l.min_vertical_m,
-        },
-    )?;
+    let world = show.world.resolve(&crate::world::resolve::RunFacts {
+        n,
+        duration: plan.duration_s,
+        dt: 1.0 / rate,
+        seed: show.sim.seed,
+        altitude_m: zs.iter().sum::<f64>() / zs.len().max(1) as f64,
+    })?;
+    let mut filter = show.filter;
     // D_s never sits above what the plan keeps (its closest formation or transition): a
     // filter distance above it would fight the plan there. Under a position error the plan
     // check asks the world's distance of the plan (world_fit.rs), so the allowance is kept
@@ -74,19 +59,20 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         .into_iter()
         .collect();
     let mut warnings = warnings;
+    let c = &show.controller;
     let gains = Gains {
-        kp: DVec3::splat(show.k1),
-        kc: DVec3::splat(show.kc.unwrap_or(show.k1)),
-        r_along: show.r,
-        r_cross: show.r,
-        r_z: show.r,
-        kd: show.r,
+        kp: DVec3::splat(c.k1),
+        kc: DVec3::splat(c.kc.unwrap_or(c.k1)),
+        r_along: c.r,
+        r_cross: c.r,
+        r_z: c.r,
+        kd: c.r,
         pinning: 1.0,
-        ki: show.ki,
+        ki: c.ki,
     };
     // The formation layer must not ask what the drone's attitude lag cannot follow: the
     // default coupling is fitted to the drone; a coupling the user chose is only checked.
-    let gains = match show.kc {
+    let gains = match c.kc {
         None => {
             let (g, note) = crate::control::stability::fit(&show.drone, &gains, &graph);
             warnings.extend(note);
@@ -127,13 +113,14 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         description: show.description.clone(),
         path: show.path.clone(),
         duration: plan.duration_s,
-        control_rate: show.control_rate_hz,
-        seed: show.seed,
+        control_rate: rate,
+        seed: show.sim.seed,
         // The flight's safety report samples at least every 0.1 s of show time.
         telemetry_every: show
+            .sim
             .telemetry_every
-            .min(((0.1 * show.control_rate_hz + 1e-9).floor() as usize).max(1)),
-        backend: show.backend.clone(),
+            .min(((0.1 * rate + 1e-9).floor() as usize).max(1)),
+        backend: show.sim.backend.clone(),
         parallel: true,
         vehicle: VehicleSpec::Multirotor(show.drone),
         law: Law::Ph,

@@ -17,6 +17,7 @@ mod points;
 mod rows;
 pub mod safety;
 mod scene;
+pub mod sections;
 pub mod site_fit;
 pub mod skyc;
 pub mod spread;

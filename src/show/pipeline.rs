@@ -143,7 +143,7 @@ impl Checked {
             backend,
             worlds,
         };
-        super::verdict::fly_seeds(&self.show, &self.plan, self.show.seed, n, on, log)
+        super::verdict::fly_seeds(&self.show, &self.plan, self.show.sim.seed, n, on, log)
     }
 
     /// Whether the plan and every flight report given pass (`Error::Safety` when not).

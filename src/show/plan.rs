@@ -174,9 +174,9 @@ impl Plan {
 
 /// The takeoff grid on the ground.
 pub fn takeoff_grid(show: &Show) -> Vec<DVec3> {
-    shapes::grid(show.drones, show.takeoff_spacing_m, Plane::Horizontal)
+    shapes::grid(show.drones, show.takeoff.spacing_m, Plane::Horizontal)
         .into_iter()
-        .map(|p| p + show.takeoff_center)
+        .map(|p| p + show.takeoff.center)
         .collect()
 }
 
@@ -261,10 +261,10 @@ fn required_by_limits(show: &Show, a: &[DVec3], b: &[DVec3]) -> (f64, String, us
         if dl > 0.0 && l.a_max / dl < a_s {
             a_s = l.a_max / dl;
             a_who = i;
-            j_s = show.jerk_mps3 / dl;
+            j_s = show.planning.jerk_mps3 / dl;
         }
     }
-    if !show.scurve || !v_s.is_finite() {
+    if show.planning.profile != super::file::Profile::Scurve || !v_s.is_finite() {
         return (best.0, best.1, best.2, Profile::Quintic);
     }
     // Cruising exactly at a limit leaves the tracking controller no headroom (the
@@ -613,7 +613,7 @@ fn keep_apart(
         super::world_fit::transition_distance_m(show, sync.start_spacing_m, sync.goal_spacing_m);
     let (t, dur) = (direct.seg.t0, direct.seg.t1 - direct.seg.t0);
     let mut delayed = direct.seg;
-    let delays = if show.method == Method::Spread {
+    let delays = if show.planning.method == Method::Spread {
         Err("start delays not tried ([planning] method = \"spread\")".to_string())
     } else {
         start_delays(
@@ -624,7 +624,7 @@ fn keep_apart(
             &sync,
         )
     };
-    let spread = (show.method != Method::StartDelays)
+    let spread = (show.planning.method != Method::StartDelays)
         .then(|| {
             spread_legs(
                 show,
@@ -697,7 +697,7 @@ fn keep_apart(
             }
         }
         (Err(why), _) => {
-            let no_spread = if show.method == Method::StartDelays {
+            let no_spread = if show.planning.method == Method::StartDelays {
                 "spread waypoints not tried ([planning] method = \"start_delays\")"
             } else {
                 NO_SPREAD_FITS
@@ -775,7 +775,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
     let grid = takeoff_grid(show);
     if let Some((d, i, j)) = closest_pair(&grid, None) {
         if d < d_min {
-            return Err(fail(0, "takeoff.spacing_m".into(), format!("= {}: takeoff points {i} and {j} are {d:.3} m apart, below limits.min_distance_m = {d_min} m", show.takeoff_spacing_m)));
+            return Err(fail(0, "takeoff.spacing_m".into(), format!("= {}: takeoff points {i} and {j} are {d:.3} m apart, below limits.min_distance_m = {d_min} m", show.takeoff.spacing_m)));
         }
     }
     let mut keyframes = grid.clone();
@@ -850,8 +850,8 @@ pub fn plan(show: &Show) -> Result<Plan> {
             capt,
             note,
             spread,
-        } = if show.collision_free && sync.pairs_at_risk > 0 {
-            let ground = (k == 0, show.land && k == n_steps - 1);
+        } = if show.planning.collision_free && sync.pairs_at_risk > 0 {
+            let ground = (k == 0, show.sim.land && k == n_steps - 1);
             let slow = if auto { 1.0 } else { dur / req.max(1e-9) };
             let start_colors = &colors[colors.len() - n..];
             keep_apart(show, (&current, start_colors), direct, sync, slow, ground)
@@ -971,7 +971,7 @@ fn formation_steps(show: &Show, grid: &[DVec3]) -> Result<Vec<Step>> {
             key: format!("scene[{k}].transition_s"),
         });
     }
-    if show.land {
+    if show.sim.land {
         let last = steps.last().map(|s| s.colors.clone()).unwrap_or_default();
         let f = Formation {
             points: grid.to_vec(),

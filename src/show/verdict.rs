@@ -280,7 +280,7 @@ impl SeedFlight {
 /// Seed `seed` of `show` (planned as `plan`): the show with that seed and its flight.
 fn seed_scenario(show: &Show, plan: &Plan, seed: u64) -> Result<(Show, crate::sim::Scenario)> {
     let mut sh = show.clone();
-    sh.seed = seed;
+    sh.sim.seed = seed;
     let sc = super::fly::scenario(&sh, plan)?;
     Ok((sh, sc))
 }
@@ -306,7 +306,7 @@ fn fly_seed_on(
     sc: &crate::sim::Scenario,
     be: &mut dyn crate::sim::Backend,
 ) -> Result<(SeedFlight, String, Option<String>)> {
-    let seed = sh.seed;
+    let seed = sh.sim.seed;
     let mut trace = Vec::new();
     let flight = super::pipeline::fly_monitored(sh, sc, be, false, None, &mut |s| {
         if let Some((d, _, _)) = s.closest {

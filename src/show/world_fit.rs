@@ -76,7 +76,7 @@ pub fn check(show: &Show, plan: &Plan, rep: &mut Report) -> Vec<String> {
         .iter()
         .filter(|s| s.formation_spacing_m < need)
         .map(|s| {
-            let what = if show.land && s.name == "land" {
+            let what = if show.sim.land && s.name == "land" {
                 "the takeoff grid: raise takeoff.spacing_m".to_string()
             } else {
                 "the formation (its size key: width_m, radius_m, spacing_m)".to_string()

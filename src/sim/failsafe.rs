@@ -28,6 +28,16 @@ pub enum BubbleAction {
 }
 
 impl BubbleAction {
+    /// Its name in files: `none | report | land | disarm`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Report => "report",
+            Self::Land => "land",
+            Self::Disarm => "disarm",
+        }
+    }
+
     /// Parses `none | report | land | disarm`.
     pub fn parse(s: &str) -> Option<Self> {
         Some(match s {
@@ -73,6 +83,25 @@ pub struct Failsafe {
     pub bubble_action: BubbleAction,
     /// The hard fence, when the site has a fence and it is on.
     pub hard_fence: Option<HardFence>,
+}
+
+impl Failsafe {
+    /// The defaults of every key, in one place: the show firmware's (Skybrush's ArduPilot
+    /// fork: `MAX_XY_ERR`, `MAX_Z_ERR`, `BFENCE_*`); the hard fence comes from the site.
+    pub const DEFAULT: Failsafe = Failsafe {
+        drift_xy_m: 3.0,
+        drift_z_m: 3.0,
+        bubble_xy_m: 10.0,
+        bubble_z_m: 10.0,
+        bubble_timeout_s: 5.0,
+        bubble_action: BubbleAction::Report,
+        hard_fence: None,
+    };
+
+    /// The hard fence's default distance beyond the site's fence and timeout (m, s:
+    /// `HFENCE_DIST` 25, `HFENCE_TO` 5); on by default (the firmware's `HFENCE_EN` is 0
+    /// because it ships with no fence; here it acts only where the site has one).
+    pub const HARD_FENCE: (f64, f64) = (25.0, 5.0);
 }
 
 /// One failsafe that acted.
@@ -266,30 +295,39 @@ pub(crate) fn parse(
     ck: &crate::config::Check,
     f: &Option<FileFailsafe>,
 ) -> crate::error::Result<(Failsafe, HardFenceKeys)> {
-    let d = FileFailsafe::default();
-    let f = f.as_ref().unwrap_or(&d);
-    let kind = f.bubble_action.as_deref().unwrap_or("report");
-    ck.kind(
+    let none = FileFailsafe::default();
+    let f = f.as_ref().unwrap_or(&none);
+    let d = Failsafe::DEFAULT;
+    let action = ck.kind(
         "failsafe.bubble_action",
-        kind,
+        f.bubble_action.as_deref().unwrap_or(d.bubble_action.name()),
         &["none", "report", "land", "disarm"],
     )?;
     let fs = Failsafe {
-        drift_xy_m: ck.positive("failsafe.drift_xy_m", f.drift_xy_m, 3.0)?,
-        drift_z_m: ck.positive("failsafe.drift_z_m", f.drift_z_m, 3.0)?,
-        bubble_xy_m: ck.positive("failsafe.bubble_xy_m", f.bubble_xy_m, 10.0)?,
-        bubble_z_m: ck.positive("failsafe.bubble_z_m", f.bubble_z_m, 10.0)?,
-        bubble_timeout_s: ck.non_negative("failsafe.bubble_timeout_s", f.bubble_timeout_s, 5.0)?,
-        bubble_action: BubbleAction::parse(kind).unwrap_or(BubbleAction::Report),
+        drift_xy_m: ck.positive("failsafe.drift_xy_m", f.drift_xy_m, d.drift_xy_m)?,
+        drift_z_m: ck.positive("failsafe.drift_z_m", f.drift_z_m, d.drift_z_m)?,
+        bubble_xy_m: ck.positive("failsafe.bubble_xy_m", f.bubble_xy_m, d.bubble_xy_m)?,
+        bubble_z_m: ck.positive("failsafe.bubble_z_m", f.bubble_z_m, d.bubble_z_m)?,
+        bubble_timeout_s: ck.non_negative(
+            "failsafe.bubble_timeout_s",
+            f.bubble_timeout_s,
+            d.bubble_timeout_s,
+        )?,
+        bubble_action: BubbleAction::parse(action).unwrap_or(d.bubble_action),
         hard_fence: None,
     };
+    let (distance, timeout) = Failsafe::HARD_FENCE;
     let hard = f.hard_fence.unwrap_or(true).then_some((
         ck.positive(
             "failsafe.hard_fence_distance_m",
             f.hard_fence_distance_m,
-            25.0,
+            distance,
         )?,
-        ck.non_negative("failsafe.hard_fence_timeout_s", f.hard_fence_timeout_s, 5.0)?,
+        ck.non_negative(
+            "failsafe.hard_fence_timeout_s",
+            f.hard_fence_timeout_s,
+            timeout,
+        )?,
     ));
     Ok((fs, hard))
 }

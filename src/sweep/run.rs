@@ -63,7 +63,7 @@ pub fn lane(sw: &Sweep, fleet: &Fleet, index: usize) -> Lane {
     };
     if sw.show {
         Show::from_toml(&text, &sw.base).map_or(Lane::Cpu, |sh| {
-            fleet.lane(&sh.backend, sh.drones, crate::control::Law::Ph)
+            fleet.lane(&sh.sim.backend, sh.drones, crate::control::Law::Ph)
         })
     } else {
         Scenario::from_toml(&text, &sw.base)

@@ -1,11 +1,11 @@
 //! The world's sections of scenario and show files — `[wind]`, `[position_error]`,
-//! `[faults]` — with every key checked (file, line, key and what is allowed).
+//! `[faults]` — parsed once into [`WorldSections`], every key checked (file, line, key and
+//! what is allowed); `resolve.rs` makes them the flight's [`super::World`].
 
-use super::faults::{FaultMode, Faults};
-use super::position::{PositionError, PositionEvent, MAX_EVENTS};
-use super::wind::{Gust, Intensity, Turbulence, WindProfile, ALPHA_RANGE, TERRAINS};
-use super::World;
-use crate::config::Check;
+use super::faults::FaultMode;
+use super::position::{PositionError, MAX_EVENTS};
+use super::wind::{Gust, Intensity, WindProfile, ALPHA_RANGE, TERRAINS};
+use crate::config::{At, Check};
 use crate::error::Result;
 use glam::DVec3;
 use serde::Deserialize;
@@ -88,25 +88,112 @@ pub struct FileWorld {
     pub faults: Option<FileFaults>,
 }
 
-/// What the world needs to know of the run.
-pub struct RunFacts {
-    /// Drones.
-    pub n: usize,
-    /// Duration, s.
-    pub duration: f64,
-    /// Control period, s.
-    pub dt: f64,
-    /// Seed.
-    pub seed: u64,
-    /// Mean altitude of the formation at t = 0, m above the ground (default altitude of the
-    /// turbulence).
-    pub altitude_m: f64,
-    /// Whether the vehicle is a multirotor (faults are modelled for multirotors only).
-    pub multirotor: bool,
+/// The world sections, checked: everything but what needs the flight (its duration, its
+/// drones, its seed), which [`WorldSections::resolve`] checks with the keys' places.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WorldSections {
+    /// `[wind]` (None: calm air).
+    pub wind: Option<WindSection>,
+    /// `[position_error]` (None: the drones know where they are).
+    pub position_error: Option<PositionErrorSection>,
+    /// `[faults]` (None: no failures, no link drops).
+    pub faults: Option<FaultsSection>,
+}
+
+/// `[wind]`, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WindSection {
+    /// `mean_mps`: the steady wind as measured, world frame, m/s (default calm; at most
+    /// 30 m/s, show drones fly to about 10).
+    pub mean_mps: DVec3,
+    /// `measured_at_m` with `terrain` or `exponent`: the mean's growth with height (None
+    /// without `measured_at_m`: the mean at every height). `terrain` defaults to open land
+    /// (exponent 1/7).
+    pub profile: Option<WindProfile>,
+    /// `turbulence`: the Dryden intensity (MIL-F-8785C; default none).
+    pub turbulence: Intensity,
+    /// `altitude_m`: the turbulence's reference altitude, m (> 0; default the formation's
+    /// mean altitude at t = 0, at least 3 m).
+    pub altitude_m: Option<f64>,
+    /// `gusts`: 1 − cos gusts, each with the place of its `start_s` (it must lie inside the
+    /// run, which the parse does not know).
+    pub gusts: Vec<(Gust, At)>,
+}
+
+/// `[position_error]`, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PositionErrorSection {
+    /// The error without its events: `kind`'s preset (`rtk_fixed`, `rtk_float`, `gnss`;
+    /// `custom`, the default, [`PositionError::custom`]) with the keys given over it.
+    pub error: PositionError,
+    /// `events`: losses of corrections, in time order, not overlapping (at most
+    /// [`MAX_EVENTS`]).
+    pub events: Vec<EventSection>,
+}
+
+/// One entry of `position_error.events`, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EventSection {
+    /// `start_s`, s (≥ 0, before the end of the show), and its place.
+    pub start_s: f64,
+    /// `duration_s`, s (> 0).
+    pub duration_s: f64,
+    /// `fallback`: what the members fall back to (`rtk_float` or `gnss`).
+    pub fallback: PositionError,
+    /// Which drones (`drones = "all"`, the default, `fraction` or `ids`).
+    pub drones: EventDrones,
+    /// The place of `start_s`.
+    pub start_at: At,
+    /// The place of `ids`.
+    pub ids_at: At,
+}
+
+/// The members of a loss of corrections.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EventDrones {
+    /// Every drone.
+    All,
+    /// `round(fraction n)` drones (at least one) drawn from the seed; in (0, 1].
+    Fraction(f64),
+    /// These drones (each below the drone count).
+    Ids(Vec<i64>),
+}
+
+/// `[faults]`, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaultsSection {
+    /// `drones`: failures at given times.
+    pub drones: Vec<FaultSection>,
+    /// `failure_rate_per_hour`: random failures per drone-hour (≥ 0, default 0).
+    pub failure_rate_per_hour: f64,
+    /// `random_mode`: what a random failure does (default land).
+    pub random_mode: FaultMode,
+    /// `link_drop`: the probability that a link drops in a control period (default 0).
+    pub link_drop: f64,
+    /// `link_burst_s`: mean burst length, s (0, the default: independent drops).
+    pub link_burst_s: f64,
+    /// The place of `link_drop` (the drop model's own check needs the control period).
+    pub link_at: At,
+}
+
+/// One entry of `faults.drones`, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaultSection {
+    /// `id`: the drone (below the drone count), and its place.
+    pub id: i64,
+    /// `at_s`: when it fails, s (≥ 0, before the end of the run).
+    pub at_s: f64,
+    /// `mode`: what it does.
+    pub mode: FaultMode,
+    /// The place of `id`.
+    pub id_at: At,
+    /// The place of `at_s`.
+    pub at_at: At,
 }
 
 const TURBULENCE: [&str; 4] = ["none", "light", "moderate", "severe"];
 const MODES: [&str; 3] = ["hover", "land", "fall"];
+const POSITION_KINDS: [&str; 4] = ["rtk_fixed", "rtk_float", "gnss", "custom"];
 
 fn probability(ck: &Check, key: &str, v: Option<f64>) -> Result<f64> {
     let x = v.unwrap_or(0.0);
@@ -121,25 +208,85 @@ fn mode(ck: &Check, key: &str, s: &str) -> Result<FaultMode> {
     Ok(FaultMode::parse(s).unwrap_or(FaultMode::Fall))
 }
 
-/// Resolves and checks the world sections.
-/// The per-drone position error's standard deviation (m) that `[position_error]` gives (0
-/// without one): what the planner's allowance needs before the world is resolved.
-pub(crate) fn position_sigma(ck: &Check, f: &FileWorld) -> Result<f64> {
-    let Some(pf) = &f.position_error else {
-        return Ok(0.0);
+impl WorldSections {
+    /// Parses and checks the world sections of a file (`multirotor`: whether its drones
+    /// are multirotors; failures are modelled for them only).
+    pub(crate) fn parse(ck: &Check, f: &FileWorld, multirotor: bool) -> Result<Self> {
+        Ok(Self {
+            wind: f.wind.as_ref().map(|w| wind(ck, w)).transpose()?,
+            position_error: f
+                .position_error
+                .as_ref()
+                .map(|p| position_error(ck, p))
+                .transpose()?,
+            faults: f
+                .faults
+                .as_ref()
+                .map(|x| faults(ck, x, multirotor))
+                .transpose()?,
+        })
+    }
+
+    /// The per-drone position error's standard deviation (m) of `[position_error]` (0
+    /// without one): what the planner's allowance and the filter's distance need.
+    pub fn position_sigma(&self) -> f64 {
+        self.position_error
+            .as_ref()
+            .map_or(0.0, |p| p.error.sigma_m)
+    }
+
+    /// The mean wind (m/s, as measured), its profile, and the Dryden horizontal turbulence
+    /// sigma_u (m/s) at `wind.altitude_m` (or `altitude_m`): what a show's planner designs
+    /// against.
+    pub fn planning_wind(&self, altitude_m: f64) -> (DVec3, Option<WindProfile>, f64) {
+        let Some(w) = &self.wind else {
+            return (DVec3::ZERO, None, 0.0);
+        };
+        let sigma = if w.turbulence == Intensity::None {
+            0.0
+        } else {
+            super::wind::Dryden::at(w.turbulence, w.altitude_m.unwrap_or(altitude_m)).sigma_u
+        };
+        (w.mean_mps, w.profile, sigma)
+    }
+}
+
+/// `[wind]` checked.
+fn wind(ck: &Check, wf: &FileWind) -> Result<WindSection> {
+    let mean_mps = ck.vec3("wind.mean_mps", &wf.mean_mps, Some(DVec3::ZERO))?;
+    if mean_mps.length() > 30.0 {
+        return Err(ck.fail(
+            "wind.mean_mps",
+            format!(
+                "= {:.1} m/s: allowed up to 30 m/s (show drones fly to about 10)",
+                mean_mps.length()
+            ),
+        ));
+    }
+    let name = wf.turbulence.as_deref().unwrap_or("none");
+    ck.kind("wind.turbulence", name, &TURBULENCE)?;
+    let profile = profile(ck, wf)?;
+    let altitude_m = match wf.altitude_m {
+        Some(a) => Some(ck.positive("wind.altitude_m", Some(a), a)?),
+        None => None,
     };
-    let preset = match pf.kind.as_deref() {
-        None | Some("custom") => 0.0,
-        Some(k) => {
-            ck.kind(
-                "position_error.kind",
-                k,
-                &["rtk_fixed", "rtk_float", "gnss", "custom"],
-            )?;
-            PositionError::preset(k).map_or(0.0, |p| p.sigma_m)
-        }
-    };
-    ck.non_negative("position_error.sigma_m", pf.sigma_m, preset)
+    let mut gusts = Vec::new();
+    for (k, g) in wf.gusts.iter().flatten().enumerate() {
+        let key = |s: &str| format!("wind.gusts[{k}].{s}");
+        let gust = Gust {
+            start_s: ck.non_negative(&key("start_s"), Some(g.start_s), 0.0)?,
+            duration_s: ck.positive(&key("duration_s"), Some(g.duration_s), 1.0)?,
+            peak: ck.vec3(&key("peak_mps"), &Some(g.peak_mps.clone()), None)?,
+        };
+        gusts.push((gust, ck.at(&key("start_s"))));
+    }
+    Ok(WindSection {
+        mean_mps,
+        profile,
+        turbulence: Intensity::parse(name).unwrap_or(Intensity::None),
+        altitude_m,
+        gusts,
+    })
 }
 
 /// The wind profile `[wind]` asks for: `measured_at_m` with `terrain` or `exponent` (None
@@ -194,62 +341,45 @@ fn profile(ck: &Check, wf: &FileWind) -> Result<Option<WindProfile>> {
     }))
 }
 
-/// The mean wind (m/s, as measured), its profile, and the Dryden horizontal turbulence
-/// sigma_u (m/s) at `wind.altitude_m` (or `altitude_m`) that `f` asks for, checked as
-/// [`world`] checks them: what a show's planner designs against.
-pub(crate) fn planning_wind(
-    ck: &Check,
-    f: &FileWorld,
-    altitude_m: f64,
-) -> Result<(DVec3, Option<WindProfile>, f64)> {
-    let Some(wf) = &f.wind else {
-        return Ok((DVec3::ZERO, None, 0.0));
+/// `[position_error]` checked.
+fn position_error(ck: &Check, pf: &FilePositionError) -> Result<PositionErrorSection> {
+    let mut pe = match pf.kind.as_deref() {
+        None | Some("custom") => PositionError::custom(),
+        Some(k) => {
+            ck.kind("position_error.kind", k, &POSITION_KINDS)?;
+            PositionError::preset(k).unwrap_or_else(PositionError::custom)
+        }
     };
-    let mean = ck.vec3("wind.mean_mps", &wf.mean_mps, Some(DVec3::ZERO))?;
-    let profile = profile(ck, wf)?;
-    let name = wf.turbulence.as_deref().unwrap_or("none");
-    ck.kind("wind.turbulence", name, &TURBULENCE)?;
-    let intensity = Intensity::parse(name).unwrap_or(Intensity::None);
-    let alt = ck.positive("wind.altitude_m", wf.altitude_m, altitude_m)?;
-    let sigma = if intensity == Intensity::None {
-        0.0
-    } else {
-        super::wind::Dryden::at(intensity, alt).sigma_u
-    };
-    Ok((mean, profile, sigma))
+    let events = events(ck, pf)?;
+    pe.sigma_m = ck.non_negative("position_error.sigma_m", pf.sigma_m, pe.sigma_m)?;
+    pe.tau_s = ck.positive("position_error.tau_s", pf.tau_s, pe.tau_s)?;
+    pe.common_sigma_m = ck.non_negative(
+        "position_error.common_sigma_m",
+        pf.common_sigma_m,
+        pe.common_sigma_m,
+    )?;
+    pe.common_tau_s = ck.positive(
+        "position_error.common_tau_s",
+        pf.common_tau_s,
+        pe.common_tau_s,
+    )?;
+    pe.offset_m = ck.vec3("position_error.offset_m", &pf.offset_m, Some(DVec3::ZERO))?;
+    Ok(PositionErrorSection { error: pe, events })
 }
 
-/// `position_error.events`, checked, and the drones' member bits.
-fn events(
-    ck: &Check,
-    pf: &FilePositionError,
-    run: &RunFacts,
-    seed: u32,
-) -> Result<(Vec<PositionEvent>, Vec<u32>)> {
+/// `position_error.events` checked.
+fn events(ck: &Check, pf: &FilePositionError) -> Result<Vec<EventSection>> {
     let list = pf.events.as_deref().unwrap_or(&[]);
-    if list.is_empty() {
-        return Ok((Vec::new(), Vec::new()));
-    }
     if list.len() > MAX_EVENTS {
         return Err(ck.fail(
             "position_error.events",
             format!("{} events: at most {MAX_EVENTS}", list.len()),
         ));
     }
-    let mut out: Vec<PositionEvent> = Vec::new();
-    let mut members = vec![0u32; run.n];
+    let mut out: Vec<EventSection> = Vec::new();
     for (e, f) in list.iter().enumerate() {
         let key = |s: &str| format!("position_error.events[{e}].{s}");
         let start = ck.non_negative(&key("start_s"), Some(f.start_s), 0.0)?;
-        if start >= run.duration {
-            return Err(ck.fail(
-                &key("start_s"),
-                format!(
-                    "= {start}: the event starts after the end of the show ({:.1} s)",
-                    run.duration
-                ),
-            ));
-        }
         let duration = ck.positive(&key("duration_s"), Some(f.duration_s), 1.0)?;
         if let Some(prev) = out.last() {
             if start < prev.start_s + prev.duration_s {
@@ -263,8 +393,7 @@ fn events(
             }
         }
         ck.kind(&key("fallback"), &f.fallback, &["rtk_float", "gnss"])?;
-        let fallback = PositionError::preset(&f.fallback).unwrap_or_else(|| unreachable!());
-        let bit = 1u32 << e;
+        let fallback = PositionError::preset(&f.fallback).unwrap_or_else(PositionError::custom);
         let given = [f.drones.is_some(), f.fraction.is_some(), f.ids.is_some()];
         if given.iter().filter(|&&g| g).count() > 1 {
             return Err(ck.fail(
@@ -279,190 +408,66 @@ fn events(
                     format!("= {frac}: a share of the drones in (0, 1]"),
                 ));
             }
-            // round(fraction n) drones drawn from the seed (a partial Fisher-Yates shuffle).
-            let k = ((frac * run.n as f64).round() as usize).clamp(1, run.n);
-            let mut order: Vec<usize> = (0..run.n).collect();
-            let mut rng = crate::rng::SplitMix64::new(seed as u64 ^ (0x6576_656e_7400 + e as u64));
-            for j in 0..k {
-                let pick = j + (rng.next_u64() % (run.n - j) as u64) as usize;
-                order.swap(j, pick);
-                members[order[j]] |= bit;
-            }
-            format!("{k} of {} ({:.0} %)", run.n, 100.0 * frac)
+            EventDrones::Fraction(frac)
         } else if let Some(ids) = &f.ids {
-            for &id in ids {
-                if id < 0 || id as usize >= run.n {
-                    return Err(ck.fail(
-                        &key("ids"),
-                        format!(
-                            "= {id}: no such drone; ids run from 0 to {}",
-                            run.n.saturating_sub(1)
-                        ),
-                    ));
-                }
-                members[id as usize] |= bit;
-            }
-            format!("{} listed", ids.len())
+            EventDrones::Ids(ids.clone())
         } else {
             ck.kind(
                 &key("drones"),
                 f.drones.as_deref().unwrap_or("all"),
                 &["all"],
             )?;
-            members.iter_mut().for_each(|m| *m |= bit);
-            "all".to_string()
+            EventDrones::All
         };
-        out.push(PositionEvent {
+        out.push(EventSection {
             start_s: start,
             duration_s: duration,
-            fallback: Box::new(fallback),
+            fallback,
             drones,
+            start_at: ck.at(&key("start_s")),
+            ids_at: ck.at(&key("ids")),
         });
     }
-    Ok((out, members))
+    Ok(out)
 }
 
-pub(crate) fn world(ck: &Check, f: &FileWorld, run: &RunFacts) -> Result<World> {
-    let seed = super::hash::seed32(run.seed);
-    let mut w = World::calm(seed);
-    if let Some(wf) = &f.wind {
-        w.mean = ck.vec3("wind.mean_mps", &wf.mean_mps, Some(DVec3::ZERO))?;
-        if w.mean.length() > 30.0 {
-            return Err(ck.fail(
-                "wind.mean_mps",
-                format!(
-                    "= {:.1} m/s: allowed up to 30 m/s (show drones fly to about 10)",
-                    w.mean.length()
-                ),
-            ));
-        }
-        let name = wf.turbulence.as_deref().unwrap_or("none");
-        ck.kind("wind.turbulence", name, &TURBULENCE)?;
-        let intensity = Intensity::parse(name).unwrap_or(Intensity::None);
-        w.profile = profile(ck, wf)?;
-        let alt = ck.positive("wind.altitude_m", wf.altitude_m, run.altitude_m.max(3.0))?;
-        if intensity != Intensity::None {
-            // The frozen field moves with the mean wind at its reference altitude.
-            let advect = w.mean_at(alt);
-            w.turbulence = Some(Turbulence::new(intensity, alt, advect, run.seed));
-        }
-        for (k, g) in wf.gusts.iter().flatten().enumerate() {
-            let key = |s: &str| format!("wind.gusts[{k}].{s}");
-            let start = ck.non_negative(&key("start_s"), Some(g.start_s), 0.0)?;
-            let dur = ck.positive(&key("duration_s"), Some(g.duration_s), 1.0)?;
-            let peak = ck.vec3(&key("peak_mps"), &Some(g.peak_mps.clone()), None)?;
-            if start + dur > run.duration {
-                return Err(ck.fail(
-                    &key("start_s"),
-                    format!(
-                        "= {start}: the gust ends at {} s, after the run ({} s); it must lie inside the run",
-                        start + dur,
-                        run.duration
-                    ),
-                ));
-            }
-            w.gusts.push(Gust {
-                start_s: start,
-                duration_s: dur,
-                peak,
-            });
-        }
+/// `[faults]` checked.
+fn faults(ck: &Check, ff: &FileFaults, multirotor: bool) -> Result<FaultsSection> {
+    let mut drones = Vec::new();
+    for (k, d) in ff.drones.iter().flatten().enumerate() {
+        let key = |s: &str| format!("faults.drones[{k}].{s}");
+        drones.push(FaultSection {
+            id: d.id,
+            at_s: ck.non_negative(&key("at_s"), Some(d.at_s), 0.0)?,
+            mode: mode(ck, &key("mode"), &d.mode)?,
+            id_at: ck.at(&key("id")),
+            at_at: ck.at(&key("at_s")),
+        });
     }
-    if let Some(pf) = &f.position_error {
-        let mut pe = match pf.kind.as_deref() {
-            None | Some("custom") => PositionError {
-                kind: "custom".into(),
-                sigma_m: 0.0,
-                tau_s: 10.0,
-                common_sigma_m: 0.0,
-                common_tau_s: 300.0,
-                offset_m: DVec3::ZERO,
-                events: Vec::new(),
-                members: Vec::new(),
-            },
-            Some(k) => {
-                ck.kind(
-                    "position_error.kind",
-                    k,
-                    &["rtk_fixed", "rtk_float", "gnss", "custom"],
-                )?;
-                PositionError::preset(k).unwrap_or_else(|| unreachable!())
-            }
-        };
-        (pe.events, pe.members) = events(ck, pf, run, seed)?;
-        pe.sigma_m = ck.non_negative("position_error.sigma_m", pf.sigma_m, pe.sigma_m)?;
-        pe.tau_s = ck.positive("position_error.tau_s", pf.tau_s, pe.tau_s)?;
-        pe.common_sigma_m = ck.non_negative(
-            "position_error.common_sigma_m",
-            pf.common_sigma_m,
-            pe.common_sigma_m,
-        )?;
-        pe.common_tau_s = ck.positive(
-            "position_error.common_tau_s",
-            pf.common_tau_s,
-            pe.common_tau_s,
-        )?;
-        pe.offset_m = ck.vec3("position_error.offset_m", &pf.offset_m, Some(DVec3::ZERO))?;
-        if pe.sigma_m > 0.0
-            || pe.common_sigma_m > 0.0
-            || pe.offset_m != DVec3::ZERO
-            || !pe.events.is_empty()
-        {
-            w.position = Some(pe);
-        }
+    let failure_rate_per_hour = ck.non_negative(
+        "faults.failure_rate_per_hour",
+        ff.failure_rate_per_hour,
+        0.0,
+    )?;
+    let random_mode = mode(
+        ck,
+        "faults.random_mode",
+        ff.random_mode.as_deref().unwrap_or("land"),
+    )?;
+    let link_drop = probability(ck, "faults.link_drop", ff.link_drop)?;
+    let link_burst_s = ck.non_negative("faults.link_burst_s", ff.link_burst_s, 0.0)?;
+    if (!drones.is_empty() || failure_rate_per_hour > 0.0) && !multirotor {
+        return Err(ck.fail(
+            "faults.drones",
+            "drone failures are modelled for multirotors only (vehicle.kind = \"multirotor\"); link drops work for both",
+        ));
     }
-    if let Some(ff) = &f.faults {
-        let mut explicit = Vec::new();
-        for (k, d) in ff.drones.iter().flatten().enumerate() {
-            let key = |s: &str| format!("faults.drones[{k}].{s}");
-            if d.id < 0 || d.id as usize >= run.n {
-                return Err(ck.fail(
-                    &key("id"),
-                    format!(
-                        "= {}: no such drone; ids run from 0 to {}",
-                        d.id,
-                        run.n.saturating_sub(1)
-                    ),
-                ));
-            }
-            let at = ck.non_negative(&key("at_s"), Some(d.at_s), 0.0)?;
-            if at >= run.duration {
-                return Err(ck.fail(
-                    &key("at_s"),
-                    format!("= {at}: after the end of the run ({} s)", run.duration),
-                ));
-            }
-            explicit.push((d.id as usize, at, mode(ck, &key("mode"), &d.mode)?));
-        }
-        let rate = ck.non_negative(
-            "faults.failure_rate_per_hour",
-            ff.failure_rate_per_hour,
-            0.0,
-        )?;
-        let random_mode = mode(
-            ck,
-            "faults.random_mode",
-            ff.random_mode.as_deref().unwrap_or("land"),
-        )?;
-        let drop = probability(ck, "faults.link_drop", ff.link_drop)?;
-        let burst = ck.non_negative("faults.link_burst_s", ff.link_burst_s, 0.0)?;
-        if (!explicit.is_empty() || rate > 0.0) && !run.multirotor {
-            return Err(ck.fail(
-                "faults.drones",
-                "drone failures are modelled for multirotors only (vehicle.kind = \"multirotor\"); link drops work for both",
-            ));
-        }
-        w.faults = Faults::schedule(
-            run.n,
-            &explicit,
-            rate,
-            random_mode,
-            run.duration,
-            run.dt,
-            seed,
-            (drop, burst),
-        )
-        .map_err(|m| ck.fail("faults.link_drop", m))?;
-    }
-    Ok(w)
+    Ok(FaultsSection {
+        drones,
+        failure_rate_per_hour,
+        random_mode,
+        link_drop,
+        link_burst_s,
+        link_at: ck.at("faults.link_drop"),
+    })
 }

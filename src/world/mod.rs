@@ -6,6 +6,7 @@ pub mod config;
 pub mod faults;
 pub mod hash;
 pub mod position;
+pub mod resolve;
 pub mod step;
 pub mod wake;
 pub mod wind;

@@ -112,6 +112,21 @@ impl PositionError {
         })
     }
 
+    /// `kind = "custom"` before its keys: no error (σ 0), its correlation time 10 s, the
+    /// common part's 300 s (as the presets'), no offset.
+    pub fn custom() -> Self {
+        Self {
+            kind: "custom".into(),
+            sigma_m: 0.0,
+            tau_s: 10.0,
+            common_sigma_m: 0.0,
+            common_tau_s: 300.0,
+            offset_m: DVec3::ZERO,
+            events: Vec::new(),
+            members: Vec::new(),
+        }
+    }
+
     /// `(a, b)` of the recursion at period `dt` for (sigma, tau).
     pub fn coeffs(sigma: f64, tau: f64, dt: f64) -> (f64, f64) {
         let a = (-dt / tau).exp();

@@ -234,7 +234,7 @@ pub fn run_info(c: &Checked, grid: &Grid) -> RunInfo {
         .map_or(1.0, |p| p.factor(z_top - sc.ground_z));
     let what = format!(
         "{}\n{:?}\n{:?}\n{:?}\n{}\n{}",
-        c.source.text, c.flags, grid.from_deg, grid.speeds_mps, grid.seeds, c.show.seed
+        c.source.text, c.flags, grid.from_deg, grid.speeds_mps, grid.seeds, c.show.sim.seed
     );
     RunInfo {
         show: c.show.name.clone(),

@@ -86,7 +86,7 @@ pub fn fly_cell(
         }
         Err(e) => return Err(e),
     };
-    let seeds: Vec<u64> = (0..grid.seeds as u64).map(|k| show.seed + k).collect();
+    let seeds: Vec<u64> = (0..grid.seeds as u64).map(|k| show.sim.seed + k).collect();
     let (mut flown, mut impacts_m) = (0, Vec::new());
     for chunk in seeds.chunks(batch.max(1)) {
         let Some(sh) = &sh else { break };
@@ -193,7 +193,7 @@ mod tests {
             Ok(seeds
                 .iter()
                 .map(|&s| {
-                    let fails = (self.fails)(self.speed.get(), s - self.show.seed);
+                    let fails = (self.fails)(self.speed.get(), s - self.show.sim.seed);
                     SeedFlight::quiet(s, if fails { 2.0 } else { 3.5 })
                 })
                 .collect())

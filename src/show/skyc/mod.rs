@@ -107,7 +107,7 @@ fn drone_json(plan: &Plan, i: usize, landing: Option<f64>) -> (String, f64, f64,
 
 /// The `show.json` text and what it holds.
 pub fn show_json(show: &Show, plan: &Plan) -> (String, Written) {
-    let land = show.land.then(|| plan.scenes.last()).flatten();
+    let land = show.sim.land.then(|| plan.scenes.last()).flatten();
     let landing = land.map(|s| s.t_start);
     let drones = crate::par::map(plan.n, |i| drone_json(plan, i, landing));
     let l = &show.limits;

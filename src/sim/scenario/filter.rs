@@ -4,7 +4,7 @@
 use crate::config::Check;
 use crate::control::cbf::CbfParams;
 use crate::error::Result;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// `[safety]` as written.
 #[derive(Deserialize, Default, Clone, Debug)]
@@ -15,14 +15,86 @@ pub struct FileSafety {
     margin_m: Option<f64>,
     gamma_per_s: Option<f64>,
     position_sigmas: Option<f64>,
-    /// Scenarios only (shows use `limits.min_distance_m`).
-    pub(crate) min_distance_m: Option<f64>,
+    min_distance_m: Option<f64>,
+}
+
+/// `[safety]`, checked: the CBF filter's keys. Its distance and braking also need the
+/// flight's minimum distance, vehicle and position error ([`filter`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Safety {
+    /// `filter`: `"cbf"` (the filter on) or `"none"`; on by default in a show, off in a
+    /// scenario.
+    pub filter: &'static str,
+    /// `sensing_radius_m`: neighbours considered, m (> the safety distance; default 12).
+    pub sensing_radius_m: f64,
+    /// `margin_m`: added to the minimum distance, m (≥ 0; default 0.5).
+    pub margin_m: f64,
+    /// `position_sigmas`: and this many σ of two drones' position-error difference (≥ 0;
+    /// default [`POSITION_SIGMAS`]).
+    pub position_sigmas: f64,
+    /// `gamma_per_s`: class-K gain of the barrier condition, 1/s (> 0; default 3).
+    pub gamma_per_s: f64,
+    /// `min_distance_m`: the distance the filter keeps, m (scenarios only, default 3;
+    /// refused in a show, whose filter keeps `limits.min_distance_m`).
+    pub min_distance_m: f64,
+}
+
+impl Safety {
+    /// The defaults of every key, in one place (`on`: the filter's, a show's `cbf`, a
+    /// scenario's `none`).
+    pub const fn defaults(on: bool) -> Safety {
+        Safety {
+            filter: if on { "cbf" } else { "none" },
+            sensing_radius_m: 12.0,
+            margin_m: 0.5,
+            position_sigmas: POSITION_SIGMAS,
+            gamma_per_s: 3.0,
+            min_distance_m: 3.0,
+        }
+    }
+
+    /// Parses and checks `[safety]` (`show`: a show's, whose filter is on by default and
+    /// which may not set `min_distance_m`).
+    pub(crate) fn parse(ck: &Check, file: &Option<FileSafety>, show: bool) -> Result<Safety> {
+        let d = Safety::defaults(show);
+        let none = FileSafety::default();
+        let s = file.as_ref().unwrap_or(&none);
+        if show && s.min_distance_m.is_some() {
+            return Err(ck.fail(
+                "safety.min_distance_m",
+                "is for scenarios: a show's filter keeps limits.min_distance_m",
+            ));
+        }
+        let filter = ck.kind(
+            "safety.filter",
+            s.filter.as_deref().unwrap_or(d.filter),
+            &["none", "cbf"],
+        )?;
+        Ok(Safety {
+            filter: if filter == "cbf" { "cbf" } else { "none" },
+            margin_m: ck.non_negative("safety.margin_m", s.margin_m, d.margin_m)?,
+            sensing_radius_m: ck.positive(
+                "safety.sensing_radius_m",
+                s.sensing_radius_m,
+                d.sensing_radius_m,
+            )?,
+            gamma_per_s: ck.positive("safety.gamma_per_s", s.gamma_per_s, d.gamma_per_s)?,
+            position_sigmas: ck.non_negative(
+                "safety.position_sigmas",
+                s.position_sigmas,
+                d.position_sigmas,
+            )?,
+            min_distance_m: ck.positive(
+                "safety.min_distance_m",
+                s.min_distance_m,
+                d.min_distance_m,
+            )?,
+        })
+    }
 }
 
 /// What the filter must know of the flight.
 pub struct FilterFacts {
-    /// `cbf` unless the file says otherwise (shows) or `none` (scenarios).
-    pub default_on: bool,
     /// The minimum distance it keeps, m.
     pub min_distance_m: f64,
     /// The vehicle's acceleration limit, m/s² (None: the vehicle cannot be filtered).
@@ -92,12 +164,6 @@ pub fn fit_to_spacing(
     ))
 }
 
-/// `safety.position_sigmas` of `file` (default [`POSITION_SIGMAS`]).
-pub(crate) fn position_sigmas(ck: &Check, file: &Option<FileSafety>) -> Result<f64> {
-    let s = file.as_ref().and_then(|s| s.position_sigmas);
-    ck.non_negative("safety.position_sigmas", s, POSITION_SIGMAS)
-}
-
 /// The position-error allowance `k √2 σ` (m) that the filter adds to its distance and the
 /// planner to its minimum distance: two drones' estimates may err by `√2 σ` along their
 /// line, and `k` of those standard deviations are kept.
@@ -110,23 +176,8 @@ pub fn position_allowance(sigmas: f64, sigma_m: f64) -> f64 {
 /// keeps the ellipsoid: it works where z is scaled by `s = min_distance / min_vertical`, and
 /// brakes by `a_max · min(s, 1)` there, so that no command it returns asks more than `a_max`
 /// in any direction (along z a scaled acceleration `a` is `a / s` in truth).
-pub(crate) fn filter(
-    ck: &Check,
-    file: &Option<FileSafety>,
-    f: &FilterFacts,
-) -> Result<Option<CbfParams>> {
-    let d = FileSafety::default();
-    let s = file.as_ref().unwrap_or(&d);
-    let kind = s
-        .filter
-        .as_deref()
-        .unwrap_or(if f.default_on { "cbf" } else { "none" });
-    ck.kind("safety.filter", kind, &["none", "cbf"])?;
-    let margin = ck.non_negative("safety.margin_m", s.margin_m, 0.5)?;
-    let radius = ck.positive("safety.sensing_radius_m", s.sensing_radius_m, 12.0)?;
-    let gamma = ck.positive("safety.gamma_per_s", s.gamma_per_s, 3.0)?;
-    let sigmas = ck.non_negative("safety.position_sigmas", s.position_sigmas, POSITION_SIGMAS)?;
-    if kind == "none" {
+pub(crate) fn filter(ck: &Check, s: &Safety, f: &FilterFacts) -> Result<Option<CbfParams>> {
+    if s.filter == "none" {
         return Ok(None);
     }
     let Some(a_max) = f.a_max else {
@@ -135,7 +186,8 @@ pub(crate) fn filter(
             "= \"cbf\" needs vehicle.kind = \"multirotor\" (a fixed-wing cannot brake to a stop); use \"none\"",
         ));
     };
-    let d_s = f.min_distance_m + margin + position_allowance(sigmas, f.position_sigma_m);
+    let (margin, radius) = (s.margin_m, s.sensing_radius_m);
+    let d_s = f.min_distance_m + margin + position_allowance(s.position_sigmas, f.position_sigma_m);
     if radius <= d_s {
         return Err(ck.fail(
             "safety.sensing_radius_m",
@@ -151,7 +203,7 @@ pub(crate) fn filter(
         d_s,
         radius,
         a_s: a_max * z_scale.min(1.0),
-        gamma,
+        gamma: s.gamma_per_s,
         z_scale,
     }))
 }

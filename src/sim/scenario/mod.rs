@@ -195,32 +195,28 @@ impl Scenario {
             check_fixed_wing_reference(&ck, &fw, &reference, duration, &mut warnings)?;
         }
 
-        let world = crate::world::config::world(
+        let world = crate::world::config::WorldSections::parse(
             &ck,
             &crate::world::config::FileWorld {
                 wind: file.wind.clone(),
                 position_error: file.position_error.clone(),
                 faults: file.faults.clone(),
             },
-            &crate::world::config::RunFacts {
-                n: reference.offsets.len(),
-                duration,
-                dt: 1.0 / control_rate,
-                seed,
-                altitude_m: mean_altitude(&reference),
-                multirotor: !fixed_wing,
-            },
-        )?;
+            !fixed_wing,
+        )?
+        .resolve(&crate::world::resolve::RunFacts {
+            n: reference.offsets.len(),
+            duration,
+            dt: 1.0 / control_rate,
+            seed,
+            altitude_m: mean_altitude(&reference),
+        })?;
+        let safety = filter::Safety::parse(&ck, &file.safety, false)?;
         let filter = filter::filter(
             &ck,
-            &file.safety,
+            &safety,
             &filter::FilterFacts {
-                default_on: false,
-                min_distance_m: ck.positive(
-                    "safety.min_distance_m",
-                    file.safety.as_ref().and_then(|s| s.min_distance_m),
-                    3.0,
-                )?,
+                min_distance_m: safety.min_distance_m,
                 a_max: match vehicle {
                     VehicleSpec::Multirotor(m) => Some(m.a_max),
                     VehicleSpec::FixedWing(_) => None,

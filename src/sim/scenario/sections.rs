@@ -48,11 +48,11 @@ pub(crate) fn control_rate(ck: &Check, v: Option<f64>) -> Result<f64> {
     Ok(rate)
 }
 
-/// Refuses a run of `duration` s at `rate` Hz longer than [`MAX_STEPS`], naming `key`.
-pub(crate) fn run_length(ck: &Check, key: &str, duration: f64, rate: f64) -> Result<()> {
+/// Refuses a run of `duration` s at `rate` Hz longer than [`MAX_STEPS`], naming the key
+/// `at`.
+pub(crate) fn run_length(at: &crate::config::At, duration: f64, rate: f64) -> Result<()> {
     if duration * rate > MAX_STEPS {
-        return Err(ck.fail(
-            key,
+        return Err(at.fail(
             format!(
                 "makes {:.3e} control steps ({duration} s at {rate} Hz), more than {MAX_STEPS:e}; shorten the run or lower the rate",
                 duration * rate
@@ -66,7 +66,7 @@ pub(crate) fn run_length(ck: &Check, key: &str, duration: f64, rate: f64) -> Res
 pub(super) fn sim(ck: &Check, s: &FileSim) -> Result<Sim> {
     let duration = ck.positive("sim.duration_s", s.duration_s, 60.0)?;
     let control_rate = control_rate(ck, s.control_rate_hz)?;
-    run_length(ck, "sim.duration_s", duration, control_rate)?;
+    run_length(&ck.at("sim.duration_s"), duration, control_rate)?;
     let telemetry_every = s.telemetry_every.unwrap_or(5);
     if telemetry_every < 1 {
         return Err(ck.fail(
