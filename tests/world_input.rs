@@ -250,3 +250,46 @@ fn a_formation_inside_the_safety_distance_is_warned_about() {
         sc.warnings
     );
 }
+
+/// A show file is parsed once, when it is read: a world or filter key that is wrong
+/// whatever the plan is refused by `Show::from_toml`, naming its line, not later when the
+/// plan is flown (before the sections were parsed once, both passed `from_toml`).
+#[test]
+fn a_shows_world_and_filter_are_checked_when_the_file_is_read() {
+    use swarmlight::show::file::Show;
+    let base = "name = \"early\"\n[drones]\ncount = 20\n[[scene]]\nformation = { kind = \"ring\", radius_m = 20.0 }\ncenter = [0.0, 0.0, 30.0]\n";
+    for (section, key, says) in [
+        (
+            "[wind]\nmean_mps = [35.0, 0.0, 0.0]\n",
+            "wind.mean_mps",
+            "allowed up to 30 m/s",
+        ),
+        (
+            "[safety]\nsensing_radius_m = 3.0\n",
+            "safety.sensing_radius_m",
+            "must exceed the safety distance",
+        ),
+        (
+            "[position_error]\nevents = [{ start_s = 10.0, duration_s = 5.0, fallback = \"rtk_float\", fraction = 1.5 }]\n",
+            "position_error.events[0].fraction",
+            "a share of the drones",
+        ),
+    ] {
+        let text = format!("{base}{section}");
+        match Show::from_toml(&text, std::path::Path::new("early.toml")) {
+            Err(Error::Invalid {
+                key: k,
+                line,
+                message,
+                ..
+            }) => {
+                assert_eq!(k, key);
+                let first = section.lines().nth(1).unwrap();
+                let want = text.lines().position(|l| l == first).map(|n| n + 1);
+                assert_eq!(line, want, "{key}");
+                assert!(message.contains(says), "{key}: {message}");
+            }
+            other => panic!("{key}: accepted or wrong error: {:?}", other.map(|s| s.name)),
+        }
+    }
+}
