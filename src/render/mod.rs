@@ -316,7 +316,6 @@ impl Renderer {
         colors: &[[f32; 4]],
     ) -> Result<Vec<u8>> {
         let source = source.source()?;
-        let (w, h) = (self.settings.width, self.settings.height);
         let (n, origin) = match &source {
             Source::Device(d) => (d.n, d.origin),
             Source::Host(p) => (p.len(), p.first().copied().unwrap_or(DVec3::ZERO)),
@@ -327,71 +326,13 @@ impl Renderer {
                 colors.len()
             )));
         }
+        self.upload(&source, origin, &colors[..n]);
         // Uploaded positions are records of two vec4s: high parts, low parts.
         let (stride, hi, lo) = match &source {
             Source::Device(d) => (d.stride, d.hi, d.lo),
             Source::Host(_) => (2, 0, 1),
         };
-        if let Source::Host(p) = &source {
-            let recs: Vec<[f32; 4]> = p
-                .iter()
-                .flat_map(|x| {
-                    let (a, lo) = split3(*x - origin);
-                    [a, lo]
-                })
-                .collect();
-            Self::ensure(
-                &self.device,
-                &mut self.upload,
-                "uploaded positions",
-                recs.len() * 16,
-            );
-            if !recs.is_empty() {
-                self.queue.write_buffer(
-                    &self.upload.as_ref().unwrap().0,
-                    0,
-                    bytemuck::cast_slice(&recs),
-                );
-            }
-        }
-        Self::ensure(&self.device, &mut self.colors, "colors", n * 16);
-        if n > 0 {
-            self.queue.write_buffer(
-                &self.colors.as_ref().unwrap().0,
-                0,
-                bytemuck::cast_slice(&colors[..n]),
-            );
-        }
-        let aspect = w as f64 / h as f64;
-        let vp = camera.view_proj(origin, aspect);
-        let s = &self.settings;
-        let view = ViewUniform {
-            view_proj: vp.as_mat4().to_cols_array_2d(),
-            size: [w as f32, h as f32, camera.focal_px(h) as f32, 0.0],
-            sprite: [
-                s.light_radius_m as f32,
-                s.min_radius_px as f32,
-                s.max_radius_px as f32,
-                s.intensity as f32,
-            ],
-            n: n as u32,
-            stride,
-            hi,
-            lo,
-        };
-        let eye = camera.position - origin;
-        let post = PostUniform {
-            inv_view_proj: vp.inverse().as_mat4().to_cols_array_2d(),
-            camera: [eye.x as f32, eye.y as f32, eye.z as f32, s.exposure as f32],
-            size: [w as f32, h as f32, if s.ground { 1.0 } else { 0.0 }, 0.0],
-            sky_top: s.sky_top.extend(0.0).to_array(),
-            sky_horizon: s.sky_horizon.extend(0.0).to_array(),
-            ground: s.ground_color.extend(0.0).to_array(),
-        };
-        self.queue
-            .write_buffer(&self.view_buf, 0, bytemuck::bytes_of(&view));
-        self.queue
-            .write_buffer(&self.post_buf, 0, bytemuck::bytes_of(&post));
+        self.write_uniforms(camera, origin, n, [stride, hi, lo]);
         let states = match &source {
             Source::Device(d) => d.buffer,
             Source::Host(_) => &self.upload.as_ref().unwrap().0,
@@ -414,6 +355,85 @@ impl Renderer {
                 },
             ],
         });
+        let frame = self.encode(&group, n);
+        self.queue.submit([frame]);
+        self.read_frame()
+    }
+
+    /// Host positions (relative to `origin`, as high and low parts) and the lights'
+    /// colours to their buffers.
+    fn upload(&mut self, source: &Source, origin: DVec3, colors: &[[f32; 4]]) {
+        if let Source::Host(p) = source {
+            let recs: Vec<[f32; 4]> = p
+                .iter()
+                .flat_map(|x| {
+                    let (a, lo) = split3(*x - origin);
+                    [a, lo]
+                })
+                .collect();
+            Self::ensure(
+                &self.device,
+                &mut self.upload,
+                "uploaded positions",
+                recs.len() * 16,
+            );
+            if !recs.is_empty() {
+                self.queue.write_buffer(
+                    &self.upload.as_ref().unwrap().0,
+                    0,
+                    bytemuck::cast_slice(&recs),
+                );
+            }
+        }
+        Self::ensure(&self.device, &mut self.colors, "colors", colors.len() * 16);
+        if !colors.is_empty() {
+            self.queue.write_buffer(
+                &self.colors.as_ref().unwrap().0,
+                0,
+                bytemuck::cast_slice(colors),
+            );
+        }
+    }
+
+    /// The sprites' and the sky's uniforms for `camera` (positions relative to `origin`;
+    /// `layout` the position records' stride and where their high and low parts sit).
+    fn write_uniforms(&self, camera: &Camera, origin: DVec3, n: usize, layout: [u32; 3]) {
+        let (w, h) = (self.settings.width, self.settings.height);
+        let vp = camera.view_proj(origin, w as f64 / h as f64);
+        let s = &self.settings;
+        let view = ViewUniform {
+            view_proj: vp.as_mat4().to_cols_array_2d(),
+            size: [w as f32, h as f32, camera.focal_px(h) as f32, 0.0],
+            sprite: [
+                s.light_radius_m as f32,
+                s.min_radius_px as f32,
+                s.max_radius_px as f32,
+                s.intensity as f32,
+            ],
+            n: n as u32,
+            stride: layout[0],
+            hi: layout[1],
+            lo: layout[2],
+        };
+        let eye = camera.position - origin;
+        let post = PostUniform {
+            inv_view_proj: vp.inverse().as_mat4().to_cols_array_2d(),
+            camera: [eye.x as f32, eye.y as f32, eye.z as f32, s.exposure as f32],
+            size: [w as f32, h as f32, if s.ground { 1.0 } else { 0.0 }, 0.0],
+            sky_top: s.sky_top.extend(0.0).to_array(),
+            sky_horizon: s.sky_horizon.extend(0.0).to_array(),
+            ground: s.ground_color.extend(0.0).to_array(),
+        };
+        self.queue
+            .write_buffer(&self.view_buf, 0, bytemuck::bytes_of(&view));
+        self.queue
+            .write_buffer(&self.post_buf, 0, bytemuck::bytes_of(&post));
+    }
+
+    /// The frame's commands: the lights' pass (`n` sprites, `group` their inputs) into the
+    /// HDR target, the sky and tonemap pass into the 8-bit one, its copy to the read-back.
+    fn encode(&self, group: &wgpu::BindGroup, n: usize) -> wgpu::CommandBuffer {
+        let (w, h) = (self.settings.width, self.settings.height);
         let mut enc = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -435,7 +455,7 @@ impl Renderer {
             });
             if n > 0 {
                 pass.set_pipeline(&self.sprites);
-                pass.set_bind_group(0, &group, &[]);
+                pass.set_bind_group(0, group, &[]);
                 pass.draw(0..6, 0..n as u32);
             }
         }
@@ -478,7 +498,12 @@ impl Renderer {
                 depth_or_array_layers: 1,
             },
         );
-        self.queue.submit([enc.finish()]);
+        enc.finish()
+    }
+
+    /// The submitted frame's RGBA8 bytes, row by row without the copy's padding.
+    fn read_frame(&self) -> Result<Vec<u8>> {
+        let (w, h) = (self.settings.width, self.settings.height);
         let slice = self.readback.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {

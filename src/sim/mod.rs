@@ -14,6 +14,7 @@ pub mod sample;
 pub mod scenario;
 pub mod select;
 pub mod telemetry;
+mod watch;
 
 pub use metrics::Metrics;
 pub use run::{run, run_monitored, run_recorded, FrameSink, RunOptions, RunOutput};

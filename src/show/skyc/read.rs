@@ -395,6 +395,45 @@ fn validation(a: &Archive, v: &Value) -> Result<Validation> {
 /// Reads the `.skyc` at `path`; `v_down` and `v_h` (m/s) time the descent to a `landAt`
 /// spot that the trajectory does not end on.
 pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
+    let (a, root) = document(path)?;
+    let validation = validation(&a, &root)?;
+    let drones = root
+        .pointer("/swarm/drones")
+        .and_then(Value::as_array)
+        .filter(|d| !d.is_empty())
+        .ok_or_else(|| a.fail("swarm.drones", "is missing or empty"))?;
+    at_most_max_drones(&a, drones.len(), "its trajectories are read")?;
+    let (tracks, names) = tracks(&a, drones, v_down, v_h)?;
+    let t_end = show_end(&a, &tracks)?;
+    let n = tracks.len();
+    let (times, sample_s) = sample_times(n, t_end);
+    let mut programs = Vec::with_capacity(n);
+    for (i, d) in drones.iter().enumerate() {
+        programs.push(lights(&a, &d["settings"], &tracks[i].1, t_end)?);
+    }
+    let has_colors = drones.iter().any(|d| d["settings"].get("lights").is_some());
+    let (positions, colors) = sampled(&tracks, &programs, &times);
+    Ok(Imported {
+        animation: Animation {
+            source: path.to_path_buf(),
+            names,
+            times,
+            positions,
+            colors,
+            has_colors,
+        },
+        validation,
+        title: root
+            .pointer("/meta/title")
+            .and_then(Value::as_str)
+            .map(String::from),
+        sample_s,
+    })
+}
+
+/// The archive at `path` and its `show.json`, references resolved, of format version 1;
+/// a file over [`MAX_FILE_BYTES`] or with too many drones is refused before it is built.
+fn document(path: &Path) -> Result<(Archive<'_>, Value)> {
     let len = std::fs::metadata(path)
         .map_err(|e| Error::io(path, e))?
         .len();
@@ -443,13 +482,18 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
             "is missing (Skybrush's format version, 1)",
         ));
     }
-    let validation = validation(&a, &root)?;
-    let drones = root
-        .pointer("/swarm/drones")
-        .and_then(Value::as_array)
-        .filter(|d| !d.is_empty())
-        .ok_or_else(|| a.fail("swarm.drones", "is missing or empty"))?;
-    at_most_max_drones(&a, drones.len(), "its trajectories are read")?;
+    Ok((a, root))
+}
+
+/// Each drone's trajectory with the key of its settings (a `landAt` spot the trajectory
+/// does not end on reached by a descent timed at `v_down` and `v_h`, m/s), and its name.
+#[allow(clippy::type_complexity)]
+fn tracks(
+    a: &Archive,
+    drones: &[Value],
+    v_down: f64,
+    v_h: f64,
+) -> Result<(Vec<(Trajectory, String)>, Vec<String>)> {
     let mut tracks = Vec::with_capacity(drones.len());
     let mut names = Vec::with_capacity(drones.len());
     for (i, d) in drones.iter().enumerate() {
@@ -457,7 +501,7 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         let s = d
             .get("settings")
             .ok_or_else(|| a.fail(&key, "is missing"))?;
-        let (mut tr, land_at) = trajectory(&a, s, &key)?;
+        let (mut tr, land_at) = trajectory(a, s, &key)?;
         if let Some(l) = land_at.filter(|l| (*l - tr.p_end()).length() > 0.01) {
             // A cubic at rest at both ends (controls on the ends), whose peak speed, 1.5
             // times its mean, is the descent (or horizontal) limit.
@@ -478,6 +522,11 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
         });
         tracks.push((tr, key));
     }
+    Ok((tracks, names))
+}
+
+/// When the last drone's trajectory ends, s: after 0, at most [`MAX_IMPORT_S`].
+fn show_end(a: &Archive, tracks: &[(Trajectory, String)]) -> Result<f64> {
     let t_end = tracks.iter().map(|t| t.0.t_end()).fold(0.0, f64::max);
     if t_end <= 0.0 {
         return Err(a.fail(
@@ -498,13 +547,18 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
             ),
         ));
     }
-    let n = tracks.len();
+    Ok(t_end)
+}
+
+/// The sample times of `n` drones up to `t_end` and their period: [`SAMPLE_S`], doubled
+/// until at most [`MAX_POINTS`] points; whole periods, the last one stretched to end at
+/// `t_end` (between 1 and 1.5 periods), so that no sliver of an interval at the end
+/// inflates the chords' accelerations.
+fn sample_times(n: usize, t_end: f64) -> (Vec<f64>, f64) {
     let mut sample_s = SAMPLE_S;
     while n * ((t_end / sample_s).ceil() as usize + 1) > MAX_POINTS {
         sample_s *= 2.0;
     }
-    // Whole periods, the last one stretched to end at t_end (between 1 and 1.5 periods), so
-    // that no sliver of an interval at the end inflates the chords' accelerations.
     let steps = ((t_end / sample_s).round() as usize).max(1);
     let times: Vec<f64> = (0..=steps)
         .map(|k| {
@@ -515,18 +569,24 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
             }
         })
         .collect();
-    let mut programs = Vec::with_capacity(n);
-    for (i, d) in drones.iter().enumerate() {
-        programs.push(lights(&a, &d["settings"], &tracks[i].1, t_end)?);
-    }
-    let has_colors = drones.iter().any(|d| d["settings"].get("lights").is_some());
+    (times, sample_s)
+}
+
+/// Every drone's positions (m) and linear colours at `times`, time-major.
+#[allow(clippy::type_complexity)]
+fn sampled(
+    tracks: &[(Trajectory, String)],
+    programs: &[Lights],
+    times: &[f64],
+) -> (Vec<DVec3>, Vec<[f32; 3]>) {
+    let n = tracks.len();
     let per_drone = crate::par::map(n, |i| {
         let (mut p, mut c) = (
             Vec::with_capacity(times.len()),
             Vec::with_capacity(times.len()),
         );
-        tracks[i].0.positions(&times, &mut p);
-        programs[i].colors(&times, &mut c);
+        tracks[i].0.positions(times, &mut p);
+        programs[i].colors(times, &mut c);
         (p, c)
     });
     let mut positions = vec![DVec3::ZERO; times.len() * n];
@@ -538,20 +598,5 @@ pub fn read(path: &Path, v_down: f64, v_h: f64) -> Result<Imported> {
                 c[k].map(|x| crate::show::formation::srgb_to_linear(x.clamp(0.0, 255.0) as f32));
         }
     }
-    Ok(Imported {
-        animation: Animation {
-            source: path.to_path_buf(),
-            names,
-            times,
-            positions,
-            colors,
-            has_colors,
-        },
-        validation,
-        title: root
-            .pointer("/meta/title")
-            .and_then(Value::as_str)
-            .map(String::from),
-        sample_s,
-    })
+    (positions, colors)
 }

@@ -469,6 +469,40 @@ impl<V: GpuVehicle> GpuBackend<V> {
     /// Records `steps` (<= MAX_BATCH) control steps of every world in one submit and reads
     /// their records: each world's, or the error that ended it (a non-finite state).
     fn batch(&mut self, steps: usize) -> Result<Vec<Result<Vec<StepRecord>>>> {
+        self.upload_frames(steps);
+        let mut enc = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("steps"),
+            });
+        let list = self.dispatches(steps);
+        self.encode(&mut enc, &list);
+        // Which kernel each timed dispatch ran (only kept while timing).
+        let kernels: Vec<usize> = match self.timing {
+            Some(_) => list.iter().map(|d| d.0 as usize).collect(),
+            None => Vec::new(),
+        };
+        let k_worlds = self.worlds.len();
+        let size = (steps * k_worlds * std::mem::size_of::<GpuPartial>()) as u64;
+        enc.copy_buffer_to_buffer(&self.bufs.records, 0, &self.records_read, 0, size);
+        self.ctx.queue.submit([enc.finish()]);
+        let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
+        if let Some(tm) = self.timing.as_mut() {
+            tm.collect(&self.ctx.device, &kernels)?;
+        }
+        // The GPU ran every step of the batch: the counter and the ping-pong side follow it
+        // whatever the records say (a non-finite step leaves the backend consistent).
+        let first = self.step;
+        self.step += steps as u64;
+        if steps % 2 == 1 {
+            self.cur = 1 - self.cur;
+        }
+        Ok(self.records_of(&recs, first, steps))
+    }
+
+    /// The batch's per-step frames of every world, and the step counter, to the GPU.
+    fn upload_frames(&mut self, steps: usize) {
         let k_worlds = self.worlds.len();
         let mut frames = Vec::with_capacity(steps * k_worlds);
         for k in 0..steps {
@@ -486,13 +520,11 @@ impl<V: GpuVehicle> GpuBackend<V> {
             _pad: [0; 2],
         };
         q.write_buffer(&self.bufs.counter, 0, bytemuck::bytes_of(&counter));
-        let mut enc = self
-            .ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("steps"),
-            });
-        // Each step's dispatches in order: (kernel, bind group, workgroups).
+    }
+
+    /// Each step's dispatches in order: (kernel, bind group, workgroups).
+    fn dispatches(&self, steps: usize) -> Vec<(StepKernel, &wgpu::BindGroup, u32)> {
+        let k_worlds = self.worlds.len();
         let groups = self.n_groups;
         let lane_groups = (self.lanes * k_worlds as u32).div_ceil(WORKGROUP);
         let mut list: Vec<(StepKernel, &wgpu::BindGroup, u32)> = Vec::with_capacity(steps * 7);
@@ -524,8 +556,13 @@ impl<V: GpuVehicle> GpuBackend<V> {
             }
             cur = 1 - cur;
         }
+        list
+    }
+
+    /// The dispatches into `enc`: one pass, or (timed) a pass per dispatch with its
+    /// timestamps.
+    fn encode(&self, enc: &mut wgpu::CommandEncoder, list: &[(StepKernel, &wgpu::BindGroup, u32)]) {
         match &self.timing {
-            // Timed: a pass per dispatch, with its timestamps.
             Some(tm) => {
                 for (k, (kernel, group, n)) in list.iter().enumerate() {
                     let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -536,39 +573,31 @@ impl<V: GpuVehicle> GpuBackend<V> {
                     pass.set_bind_group(0, *group, &[]);
                     pass.dispatch_workgroups(*n, 1, 1);
                 }
-                tm.resolve(&mut enc, list.len());
+                tm.resolve(enc, list.len());
             }
             None => {
                 let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some("steps"),
                     timestamp_writes: None,
                 });
-                for (kernel, group, n) in &list {
+                for (kernel, group, n) in list {
                     pass.set_pipeline(&self.kernels.pipelines[*kernel as usize]);
                     pass.set_bind_group(0, *group, &[]);
                     pass.dispatch_workgroups(*n, 1, 1);
                 }
             }
         }
-        // Which kernel each timed dispatch ran (only kept while timing).
-        let kernels: Vec<usize> = match self.timing {
-            Some(_) => list.iter().map(|d| d.0 as usize).collect(),
-            None => Vec::new(),
-        };
-        let size = (steps * k_worlds * std::mem::size_of::<GpuPartial>()) as u64;
-        enc.copy_buffer_to_buffer(&self.bufs.records, 0, &self.records_read, 0, size);
-        q.submit([enc.finish()]);
-        let recs: Vec<GpuPartial> = self.read(&self.records_read, size)?;
-        if let Some(tm) = self.timing.as_mut() {
-            tm.collect(&self.ctx.device, &kernels)?;
-        }
-        // The GPU ran every step of the batch: the counter and the ping-pong side follow it
-        // whatever the records say (a non-finite step leaves the backend consistent).
-        let first = self.step;
-        self.step += steps as u64;
-        if steps % 2 == 1 {
-            self.cur = 1 - self.cur;
-        }
+    }
+
+    /// Each world's step records from the batch's partial sums `recs` (step-major, steps
+    /// from `first`), or the non-finite step that ended it.
+    fn records_of(
+        &mut self,
+        recs: &[GpuPartial],
+        first: u64,
+        steps: usize,
+    ) -> Vec<Result<Vec<StepRecord>>> {
+        let k_worlds = self.worlds.len();
         let dt = self.swarm.dt;
         let mut out: Vec<Result<Vec<StepRecord>>> = (0..k_worlds)
             .map(|_| Ok(Vec::with_capacity(steps)))
@@ -608,7 +637,7 @@ impl<V: GpuVehicle> GpuBackend<V> {
             slot.h_prev = rec.h_d;
             records.push(rec);
         }
-        Ok(out)
+        out
     }
 
     /// Advances every world `steps` control steps (in submits of at most [`MAX_BATCH`]):
