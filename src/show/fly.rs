@@ -46,7 +46,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
     // filter distance above it would fight the plan there. Under a position error the plan
     // check asks the world's distance of the plan (world_fit.rs), so the allowance is kept
     // where the plan can keep it.
-    let warnings: Vec<String> = super::world_fit::plan_keeps(plan)
+    let mut warnings: Vec<String> = super::world_fit::plan_keeps(plan)
         .and_then(|(keeps, scene, _, _)| {
             let what = format!("the plan (scene {scene:?})");
             crate::sim::scenario::filter::fit_to_spacing(
@@ -58,54 +58,8 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         })
         .into_iter()
         .collect();
-    let mut warnings = warnings;
-    let c = &show.controller;
-    let gains = Gains {
-        kp: DVec3::splat(c.k1),
-        kc: DVec3::splat(c.kc.unwrap_or(c.k1)),
-        r_along: c.r,
-        r_cross: c.r,
-        r_z: c.r,
-        kd: c.r,
-        pinning: 1.0,
-        ki: c.ki,
-    };
-    // The formation layer must not ask what the drone's attitude lag cannot follow: the
-    // default coupling is fitted to the drone; a coupling the user chose is only checked.
-    let gains = match c.kc {
-        None => {
-            let (g, note) = crate::control::stability::fit(&show.drone, &gains, &graph);
-            warnings.extend(note);
-            g
-        }
-        Some(_) => {
-            warnings.extend(crate::control::stability::check(
-                &show.drone,
-                &gains,
-                &graph,
-            ));
-            gains
-        }
-    };
-    // The hard fence: the site's fence in the show's frame, when both are there.
-    let mut failsafe = show.failsafe.clone();
-    if let (Some(site), Some((distance_m, timeout_s))) = (&show.site, show.hard_fence) {
-        if let Some(f) = &site.fence {
-            failsafe.hard_fence = Some(crate::sim::failsafe::HardFence {
-                polygon: crate::site::polygon::Polygon {
-                    vertices: f
-                        .polygon
-                        .vertices
-                        .iter()
-                        .map(|&q| site.to_show(q))
-                        .collect(),
-                },
-                distance_m,
-                timeout_s,
-                clearance_m: super::site_fit::fence_margin(site, plan) + distance_m,
-            });
-        }
-    }
+    let gains = gains(show, &graph, &mut warnings);
+    let failsafe = failsafe(show, plan);
     Ok(Scenario {
         failsafe: Some(failsafe),
         filter,
@@ -149,4 +103,56 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
         ground_z: 0.0,
         warnings,
     })
+}
+
+/// The PH gains of `[controller]`: the coupling, unless the show sets it, fitted so that
+/// the formation layer does not ask what the drone's attitude lag cannot follow (a coupling
+/// the user chose is only checked); the notes go to `warnings`.
+fn gains(show: &Show, graph: &Csr, warnings: &mut Vec<String>) -> Gains {
+    let c = &show.controller;
+    let gains = Gains {
+        kp: DVec3::splat(c.k1),
+        kc: DVec3::splat(c.kc.unwrap_or(c.k1)),
+        r_along: c.r,
+        r_cross: c.r,
+        r_z: c.r,
+        kd: c.r,
+        pinning: 1.0,
+        ki: c.ki,
+    };
+    match c.kc {
+        None => {
+            let (g, note) = crate::control::stability::fit(&show.drone, &gains, graph);
+            warnings.extend(note);
+            g
+        }
+        Some(_) => {
+            warnings.extend(crate::control::stability::check(&show.drone, &gains, graph));
+            gains
+        }
+    }
+}
+
+/// The show firmware's failsafes, with the hard fence: the site's fence in the show's
+/// frame, when both are there.
+fn failsafe(show: &Show, plan: &Plan) -> crate::sim::failsafe::Failsafe {
+    let mut failsafe = show.failsafe.clone();
+    if let (Some(site), Some((distance_m, timeout_s))) = (&show.site, show.hard_fence) {
+        if let Some(f) = &site.fence {
+            failsafe.hard_fence = Some(crate::sim::failsafe::HardFence {
+                polygon: crate::site::polygon::Polygon {
+                    vertices: f
+                        .polygon
+                        .vertices
+                        .iter()
+                        .map(|&q| site.to_show(q))
+                        .collect(),
+                },
+                distance_m,
+                timeout_s,
+                clearance_m: super::site_fit::fence_margin(site, plan) + distance_m,
+            });
+        }
+    }
+    failsafe
 }
