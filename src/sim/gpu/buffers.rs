@@ -47,44 +47,16 @@ impl StepBuffers {
             contents: bytemuck::bytes_of(params_host),
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         });
-        // Per-drone arrays, world by world at their slots (the padding is never read).
-        let per_slot = |fill: &dyn Fn(&Swarm<V>, &mut [u32]), pad: u32| -> Vec<u32> {
-            let mut v = vec![pad; slots];
-            for (w, sw) in swarms.iter().enumerate() {
-                fill(sw, &mut v[w * n..(w + 1) * n]);
-            }
-            v
-        };
-        let mut init = vec![GpuState::default(); slots];
-        for (w, sw) in swarms.iter().enumerate() {
-            for (i, s) in sw.initial_states().iter().enumerate() {
-                init[w * n + i] = V::to_gpu(s, origin);
-            }
-        }
+        let init = initial_states(swarms, origin);
         let copy = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
         let states = [
             storage(dev, "states[0]", bytemuck::cast_slice(&init), copy),
             storage(dev, "states[1]", bytemuck::cast_slice(&init), copy),
         ];
-        // Every keyframe of a timeline (the fixed offsets otherwise), keyframe-major.
-        let keys = match &swarm.reference.motion {
-            Some(m) => &m.keyframes,
-            None => &swarm.reference.offsets,
-        };
-        // w: the drone's start-delay level on the segment into that keyframe.
-        let levels = swarm.reference.motion.as_ref().map(|m| &m.levels);
-        let offsets: Vec<[f32; 4]> = keys
-            .iter()
-            .enumerate()
-            .map(|(k, o)| {
-                let l = levels.and_then(|l| l.get(k)).copied().unwrap_or(0);
-                [o.x as f32, o.y as f32, o.z as f32, l as f32]
-            })
-            .collect();
         let offsets = storage(
             dev,
             "offsets",
-            bytemuck::cast_slice(&offsets),
+            bytemuck::cast_slice(&keyframes(swarm)),
             wgpu::BufferUsages::empty(),
         );
         let zeros = |label: &str, size: usize, usage| zeroed(dev, label, size, usage);
@@ -115,19 +87,10 @@ impl StepBuffers {
         let w = &swarm.world;
         let world = zeros("world", slots * std::mem::size_of::<GpuWorld>(), st | copy);
         let world_read = zeros("world_read", slots * std::mem::size_of::<GpuWorld>(), read);
-        // A word per drone even when nothing is scheduled: a collision fails drones mid-run.
-        let words = per_slot(
-            &|sw, out| {
-                for (i, o) in out.iter_mut().enumerate() {
-                    *o = sw.world.faults.word(i);
-                }
-            },
-            u32::MAX,
-        );
         let faults = storage(
             dev,
             "faults",
-            bytemuck::cast_slice(&words),
+            bytemuck::cast_slice(&fault_words(swarms)),
             wgpu::BufferUsages::COPY_DST,
         );
         let links_on = w.faults.links.on;
@@ -149,22 +112,10 @@ impl StepBuffers {
             bytemuck::cast_slice(&modes),
             wgpu::BufferUsages::empty(),
         );
-        // Each drone's position-error event bits (padded when there are no events).
-        let members = match &w.position {
-            Some(pe) if !pe.members.is_empty() => per_slot(
-                &|sw, out| {
-                    if let Some(pe) = &sw.world.position {
-                        out.copy_from_slice(&pe.members[..]);
-                    }
-                },
-                0,
-            ),
-            _ => Vec::new(),
-        };
         let members = storage(
             dev,
             "members",
-            bytemuck::cast_slice(&members),
+            bytemuck::cast_slice(&event_members(swarms)),
             wgpu::BufferUsages::empty(),
         );
         let seeds: Vec<u32> = swarms.iter().map(|sw| sw.world.seed).collect();
@@ -246,5 +197,79 @@ impl StepBuffers {
                 links: links_read,
             },
         ))
+    }
+}
+
+/// Per-drone words of every world at their slots (world `w`'s drones at `w n ..`; the
+/// padding `pad` is never read).
+fn per_slot<V: GpuVehicle>(
+    swarms: &[Swarm<V>],
+    fill: impl Fn(&Swarm<V>, &mut [u32]),
+    pad: u32,
+) -> Vec<u32> {
+    let n = swarms[0].len();
+    let mut v = vec![pad; swarms.len() * n];
+    for (w, sw) in swarms.iter().enumerate() {
+        fill(sw, &mut v[w * n..(w + 1) * n]);
+    }
+    v
+}
+
+/// Every world's initial states at their slots, positions relative to `origin`.
+fn initial_states<V: GpuVehicle>(swarms: &[Swarm<V>], origin: DVec3) -> Vec<GpuState> {
+    let n = swarms[0].len();
+    let mut init = vec![GpuState::default(); swarms.len() * n];
+    for (w, sw) in swarms.iter().enumerate() {
+        for (i, s) in sw.initial_states().iter().enumerate() {
+            init[w * n + i] = V::to_gpu(s, origin);
+        }
+    }
+    init
+}
+
+/// Every keyframe of a timeline (the fixed offsets otherwise), keyframe-major; w: the
+/// drone's start-delay level on the segment into that keyframe.
+fn keyframes<V: GpuVehicle>(swarm: &Swarm<V>) -> Vec<[f32; 4]> {
+    let keys = match &swarm.reference.motion {
+        Some(m) => &m.keyframes,
+        None => &swarm.reference.offsets,
+    };
+    let levels = swarm.reference.motion.as_ref().map(|m| &m.levels);
+    keys.iter()
+        .enumerate()
+        .map(|(k, o)| {
+            let l = levels.and_then(|l| l.get(k)).copied().unwrap_or(0);
+            [o.x as f32, o.y as f32, o.z as f32, l as f32]
+        })
+        .collect()
+}
+
+/// Each drone's fault word: one per drone even when nothing is scheduled, since a
+/// collision fails drones mid-run.
+fn fault_words<V: GpuVehicle>(swarms: &[Swarm<V>]) -> Vec<u32> {
+    per_slot(
+        swarms,
+        |sw, out| {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = sw.world.faults.word(i);
+            }
+        },
+        u32::MAX,
+    )
+}
+
+/// Each drone's position-error event bits (none when the first world has no events).
+fn event_members<V: GpuVehicle>(swarms: &[Swarm<V>]) -> Vec<u32> {
+    match &swarms[0].world.position {
+        Some(pe) if !pe.members.is_empty() => per_slot(
+            swarms,
+            |sw, out| {
+                if let Some(pe) = &sw.world.position {
+                    out.copy_from_slice(&pe.members[..]);
+                }
+            },
+            0,
+        ),
+        _ => Vec::new(),
     }
 }
