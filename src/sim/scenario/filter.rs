@@ -19,7 +19,7 @@ pub struct FileSafety {
 }
 
 /// `[safety]`, checked: the CBF filter's keys. Its distance and braking also need the
-/// flight's minimum distance, vehicle and position error ([`filter`]).
+/// flight's minimum distance, vehicle and position error (`filter`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Safety {
     /// `filter`: `"cbf"` (the filter on) or `"none"`; on by default in a show, off in a
