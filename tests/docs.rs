@@ -556,6 +556,37 @@ fn the_scenario_safety_row_is_the_parsers() {
     );
 }
 
+/// The scenario reference's `[sim]` rows (a summary table: section, key, type, default)
+/// say the parser's defaults.
+#[test]
+fn the_scenario_sim_rows_are_the_parsers() {
+    let doc = std::fs::read_to_string(root().join("docs/reference/scenario.md")).unwrap();
+    let rows: Vec<Vec<&str>> = doc
+        .lines()
+        .skip_while(|l| !l.starts_with("| `[sim]` |"))
+        .take_while(|l| l.starts_with("| `[sim]` |") || l.starts_with("| |"))
+        .map(|l| l.split('|').map(str::trim).collect())
+        .collect();
+    let serde_json::Value::Object(defaults) =
+        serde_json::to_value(swarmlight::sim::scenario::sections::Sim::defaults()).unwrap()
+    else {
+        panic!("[sim]'s defaults are not a struct");
+    };
+    assert_eq!(rows.len(), defaults.len(), "a row per key of [sim]");
+    for (key, value) in &defaults {
+        let row = rows
+            .iter()
+            .find(|r| r[2] == format!("`{key}`"))
+            .unwrap_or_else(|| panic!("[sim]: no row for {key}"));
+        assert_eq!(
+            cell_says(row[4], value),
+            Some(true),
+            "[sim] {key}: the table says {}, the parser {value}",
+            row[4]
+        );
+    }
+}
+
 /// The `[failsafe]` block of the show reference is the firmware's defaults as the parser
 /// holds them.
 #[test]

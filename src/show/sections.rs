@@ -245,7 +245,7 @@ impl Sim {
     /// The defaults of every key, in one place.
     pub fn defaults() -> Sim {
         Sim {
-            control_rate_hz: 50.0,
+            control_rate_hz: crate::sim::scenario::sections::CONTROL_RATE_HZ,
             telemetry_every: 5,
             backend: "auto".into(),
             land: true,

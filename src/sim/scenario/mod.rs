@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 pub(crate) mod drone;
 pub(crate) mod file;
 pub mod filter;
-pub(crate) mod sections;
+pub mod sections;
 
 /// Most drones a scenario may hold (memory of the CPU backend stays under a few GiB).
 pub const MAX_DRONES: usize = 20_000_000;

@@ -17,28 +17,50 @@ use crate::reference::Leader;
 use crate::rng::SplitMix64;
 use glam::DVec3;
 
-/// What `[sim]` says.
-pub(super) struct Sim {
-    /// Flight time, s (default 60).
+/// A scenario's `[sim]`, checked (the names in the file beside each field).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Sim {
+    /// `duration_s`: flight time, s (> 0, at most [`MAX_STEPS`] control steps; default 60).
+    #[serde(rename = "duration_s")]
     pub duration: f64,
-    /// Control rate, Hz (default 50).
+    /// `control_rate_hz`: control rate, Hz (> 0, at most 10,000; default
+    /// [`CONTROL_RATE_HZ`]).
+    #[serde(rename = "control_rate_hz")]
     pub control_rate: f64,
-    /// Control steps between telemetry samples (default 5).
-    pub telemetry_every: usize,
-    /// Backend name (default `cpu`).
-    pub backend: String,
-    /// Seed of the initial deviations and the world (default 1).
+    /// `seed`: seed of the initial deviations and the world (default 1).
     pub seed: u64,
-    /// Whether the CPU backend uses every core (default true).
+    /// `telemetry_every`: control steps between telemetry samples (≥ 1; default 5).
+    pub telemetry_every: usize,
+    /// `backend`: `cpu` (the default), `cpu-serial`, `gpu` or `auto`.
+    pub backend: String,
+    /// `parallel`: whether the CPU backend uses every core (default true).
     pub parallel: bool,
 }
+
+impl Sim {
+    /// The defaults of every key, in one place.
+    pub fn defaults() -> Sim {
+        Sim {
+            duration: 60.0,
+            control_rate: CONTROL_RATE_HZ,
+            seed: 1,
+            telemetry_every: 5,
+            backend: "cpu".into(),
+            parallel: true,
+        }
+    }
+}
+
+/// The default control rate of scenario and show files, Hz (the formation law's sample
+/// rate).
+pub const CONTROL_RATE_HZ: f64 = 50.0;
 
 /// Most control steps one run may take (a step record each stays in memory).
 pub const MAX_STEPS: f64 = 1e8;
 
 /// `sim.control_rate_hz` (default 50, at most 10,000 Hz): scenario and show files alike.
 pub(crate) fn control_rate(ck: &Check, v: Option<f64>) -> Result<f64> {
-    let rate = ck.positive("sim.control_rate_hz", v, 50.0)?;
+    let rate = ck.positive("sim.control_rate_hz", v, CONTROL_RATE_HZ)?;
     if rate > 10_000.0 {
         return Err(ck.fail(
             "sim.control_rate_hz",
@@ -64,17 +86,18 @@ pub(crate) fn run_length(at: &crate::config::At, duration: f64, rate: f64) -> Re
 
 /// `[sim]`.
 pub(super) fn sim(ck: &Check, s: &FileSim) -> Result<Sim> {
-    let duration = ck.positive("sim.duration_s", s.duration_s, 60.0)?;
+    let d = Sim::defaults();
+    let duration = ck.positive("sim.duration_s", s.duration_s, d.duration)?;
     let control_rate = control_rate(ck, s.control_rate_hz)?;
     run_length(&ck.at("sim.duration_s"), duration, control_rate)?;
-    let telemetry_every = s.telemetry_every.unwrap_or(5);
+    let telemetry_every = s.telemetry_every.unwrap_or(d.telemetry_every as i64);
     if telemetry_every < 1 {
         return Err(ck.fail(
             "sim.telemetry_every",
             format!("= {telemetry_every}: must be an integer >= 1 (control steps)"),
         ));
     }
-    let backend = s.backend.clone().unwrap_or_else(|| "cpu".into());
+    let backend = s.backend.clone().unwrap_or(d.backend);
     ck.kind(
         "sim.backend",
         &backend,
@@ -85,8 +108,8 @@ pub(super) fn sim(ck: &Check, s: &FileSim) -> Result<Sim> {
         control_rate,
         telemetry_every: telemetry_every as usize,
         backend,
-        seed: s.seed.unwrap_or(1),
-        parallel: s.parallel.unwrap_or(true),
+        seed: s.seed.unwrap_or(d.seed),
+        parallel: s.parallel.unwrap_or(d.parallel),
     })
 }
 
