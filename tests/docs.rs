@@ -587,6 +587,90 @@ fn the_scenario_sim_rows_are_the_parsers() {
     }
 }
 
+/// The show drone's table in the theory (its keys, defaults and sources) and the show
+/// reference's `[drones]` rows of the rotors and the power train say the model's defaults
+/// (`Envelope`, `AutopilotGains`, `PowerTrain`, the rotors).
+#[test]
+fn the_show_drones_tables_are_the_models_defaults() {
+    use swarmlight::model::energy::PowerTrain;
+    use swarmlight::model::multirotor::{
+        AutopilotGains, Envelope, DEFAULT_ROTORS, DEFAULT_ROTOR_D_M,
+    };
+    let (e, g) = (Envelope::default(), AutopilotGains::default());
+    let want: BTreeMap<&str, f64> = [
+        ("mass_kg", e.mass_kg),
+        ("drag_area_m2", e.drag_area_m2),
+        ("size_m", e.size_m),
+        ("v_max_h", e.v_max_h),
+        ("v_up", e.v_up),
+        ("v_down", e.v_down),
+        ("tilt_max_deg", e.tilt_max_deg),
+        ("thrust_to_weight", e.thrust_to_weight),
+        ("thrust_min", e.thrust_min),
+        ("tau_s", e.tau_s),
+        ("xy_p", g.xy_p),
+        ("z_p", g.z_p),
+        ("xy_vel_p", g.xy_vel_p),
+        ("xy_vel_i", g.xy_vel_i),
+        ("xy_vel_d", g.xy_vel_d),
+        ("z_vel_p", g.z_vel_p),
+        ("z_vel_i", g.z_vel_i),
+        ("z_vel_d", g.z_vel_d),
+    ]
+    .into_iter()
+    .collect();
+    let theory = std::fs::read_to_string(root().join("docs/theory.md")).unwrap();
+    let mut seen = BTreeSet::new();
+    for row in theory
+        .lines()
+        .skip_while(|l| !l.starts_with("| key | default | source |"))
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+    {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        // The keys are the backticked names before any unit in parentheses.
+        let keys: Vec<&str> = cells[1]
+            .split('(')
+            .next()
+            .unwrap()
+            .split('`')
+            .skip(1)
+            .step_by(2)
+            .collect();
+        let values: Vec<f64> = cells[2].split(", ").map(|v| v.parse().unwrap()).collect();
+        assert_eq!(keys.len(), values.len(), "{row}");
+        for (key, value) in keys.iter().zip(values) {
+            let model = want
+                .get(key)
+                .unwrap_or_else(|| panic!("{key}: not a drone key"));
+            assert_eq!(
+                value, *model,
+                "{key}: the theory says {value}, the model {model}"
+            );
+            seen.insert(*key);
+        }
+    }
+    assert_eq!(seen.len(), want.len(), "a row for every drone key");
+    let p = PowerTrain::default();
+    let show = std::fs::read_to_string(root().join("docs/reference/show.md")).unwrap();
+    for (key, value) in [
+        ("rotors", serde_json::json!(DEFAULT_ROTORS)),
+        ("rotor_diameter_m", serde_json::json!(DEFAULT_ROTOR_D_M)),
+        ("battery_wh", serde_json::json!(p.battery_wh)),
+        ("reserve_pct", serde_json::json!(p.reserve_pct)),
+        ("figure_of_merit", serde_json::json!(p.figure_of_merit)),
+        ("drive_efficiency", serde_json::json!(p.drive_efficiency)),
+        ("avionics_w", serde_json::json!(p.avionics_w)),
+    ] {
+        let cell = default_cell(&show, "`[drones]`", key);
+        assert_eq!(
+            cell_says(cell, &value),
+            Some(true),
+            "drones.{key}: the table says {cell}, the model {value}"
+        );
+    }
+}
+
 /// The `[failsafe]` block of the show reference is the firmware's defaults as the parser
 /// holds them.
 #[test]

@@ -40,6 +40,9 @@ use glam::DVec3;
 /// Air density of the ISA sea-level atmosphere, kg/m³.
 pub const RHO_AIR: f64 = 1.225;
 
+/// Rotors of the show drone (a quadrotor, as the Intel Shooting Star).
+pub const DEFAULT_ROTORS: f64 = 4.0;
+
 /// The show drone's rotor diameter, m (the Shooting Star's 6-inch propellers).
 pub const DEFAULT_ROTOR_D_M: f64 = 0.1524;
 

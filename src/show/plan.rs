@@ -778,10 +778,13 @@ pub fn plan(show: &Show) -> Result<Plan> {
             return Err(fail(0, "takeoff.spacing_m".into(), format!("= {}: takeoff points {i} and {j} are {d:.3} m apart, below limits.min_distance_m = {d_min} m", show.takeoff.spacing_m)));
         }
     }
-    let mut keyframes = grid.clone();
-    let mut levels = vec![0u8; n];
-    let mut colors: Vec<[f32; 3]> = Vec::new();
-    let mut segments = Vec::new();
+    let mut tl = Timeline {
+        n,
+        keyframes: grid.clone(),
+        levels: vec![0u8; n],
+        colors: Vec::new(),
+        segments: Vec::new(),
+    };
     let mut scenes = Vec::new();
     let mut t = PRE_ROLL_S;
     let mut current = grid.clone();
@@ -822,19 +825,14 @@ pub fn plan(show: &Show) -> Result<Plan> {
         let col: Vec<[f32; 3]> = target.iter().map(|&j| c[j]).collect();
         at = target;
         if k == 0 {
-            colors.extend(col.iter().copied()); // on the ground, the first scene's colours
+            tl.colors.extend(col.iter().copied()); // on the ground, the first scene's colours
         }
         let (req, what, drone, profile) = required(show, &current, &goal);
-        let req_r = (req * 10.0 - 1e-9).ceil() / 10.0;
-        let (dur, auto) = match timing {
-            Timing::Auto => (req_r.max(0.1), true),
-            Timing::Seconds(s) if s + 1e-9 >= req => (s, false),
-            Timing::Seconds(s) => {
-                return Err(fail(line, key, format!(
-                    "= {s} s is impossible for {name:?}: drone {drone} would exceed the {what} limit; it needs at least {req:.2} s (or \"auto\")"
-                )))
-            }
-        };
+        let (dur, auto) = duration(timing, req).map_err(|s| {
+            fail(line, key, format!(
+                "= {s} s is impossible for {name:?}: drone {drone} would exceed the {what} limit; it needs at least {req:.2} s (or \"auto\")"
+            ))
+        })?;
         let t_apart = Instant::now();
         // Transitions keep the world's distance (world_fit.rs); formations are checked
         // against it after planning, with the scale factor that would fit.
@@ -853,7 +851,7 @@ pub fn plan(show: &Show) -> Result<Plan> {
         } = if show.planning.collision_free && sync.pairs_at_risk > 0 {
             let ground = (k == 0, show.sim.land && k == n_steps - 1);
             let slow = if auto { 1.0 } else { dur / req.max(1e-9) };
-            let start_colors = &colors[colors.len() - n..];
+            let start_colors = &tl.colors[tl.colors.len() - n..];
             keep_apart(show, (&current, start_colors), direct, sync, slow, ground)
         } else {
             KeptApart {
@@ -866,24 +864,9 @@ pub fn plan(show: &Show) -> Result<Plan> {
         let closest_approach_s = t_apart.elapsed().as_secs_f64();
         let stagger = (legs[0].seg.levels.max(1), legs[0].seg.stagger_s);
         let t_arrive = legs.last().map_or(t + dur, |l| l.seg.t1);
-        for mut lg in legs {
-            let kf = keyframes.len() / n - 1;
-            lg.seg.from = kf;
-            lg.seg.to = kf + 1;
-            segments.push(lg.seg);
-            levels.extend(lg.levels);
-            keyframes.extend(lg.to);
-            colors.extend(lg.colors);
-        }
+        tl.push_legs(legs);
         let dur = t_arrive - t;
-        let arrive = keyframes.len() / n - 1;
-        segments.push(Segment {
-            t0: t + dur,
-            t1: t + dur + hold,
-            from: arrive,
-            to: arrive,
-            ..Default::default()
-        });
+        tl.push_hold(t + dur, t + dur + hold);
         scenes.push(PlannedScene {
             name,
             t_start: t,
@@ -908,16 +891,63 @@ pub fn plan(show: &Show) -> Result<Plan> {
     }
     Ok(Plan {
         n,
-        keyframes,
-        colors,
-        segments,
-        levels,
+        keyframes: tl.keyframes,
+        colors: tl.colors,
+        segments: tl.segments,
+        levels: tl.levels,
         scenes,
         duration_s: t + PRE_ROLL_S,
         seconds: start.elapsed().as_secs_f64(),
         formation_s,
         assignment_s,
     })
+}
+
+/// A transition's duration and whether it was `auto`: the shortest that meets the limits
+/// (`required` s, rounded up to 0.1 s), or the seconds asked (refused, `Err` with them,
+/// when below `required`).
+fn duration(timing: Timing, required: f64) -> std::result::Result<(f64, bool), f64> {
+    match timing {
+        Timing::Auto => Ok((((required * 10.0 - 1e-9).ceil() / 10.0).max(0.1), true)),
+        Timing::Seconds(s) if s + 1e-9 >= required => Ok((s, false)),
+        Timing::Seconds(s) => Err(s),
+    }
+}
+
+/// The plan's keyframes (`n` points each), levels, colours and segments as they grow.
+struct Timeline {
+    n: usize,
+    keyframes: Vec<DVec3>,
+    levels: Vec<u8>,
+    colors: Vec<[f32; 3]>,
+    segments: Vec<Segment>,
+}
+
+impl Timeline {
+    /// A transition's legs, each from the last keyframe to the one it adds.
+    fn push_legs(&mut self, legs: Vec<Leg>) {
+        for mut lg in legs {
+            let kf = self.keyframes.len() / self.n - 1;
+            lg.seg.from = kf;
+            lg.seg.to = kf + 1;
+            self.segments.push(lg.seg);
+            self.levels.extend(lg.levels);
+            self.keyframes.extend(lg.to);
+            self.colors.extend(lg.colors);
+        }
+    }
+
+    /// A hold at the last keyframe from `t0` to `t1`, s.
+    fn push_hold(&mut self, t0: f64, t1: f64) {
+        let at = self.keyframes.len() / self.n - 1;
+        self.segments.push(Segment {
+            t0,
+            t1,
+            from: at,
+            to: at,
+            ..Default::default()
+        });
+    }
 }
 
 /// An error at `line` (0: none) of the show file, on `key`.

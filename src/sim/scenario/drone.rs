@@ -5,7 +5,7 @@
 use crate::config::Check;
 use crate::error::Result;
 use crate::model::energy::{Power, PowerTrain};
-use crate::model::multirotor::DEFAULT_ROTOR_D_M;
+use crate::model::multirotor::{DEFAULT_ROTORS, DEFAULT_ROTOR_D_M};
 use crate::model::{AutopilotGains, Envelope, Multirotor};
 use crate::world::wake::Wake;
 
@@ -219,7 +219,7 @@ pub(crate) fn drone(ck: &Check, section: &str, k: &Keys, a_max: f64) -> Result<M
         z_vel_d: ck.non_negative(&key("z_vel_d"), k.z_vel_d, g.z_vel_d)?,
     };
     let mut drone = Multirotor::new(envelope, gains, a_max);
-    let rotors = ck.positive(&key("rotors"), k.rotors, 4.0)?;
+    let rotors = ck.positive(&key("rotors"), k.rotors, DEFAULT_ROTORS)?;
     if rotors.fract() != 0.0 {
         return Err(ck.fail(
             &key("rotors"),
