@@ -671,6 +671,47 @@ fn the_show_drones_tables_are_the_models_defaults() {
     }
 }
 
+/// The show reference's `[render]` rows say the renderer's defaults
+/// (`RenderSettings::default`, `look::FPS`).
+#[test]
+fn the_render_rows_are_the_renderers_defaults() {
+    let d = swarmlight::render::RenderSettings::default();
+    let want: BTreeMap<&str, f64> = [
+        ("render.width", d.width as f64),
+        ("render.height", d.height as f64),
+        ("render.fps", swarmlight::look::FPS),
+        ("render.light_radius_m", d.light_radius_m),
+        ("render.intensity", d.intensity),
+        ("render.exposure", d.exposure),
+    ]
+    .into_iter()
+    .collect();
+    let doc = std::fs::read_to_string(root().join("docs/reference/show.md")).unwrap();
+    let mut seen = BTreeSet::new();
+    for row in doc.lines().filter(|l| l.starts_with("| `render.")) {
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        let keys: Vec<&str> = cells[1].split('`').skip(1).step_by(2).collect();
+        let values: Vec<&str> = cells[3].split(", ").collect();
+        assert_eq!(keys.len(), values.len(), "{row}");
+        for (key, cell) in keys.iter().zip(values) {
+            if *key == "render.ground" {
+                assert_eq!(cell, d.ground.to_string(), "render.ground");
+            } else {
+                let model = want
+                    .get(key)
+                    .unwrap_or_else(|| panic!("{key}: not a render key"));
+                assert_eq!(
+                    cell.parse::<f64>().ok(),
+                    Some(*model),
+                    "{key}: the table says {cell}, the renderer {model}"
+                );
+            }
+            seen.insert(*key);
+        }
+    }
+    assert_eq!(seen.len(), want.len() + 1, "a row for every [render] key");
+}
+
 /// The `[failsafe]` block of the show reference is the firmware's defaults as the parser
 /// holds them.
 #[test]

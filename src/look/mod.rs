@@ -3,6 +3,10 @@
 //! overrides, and recording a run's frames (`record.rs`).
 
 pub(crate) mod parse;
+
+/// Frames per second of show time of previews (`render.fps`'s default): the PAL rate, which
+/// keeps a 2.5-minute show at 3,750 frames.
+pub const FPS: f64 = 25.0;
 pub mod record;
 pub mod rig;
 

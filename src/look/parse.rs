@@ -204,7 +204,7 @@ pub(crate) fn look_of(
         ground: r.ground.unwrap_or(d.ground),
         ..d
     };
-    let fps = ck.positive("render.fps", r.fps, 25.0)?;
+    let fps = ck.positive("render.fps", r.fps, super::FPS)?;
     let camera = match file_camera {
         None => None,
         Some(c) => Some(camera_mode(ck, c)?),
