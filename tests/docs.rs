@@ -488,6 +488,24 @@ fn cell_says(cell: &str, value: &serde_json::Value) -> Option<bool> {
     })
 }
 
+/// The (key, default) pairs of a table row that lists several keys in one cell (the
+/// backticked names before any unit in parentheses, in column `keys`) and their defaults
+/// in another (`values`, comma-separated, in the same order).
+fn row_pairs(row: &str, keys: usize, values: usize) -> Vec<(&str, &str)> {
+    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+    let names: Vec<&str> = cells[keys]
+        .split('(')
+        .next()
+        .unwrap()
+        .split('`')
+        .skip(1)
+        .step_by(2)
+        .collect();
+    let defaults: Vec<&str> = cells[values].split(", ").collect();
+    assert_eq!(names.len(), defaults.len(), "{row}");
+    names.into_iter().zip(defaults).collect()
+}
+
 /// Every key of a section's defaults (`defaults`, the struct serialized) has a row in the
 /// reference's table after `heading`, and each default the struct fixes is the table's.
 fn section_table_agrees(doc: &str, heading: &str, defaults: impl serde::Serialize) {
@@ -530,14 +548,11 @@ fn the_scenario_safety_row_is_the_parsers() {
         .lines()
         .find(|l| l.starts_with("| `[safety]` |"))
         .expect("a [safety] row");
-    let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-    let keys: Vec<&str> = cells[2].split(", ").map(|k| k.trim_matches('`')).collect();
-    let values: Vec<&str> = cells[4].split(", ").collect();
-    assert_eq!(keys.len(), values.len(), "{row}");
+    let pairs = row_pairs(row, 2, 4);
     let defaults =
         serde_json::to_value(swarmlight::sim::scenario::filter::Safety::defaults(false)).unwrap();
-    for (key, cell) in keys.iter().zip(&values) {
-        let value = &defaults[*key];
+    for &(key, cell) in &pairs {
+        let value = &defaults[key];
         // The filter's name is written bare in this row: `none`.
         let cell = match value {
             serde_json::Value::String(_) => format!("`\"{}\"`", cell.trim_matches('`')),
@@ -550,7 +565,7 @@ fn the_scenario_safety_row_is_the_parsers() {
         );
     }
     assert_eq!(
-        keys.len(),
+        pairs.len(),
         defaults.as_object().unwrap().len(),
         "every key listed"
     );
@@ -627,19 +642,8 @@ fn the_show_drones_tables_are_the_models_defaults() {
         .skip(2)
         .take_while(|l| l.starts_with('|'))
     {
-        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-        // The keys are the backticked names before any unit in parentheses.
-        let keys: Vec<&str> = cells[1]
-            .split('(')
-            .next()
-            .unwrap()
-            .split('`')
-            .skip(1)
-            .step_by(2)
-            .collect();
-        let values: Vec<f64> = cells[2].split(", ").map(|v| v.parse().unwrap()).collect();
-        assert_eq!(keys.len(), values.len(), "{row}");
-        for (key, value) in keys.iter().zip(values) {
+        for (key, cell) in row_pairs(row, 1, 2) {
+            let value: f64 = cell.parse().unwrap();
             let model = want
                 .get(key)
                 .unwrap_or_else(|| panic!("{key}: not a drone key"));
@@ -647,7 +651,7 @@ fn the_show_drones_tables_are_the_models_defaults() {
                 value, *model,
                 "{key}: the theory says {value}, the model {model}"
             );
-            seen.insert(*key);
+            seen.insert(key);
         }
     }
     assert_eq!(seen.len(), want.len(), "a row for every drone key");
@@ -689,12 +693,8 @@ fn the_render_rows_are_the_renderers_defaults() {
     let doc = std::fs::read_to_string(root().join("docs/reference/show.md")).unwrap();
     let mut seen = BTreeSet::new();
     for row in doc.lines().filter(|l| l.starts_with("| `render.")) {
-        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
-        let keys: Vec<&str> = cells[1].split('`').skip(1).step_by(2).collect();
-        let values: Vec<&str> = cells[3].split(", ").collect();
-        assert_eq!(keys.len(), values.len(), "{row}");
-        for (key, cell) in keys.iter().zip(values) {
-            if *key == "render.ground" {
+        for (key, cell) in row_pairs(row, 1, 3) {
+            if key == "render.ground" {
                 assert_eq!(cell, d.ground.to_string(), "render.ground");
             } else {
                 let model = want
@@ -706,7 +706,7 @@ fn the_render_rows_are_the_renderers_defaults() {
                     "{key}: the table says {cell}, the renderer {model}"
                 );
             }
-            seen.insert(*key);
+            seen.insert(key);
         }
     }
     assert_eq!(seen.len(), want.len() + 1, "a row for every [render] key");

@@ -276,20 +276,8 @@ fn a_shows_world_and_filter_are_checked_when_the_file_is_read() {
         ),
     ] {
         let text = format!("{base}{section}");
-        match Show::from_toml(&text, std::path::Path::new("early.toml")) {
-            Err(Error::Invalid {
-                key: k,
-                line,
-                message,
-                ..
-            }) => {
-                assert_eq!(k, key);
-                let first = section.lines().nth(1).unwrap();
-                let want = text.lines().position(|l| l == first).map(|n| n + 1);
-                assert_eq!(line, want, "{key}");
-                assert!(message.contains(says), "{key}: {message}");
-            }
-            other => panic!("{key}: accepted or wrong error: {:?}", other.map(|s| s.name)),
-        }
+        let first = section.lines().nth(1).unwrap();
+        let r = Show::from_toml(&text, std::path::Path::new("early.toml"));
+        common::assert_invalid_at(r, &text, key, first, says);
     }
 }

@@ -226,11 +226,9 @@ impl Show {
         let (failsafe, hard_fence) = crate::sim::failsafe::parse(&ck, &file.failsafe)?;
         let world = WorldSections::parse(
             &ck,
-            &crate::world::config::FileWorld {
-                wind: file.wind,
-                position_error: file.position_error,
-                faults: file.faults,
-            },
+            file.wind.as_ref(),
+            file.position_error.as_ref(),
+            file.faults.as_ref(),
             true,
         )?;
         // The checks across sections.

@@ -23,16 +23,7 @@ pub fn scenario(show: &Show, plan: &Plan) -> Result<Scenario> {
     let (_, components) = graph.components();
     let rate = show.sim.control_rate_hz;
     // The same run-length check as a scenario file's, on the planned duration.
-    let rate_at = show
-        .sim
-        .rate_at
-        .clone()
-        .unwrap_or_else(|| crate::config::At {
-            path: show.path.clone(),
-            line: None,
-            key: "sim.control_rate_hz".into(),
-        });
-    crate::sim::scenario::sections::run_length(&rate_at, plan.duration_s, rate)?;
+    crate::sim::scenario::sections::run_length(&show.sim.rate_at, plan.duration_s, rate)?;
     let zs: Vec<f64> = plan.keyframes.iter().map(|p| p.z).collect();
     let world = show.world.resolve(&crate::world::resolve::RunFacts {
         n,

@@ -236,9 +236,9 @@ pub struct Sim {
     /// `seed`: seed of the flight's random draws (default 1).
     pub seed: u64,
     /// The place of `control_rate_hz` (the planned duration at this rate is checked when
-    /// flown).
+    /// flown; in the defaults, the key alone).
     #[serde(skip)]
-    pub rate_at: Option<At>,
+    pub rate_at: At,
 }
 
 impl Sim {
@@ -250,7 +250,11 @@ impl Sim {
             backend: "auto".into(),
             land: true,
             seed: 1,
-            rate_at: None,
+            rate_at: At {
+                path: Default::default(),
+                line: None,
+                key: "sim.control_rate_hz".into(),
+            },
         }
     }
 
@@ -278,7 +282,7 @@ impl Sim {
             backend,
             land: s.land.unwrap_or(d.land),
             seed: s.seed.unwrap_or(d.seed),
-            rate_at: Some(ck.at("sim.control_rate_hz")),
+            rate_at: ck.at("sim.control_rate_hz"),
         })
     }
 }

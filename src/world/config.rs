@@ -77,17 +77,6 @@ struct FileFault {
     mode: String,
 }
 
-/// The world sections as read from a file.
-#[derive(Default, Clone, Debug)]
-pub struct FileWorld {
-    /// `[wind]`.
-    pub wind: Option<FileWind>,
-    /// `[position_error]`.
-    pub position_error: Option<FilePositionError>,
-    /// `[faults]`.
-    pub faults: Option<FileFaults>,
-}
-
 /// The world sections, checked: everything but what needs the flight (its duration, its
 /// drones, its seed), which [`WorldSections::resolve`] checks with the keys' places.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -144,8 +133,6 @@ pub struct EventSection {
     pub drones: EventDrones,
     /// The place of `start_s`.
     pub start_at: At,
-    /// The place of `ids`.
-    pub ids_at: At,
 }
 
 /// The members of a loss of corrections.
@@ -155,8 +142,8 @@ pub enum EventDrones {
     All,
     /// `round(fraction n)` drones (at least one) drawn from the seed; in (0, 1].
     Fraction(f64),
-    /// These drones (each below the drone count).
-    Ids(Vec<i64>),
+    /// These drones (each below the drone count), with the place of `ids`.
+    Ids(Vec<i64>, At),
 }
 
 /// `[faults]`, checked.
@@ -209,19 +196,21 @@ fn mode(ck: &Check, key: &str, s: &str) -> Result<FaultMode> {
 }
 
 impl WorldSections {
-    /// Parses and checks the world sections of a file (`multirotor`: whether its drones
-    /// are multirotors; failures are modelled for them only).
-    pub(crate) fn parse(ck: &Check, f: &FileWorld, multirotor: bool) -> Result<Self> {
+    /// Parses and checks the world sections of a file as written (`multirotor`: whether
+    /// its drones are multirotors; failures are modelled for them only).
+    pub(crate) fn parse(
+        ck: &Check,
+        wind_section: Option<&FileWind>,
+        position_error_section: Option<&FilePositionError>,
+        faults_section: Option<&FileFaults>,
+        multirotor: bool,
+    ) -> Result<Self> {
         Ok(Self {
-            wind: f.wind.as_ref().map(|w| wind(ck, w)).transpose()?,
-            position_error: f
-                .position_error
-                .as_ref()
+            wind: wind_section.map(|w| wind(ck, w)).transpose()?,
+            position_error: position_error_section
                 .map(|p| position_error(ck, p))
                 .transpose()?,
-            faults: f
-                .faults
-                .as_ref()
+            faults: faults_section
                 .map(|x| faults(ck, x, multirotor))
                 .transpose()?,
         })
@@ -410,7 +399,7 @@ fn events(ck: &Check, pf: &FilePositionError) -> Result<Vec<EventSection>> {
             }
             EventDrones::Fraction(frac)
         } else if let Some(ids) = &f.ids {
-            EventDrones::Ids(ids.clone())
+            EventDrones::Ids(ids.clone(), ck.at(&key("ids")))
         } else {
             ck.kind(
                 &key("drones"),
@@ -425,7 +414,6 @@ fn events(ck: &Check, pf: &FilePositionError) -> Result<Vec<EventSection>> {
             fallback,
             drones,
             start_at: ck.at(&key("start_s")),
-            ids_at: ck.at(&key("ids")),
         });
     }
     Ok(out)

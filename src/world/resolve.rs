@@ -120,10 +120,10 @@ fn event(
             }
             format!("{k} of {} ({:.0} %)", run.n, 100.0 * frac)
         }
-        EventDrones::Ids(ids) => {
+        EventDrones::Ids(ids, at) => {
             for &id in ids {
                 if id < 0 || id as usize >= run.n {
-                    return Err(ev.ids_at.fail(format!(
+                    return Err(at.fail(format!(
                         "= {id}: no such drone; ids run from 0 to {}",
                         run.n.saturating_sub(1)
                     )));

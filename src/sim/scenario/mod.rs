@@ -197,11 +197,9 @@ impl Scenario {
 
         let world = crate::world::config::WorldSections::parse(
             &ck,
-            &crate::world::config::FileWorld {
-                wind: file.wind.clone(),
-                position_error: file.position_error.clone(),
-                faults: file.faults.clone(),
-            },
+            file.wind.as_ref(),
+            file.position_error.as_ref(),
+            file.faults.as_ref(),
             !fixed_wing,
         )?
         .resolve(&crate::world::resolve::RunFacts {
